@@ -1,0 +1,18 @@
+"""ARAP Morph core: as-rigid-as-possible shape interpolation (Alexa, Cohen-Or, Levin 2000).
+
+Pure numpy/scipy; no Blender import anywhere in this package, so it is usable and
+testable outside Blender. The public API is re-exported here.
+"""
+# --- engine (paper §2) ---
+from .interpolation import ARAPInterpolator  # noqa: F401
+from .quality import (  # noqa: F401
+    signed_volumes,
+    flipped_simplices,
+    count_flipped,
+    rigidity_error,
+    volume_ratio,
+)
+
+# --- 2D pipeline (paper §3.1) ---
+
+# --- 3D pipeline (paper §3.2) ---

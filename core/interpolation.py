@@ -1,0 +1,339 @@
+"""As-rigid-as-possible interpolation of compatible simplicial complexes (paper §2).
+
+For every simplex f the linear map A_f source -> target (eq. 1) is factored as
+A_f = R_f S_f (eq. 3) and interpolated as A_f(t) = R_f(t) ((1 - t) I + t S_f)
+(eq. 5). The vertex positions V(t) minimise
+
+    E(t) = sum_f w_f || A_f(t) - B_f(t) ||_F^2                    (eq. 8)
+
+where B_f(t) is the linear part of the map source simplex -> simplex of V(t)
+(eq. 7). E is quadratic in V; its matrix H (eq. 9) does not depend on t, so it
+is factored once and every t costs one right-hand side G(t) and a
+back-substitution for all coordinates together (eqs. 10, 11).
+
+Written as least squares: B_f(t)^T = G_f^T V_f, with V_f the (d+1, d) vertex
+positions of f and G_f = C E_P^{-1} its constant (d+1, d) gradient operator, so
+E(t) = || W^{1/2} (K V - M(t)) ||^2 with a sparse (m d, n) matrix K,
+H = K^T W K (a cotangent-type Laplacian) and G(t) = -K^T W M(t).
+"""
+import numpy as np
+import scipy.sparse as sp
+from scipy.sparse.csgraph import connected_components
+
+from .affine import affine_maps, batched_inv, edge_matrices, polar_decomposition, proper_svd, rotation_2d
+from .linear_solve import SPDFactor
+from .quality import count_flipped, rigidity_error, signed_volumes
+from .rotations import (
+    consistent_branches,
+    rodrigues_terms,
+    rotation_angle_2d,
+    rotation_from_vector,
+    rotation_vector,
+)
+from .topology import simplex_adjacency
+from .validation import first_indices, validate_simplicial_pair
+
+__all__ = ["ARAPInterpolator"]
+
+_ROTATIONS = ("polar", "svd", "linear")
+_WEIGHTINGS = ("area", "uniform")
+_J = np.array([[0.0, -1.0], [1.0, 0.0]])
+
+
+class _MapInterpolation:
+    """A_f(t) for all simplices of one direction (source -> target), as rows of M(t).
+
+    polar (eq. 5): R(t) is written as sum_k alpha_k(t) B_k with per-simplex scalars
+    alpha_k and constant bases B_k -- 2D: R_{t gamma} = cos(t gamma) I + sin(t gamma) J;
+    3D (Rodrigues): exp(t r) = I + sin(t theta) K + (1 - cos(t theta)) K^2 -- so
+    A(t) = sum_k alpha_k(t) ((1 - t) B_k + t B_k S) costs a few fused
+    multiply-adds per simplex and frame.
+    svd (eq. 4): A(t) = R_{t alpha} ((1 - t) I + t D) R_{t beta}.
+    """
+
+    def __init__(self, a, adjacency, rotation):
+        self.dim = a.shape[-1]
+        self.rotation = rotation
+        m, d = len(a), self.dim
+        if rotation == "polar":
+            r, s = polar_decomposition(a)
+            if d == 2:
+                self.angle = consistent_branches(rotation_angle_2d(r), adjacency)
+                bases = np.stack([np.broadcast_to(np.eye(2), (m, 2, 2)), np.broadcast_to(_J, (m, 2, 2))])
+            else:
+                self.rotvec = consistent_branches(rotation_vector(r), adjacency)
+                self.angle, k, k2 = rodrigues_terms(self.rotvec)
+                bases = np.stack([np.broadcast_to(np.eye(3), (m, 3, 3)), k, k2])
+            # transposed, since M(t) holds A_f(t)^T
+            self._bt = np.ascontiguousarray(np.swapaxes(bases, -1, -2))
+            self._bst = np.ascontiguousarray(np.swapaxes(bases @ s[None], -1, -2))
+            self.stretch = s
+        else:  # svd
+            u, sig, vt = proper_svd(a)
+            self.sigma = sig
+            if d == 2:
+                self.alpha = rotation_angle_2d(u)
+                self.beta = rotation_angle_2d(vt)
+            else:
+                self.alpha = rotation_vector(u)
+                self.beta = rotation_vector(vt)
+
+    def _coefficients(self, t):
+        ang = t * self.angle
+        if self.dim == 2:
+            return np.stack([np.cos(ang), np.sin(ang)])
+        return np.stack([np.ones_like(ang), np.sin(ang), 1.0 - np.cos(ang)])
+
+    def maps(self, t):
+        """A_f(t), shape (m, d, d)."""
+        return np.swapaxes(self.maps_transposed(t), -1, -2)
+
+    def maps_transposed(self, t):
+        """A_f(t)^T, shape (m, d, d) -- the rows of M(t)."""
+        if self.rotation == "polar":
+            c = self._coefficients(t)[:, :, None, None]
+            return np.einsum("kmij->mij", c * ((1.0 - t) * self._bt + t * self._bst))
+        d = self.dim
+        mid = np.zeros((len(self.sigma), d, d))
+        idx = np.arange(d)
+        mid[:, idx, idx] = (1.0 - t) + t * self.sigma
+        if d == 2:
+            ra, rb = rotation_2d(t * self.alpha), rotation_2d(t * self.beta)
+        else:
+            ra, rb = rotation_from_vector(t * self.alpha), rotation_from_vector(t * self.beta)
+        return np.swapaxes(ra @ mid @ rb, -1, -2)
+
+
+class _Energy:
+    """The quadratic form of eq. 8 for one reference shape: K, W, H = K^T W K."""
+
+    def __init__(self, reference, simplices, weighting):
+        n, d = reference.shape
+        m = len(simplices)
+        e = edge_matrices(reference, simplices)
+        c = np.vstack([-np.ones((1, d)), np.eye(d)])  # (d+1, d): E = V_f^T C
+        grad = c[None] @ batched_inv(e)  # G_f, (m, d+1, d)
+        self.volumes = np.abs(signed_volumes(reference, simplices))
+        self.weights = self.volumes if weighting == "area" else np.ones(m)
+        rows = np.repeat(np.arange(m * d).reshape(m, 1, d), d + 1, axis=1)  # row f*d + j
+        cols = np.repeat(simplices[:, :, None], d, axis=2)
+        vals = grad * self.weights[:, None, None]
+        # K^T W as an (n, m d) CSR matrix: the right-hand side is K^T W M(t)
+        self.ktw = sp.csr_matrix((vals.ravel(), (cols.ravel(), rows.ravel())), shape=(n, m * d))
+        k = sp.csr_matrix((grad.ravel(), (rows.ravel(), cols.ravel())), shape=(m * d, n))
+        self.h = (self.ktw @ k).tocsc()
+        self.h = 0.5 * (self.h + self.h.T)
+        # lumped vertex masses for the centroid gauge
+        self.masses = np.bincount(simplices.ravel(), np.repeat(self.volumes, d + 1), minlength=n) / (d + 1)
+
+    def rhs(self, mt):
+        """K^T W M(t) for M(t) given as (m, d, d) stacked A_f(t)^T."""
+        m, d, _ = mt.shape
+        return self.ktw @ mt.reshape(m * d, d)
+
+
+class ARAPInterpolator:
+    """As-rigid-as-possible shape interpolation between two compatible simplicial complexes.
+
+    Parameters
+    ----------
+    source, target : (n, 2) or (n, 3) array_like
+        Vertex positions of the two shapes; vertex i corresponds to vertex i.
+    simplices : (m, 3) triangles (2D) or (m, 4) tetrahedra (3D), int
+    symmetric : bool
+        Blend the energies of both directions, E = (1 - t) E-> + t E<- (§2.3,
+        eqs. 12-14); then morph(P -> Q)(t) == morph(Q -> P)(1 - t), at the price of
+        one factorisation per t. Outside [0, 1] the energy weights are clamped to
+        [0, 1] so that the blended energy stays positive definite.
+    weighting : "area" (default) or "uniform"
+        w_f = source area/volume (resolution independent) or 1 (the paper's sum).
+    anchor : "centroid" (default) or int
+        Translation gauge. "centroid": the area-weighted centroid of each connected
+        component moves linearly source -> target, independent of the vertex
+        numbering. int: that vertex moves linearly (the paper's choice, §2.2); other
+        connected components still use their centroid.
+    rotation : "polar" (default, eq. 5), "svd" (eq. 4) or "linear"
+        "linear" is plain vertex blending (1 - t) P + t Q -- the minimiser of eq. 8
+        for A(t) = (1 - t) I + t A -- kept for comparison.
+    allow_flipped : bool
+        A target simplex whose map has det A <= 0 is a flipped input and raises
+        ValueError by default. With allow_flipped=True it is factored with a proper
+        rotation and an indefinite S (never a reflection) and listed in
+        `flipped_input`.
+
+    Examples
+    --------
+    >>> morph = ARAPInterpolator(P, Q, triangles)
+    >>> V = morph(0.5)                 # (n, d) float64
+    >>> Vs = morph.frames([0, .5, 1])  # (3, n, d)
+    """
+
+    def __init__(
+        self,
+        source,
+        target,
+        simplices,
+        *,
+        symmetric=False,
+        weighting="area",
+        anchor="centroid",
+        rotation="polar",
+        allow_flipped=False,
+    ):
+        if rotation not in _ROTATIONS:
+            raise ValueError(f"rotation must be one of {_ROTATIONS}, got {rotation!r}")
+        if weighting not in _WEIGHTINGS:
+            raise ValueError(f"weighting must be one of {_WEIGHTINGS}, got {weighting!r}")
+        p, q, s = validate_simplicial_pair(source, target, simplices)
+        n, d = p.shape
+        if not (isinstance(anchor, str) and anchor == "centroid"):
+            if isinstance(anchor, (bool, np.bool_)) or not isinstance(anchor, (int, np.integer)):
+                raise ValueError(f"anchor must be 'centroid' or a vertex index, got {anchor!r}")
+            if not 0 <= int(anchor) < n:
+                raise ValueError(f"anchor vertex {anchor} is out of range [0, {n})")
+            anchor = int(anchor)
+        self.source, self.target, self.simplices = p, q, s
+        self.dim = d
+        self.symmetric = bool(symmetric)
+        self.weighting, self.anchor, self.rotation = weighting, anchor, rotation
+
+        diag = float(np.linalg.norm(np.ptp(np.vstack([p, q]), axis=0)))
+        scale = max(diag, np.finfo(float).tiny)
+        vol_p = signed_volumes(p, s)
+        tiny = 1e-12 * scale**d
+        degenerate = np.flatnonzero(np.abs(vol_p) <= tiny)
+        if len(degenerate):
+            kind = "area" if d == 2 else "volume"
+            raise ValueError(
+                f"source simplices {first_indices(degenerate)} have zero {kind} "
+                f"(first: vertices {s[degenerate[0]].tolist()}); remove or repair them"
+            )
+        vol_q = signed_volumes(q, s)
+        self.flipped_input = np.flatnonzero(vol_q * np.sign(vol_p) <= tiny)
+        if len(self.flipped_input) and not allow_flipped:
+            raise ValueError(
+                f"target simplices {first_indices(self.flipped_input)} are flipped or degenerate "
+                "relative to the source (det A <= 0): the target is inverted there. Repair the "
+                "target, or pass allow_flipped=True to morph anyway without reflections"
+            )
+        self._source_sign = np.sign(vol_p)
+        self._scale = scale
+        if rotation == "linear":
+            return
+
+        adjacency = simplex_adjacency(s, n)
+        self._fwd_energy = _Energy(p, s, weighting)
+        self._fwd = _MapInterpolation(affine_maps(p, q, s), adjacency, rotation)
+        self._setup_gauge(self._fwd_energy.h)
+        if self.symmetric:
+            if np.any(np.abs(vol_q) <= tiny):
+                raise ValueError(
+                    f"target simplices {first_indices(np.flatnonzero(np.abs(vol_q) <= tiny))} have "
+                    "zero size: the symmetric variant needs non-degenerate target simplices"
+                )
+            self._bwd_energy = _Energy(q, s, weighting)
+            self._bwd = _MapInterpolation(affine_maps(q, p, s), adjacency, rotation)
+        else:
+            self._factor = SPDFactor(self._fwd_energy.h[self._free][:, self._free])
+
+    # ------------------------------------------------------------------ gauge
+    def _setup_gauge(self, h):
+        n = len(self.source)
+        ncomp, labels = connected_components(h, directed=False)
+        # pinned vertex per component: the anchor in its component, else the first vertex
+        first = np.full(ncomp, n)
+        np.minimum.at(first, labels, np.arange(n))
+        if isinstance(self.anchor, int):
+            first[labels[self.anchor]] = self.anchor
+        self._labels, self._ncomp, self._pinned = labels, ncomp, first
+        self._free = np.ones(n, bool)
+        self._free[first] = False
+
+    def _centroids(self, x, masses):
+        """Mass-weighted centroid of every connected component, (ncomp, d)."""
+        tot = np.bincount(self._labels, masses, minlength=self._ncomp)
+        return np.stack(
+            [np.bincount(self._labels, masses * x[:, j], minlength=self._ncomp) for j in range(x.shape[1])],
+            axis=1,
+        ) / tot[:, None]
+
+    def _apply_gauge(self, x, t, masses):
+        """Translate each component of a solution (pinned vertex at 0) to its place at t."""
+        want = (1.0 - t) * self._centroids(self.source, masses) + t * self._centroids(self.target, masses)
+        shift = want - self._centroids(x, masses)
+        if isinstance(self.anchor, int):
+            comp = self._labels[self.anchor]
+            a = self.anchor
+            shift[comp] = (1.0 - t) * self.source[a] + t * self.target[a] - x[a]
+        return x + shift[self._labels]
+
+    # ---------------------------------------------------------------- solving
+    def _rhs_forward(self, t):
+        return self._fwd_energy.rhs(self._fwd.maps_transposed(t))
+
+    def _solve_symmetric(self, t):
+        lam = float(np.clip(t, 0.0, 1.0))
+        h = (1.0 - lam) * self._fwd_energy.h + lam * self._bwd_energy.h
+        b = (1.0 - lam) * self._rhs_forward(t) + lam * self._bwd_energy.rhs(self._bwd.maps_transposed(1.0 - t))
+        x = np.zeros_like(self.source)
+        x[self._free] = SPDFactor(h[self._free][:, self._free]).solve(b[self._free])
+        masses = (1.0 - lam) * self._fwd_energy.masses + lam * self._bwd_energy.masses
+        return self._apply_gauge(x, t, masses)
+
+    def __call__(self, t):
+        """Vertex positions V(t), (n, d) float64, for any real t (eq. 11)."""
+        t = float(t)
+        if not np.isfinite(t):
+            raise ValueError(f"t must be a finite number, got {t}")
+        if self.rotation == "linear":
+            return (1.0 - t) * self.source + t * self.target
+        if self.symmetric:
+            return self._solve_symmetric(t)
+        x = np.zeros_like(self.source)
+        x[self._free] = self._factor.solve(self._rhs_forward(t)[self._free])
+        return self._apply_gauge(x, t, self._fwd_energy.masses)
+
+    def frames(self, ts):
+        """V(t) for every t in ts, (k, n, d); non-symmetric morphs solve all frames in one call."""
+        ts = np.asarray(ts, dtype=np.float64).ravel()
+        n, d = self.source.shape
+        if not np.all(np.isfinite(ts)):
+            raise ValueError("every t must be a finite number")
+        if self.rotation == "linear" or self.symmetric or len(ts) == 0:
+            return np.array([self(t) for t in ts]).reshape(len(ts), n, d)
+        b = np.concatenate([self._rhs_forward(t)[self._free] for t in ts], axis=1)
+        sol = self._factor.solve(b)
+        out = np.empty((len(ts), n, d))
+        for i, t in enumerate(ts):
+            x = np.zeros((n, d))
+            x[self._free] = sol[:, i * d : (i + 1) * d]
+            out[i] = self._apply_gauge(x, t, self._fwd_energy.masses)
+        return out
+
+    # ----------------------------------------------------------- diagnostics
+    @property
+    def rotations(self):
+        """Per-simplex rotation of the polar factor after branch selection.
+
+        (m,) angles in radians (2D) or (m, 3) rotation vectors (3D); None unless rotation="polar".
+        """
+        if self.rotation != "polar":
+            return None
+        return self._fwd.angle if self.dim == 2 else self._fwd.rotvec
+
+    def target_maps(self, t):
+        """The ideal per-simplex maps A_f(t) of the source -> target direction, (m, d, d)."""
+        if self.rotation == "linear":
+            a = affine_maps(self.source, self.target, self.simplices)
+            return (1.0 - t) * np.eye(self.dim) + t * a
+        return self._fwd.maps(t)
+
+    def flipped(self, t_or_points):
+        """Number of simplices flipped relative to the source at t (or for given points)."""
+        v = self(t_or_points) if np.ndim(t_or_points) == 0 else t_or_points
+        return count_flipped(v, self.simplices, self._source_sign)
+
+    def rigidity(self, t_or_points):
+        """Rigidity error (quality.rigidity_error) of V(t) (or of given points) w.r.t. the source."""
+        v = self(t_or_points) if np.ndim(t_or_points) == 0 else t_or_points
+        return rigidity_error(self.source, v, self.simplices)
