@@ -1,0 +1,15 @@
+# SPDX-License-Identifier: GPL-3.0-or-later
+"""User interface of ARAP Morph: preferences, scene settings, sidebar panel and menus."""
+from . import preferences, properties, panels, menus
+
+_modules = (preferences, properties, panels, menus)
+
+
+def register():
+    for mod in _modules:
+        mod.register()
+
+
+def unregister():
+    for mod in reversed(_modules):
+        mod.unregister()

@@ -1,0 +1,25 @@
+# SPDX-License-Identifier: GPL-3.0-or-later
+"""Menu entries in Object ▸ Animation (which also makes the operators findable with F3)."""
+import bpy
+
+
+def draw_animation_menu(self, context):
+    layout = self.layout
+    layout.separator()
+    layout.operator("arap_morph.morph_meshes", icon='MOD_SIMPLEDEFORM')
+    layout.operator("arap_morph.morph_curves", icon='CURVE_BEZCIRCLE')
+
+
+classes = ()
+
+
+def register():
+    for cls in classes:
+        bpy.utils.register_class(cls)
+    bpy.types.VIEW3D_MT_object_animation.append(draw_animation_menu)
+
+
+def unregister():
+    bpy.types.VIEW3D_MT_object_animation.remove(draw_animation_menu)
+    for cls in reversed(classes):
+        bpy.utils.unregister_class(cls)

@@ -1,0 +1,233 @@
+# SPDX-License-Identifier: GPL-3.0-or-later
+"""bpy ↔ numpy for meshes and curves, with foreach_get/foreach_set (no per-vertex Python loops)."""
+from __future__ import annotations
+
+from dataclasses import dataclass
+
+import bpy
+import numpy as np
+
+from .common import MorphError
+
+
+@dataclass
+class MeshData:
+    """A mesh read into numpy: coordinates (in the requested space), triangles and polygons."""
+
+    name: str
+    co: np.ndarray            # (n, 3) float64
+    triangles: np.ndarray     # (m, 3) int64, Blender's loop triangulation
+    poly_sizes: np.ndarray    # (p,) int64
+    corner_verts: np.ndarray  # (sum(poly_sizes),) int64
+
+
+def matrix_np(matrix) -> np.ndarray:
+    return np.array(matrix, dtype=np.float64).reshape(4, 4)
+
+
+def transform_points(co: np.ndarray, matrix) -> np.ndarray:
+    m = matrix_np(matrix)
+    return co @ m[:3, :3].T + m[:3, 3]
+
+
+def get_coords(mesh) -> np.ndarray:
+    n = len(mesh.vertices)
+    co = np.empty(n * 3, dtype=np.float32)
+    mesh.vertices.foreach_get("co", co)
+    return co.reshape(n, 3).astype(np.float64)
+
+
+def set_coords(collection, co: np.ndarray) -> None:
+    """foreach_set "co" on mesh vertices or shape-key points."""
+    collection.foreach_set("co", np.ascontiguousarray(co, dtype=np.float32).ravel())
+
+
+def _read_mesh(mesh, name: str) -> MeshData:
+    co = get_coords(mesh)
+    mesh.calc_loop_triangles()
+    nt = len(mesh.loop_triangles)
+    tris = np.empty(nt * 3, dtype=np.int32)
+    mesh.loop_triangles.foreach_get("vertices", tris)
+    npoly = len(mesh.polygons)
+    sizes = np.empty(npoly, dtype=np.int32)
+    mesh.polygons.foreach_get("loop_total", sizes)
+    nl = len(mesh.loops)
+    corners = np.empty(nl, dtype=np.int32)
+    mesh.loops.foreach_get("vertex_index", corners)
+    return MeshData(name=name, co=co, triangles=tris.reshape(nt, 3).astype(np.int64),
+                    poly_sizes=sizes.astype(np.int64), corner_verts=corners.astype(np.int64))
+
+
+def read_mesh_object(obj, depsgraph, *, evaluated: bool, space: str) -> MeshData:
+    """Read ``obj``'s base mesh or its evaluated mesh (modifiers applied), in WORLD or LOCAL space."""
+    if evaluated:
+        ob_eval = obj.evaluated_get(depsgraph)
+        mesh = ob_eval.to_mesh()
+        try:
+            data = _read_mesh(mesh, obj.name)
+        finally:
+            ob_eval.to_mesh_clear()
+    else:
+        data = _read_mesh(obj.data, obj.name)
+    if space == 'WORLD':
+        data.co = transform_points(data.co, obj.matrix_world)
+    return data
+
+
+def check_same_topology(a: MeshData, b: MeshData) -> None:
+    """Raise MorphError saying exactly how two meshes' connectivity differs."""
+    for d in (a, b):
+        if len(d.co) == 0:
+            raise MorphError(f"Mesh '{d.name}' is empty (no vertices)")
+        if len(d.triangles) == 0:
+            raise MorphError(f"Mesh '{d.name}' has no faces (only {len(d.co)} loose vertices/edges)")
+    if len(a.co) != len(b.co):
+        raise MorphError(f"Topology differs: source '{a.name}' has {len(a.co)} vertices, "
+                         f"target '{b.name}' has {len(b.co)}")
+    if len(a.poly_sizes) != len(b.poly_sizes):
+        raise MorphError(f"Topology differs: source '{a.name}' has {len(a.poly_sizes)} faces, "
+                         f"target '{b.name}' has {len(b.poly_sizes)}")
+    if not np.array_equal(a.poly_sizes, b.poly_sizes):
+        i = int(np.flatnonzero(a.poly_sizes != b.poly_sizes)[0])
+        raise MorphError(f"Topology differs: face {i} has {a.poly_sizes[i]} corners in '{a.name}' "
+                         f"but {b.poly_sizes[i]} in '{b.name}'")
+    if not np.array_equal(a.corner_verts, b.corner_verts):
+        k = int(np.flatnonzero(a.corner_verts != b.corner_verts)[0])
+        starts = np.concatenate(([0], np.cumsum(a.poly_sizes)))
+        i = int(np.searchsorted(starts, k, side="right") - 1)
+        sl = slice(starts[i], starts[i + 1])
+        raise MorphError(f"Topology differs: face {i} uses vertices {tuple(int(v) for v in a.corner_verts[sl])} "
+                         f"in '{a.name}' but {tuple(int(v) for v in b.corner_verts[sl])} in '{b.name}' "
+                         "(vertex order must match)")
+    for d in (a, b):
+        if not np.all(np.isfinite(d.co)):
+            raise MorphError(f"Mesh '{d.name}' has non-finite vertex coordinates")
+
+
+def new_mesh_object_from(context, src, *, evaluated: bool, depsgraph, name: str):
+    """A new object that is a copy of ``src`` with its own mesh data (same materials).
+
+    With ``evaluated`` the mesh is the evaluated one and the copy carries no modifiers; without it,
+    the base mesh is copied and the modifiers are kept. Shape keys of the source are dropped.
+    """
+    if evaluated:
+        mesh = bpy.data.meshes.new_from_object(src.evaluated_get(depsgraph), preserve_all_data_layers=True,
+                                               depsgraph=depsgraph)
+    else:
+        mesh = src.data.copy()
+    mesh.name = name
+    obj = src.copy()
+    obj.data = mesh
+    obj.name = name
+    if obj.animation_data is not None:
+        obj.animation_data_clear()
+    if evaluated:
+        obj.modifiers.clear()
+    # keep the source's object-level material slots (obj.copy() did); drop copied shape keys
+    if mesh.shape_keys is not None:
+        obj.shape_key_clear()
+    return obj
+
+
+def new_mesh_object(name: str, co: np.ndarray, triangles: np.ndarray, matrix=None):
+    """A new mesh object with the given vertices (local coords) and triangles, not yet linked."""
+    mesh = bpy.data.meshes.new(name)
+    n, m = len(co), len(triangles)
+    mesh.vertices.add(n)
+    set_coords(mesh.vertices, co)
+    mesh.loops.add(3 * m)
+    mesh.loops.foreach_set("vertex_index", np.ascontiguousarray(triangles, dtype=np.int32).ravel())
+    mesh.polygons.add(m)
+    mesh.polygons.foreach_set("loop_start", np.arange(0, 3 * m, 3, dtype=np.int32))
+    mesh.update(calc_edges=True)
+    mesh.validate(verbose=False)
+    obj = bpy.data.objects.new(name, mesh)
+    if matrix is not None:
+        obj.matrix_world = matrix
+    return obj
+
+
+def add_uv_map(mesh, name: str, vertex_uv: np.ndarray):
+    """A UV map whose every corner takes the UV of its vertex."""
+    layer = mesh.uv_layers.new(name=name)
+    nl = len(mesh.loops)
+    corners = np.empty(nl, dtype=np.int32)
+    mesh.loops.foreach_get("vertex_index", corners)
+    layer.data.foreach_set("uv", np.ascontiguousarray(vertex_uv[corners], dtype=np.float32).ravel())
+    return layer
+
+
+# --------------------------------------------------------------------------------------------
+# Curves
+# --------------------------------------------------------------------------------------------
+
+def _bezier_samples(spline, resolution: int):
+    """Closed Bézier spline sampled like Blender does (``resolution`` points per segment).
+
+    Returns (points (k, 3), control_index (k,) or -1 for in-between samples)."""
+    bp = spline.bezier_points
+    n = len(bp)
+    co = np.empty(3 * n, dtype=np.float32)
+    hl = np.empty(3 * n, dtype=np.float32)
+    hr = np.empty(3 * n, dtype=np.float32)
+    bp.foreach_get("co", co)
+    bp.foreach_get("handle_left", hl)
+    bp.foreach_get("handle_right", hr)
+    co, hl, hr = (a.reshape(n, 3).astype(np.float64) for a in (co, hl, hr))
+    p0, p1 = co, hr
+    p2, p3 = np.roll(hl, -1, axis=0), np.roll(co, -1, axis=0)
+    s = np.arange(resolution, dtype=np.float64) / resolution
+    b0 = ((1 - s) ** 3)[None, :, None]
+    b1 = (3 * (1 - s) ** 2 * s)[None, :, None]
+    b2 = (3 * (1 - s) * s ** 2)[None, :, None]
+    b3 = (s ** 3)[None, :, None]
+    pts = b0 * p0[:, None] + b1 * p1[:, None] + b2 * p2[:, None] + b3 * p3[:, None]
+    ctrl = np.full((n, resolution), -1, dtype=np.int64)
+    ctrl[:, 0] = np.arange(n)
+    return pts.reshape(-1, 3), ctrl.ravel()
+
+
+def bezier_selected(spline) -> np.ndarray:
+    n = len(spline.bezier_points)
+    sel = np.zeros(n, dtype=bool)
+    spline.bezier_points.foreach_get("select_control_point", sel)
+    return sel
+
+
+def read_curve_outline(obj, space: str):
+    """The single closed outline of a curve object.
+
+    Returns (points (k, 3) in the requested space, control_index (k,), selected control indices).
+    Raises MorphError for open, multiple or unsupported splines.
+    """
+    curve = obj.data
+    splines = list(curve.splines)
+    if not splines:
+        raise MorphError(f"Curve '{obj.name}' has no splines")
+    if len(splines) != 1:
+        raise MorphError(f"Curve '{obj.name}' has {len(splines)} splines; it needs exactly one closed "
+                         "outline (holes are not supported)")
+    sp = splines[0]
+    if not sp.use_cyclic_u:
+        raise MorphError(f"Curve '{obj.name}' is open; close it first (Curve ▸ Toggle Cyclic, Alt+C)")
+    if sp.type == 'BEZIER':
+        res = max(int(sp.resolution_u or curve.resolution_u or 12), 1)
+        pts, ctrl = _bezier_samples(sp, res)
+        selected = np.flatnonzero(bezier_selected(sp))
+    elif sp.type == 'POLY':
+        n = len(sp.points)
+        co4 = np.empty(4 * n, dtype=np.float32)
+        sp.points.foreach_get("co", co4)
+        pts = co4.reshape(n, 4)[:, :3].astype(np.float64)
+        ctrl = np.arange(n)
+        sel = np.zeros(n, dtype=bool)
+        sp.points.foreach_get("select", sel)
+        selected = np.flatnonzero(sel)
+    else:
+        raise MorphError(f"Curve '{obj.name}' is a {sp.type} spline; use Bézier or Poly "
+                         "(Curve ▸ Set Spline Type)")
+    if len(pts) < 3:
+        raise MorphError(f"Curve '{obj.name}' has fewer than 3 points")
+    if space == 'WORLD':
+        pts = transform_points(pts, obj.matrix_world)
+    return pts, ctrl, selected

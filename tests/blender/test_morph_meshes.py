@@ -1,0 +1,183 @@
+"""Morph Meshes on the built extension: shape keys, point cache, equality with the core morph."""
+import math
+
+import numpy as np
+import pytest
+
+from bhelpers import coords, data_dir, evaluated_coords, mesh_object, select, snapshot, triangles, tube, world_coords
+
+core = pytest.importorskip("core")
+
+
+def bent_pair(bpy, angle=math.radians(120)):
+    v, f = tube()
+    src = mesh_object(bpy, "Tube", v, f)
+    tgt = mesh_object(bpy, "TubeBent", v, f, location=(3.0, 0.0, 0.0))
+    mod = tgt.modifiers.new("Bend", 'SIMPLE_DEFORM')
+    mod.deform_method = 'BEND'
+    mod.deform_axis = 'X'
+    mod.angle = angle
+    with bpy.context.temp_override(object=tgt, active_object=tgt):
+        bpy.ops.object.modifier_apply(modifier=mod.name)
+    assert len(tgt.modifiers) == 0
+    assert np.abs(coords(tgt.data) - v).max() > 0.5  # really bent
+    return src, tgt
+
+
+def reference(src, tgt, mode="surface", symmetric=False):
+    return core.VolumeMorph(world_coords(src), world_coords(tgt), triangles(src.data),
+                            mode=mode, symmetric=symmetric)
+
+
+def test_extension_is_the_built_one(blender):
+    bpy = blender.bpy
+    mod = blender.module
+    assert str(blender.repo_dir) in mod.__file__
+    assert hasattr(bpy.types, "ARAP_MORPH_OT_morph_meshes")
+    assert hasattr(bpy.types, "ARAP_MORPH_OT_morph_curves")
+    assert hasattr(bpy.types, "ARAP_MORPH_PT_main")
+    import sys
+    prefs_mod = sys.modules[mod.__name__ + ".arap_morph_addon.preferences"]
+    assert prefs_mod.ARAP_MORPH_AP_preferences.bl_idname == mod.__name__
+    prefs = bpy.context.preferences.addons[mod.__name__].preferences
+    assert prefs.default_mode in {'VOLUME', 'SURFACE'}
+    # core inside the extension never imports bpy
+    ext_core = __import__(mod.__name__ + ".core", fromlist=["x"])
+    assert "bpy" not in open(ext_core.__file__).read()
+
+
+def test_shape_keys_match_core_morph(bpy):
+    src, tgt = bent_pair(bpy)
+    before = snapshot(bpy)
+    select(bpy, [src, tgt], src)
+    with bpy.context.temp_override(active_object=src, selected_objects=[src, tgt]):
+        res = bpy.ops.arap_morph.morph_meshes(output='SHAPE_KEYS', mode='SURFACE', frame_start=1,
+                                              frame_end=11)
+    assert res == {'FINISHED'}
+    new = bpy.context.view_layer.objects.active
+    assert new not in (src, tgt) and new.name.startswith("Tube_ARAP_TubeBent")
+    assert new.data not in (src.data, tgt.data)
+    # source and target unchanged
+    after = snapshot(bpy)
+    for name in ("Tube", "TubeBent"):
+        assert after[name] == before[name]
+    keys = new.data.shape_keys.key_blocks
+    assert len(keys) == 1 + 11 and keys[0].name == "Basis"
+    assert all(k.relative_key == keys[0] for k in keys[1:])
+    # keyframes: key i is 1 at frame 1 + i and 0 at its neighbours
+    fcurves = {fc.data_path: fc for fc in _fcurves(new.data.shape_keys)}
+    assert len(fcurves) == 11
+    fc = fcurves[f'key_blocks["{keys[5].name}"].value']
+    pts = sorted((kp.co[0], kp.co[1]) for kp in fc.keyframe_points)
+    assert pts == [(4.0, 0.0), (5.0, 1.0), (6.0, 0.0)]
+    assert all(kp.interpolation == 'LINEAR' for kp in fc.keyframe_points)
+    ref = reference(src, tgt)
+    for frame in (1, 3, 6, 11):
+        t = (frame - 1) / 10
+        np.testing.assert_allclose(evaluated_coords(bpy, new, frame), ref(t), atol=2e-5)
+    # between keys the blend is linear between neighbouring exact keys
+    bpy.context.scene.frame_set(3, subframe=0.5)
+    got = evaluated_coords(bpy, new, bpy.context.scene.frame_current)
+    assert np.all(np.isfinite(got))
+
+
+def _fcurves(id_data):
+    ad = id_data.animation_data
+    try:
+        from bpy_extras.anim_utils import animdata_get_channelbag_for_assigned_slot
+    except ImportError:
+        return list(ad.action.fcurves)
+    return list(animdata_get_channelbag_for_assigned_slot(ad).fcurves)
+
+
+def test_inbetweens_extrapolation_and_local_space(bpy):
+    src, tgt = bent_pair(bpy)
+    res = bpy.ops.arap_morph.morph_meshes(source=src.name, target=tgt.name, output='SHAPE_KEYS',
+                                          mode='SURFACE', frame_start=10, frame_end=30, inbetweens=5,
+                                          t_min=-0.5, t_max=1.5, space='LOCAL', method='ARAP_SYMMETRIC')
+    assert res == {'FINISHED'}
+    new = bpy.data.objects["Tube_ARAP_TubeBent"]
+    assert len(new.data.shape_keys.key_blocks) == 6
+    ref = core.VolumeMorph(coords(src.data), coords(tgt.data), triangles(src.data), mode="surface",
+                           symmetric=True)
+    for frame, t in ((10, -0.5), (15, 0.0), (25, 1.0), (30, 1.5), (5, -0.5), (40, 1.5)):
+        np.testing.assert_allclose(evaluated_coords(bpy, new, frame), ref(t), atol=5e-5)
+
+
+def test_point_cache_unsaved_file_goes_to_cache_folder(bpy, blender):
+    from core.cache_formats import read_pc2
+    src, tgt = bent_pair(bpy)
+    src.location = (0.0, 1.0, 0.5)  # world space: the result lives in the source's local frame
+    bpy.context.view_layer.update()
+    res = bpy.ops.arap_morph.morph_meshes(source=src.name, target=tgt.name, output='POINT_CACHE',
+                                          mode='SURFACE', frame_start=5, frame_end=15)
+    assert res == {'FINISHED'}
+    new = bpy.data.objects["Tube_ARAP_TubeBent"]
+    mod = new.modifiers[0]
+    assert mod.type == 'MESH_CACHE' and mod.cache_format == 'PC2'
+    path = bpy.path.abspath(mod.filepath)
+    assert path.startswith(str(blender.cache_dir))
+    cache = read_pc2(path)
+    assert cache.start == 5.0 and cache.frame_count == 11 and cache.vertex_count == len(src.data.vertices)
+    assert new.data.shape_keys is None
+    ref = reference(src, tgt)
+    inv = np.linalg.inv(np.array(src.matrix_world))
+    for frame in (5, 6, 10, 15):
+        t = (frame - 5) / 10
+        want = ref(t) @ inv[:3, :3].T + inv[:3, 3]
+        np.testing.assert_allclose(evaluated_coords(bpy, new, frame), want, atol=2e-5)
+    # the source itself still evaluates to itself
+    np.testing.assert_allclose(evaluated_coords(bpy, src, 10), coords(src.data), atol=1e-6)
+
+
+def test_point_cache_next_to_saved_blend_is_relative(bpy, tmp_path):
+    src, tgt = bent_pair(bpy)
+    blend = tmp_path / "scene.blend"
+    bpy.ops.wm.save_as_mainfile(filepath=str(blend))
+    try:
+        res = bpy.ops.arap_morph.morph_meshes(source="Tube", target="TubeBent", output='POINT_CACHE',
+                                              method='LINEAR', frame_start=1, frame_end=4)
+        assert res == {'FINISHED'}
+        new = bpy.data.objects["Tube_ARAP_TubeBent"]
+        mod = new.modifiers["ARAP Morph Cache"]
+        assert mod.filepath.startswith("//")
+        assert (tmp_path / mod.filepath[2:]).is_file()
+        v0, v1 = world_coords(bpy.data.objects["Tube"]), world_coords(bpy.data.objects["TubeBent"])
+        np.testing.assert_allclose(evaluated_coords(bpy, new, 3), v0 + (v1 - v0) * 2 / 3, atol=2e-5)
+    finally:
+        bpy.ops.wm.read_homefile(use_empty=True)
+
+
+def _import_obj(bpy, path, name):
+    bpy.ops.wm.obj_import(filepath=str(path), forward_axis='Y', up_axis='Z')
+    ob = bpy.context.selected_objects[0]
+    ob.name = name
+    return ob
+
+
+@pytest.mark.slow
+def test_cragl_cylinder_volume_mode_and_cache_reuse(bpy):
+    folder = data_dir("3d", "cragl_cylinder")
+    if folder is None:
+        pytest.skip("cragl_cylinder data not present")
+    src = _import_obj(bpy, folder / "cylinder.obj", "Rest")
+    tgt = _import_obj(bpy, folder / "poses-2" / "cylinder-2.obj", "Pose")
+    file_v, _ = core.read_obj(folder / "cylinder.obj")
+    np.testing.assert_allclose(coords(src.data), file_v, atol=1e-5)  # importer keeps vertex order
+    res = bpy.ops.arap_morph.morph_meshes(source="Rest", target="Pose", mode='VOLUME', tet_detail=0.1,
+                                          frame_start=1, frame_end=9, output='SHAPE_KEYS')
+    assert res == {'FINISHED'}
+    new = bpy.data.objects["Rest_ARAP_Pose"]
+    info = new["arap_morph"]
+    assert info["mode"] == 'VOLUME' and not info["cached"]
+    ref = core.VolumeMorph.load(info["cache_file"])  # the operator's own precompute (fTetWild varies)
+    for frame in (1, 3, 5, 9):
+        np.testing.assert_allclose(evaluated_coords(bpy, new, frame), ref((frame - 1) / 8), atol=5e-5)
+    np.testing.assert_allclose(evaluated_coords(bpy, new, 9), world_coords(tgt), atol=5e-5)
+    # re-baking with other frame settings reuses the precompute
+    res = bpy.ops.arap_morph.morph_meshes(source="Rest", target="Pose", mode='VOLUME', tet_detail=0.1,
+                                          frame_start=1, frame_end=100, output='POINT_CACHE')
+    assert res == {'FINISHED'}
+    again = bpy.context.view_layer.objects.active
+    assert again["arap_morph"]["cached"]
+    np.testing.assert_allclose(evaluated_coords(bpy, again, 51), ref(50 / 99), atol=5e-5)
