@@ -16,3 +16,10 @@ from .quality import (  # noqa: F401
 # --- 2D pipeline (paper §3.1) ---
 
 # --- 3D pipeline (paper §3.2) ---
+from .volume_morph import VolumeMorph  # noqa: F401
+from .tetra import TetMesh, tetrahedralize  # noqa: F401
+from .mesh_checks import MorphReport  # noqa: F401
+from .obj_io import read_obj, write_obj  # noqa: F401
+
+# --- point-cache files (Blender extension, issue 5) ---
+from .cache_formats import PC2Writer, read_pc2, write_pc2  # noqa: F401,E402

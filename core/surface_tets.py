@@ -1,0 +1,43 @@
+"""Fast "surface" mode: one tetrahedron per surface triangle (beyond the paper).
+
+Tetrahedralising the interior (paper §3.2) is the expensive part of the 3D pipeline.  For large
+meshes we instead follow the construction of deformation transfer (Sumner & Popović, "Deformation
+Transfer for Triangle Meshes", SIGGRAPH 2004, §3): every triangle ``(v1, v2, v3)`` gets a fourth
+vertex offset along its normal,
+
+    v4 = c + n / sqrt(|n|),   n = (v2 - v1) x (v3 - v1),  c = (v1 + v2 + v3) / 3,
+
+so that ``|v4 - c| = sqrt(2 * area)`` scales like an edge length and the tetrahedron is positively
+oriented.  The apex is built from the source triangle for the source tets and from the target
+triangle for the target tets, and is an *extra unknown* of the ARAP interpolation (paper §2.2):
+apex vertices are appended after the ``n`` surface vertices, and the morph returns the first ``n``
+rows.  The interpolated local maps then carry the rotation of each triangle *and* of its normal.
+"""
+from __future__ import annotations
+
+import numpy as np
+
+
+def apex_points(points: np.ndarray, faces: np.ndarray, scale: float = 1.0) -> np.ndarray:
+    """Apex ``c + scale * n / sqrt(|n|)`` of every triangle (zero offset for degenerate ones)."""
+    P = points[faces]
+    n = np.cross(P[:, 1] - P[:, 0], P[:, 2] - P[:, 0])
+    ln = np.linalg.norm(n, axis=1)
+    factor = np.where(ln > 0, scale / np.sqrt(np.where(ln > 0, ln, 1.0)), 0.0)
+    return P.mean(axis=1) + n * factor[:, None]
+
+
+def surface_tet_mesh(points: np.ndarray, faces: np.ndarray, keep: np.ndarray | None = None,
+                     scale: float = 1.0):
+    """Vertices ``(n + k, 3)`` (surface vertices then one apex per kept face) and tets ``(k, 4)``.
+
+    ``keep`` selects the faces that get a tetrahedron (default: all).  Tet ``i`` is
+    ``(f0, f1, f2, n + i)``, positively oriented for non-degenerate triangles.
+    """
+    F = np.asarray(faces, dtype=np.int64)
+    if keep is not None:
+        F = F[keep]
+    n = points.shape[0]
+    apex = apex_points(points, F, scale)
+    tets = np.concatenate([F, (n + np.arange(F.shape[0]))[:, None]], axis=1)
+    return np.concatenate([points, apex], axis=0), tets

@@ -1,0 +1,379 @@
+"""3D pipeline: morph two same-connectivity surface meshes through a tetrahedralised interior.
+
+Alexa, Cohen-Or & Levin, "As-Rigid-As-Possible Shape Interpolation" (SIGGRAPH 2000), §3.2: the
+paper morphs the *interior* of polyhedra — a compatible tetrahedralisation of source and target is
+interpolated with the closed-form vertex paths of §2.2 — and reads the surface off it.  Instead
+of the paper's convexification/overlay construction of compatible dissections, we
+
+1. validate the pair and collect topology warnings (:mod:`core.mesh_checks`);
+2. tetrahedralise the *source* interior with fTetWild (:mod:`core.tetra`);
+3. embed every source surface vertex in that tet mesh with barycentric coordinates
+   (:mod:`core.embedding`);
+4. obtain the compatible *target* tet mesh by a volumetric as-rigid-as-possible deformation that
+   carries the embedded points onto the target surface (:mod:`core.volume_deform`);
+5. interpolate the two tet meshes with :class:`core.ARAPInterpolator` (§2.2, optionally §2.3
+   symmetric) and map the surface along:
+
+       S(t) = B X(t) + (1 - t) r0 + t r1,   r0 = S_source - B X_source,  r1 = S_target - B X_target,
+
+   so ``S(0)`` and ``S(1)`` reproduce the two input meshes exactly (the residuals absorb what the
+   embedding and the soft constraints could not represent).
+
+``mode="surface"`` (:mod:`core.surface_tets`) skips steps 2-4: one tetrahedron per triangle with
+an apex offset along the normal (deformation-transfer style), apexes as extra unknowns.
+"""
+from __future__ import annotations
+
+import json
+import time
+
+import numpy as np
+import scipy.sparse as sp
+from scipy.sparse.csgraph import connected_components
+
+from .embedding import Embedding, embed_points
+from .interpolation import ARAPInterpolator
+from .mesh_checks import MorphReport, face_areas, mesh_warnings, validate_pair
+from .surface_tets import surface_tet_mesh
+from .tetra import TetMesh, clean_tets, load_tetmesh, tet_volumes, tetrahedralize
+from .volume_deform import DEFAULT_CONSTRAINT_WEIGHT, arap_deform
+
+_MODES = ("volume", "surface")
+_FORMAT = "arap_morph.volume_morph/1"
+
+
+def _tet_components(n_points: int, tets: np.ndarray) -> np.ndarray:
+    """Connected-component label of every tet (tets sharing a vertex are connected)."""
+    m = tets.shape[0]
+    inc = sp.coo_matrix(
+        (np.ones(4 * m), (np.repeat(np.arange(m), 4), tets.ravel())), shape=(m, n_points)
+    ).tocsr()
+    _, labels = connected_components(inc @ inc.T, directed=False)
+    return labels
+
+
+class VolumeMorph:
+    """As-rigid-as-possible morph of two triangle meshes with identical connectivity.
+
+    Parameters
+    ----------
+    source_vertices, target_vertices : (n, 3) array_like; vertex i corresponds to vertex i.
+    faces : (m, 3) int triangles shared by both meshes.
+    mode : "volume" (paper §3.2: tetrahedralised interior) or "surface" (one tet per triangle).
+    edge_length : volume mode: ideal tet edge length relative to the source bounding-box
+        diagonal (default :data:`core.tetra.DEFAULT_EDGE_LENGTH`).  The tet mesh size then does
+        not grow with the surface density.  Surface mode: scale of the apex offset (default 1).
+    symmetric : use the symmetric energy of paper §2.3 (one factorisation per frame).
+    progress : optional ``progress(fraction, message)`` callback.
+
+    Keyword-only extras: ``target_faces`` (checked equal to ``faces``), ``envelope``, ``coarsen``,
+    ``threads`` (fTetWild options, see :func:`core.tetra.tetrahedralize`), ``tetmesh`` (a
+    :class:`core.tetra.TetMesh` or a path of a saved one: reuse a cached tetrahedralisation of the
+    source), ``constraint_weight`` and ``iterations`` (target deformation, see
+    :func:`core.volume_deform.arap_deform`).
+
+    Attributes
+    ----------
+    tet_source, tet_target : (N, 3) tet vertex positions of the two compatible tet meshes.
+    tets : (M, 4) positively oriented (in the source) tetrahedra.
+    tet_morph : the :class:`core.ARAPInterpolator` on (tet_source, tet_target, tets).
+    tetmesh : the source :class:`core.tetra.TetMesh` (volume mode) or ``None``.
+    embedding : the :class:`core.embedding.Embedding` (volume mode) or ``None``.
+    report : :class:`core.mesh_checks.MorphReport` (warnings, inverted target tets, timings).
+    """
+
+    def __init__(
+        self,
+        source_vertices,
+        target_vertices,
+        faces,
+        *,
+        mode: str = "volume",
+        edge_length: float | None = None,
+        symmetric: bool = False,
+        progress=None,
+        target_faces=None,
+        envelope: float | None = None,
+        coarsen: bool = False,
+        threads: int = 0,
+        tetmesh=None,
+        constraint_weight: float = DEFAULT_CONSTRAINT_WEIGHT,
+        iterations: int = 30,
+        _state: dict | None = None,
+    ):
+        if mode not in _MODES:
+            raise ValueError(f"mode must be one of {_MODES}, got {mode!r}")
+        self._progress = progress
+        S, T, F = validate_pair(source_vertices, target_vertices, faces, target_faces)
+        diag = float(np.linalg.norm(S.max(axis=0) - S.min(axis=0)))
+        if diag == 0.0:
+            raise ValueError("source mesh is degenerate: all vertices coincide")
+        self.source, self.target, self.faces = S, T, F
+        self.n = S.shape[0]
+        self.mode = mode
+        self.symmetric = bool(symmetric)
+        self.edge_length = edge_length
+        self.diagonal = diag
+        self.options = {
+            "edge_length": edge_length,
+            "envelope": envelope,
+            "coarsen": bool(coarsen),
+            "constraint_weight": float(constraint_weight),
+            "iterations": int(iterations),
+        }
+        warnings, topo = mesh_warnings(S, T, F)
+        self.report = MorphReport(
+            warnings=warnings, mode=mode, n_vertices=self.n, n_faces=F.shape[0], topology=topo
+        )
+        self._emit(0.0, "validated input")
+        self.tetmesh = None
+        self.embedding = None
+        self._B = None
+        self.residual_source = self.residual_target = None
+        self._linear_vertices = np.zeros(0, dtype=np.int64)
+        if _state is not None:
+            self._restore(_state)
+        elif mode == "volume":
+            self._build_volume(tetmesh, edge_length, envelope, coarsen, threads,
+                               constraint_weight, iterations)
+        else:
+            self._build_surface(edge_length)
+        self._build_interpolator()
+        self._emit(1.0, "ready")
+
+    # ------------------------------------------------------------------ build
+    def _emit(self, fraction, message):
+        if self._progress:
+            self._progress(float(fraction), message)
+
+    def _build_volume(self, tetmesh, edge_length, envelope, coarsen, threads, weight, iterations):
+        timings = self.report.timings
+        t0 = time.perf_counter()
+        if tetmesh is None:
+            def sub(f, msg):
+                self._emit(0.02 + 0.6 * f, msg)
+
+            tetmesh = tetrahedralize(
+                self.source, self.faces, edge_length=edge_length, envelope=envelope,
+                coarsen=coarsen, threads=threads, progress=sub,
+            )
+        elif not isinstance(tetmesh, TetMesh):
+            tetmesh = load_tetmesh(tetmesh)
+        timings["tetrahedralize"] = time.perf_counter() - t0
+        self._emit(0.62, "embedding surface vertices")
+        t0 = time.perf_counter()
+        P, tets = tetmesh.points, tetmesh.tets
+        P, tets, dropped = clean_tets(P, tets)
+        emb = embed_points(self.source, P, tets)
+        # tet components that carry no surface point cannot be constrained: drop them
+        labels = _tet_components(P.shape[0], tets)
+        used = np.unique(labels[emb.tet_index])
+        if used.size < np.unique(labels).size:
+            keep = np.isin(labels, used)
+            n_lost = int(np.sum(~keep))
+            self.report.warnings.append(
+                f"dropped {n_lost} tets in {np.unique(labels).size - used.size} tet-mesh "
+                f"components that contain no surface vertex"
+            )
+            P, tets, _ = clean_tets(P, tets[keep])
+            dropped += n_lost
+            emb = embed_points(self.source, P, tets)
+        timings["embed"] = time.perf_counter() - t0
+        self.tetmesh = TetMesh(P, tets, dict(tetmesh.info))
+        self.embedding = emb
+        self._B = emb.matrix(tets)
+        self.report.dropped_tets = int(dropped)
+        self.report.outside_points = int(np.sum(~emb.inside))
+        if emb.clamped.any():
+            self.report.warnings.append(
+                f"{int(emb.clamped.sum())} surface vertices lie far outside the tet mesh "
+                f"(clamped embedding; they follow the nearest tet)"
+            )
+        self.residual_source = self.source - self._B @ P
+        self.report.max_embedding_residual = float(
+            np.linalg.norm(self.residual_source, axis=1).max() / self.diagonal
+        )
+        self._emit(0.65, "deforming tet mesh onto target")
+
+        def sub2(f, msg):
+            self._emit(0.65 + 0.25 * f, msg)
+
+        res = arap_deform(P, tets, self._B, self.target, constraint_weight=weight,
+                          iterations=iterations, progress=sub2)
+        timings["target_deform"] = sum(res.timings.values())
+        timings["target_deform_factorize"] = res.timings.get("factorize", 0.0)
+        self.tet_source, self.tet_target, self.tets = P, res.points, tets
+        self.residual_target = self.target - self._B @ res.points
+        self.report.target_fit_error = float(res.fit_rms / self.diagonal)
+        self.report.inverted_target_tets = int(res.inverted)
+        self.report.deform_iterations = res.iterations
+
+    def _build_surface(self, scale):
+        t0 = time.perf_counter()
+        S, T, F = self.source, self.target, self.faces
+        tol = (1e-10 * self.diagonal) ** 2
+        keep = face_areas(S, F) > tol
+        if not keep.all():
+            self.report.warnings.append(
+                f"surface mode: {int(np.sum(~keep))} degenerate source faces get no tetrahedron"
+            )
+        s = 1.0 if scale is None else float(scale)
+        if not s > 0:
+            raise ValueError(f"surface mode: edge_length (apex scale) must be > 0, got {scale}")
+        Ps, tets = surface_tet_mesh(S, F, keep, s)
+        Pt, _ = surface_tet_mesh(T, F, keep, s)
+        used = np.zeros(self.n, dtype=bool)
+        used[F[keep].ravel()] = True
+        if not used.all():
+            # vertices in no tetrahedron: move linearly, and drop them from the tet system
+            self._linear_vertices = np.flatnonzero(~used)
+            self.report.warnings.append(
+                f"surface mode: {self._linear_vertices.size} vertices are in no non-degenerate "
+                f"face and move linearly"
+            )
+            alive = np.concatenate([used, np.ones(Ps.shape[0] - self.n, dtype=bool)])
+            remap = np.cumsum(alive) - 1
+            Ps, Pt, tets = Ps[alive], Pt[alive], remap[tets]
+            self._surface_rows = remap[np.flatnonzero(used)]
+        else:
+            self._surface_rows = None
+        self.tet_source, self.tet_target, self.tets = Ps, Pt, tets
+        vol_t = tet_volumes(Pt, tets)
+        self.report.inverted_target_tets = int(np.sum(vol_t <= 0))
+        self.report.timings["surface_tets"] = time.perf_counter() - t0
+
+    def _build_interpolator(self):
+        self._emit(0.9, "factorising ARAP interpolation")
+        t0 = time.perf_counter()
+        self.tet_morph = ARAPInterpolator(
+            self.tet_source, self.tet_target, self.tets, symmetric=self.symmetric,
+            allow_flipped=True,
+        )
+        self.report.timings["interpolator"] = time.perf_counter() - t0
+        self.report.n_tet_vertices = int(self.tet_source.shape[0])
+        self.report.n_tets = int(self.tets.shape[0])
+        if self.report.inverted_target_tets:
+            self.report.warnings.append(
+                f"{self.report.inverted_target_tets} of {self.tets.shape[0]} target tets are "
+                f"inverted (the target surface folds or self-overlaps there)"
+            )
+
+    # ------------------------------------------------------------------ evaluate
+    def tet_points(self, t: float) -> np.ndarray:
+        """Tet vertex positions (N, 3) at time ``t``."""
+        return self.tet_morph(t)
+
+    def _surface_from_tets(self, X: np.ndarray, ts: np.ndarray) -> np.ndarray:
+        """Surface vertices for tet positions ``X`` (k, N, 3) at times ``ts`` (k,)."""
+        k = X.shape[0]
+        if self.mode == "volume":
+            N = X.shape[1]
+            Y = self._B @ np.transpose(X, (1, 0, 2)).reshape(N, 3 * k)  # (n, 3k)
+            Y = np.transpose(Y.reshape(self.n, k, 3), (1, 0, 2))
+            Y += (1.0 - ts)[:, None, None] * self.residual_source[None]
+            Y += ts[:, None, None] * self.residual_target[None]
+            return Y
+        if self._surface_rows is None:
+            return X[:, : self.n].copy()
+        out = np.empty((k, self.n, 3))
+        used = np.ones(self.n, dtype=bool)
+        used[self._linear_vertices] = False
+        out[:, used] = X[:, self._surface_rows]
+        L = self._linear_vertices
+        out[:, L] = (1.0 - ts)[:, None, None] * self.source[L] + ts[:, None, None] * self.target[L]
+        return out
+
+    def __call__(self, t) -> np.ndarray:
+        """Surface vertices (n, 3) at time ``t`` (any real number; 0 = source, 1 = target)."""
+        t = float(t)
+        if not np.isfinite(t):
+            raise ValueError(f"t must be a finite number, got {t}")
+        X = self.tet_morph(t)
+        return self._surface_from_tets(X[None], np.array([t]))[0]
+
+    def frames(self, ts) -> np.ndarray:
+        """Surface vertices (k, n, 3) for every time in ``ts``."""
+        ts = np.asarray(ts, dtype=np.float64).ravel()
+        if not np.all(np.isfinite(ts)):
+            raise ValueError("every t must be a finite number")
+        if ts.size == 0:
+            return np.zeros((0, self.n, 3))
+        X = self.tet_morph.frames(ts)
+        return self._surface_from_tets(np.asarray(X), ts)
+
+    # ------------------------------------------------------------------ persistence
+    def save(self, path) -> None:
+        """Save everything needed to rebuild the morph without tetrahedralising or deforming
+        again (``.npz``; only the ARAP factorisation is recomputed on load)."""
+        data = {
+            "format": np.asarray(_FORMAT),
+            "mode": np.asarray(self.mode),
+            "symmetric": np.asarray(self.symmetric),
+            "source": self.source,
+            "target": self.target,
+            "faces": self.faces,
+            "tet_source": self.tet_source,
+            "tet_target": self.tet_target,
+            "tets": self.tets,
+            "report": np.asarray(json.dumps(self.report.to_dict())),
+            "options": np.asarray(json.dumps(self.options)),
+        }
+        if self.mode == "volume":
+            data.update(
+                emb_tet_index=self.embedding.tet_index,
+                emb_bary=self.embedding.bary,
+                emb_inside=self.embedding.inside,
+                emb_clamped=self.embedding.clamped,
+                residual_target=self.residual_target,
+                tetmesh_info=np.asarray(json.dumps(self.tetmesh.info, default=str)),
+            )
+        else:
+            data.update(
+                linear_vertices=self._linear_vertices,
+                surface_rows=(np.zeros(0, np.int64) if self._surface_rows is None
+                              else self._surface_rows),
+            )
+        np.savez_compressed(path, **data)
+
+    @classmethod
+    def load(cls, path, *, progress=None) -> "VolumeMorph":
+        """Load a morph written by :meth:`save`."""
+        with np.load(path, allow_pickle=False) as z:
+            d = {k: z[k] for k in z.files}
+        if str(d.get("format", "")) != _FORMAT:
+            raise ValueError(f"{path} is not a saved VolumeMorph ({_FORMAT})")
+        opts = json.loads(str(d["options"]))
+        return cls(
+            d["source"], d["target"], d["faces"], mode=str(d["mode"]),
+            edge_length=opts.get("edge_length"), symmetric=bool(d["symmetric"]),
+            progress=progress, _state=d,
+        )
+
+    def _restore(self, d: dict) -> None:
+        self.report = MorphReport.from_dict(json.loads(str(d["report"])))
+        self.report.warnings = [w for w in self.report.warnings if "target tets are inverted" not in w]
+        self.tet_source = np.asarray(d["tet_source"], dtype=np.float64)
+        self.tet_target = np.asarray(d["tet_target"], dtype=np.float64)
+        self.tets = np.asarray(d["tets"], dtype=np.int64)
+        if self.mode == "volume":
+            self.embedding = Embedding(
+                np.asarray(d["emb_tet_index"], dtype=np.int64), np.asarray(d["emb_bary"]),
+                np.asarray(d["emb_inside"]), np.asarray(d["emb_clamped"]), self.tet_source.shape[0],
+            )
+            self.tetmesh = TetMesh(self.tet_source, self.tets, json.loads(str(d["tetmesh_info"])))
+            self._B = self.embedding.matrix(self.tets)
+            self.residual_source = self.source - self._B @ self.tet_source
+            self.residual_target = np.asarray(d["residual_target"], dtype=np.float64)
+        else:
+            self._linear_vertices = np.asarray(d["linear_vertices"], dtype=np.int64)
+            rows = np.asarray(d["surface_rows"], dtype=np.int64)
+            self._surface_rows = rows if self._linear_vertices.size else None
+
+    # ------------------------------------------------------------------ diagnostics
+    def tet_volume(self, t: float) -> float:
+        """Total signed tet volume at time ``t``."""
+        return float(tet_volumes(self.tet_morph(t), self.tets).sum())
+
+    def inverted_tets(self, t: float) -> int:
+        """Number of tets with non-positive volume at time ``t``."""
+        return int(np.sum(tet_volumes(self.tet_morph(t), self.tets) <= 0))
