@@ -57,16 +57,19 @@ class _MapInterpolation:
         m, d = len(a), self.dim
         if rotation == "polar":
             r, s = polar_decomposition(a)
+            eye = np.broadcast_to(np.eye(d), (m, d, d))
             if d == 2:
                 self.angle = consistent_branches(rotation_angle_2d(r), adjacency)
-                bases = np.stack([np.broadcast_to(np.eye(2), (m, 2, 2)), np.broadcast_to(_J, (m, 2, 2))])
+                bases = (eye, np.broadcast_to(_J, (m, 2, 2)))
             else:
                 self.rotvec = consistent_branches(rotation_vector(r), adjacency)
                 self.angle, k, k2 = rodrigues_terms(self.rotvec)
-                bases = np.stack([np.broadcast_to(np.eye(3), (m, 3, 3)), k, k2])
-            # transposed, since M(t) holds A_f(t)^T
-            self._bt = np.ascontiguousarray(np.swapaxes(bases, -1, -2))
-            self._bst = np.ascontiguousarray(np.swapaxes(bases @ s[None], -1, -2))
+                bases = (eye, k, k2)
+            # M(t) holds A_f(t)^T = sum_k alpha_k(t) ((1 - t) B_k^T + t S B_k^T): store the
+            # 2K transposed terms per simplex, (m, 2K, d*d), for one batched product per frame
+            terms = [np.swapaxes(b, 1, 2) for b in bases]
+            terms += [s @ np.swapaxes(b, 1, 2) for b in bases]
+            self._terms = np.stack([x.reshape(m, d * d) for x in terms], axis=1)
             self.stretch = s
         else:  # svd
             u, sig, vt = proper_svd(a)
@@ -91,8 +94,10 @@ class _MapInterpolation:
     def maps_transposed(self, t):
         """A_f(t)^T, shape (m, d, d) -- the rows of M(t)."""
         if self.rotation == "polar":
-            c = self._coefficients(t)[:, :, None, None]
-            return np.einsum("kmij->mij", c * ((1.0 - t) * self._bt + t * self._bst))
+            c = self._coefficients(t)  # (K, m)
+            w = np.concatenate([(1.0 - t) * c, t * c]).T  # (m, 2K)
+            m, d = len(w), self.dim
+            return np.einsum("mj,mjq->mq", w, self._terms).reshape(m, d, d)
         d = self.dim
         mid = np.zeros((len(self.sigma), d, d))
         idx = np.arange(d)
@@ -160,6 +165,8 @@ class ARAPInterpolator:
         ValueError by default. With allow_flipped=True it is factored with a proper
         rotation and an indefinite S (never a reflection) and listed in
         `flipped_input`.
+    solver : "auto" (default), "cholesky" or "superlu"
+        Sparse factorisation backend (see linear_solve.SPDFactor).
 
     Examples
     --------
@@ -179,6 +186,7 @@ class ARAPInterpolator:
         anchor="centroid",
         rotation="polar",
         allow_flipped=False,
+        solver="auto",
     ):
         if rotation not in _ROTATIONS:
             raise ValueError(f"rotation must be one of {_ROTATIONS}, got {rotation!r}")
@@ -196,6 +204,7 @@ class ARAPInterpolator:
         self.dim = d
         self.symmetric = bool(symmetric)
         self.weighting, self.anchor, self.rotation = weighting, anchor, rotation
+        self.solver = solver
 
         diag = float(np.linalg.norm(np.ptp(np.vstack([p, q]), axis=0)))
         scale = max(diag, np.finfo(float).tiny)
@@ -234,7 +243,7 @@ class ARAPInterpolator:
             self._bwd_energy = _Energy(q, s, weighting)
             self._bwd = _MapInterpolation(affine_maps(q, p, s), adjacency, rotation)
         else:
-            self._factor = SPDFactor(self._fwd_energy.h[self._free][:, self._free])
+            self._factor = SPDFactor(self._fwd_energy.h[self._free_idx][:, self._free_idx], backend=solver)
 
     # ------------------------------------------------------------------ gauge
     def _setup_gauge(self, h):
@@ -248,6 +257,9 @@ class ARAPInterpolator:
         self._labels, self._ncomp, self._pinned = labels, ncomp, first
         self._free = np.ones(n, bool)
         self._free[first] = False
+        self._free_idx = np.flatnonzero(self._free)
+        m0 = self._fwd_energy.masses
+        self._ends = (self._centroids(self.source, m0), self._centroids(self.target, m0))
 
     def _centroids(self, x, masses):
         """Mass-weighted centroid of every connected component, (ncomp, d)."""
@@ -257,9 +269,13 @@ class ARAPInterpolator:
             axis=1,
         ) / tot[:, None]
 
-    def _apply_gauge(self, x, t, masses):
-        """Translate each component of a solution (pinned vertex at 0) to its place at t."""
-        want = (1.0 - t) * self._centroids(self.source, masses) + t * self._centroids(self.target, masses)
+    def _apply_gauge(self, x, t, masses, ends=None):
+        """Translate each component of a solution (pinned vertex at 0) to its place at t.
+
+        ends: precomputed centroids (source, target) for these masses.
+        """
+        c_p, c_q = ends if ends is not None else (self._centroids(self.source, masses), self._centroids(self.target, masses))
+        want = (1.0 - t) * c_p + t * c_q
         shift = want - self._centroids(x, masses)
         if isinstance(self.anchor, int):
             comp = self._labels[self.anchor]
@@ -276,7 +292,9 @@ class ARAPInterpolator:
         h = (1.0 - lam) * self._fwd_energy.h + lam * self._bwd_energy.h
         b = (1.0 - lam) * self._rhs_forward(t) + lam * self._bwd_energy.rhs(self._bwd.maps_transposed(1.0 - t))
         x = np.zeros_like(self.source)
-        x[self._free] = SPDFactor(h[self._free][:, self._free]).solve(b[self._free])
+        x[self._free_idx] = SPDFactor(h[self._free_idx][:, self._free_idx], backend=self.solver).solve(
+            b[self._free_idx]
+        )
         masses = (1.0 - lam) * self._fwd_energy.masses + lam * self._bwd_energy.masses
         return self._apply_gauge(x, t, masses)
 
@@ -290,8 +308,8 @@ class ARAPInterpolator:
         if self.symmetric:
             return self._solve_symmetric(t)
         x = np.zeros_like(self.source)
-        x[self._free] = self._factor.solve(self._rhs_forward(t)[self._free])
-        return self._apply_gauge(x, t, self._fwd_energy.masses)
+        x[self._free_idx] = self._factor.solve(self._rhs_forward(t)[self._free_idx])
+        return self._apply_gauge(x, t, self._fwd_energy.masses, self._ends)
 
     def frames(self, ts):
         """V(t) for every t in ts, (k, n, d); non-symmetric morphs solve all frames in one call."""
@@ -301,13 +319,13 @@ class ARAPInterpolator:
             raise ValueError("every t must be a finite number")
         if self.rotation == "linear" or self.symmetric or len(ts) == 0:
             return np.array([self(t) for t in ts]).reshape(len(ts), n, d)
-        b = np.concatenate([self._rhs_forward(t)[self._free] for t in ts], axis=1)
+        b = np.concatenate([self._rhs_forward(t)[self._free_idx] for t in ts], axis=1)
         sol = self._factor.solve(b)
         out = np.empty((len(ts), n, d))
         for i, t in enumerate(ts):
             x = np.zeros((n, d))
-            x[self._free] = sol[:, i * d : (i + 1) * d]
-            out[i] = self._apply_gauge(x, t, self._fwd_energy.masses)
+            x[self._free_idx] = sol[:, i * d : (i + 1) * d]
+            out[i] = self._apply_gauge(x, t, self._fwd_energy.masses, self._ends)
         return out
 
     # ----------------------------------------------------------- diagnostics

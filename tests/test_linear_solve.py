@@ -1,0 +1,37 @@
+"""The factor-once solver: both backends give the same solutions."""
+import numpy as np
+import pytest
+
+from core import ARAPInterpolator
+from core.linear_solve import SPDFactor, available_backends
+from core.primitives import bend, tetra_box
+
+
+def test_superlu_is_always_available():
+    assert "superlu" in available_backends()
+
+
+@pytest.mark.parametrize("backend", available_backends())
+def test_backends_solve_spd_systems_with_many_columns(backend):
+    rng = np.random.default_rng(1)
+    a = rng.normal(size=(40, 40))
+    h = a @ a.T + 40 * np.eye(40)
+    import scipy.sparse as sp
+
+    f = SPDFactor(sp.csc_matrix(h), backend=backend)
+    b = rng.normal(size=(40, 3))
+    assert np.allclose(h @ f.solve(b), b)
+    assert np.allclose(h @ f.solve(b[:, 0]), b[:, 0])
+
+
+def test_backends_agree_on_a_morph():
+    p, t = tetra_box(12, 3, 3, (4.0, 1.0, 1.0))
+    q = bend(p, 2.0)
+    res = [ARAPInterpolator(p, q, t, solver=b)(0.4) for b in available_backends()]
+    for r in res[1:]:
+        assert np.allclose(r, res[0], atol=1e-10)
+
+
+def test_unknown_backend_is_a_clear_error():
+    with pytest.raises(ValueError, match="not available"):
+        SPDFactor(np.eye(3), backend="pardiso")
