@@ -71,12 +71,14 @@ def embed_points(
     tets,
     *,
     k: int = 8,
+    max_k: int = 32,
     inside_tol: float = 1e-9,
     extrapolate_limit: float = 1.0,
 ) -> Embedding:
     """Embed ``query`` points (n, 3) in the tet mesh ``(points (N, 3), tets (M, 4))``.
 
-    ``inside_tol`` is the tolerance on barycentric coordinates for "inside";
+    ``k`` candidates (nearest tet centroids) are tried first, then up to ``max_k`` for the points
+    not found inside.  ``inside_tol`` is the tolerance on barycentric coordinates for "inside";
     ``extrapolate_limit``: outside points whose most negative coordinate in the chosen tet is
     ``>= -extrapolate_limit`` keep extrapolated coordinates, others are clamped.
     """
@@ -123,9 +125,9 @@ def embed_points(
             best_cand[idx] = cand[rest, j][better]
             best_b[idx] = B[rest, j][better]
         pending = pending[~has]
-        if kk >= min(M, 128) or not pending.size:
+        if kk >= min(M, max_k) or not pending.size:
             break
-        kk = min(M, kk * 4)
+        kk = min(M, max_k, kk * 4)
 
     inside = tet_index >= 0
     clamped = np.zeros(n, dtype=bool)

@@ -1,0 +1,256 @@
+"""3D pipeline (paper §3.2): VolumeMorph in "volume" and "surface" mode.
+
+Bundled data: the CraGL skinned cylinder (MIT, tests/data/3d/cragl_cylinder).  Optional data: the
+Sumner & Popović horse poses and gallop from ../shared/data (skipped when absent).
+Tet meshes are coarse (edge_length 0.08 of the diagonal) to keep the file fast; fTetWild output
+varies between runs, so no exact counts are asserted.
+"""
+import numpy as np
+import pytest
+from scipy.spatial.transform import Rotation
+
+from core import ARAPInterpolator, MorphReport, TetMesh, VolumeMorph, read_obj, tetrahedralize, write_obj
+from core.tetra import tet_volumes
+
+from conftest import TEST_DATA
+
+CYL = TEST_DATA / "3d" / "cragl_cylinder"
+EL = 0.08  # coarse tets for the tests
+MODES = ("volume", "surface")
+
+
+def diag(P):
+    return float(np.linalg.norm(P.max(0) - P.min(0)))
+
+
+@pytest.fixture(scope="module")
+def cylinder():
+    S, F = read_obj(CYL / "cylinder.obj")
+    poses = {name: read_obj(CYL / "poses-2" / f"{name}.obj")[0] for name in ("cylinder-2", "cylinder-4")}
+    return S, F, poses
+
+
+@pytest.fixture(scope="module")
+def cylinder_tets(cylinder):
+    S, F, _ = cylinder
+    return tetrahedralize(S, F, edge_length=EL)
+
+
+@pytest.fixture(scope="module")
+def cylinder_morphs(cylinder, cylinder_tets):
+    S, F, poses = cylinder
+    out = {}
+    for mode in MODES:
+        for name, T in poses.items():
+            kw = {"tetmesh": cylinder_tets} if mode == "volume" else {}
+            out[mode, name] = VolumeMorph(S, T, F, mode=mode, **kw)
+    return out
+
+
+# ---------------------------------------------------------------------------- OBJ reader
+def test_obj_reader_keeps_order_and_handles_slashes(tmp_path):
+    p = tmp_path / "m.obj"
+    p.write_text("# c\nv 0 0 0\nv 1 0 0\nvt 0 0\nv 0 1 0\nv 1 1 0\nf 1/1 2/1 3/1\nf -3//1 -1//1 -2//1\n"
+                 "f 1 2 4 3\n")
+    V, F = read_obj(p)
+    np.testing.assert_array_equal(V, [[0, 0, 0], [1, 0, 0], [0, 1, 0], [1, 1, 0]])
+    np.testing.assert_array_equal(F, [[0, 1, 2], [1, 3, 2], [0, 1, 3], [0, 3, 2]])
+    write_obj(tmp_path / "w.obj", V, F)
+    V2, F2 = read_obj(tmp_path / "w.obj")
+    np.testing.assert_array_equal(V2, V)
+    np.testing.assert_array_equal(F2, F)
+    (tmp_path / "bad.obj").write_text("v 0 0 0\nf 1 2 3\n")
+    with pytest.raises(ValueError, match="missing vertex"):
+        read_obj(tmp_path / "bad.obj")
+
+
+def test_bundled_cylinder_data(cylinder):
+    S, F, poses = cylinder
+    assert S.shape == (420, 3) and F.shape == (800, 3)
+    for T in poses.values():
+        assert T.shape == S.shape
+    assert (CYL / "LICENSE").read_text().startswith("The MIT License")
+    assert "Hyperspectral-Inverse-Skinning" in (CYL / "SOURCE.txt").read_text()
+
+
+# ---------------------------------------------------------------------------- validation
+TET_V = np.array([[0, 0, 0], [1, 0, 0], [0, 1, 0], [0, 0, 1]], float)
+TET_F = np.array([[0, 2, 1], [0, 1, 3], [0, 3, 2], [1, 2, 3]])
+
+
+@pytest.mark.parametrize(
+    "kwargs, match",
+    [
+        (dict(target=TET_V[:3]), r"source has 4 vertices, target has 3"),
+        (dict(source=np.zeros((0, 3)), target=np.zeros((0, 3))), r"source mesh is empty"),
+        (dict(faces=np.zeros((0, 3), int)), r"no faces"),
+        (dict(source=np.where(np.arange(12).reshape(4, 3) == 4, np.nan, TET_V)),
+         r"source vertices contain NaN or inf.*vertex 1"),
+        (dict(target=np.where(np.arange(12).reshape(4, 3) == 11, np.inf, TET_V)),
+         r"target vertices contain NaN or inf.*vertex 3"),
+        (dict(faces=np.vstack([TET_F, [[1, 2, 7]]])), r"face 4 = \[1, 2, 7\] indexes missing vertex 7"),
+        (dict(faces=np.vstack([TET_F, [[-1, 2, 3]]])), r"face 4 .* indexes missing vertex -1"),
+        (dict(faces=TET_F[:, :2]), r"triangles of shape \(m, 3\)"),
+        (dict(faces=TET_F + 0.5), r"integer vertex indices"),
+        (dict(source=TET_V[:, :2], target=TET_V[:, :2]), r"shape \(n, 3\)"),
+        (dict(target_faces=TET_F[:3]), r"source has 4 faces, target has 3"),
+        (dict(target_faces=TET_F[[0, 1, 3, 2]]), r"first differing face is 2: source \[0, 3, 2\] vs target \[1, 2, 3\]"),
+        (dict(mode="bogus"), r"mode must be one of"),
+        (dict(source=np.zeros((4, 3)), target=np.zeros((4, 3))), r"degenerate: all vertices coincide"),
+    ],
+)
+def test_validation_errors(kwargs, match):
+    args = dict(source=TET_V, target=TET_V, faces=TET_F)
+    extra = {k: kwargs.pop(k) for k in ("target_faces", "mode") if k in kwargs}
+    args.update(kwargs)
+    with pytest.raises(ValueError, match=match):
+        VolumeMorph(args["source"], args["target"], args["faces"], **extra)
+
+
+def test_open_and_multi_component_surfaces_warn_but_proceed():
+    # two separate open tetra shells (one face removed from the second)
+    V = np.vstack([TET_V, TET_V + 3.0])
+    F = np.vstack([TET_F, TET_F[:3] + 4])
+    m = VolumeMorph(V, V @ Rotation.from_rotvec([0, 0, 0.5]).as_matrix().T, F, mode="surface")
+    text = " ".join(m.report.warnings)
+    assert "3 boundary edges" in text
+    assert "2 connected components" in text
+    assert m.report.topology["boundary_edges"] == 3
+    assert np.abs(m(1.0) - m.target).max() < 1e-9
+
+
+def test_nonmanifold_and_unreferenced_vertices_warn():
+    V = np.vstack([TET_V, [[0.5, 0.5, -1.0]], [[9.0, 9.0, 9.0]]])  # vertex 5 unreferenced
+    F = np.vstack([TET_F, [[0, 1, 4]]])  # edge (0, 1) now in three faces
+    m = VolumeMorph(V, V + 1.0, F, mode="surface")
+    text = " ".join(m.report.warnings)
+    assert "non-manifold" in text and "1 vertices are not used by any face" in text
+    np.testing.assert_allclose(m(0.5)[5], V[5] + 0.5)  # unreferenced vertex moves linearly
+    np.testing.assert_allclose(m(0.5), V + 0.5, atol=1e-9)  # a translation stays a translation
+
+
+# ---------------------------------------------------------------------------- cylinder
+@pytest.mark.parametrize("mode", MODES)
+@pytest.mark.parametrize("pose", ["cylinder-2", "cylinder-4"])
+def test_cylinder_exact_endpoints(cylinder_morphs, cylinder, mode, pose):
+    S, F, poses = cylinder
+    m = cylinder_morphs[mode, pose]
+    d = diag(S)
+    assert np.abs(m(0.0) - S).max() <= 1e-9 * d
+    assert np.abs(m(1.0) - poses[pose]).max() <= 1e-9 * d
+    fr = m.frames([0.0, 0.5, 1.0])
+    assert fr.shape == (3, S.shape[0], 3)
+    np.testing.assert_allclose(fr[1], m(0.5), atol=1e-12 * d)
+    assert np.abs(fr[2] - poses[pose]).max() <= 1e-9 * d
+
+
+@pytest.mark.parametrize("mode", MODES)
+@pytest.mark.parametrize("pose", ["cylinder-2", "cylinder-4"])
+def test_cylinder_no_inversion_and_volume(cylinder_morphs, mode, pose):
+    m = cylinder_morphs[mode, pose]
+    assert isinstance(m.tet_morph, ARAPInterpolator)
+    v0 = tet_volumes(m.tet_source, m.tets)
+    assert np.all(v0 > 0)
+    for t in (0.25, 0.5, 0.75):
+        assert m.inverted_tets(t) == 0, (mode, pose, t)
+    vol_arap = tet_volumes(m.tet_morph(0.5), m.tets).sum() / v0.sum()
+    lin = 0.5 * (m.tet_source + m.tet_target)  # plain linear blending of the same tets
+    vol_lin = tet_volumes(lin, m.tets).sum() / v0.sum()
+    assert abs(vol_arap - 1.0) <= 0.03, vol_arap
+    assert abs(vol_lin - 1.0) > abs(vol_arap - 1.0) + 0.05, (vol_lin, vol_arap)
+
+
+def test_cylinder_volume_mode_report_and_tets(cylinder_morphs, cylinder_tets):
+    m = cylinder_morphs["volume", "cylinder-2"]
+    r = m.report
+    assert isinstance(r, MorphReport)
+    assert r.mode == "volume" and r.n_tets == m.tets.shape[0] and r.n_tet_vertices == m.tet_source.shape[0]
+    assert any("boundary edges" in w for w in r.warnings)  # the tube is open
+    assert r.inverted_target_tets >= 0 and r.target_fit_error < 0.02
+    assert m.tet_target.shape == m.tet_source.shape and m.tets.shape[1] == 4
+    assert isinstance(m.tetmesh, TetMesh)
+    # surface vertices are reproduced by the embedding at t = 0 (extrapolated coordinates)
+    assert r.max_embedding_residual < 1e-9
+
+
+def test_cylinder_in_betweens_are_plausible(cylinder_morphs, cylinder):
+    """Mid-frames stay close to the tube: the axis length and the radius are roughly kept."""
+    S, F, poses = cylinder
+    for mode in MODES:
+        m = cylinder_morphs[mode, "cylinder-2"]
+        V = m(0.5)
+        E = V[F[:, [1, 2, 0]]] - V[F]
+        E0 = S[F[:, [1, 2, 0]]] - S[F]
+        ratio = np.linalg.norm(E, axis=2) / np.linalg.norm(E0, axis=2)
+        assert np.median(ratio) == pytest.approx(1.0, abs=0.05)
+        assert np.percentile(ratio, 5) > 0.5
+
+
+# ---------------------------------------------------------------------------- rigid pair
+@pytest.mark.parametrize("mode", MODES)
+def test_rigid_pair_in_betweens_are_rigid(cylinder, cylinder_tets, mode):
+    S, F, _ = cylinder
+    R = Rotation.from_rotvec([0.4, -1.1, 0.7]).as_matrix()
+    T = S @ R.T + np.array([3.0, -1.0, 2.0])
+    kw = {"tetmesh": cylinder_tets} if mode == "volume" else {}
+    m = VolumeMorph(S, T, F, mode=mode, **kw)
+    d = diag(S)
+    idx = np.random.default_rng(0).choice(S.shape[0], 120, replace=False)
+    D0 = np.linalg.norm(S[idx, None] - S[None, idx], axis=2)
+    for t in (0.25, 0.5, 0.75, 1.6, -0.3):
+        V = m(t)
+        Dt = np.linalg.norm(V[idx, None] - V[None, idx], axis=2)
+        assert np.abs(Dt - D0).max() < 1e-6 * d, (mode, t)
+    # the rotation angle grows linearly: half-way = half the rotation
+    V = m(0.5)
+    A = np.linalg.lstsq(np.c_[S - S.mean(0)], V - V.mean(0), rcond=None)[0].T
+    half = Rotation.from_rotvec(0.5 * Rotation.from_matrix(R).as_rotvec()).as_matrix()
+    np.testing.assert_allclose(A, half, atol=1e-6)
+
+
+# ---------------------------------------------------------------------------- API
+@pytest.mark.parametrize("mode", MODES)
+def test_save_load_roundtrip(cylinder_morphs, tmp_path, mode):
+    m = cylinder_morphs[mode, "cylinder-4"]
+    path = tmp_path / f"morph_{mode}.npz"
+    m.save(path)
+    back = VolumeMorph.load(path)
+    assert back.mode == mode
+    for t in (0.0, 0.3, 1.0, 1.2):
+        np.testing.assert_allclose(back(t), m(t), atol=1e-10 * diag(m.source))
+    np.testing.assert_array_equal(back.tets, m.tets)
+    assert back.report.n_tets == m.report.n_tets
+    with pytest.raises(ValueError, match="not a saved VolumeMorph"):
+        np.savez(tmp_path / "other.npz", x=np.zeros(3))
+        VolumeMorph.load(tmp_path / "other.npz")
+
+
+def test_cached_tetmesh_from_file_and_progress(cylinder, cylinder_tets, tmp_path):
+    S, F, poses = cylinder
+    path = tmp_path / "tets.npz"
+    cylinder_tets.save(path)
+    calls = []
+    m = VolumeMorph(S, poses["cylinder-4"], F, tetmesh=path, progress=lambda f, s: calls.append((f, s)))
+    assert m.tets.shape[0] == cylinder_tets.n_tets
+    fr = [f for f, _ in calls]
+    assert fr[0] == 0.0 and fr[-1] == 1.0 and fr == sorted(fr)
+    assert all(0.0 <= f <= 1.0 for f in fr)
+
+
+def test_symmetric_variant(cylinder, cylinder_tets):
+    S, F, poses = cylinder
+    T = poses["cylinder-4"]
+    m = VolumeMorph(S, T, F, mode="surface", symmetric=True)
+    back = VolumeMorph(T, S, F, mode="surface", symmetric=True)
+    d = diag(S)
+    assert np.abs(m(0.0) - S).max() <= 1e-9 * d and np.abs(m(1.0) - T).max() <= 1e-9 * d
+    np.testing.assert_allclose(m(0.3), back(0.7), atol=1e-6 * d)
+
+
+def test_frames_and_bad_t(cylinder_morphs):
+    m = cylinder_morphs["volume", "cylinder-2"]
+    assert m.frames([]).shape == (0, m.n, 3)
+    with pytest.raises(ValueError):
+        m(float("nan"))
+    with pytest.raises(ValueError):
+        m.frames([0.0, np.inf])
