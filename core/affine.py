@@ -28,21 +28,26 @@ def batched_det(a):
     """Determinants of a stack of 2x2 or 3x3 matrices by closed form."""
     if a.shape[-1] == 2:
         return a[..., 0, 0] * a[..., 1, 1] - a[..., 0, 1] * a[..., 1, 0]
-    return np.einsum("...i,...i->...", a[..., 0, :], np.cross(a[..., 1, :], a[..., 2, :]))
+    c = _cofactor(a)
+    return np.einsum("...j,...j->...", a[..., 0, :], c[..., 0, :])
 
 
 def _cofactor(a):
     """Cofactor matrices cof(A) = det(A) A^{-T} of a stack of 2x2 or 3x3 matrices."""
+    c = np.empty_like(a)
     if a.shape[-1] == 2:
-        c = np.empty_like(a)
         c[..., 0, 0] = a[..., 1, 1]
         c[..., 0, 1] = -a[..., 1, 0]
         c[..., 1, 0] = -a[..., 0, 1]
         c[..., 1, 1] = a[..., 0, 0]
         return c
-    # rows of cof(A) are the cross products of the other two rows of A
-    r0, r1, r2 = a[..., 0, :], a[..., 1, :], a[..., 2, :]
-    return np.stack([np.cross(r1, r2), np.cross(r2, r0), np.cross(r0, r1)], axis=-2)
+    # entry (i, j) = the 2x2 minor of rows (i+1, i+2) and columns (j+1, j+2), cyclically
+    for i in range(3):
+        i1, i2 = (i + 1) % 3, (i + 2) % 3
+        for j in range(3):
+            j1, j2 = (j + 1) % 3, (j + 2) % 3
+            c[..., i, j] = a[..., i1, j1] * a[..., i2, j2] - a[..., i1, j2] * a[..., i2, j1]
+    return c
 
 
 def batched_inv(a):
@@ -85,9 +90,11 @@ def polar_decomposition(a, *, tol=1e-13, max_iter=60):
         r = np.empty_like(a)
         x = a[good]
         for _ in range(max_iter):
-            g = np.abs(batched_det(x)) ** (-1.0 / 3.0)
-            gx = x * g[:, None, None]
-            x_new = 0.5 * (gx + _cofactor(gx) / batched_det(gx)[:, None, None])
+            cof = _cofactor(x)
+            det = np.einsum("kj,kj->k", x[:, 0, :], cof[:, 0, :])
+            g = det ** (-1.0 / 3.0)  # det > 0 stays > 0 along the iteration
+            # (g X + (g X)^{-T}) / 2 with (g X)^{-T} = cof(X) / (g det X)
+            x_new = 0.5 * (x * g[:, None, None] + cof / (g * det)[:, None, None])
             delta = np.max(np.abs(x_new - x)) if len(x) else 0.0
             x = x_new
             if delta < tol:

@@ -57,19 +57,24 @@ class _MapInterpolation:
         m, d = len(a), self.dim
         if rotation == "polar":
             r, s = polar_decomposition(a)
-            eye = np.broadcast_to(np.eye(d), (m, d, d))
             if d == 2:
                 self.angle = consistent_branches(rotation_angle_2d(r), adjacency)
-                bases = (eye, np.broadcast_to(_J, (m, 2, 2)))
+                extra = (np.ascontiguousarray(np.broadcast_to(_J.T, (m, 2, 2))),)  # J^T
             else:
                 self.rotvec = consistent_branches(rotation_vector(r), adjacency)
                 self.angle, k, k2 = rodrigues_terms(self.rotvec)
-                bases = (eye, k, k2)
-            # M(t) holds A_f(t)^T = sum_k alpha_k(t) ((1 - t) B_k^T + t S B_k^T): store the
-            # 2K transposed terms per simplex, (m, 2K, d*d), for one batched product per frame
-            terms = [np.swapaxes(b, 1, 2) for b in bases]
-            terms += [s @ np.swapaxes(b, 1, 2) for b in bases]
-            self._terms = np.stack([x.reshape(m, d * d) for x in terms], axis=1)
+                extra = (-k, k2)  # K^T = -K, (K^2)^T = K^2
+            # M(t) holds A_f(t)^T = sum_k alpha_k(t) ((1 - t) B_k^T + t S B_k^T), B_0 = I:
+            # store the 2K transposed terms per simplex, (m, 2K, d*d), so a frame is one
+            # batched product
+            nb = 1 + len(extra)
+            terms = np.empty((m, 2 * nb, d * d))
+            terms[:, 0] = np.eye(d).ravel()
+            terms[:, nb] = s.reshape(m, d * d)
+            for j, bt in enumerate(extra, start=1):
+                terms[:, j] = bt.reshape(m, d * d)
+                terms[:, nb + j] = (s @ bt).reshape(m, d * d)
+            self._terms = terms
             self.stretch = s
         else:  # svd
             u, sig, vt = proper_svd(a)
