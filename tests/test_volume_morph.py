@@ -254,3 +254,81 @@ def test_frames_and_bad_t(cylinder_morphs):
         m(float("nan"))
     with pytest.raises(ValueError):
         m.frames([0.0, np.inf])
+
+
+# ---------------------------------------------------------------------------- horse (shared data)
+HORSE_POSES = ("horse-01", "horse-03", "horse-09")
+# surface mode: target triangles of horse-01 are compressed to 20 % of their area in places and
+# two of the 16.8k apex tets fold at t = 0.5; allow a tiny fraction there, none in volume mode.
+SURFACE_INVERTED_FRACTION = 5e-4
+
+
+def _shared(name):
+    from conftest import SHARED_DATA
+
+    path = SHARED_DATA / "3d" / name
+    if not path.is_dir():
+        pytest.skip(f"../shared/data/3d/{name} is not present")
+    return path
+
+
+@pytest.fixture(scope="module")
+def horse():
+    path = _shared("sumner_horse_poses")
+    S, F = read_obj(path / "horse_ref.obj")
+    poses = {p: read_obj(path / f"{p}.obj")[0] for p in HORSE_POSES}
+    tm = tetrahedralize(S, F, edge_length=EL, envelope=3e-3)
+    return S, F, poses, tm
+
+
+@pytest.mark.slow
+@pytest.mark.parametrize("mode", MODES)
+@pytest.mark.parametrize("pose", HORSE_POSES)
+def test_horse_poses(horse, mode, pose):
+    S, F, poses, tm = horse
+    T = poses[pose]
+    m = VolumeMorph(S, T, F, mode=mode, tetmesh=tm if mode == "volume" else None)
+    d = diag(S)
+    assert np.abs(m(0.0) - S).max() <= 1e-9 * d
+    assert np.abs(m(1.0) - T).max() <= 1e-9 * d
+    assert any("19 boundary edges" in w for w in m.report.warnings)  # the slit in a hoof
+    allowed = 0 if mode == "volume" else int(SURFACE_INVERTED_FRACTION * m.tets.shape[0])
+    for t in (0.25, 0.5, 0.75):
+        assert m.inverted_tets(t) <= allowed, (mode, pose, t, m.inverted_tets(t))
+    v0 = tet_volumes(m.tet_source, m.tets).sum()
+    vol_arap = tet_volumes(m.tet_morph(0.5), m.tets).sum() / v0
+    vol_lin = tet_volumes(0.5 * (m.tet_source + m.tet_target), m.tets).sum() / v0
+    print(f"{pose} {mode}: tets {m.tets.shape[0]}, inverted target {m.report.inverted_target_tets}, "
+          f"volume(0.5)/volume(0) ARAP {vol_arap:.4f} linear {vol_lin:.4f}")
+    assert abs(vol_arap - 1.0) <= 0.03
+    assert abs(vol_lin - 1.0) > abs(vol_arap - 1.0) + 0.01
+
+
+def _edge_length_error(V, ref, F):
+    E = np.linalg.norm(V[F[:, [1, 2, 0]]] - V[F], axis=2)
+    E0 = np.linalg.norm(ref[F[:, [1, 2, 0]]] - ref[F], axis=2)
+    return float(np.mean(np.abs(E / E0 - 1.0)))
+
+
+@pytest.mark.slow
+@pytest.mark.parametrize("mode", MODES)
+def test_horse_gallop_in_betweens(mode):
+    """Frames 3 and 5 of the gallop are real in-betweens of 1 -> 7: report how far the morph at
+    t = 1/3, 2/3 lies from them, against plain linear blending."""
+    path = _shared("sumner_horse_gallop_cragl")
+    A, F = read_obj(path / "0001.obj")
+    B3, B5, C = (read_obj(path / f"{k}.obj")[0] for k in ("0003", "0005", "0007"))
+    kw = {"tetmesh": tetrahedralize(A, F, edge_length=EL, envelope=3e-3)} if mode == "volume" else {}
+    m = VolumeMorph(A, C, F, mode=mode, **kw)
+    d = diag(A)
+    for t, G in ((1 / 3, B3), (2 / 3, B5)):
+        V, L = m(t), (1 - t) * A + t * C
+        rms_arap = np.sqrt(np.mean(np.sum((V - G) ** 2, axis=1))) / d
+        rms_lin = np.sqrt(np.mean(np.sum((L - G) ** 2, axis=1))) / d
+        # metric distortion w.r.t. the real frame: ARAP keeps limb lengths, linear shortens them
+        e_arap, e_lin, e_true = (_edge_length_error(X, A, F) for X in (V, L, G))
+        print(f"gallop {mode} t={t:.3f}: RMS distance to real frame / diag: ARAP {rms_arap:.4f}, "
+              f"linear {rms_lin:.4f}; mean |edge ratio - 1|: ARAP {e_arap:.4f}, linear {e_lin:.4f}, "
+              f"real {e_true:.4f}")
+        assert rms_arap < 0.1  # same ballpark as linear (the gallop is not uniform in time)
+        assert e_arap < e_lin
