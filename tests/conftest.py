@@ -1,12 +1,7 @@
 """Shared test fixtures: paths to the bundled and the shared (optional) data."""
-import pathlib
-
 import pytest
 
-ROOT = pathlib.Path(__file__).resolve().parents[1]
-TEST_DATA = ROOT / "tests" / "data"
-SHARED = ROOT.parent / "shared"
-SHARED_DATA = SHARED / "data"
+from datapaths import ROOT, SHARED, SHARED_DATA, TEST_DATA  # noqa: F401
 
 
 @pytest.fixture

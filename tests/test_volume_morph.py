@@ -12,7 +12,7 @@ from scipy.spatial.transform import Rotation
 from core import ARAPInterpolator, MorphReport, TetMesh, VolumeMorph, read_obj, tetrahedralize, write_obj
 from core.tetra import tet_volumes
 
-from conftest import TEST_DATA
+from datapaths import TEST_DATA
 
 CYL = TEST_DATA / "3d" / "cragl_cylinder"
 EL = 0.08  # coarse tets for the tests
@@ -264,7 +264,7 @@ SURFACE_INVERTED_FRACTION = 5e-4
 
 
 def _shared(name):
-    from conftest import SHARED_DATA
+    from datapaths import SHARED_DATA
 
     path = SHARED_DATA / "3d" / name
     if not path.is_dir():
