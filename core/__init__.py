@@ -14,6 +14,15 @@ from .quality import (  # noqa: F401
 )
 
 # --- 2D pipeline (paper §3.1) ---
+from .contours import clean_polygon, find_self_intersection, match_contours, resample_polygon  # noqa: F401
+from .triangulate import constrained_delaunay, ear_clipping, triangle_angles  # noqa: F401
+from .overlay import overlay_triangulations  # noqa: F401
+from .compatible import (  # noqa: F401
+    CompatibleTriangulation,
+    check_compatible,
+    compatible_triangulation,
+    compatible_triangulation_from_contours,
+)
 
 # --- 3D pipeline (paper §3.2) ---
 from .volume_morph import VolumeMorph  # noqa: F401

@@ -1,0 +1,703 @@
+"""Compatible triangulations of two matched polygons, with compatible mesh smoothing and edge
+splitting (paper §3.1).
+
+Pipeline (:func:`compatible_triangulation`):
+
+1. initial triangulation of each polygon, constrained Delaunay by default ("we apply Delaunay
+   triangulations as the initial triangulation"), ear clipping for the Fig. 7 comparison;
+   optionally with common diagonals (chords valid in both polygons) shared, which removes their
+   crossings from the overlay;
+2. overlay on the unit circle (Aronov-Seidel-Souvaine), see :mod:`core.overlay`;
+3. compatible mesh smoothing: "1. Moving interior vertices ... 2. Flipping interior edges
+   simultaneously in both triangulations ... Given that an edge flip is legal in both
+   triangulations, it is performed if the operation increases the overall minimum angle.  The
+   above two operations are applied in turn until no valid flips are necessary";
+4. edge splitting: "split long edges to avoid long skinny triangles ... After each edge split, the
+   triangulations are smoothed" (Fig. 8, third row), done here in batches of independent edges.
+
+Every operation keeps every triangle positively oriented in both shapes and only moves interior
+vertices, so the boundary (vertices 0..n-1, in order) and the polygon areas are preserved exactly.
+"""
+from __future__ import annotations
+
+import time
+from dataclasses import dataclass, field
+
+import numpy as np
+
+from .contours import find_self_intersection, match_contours, signed_area
+from .overlay import overlay_triangulations
+from .triangulate import (constrained_delaunay, ear_clipping, edge_adjacency, lawson_flip,
+                          signed_areas, triangle_angles)
+
+__all__ = [
+    "CompatibleTriangulation",
+    "compatible_triangulation",
+    "compatible_triangulation_from_contours",
+    "common_diagonals",
+    "smooth_compatible",
+    "split_long_edges",
+    "check_compatible",
+]
+
+
+@dataclass
+class CompatibleTriangulation:
+    """Two triangulations with the same connectivity.
+
+    ``source_points`` (k, 2), ``target_points`` (k, 2), ``triangles`` (m, 3) counter-clockwise in
+    both shapes; ``boundary`` = ``arange(n_boundary)``: the boundary vertices come first, in
+    counter-clockwise order, vertex i of the source corresponding to vertex i of the target.
+    ``n_steiner`` counts the interior vertices; ``stats`` holds timings and angle figures."""
+    source_points: np.ndarray
+    target_points: np.ndarray
+    triangles: np.ndarray
+    boundary: np.ndarray
+    n_steiner: int = 0
+    stats: dict = field(default_factory=dict)
+
+    @property
+    def n_boundary(self):
+        return len(self.boundary)
+
+    def min_angle(self):
+        """Smallest angle (degrees) over both shapes."""
+        return float(np.degrees(min(triangle_angles(self.source_points, self.triangles).min(),
+                                    triangle_angles(self.target_points, self.triangles).min())))
+
+
+# --------------------------------------------------------------------------- quality helpers
+def _min_angles(P, T):
+    """Per-triangle minimum angle (radians); 0 for non-positive triangles."""
+    ang = triangle_angles(P, T).min(axis=1)
+    return np.where(signed_areas(P, T) > 0, ang, 0.0)
+
+
+def _angles3(v, a, b):
+    """Angles of triangles (v, a, b) (..., 2) arrays -> (min angle, signed double area)."""
+    def ang(p, q, r):  # angle at p in triangle p q r
+        u = q - p
+        w = r - p
+        cr = np.abs(u[..., 0] * w[..., 1] - u[..., 1] * w[..., 0])
+        return np.arctan2(cr, (u * w).sum(-1))
+    e1 = a - v
+    e2 = b - v
+    area2 = e1[..., 0] * e2[..., 1] - e1[..., 1] * e2[..., 0]
+    m = np.minimum(np.minimum(ang(v, a, b), ang(a, b, v)), ang(b, v, a))
+    return m, area2
+
+
+def check_compatible(ct_or_src, target=None, triangles=None, n_boundary=None):
+    """Raise ``AssertionError`` unless the triangulation is valid in both shapes: every triangle
+    positive, triangle areas summing to the polygon area, boundary edges exactly the polygon
+    edges.  Returns the minimum angle in degrees."""
+    if target is None:
+        ct = ct_or_src
+        S, Tg, T, nb = ct.source_points, ct.target_points, ct.triangles, ct.n_boundary
+    else:
+        S, Tg, T, nb = ct_or_src, target, triangles, n_boundary
+    for P in (S, Tg):
+        ar = signed_areas(P, T)
+        assert ar.min() > 0, "a triangle is flipped or degenerate"
+        A = signed_area(P[:nb])
+        assert abs(ar.sum() - A) <= 1e-9 * abs(A), "triangle areas do not sum to the polygon area"
+    nt, _ = edge_adjacency(T)
+    tt, kk = np.nonzero(nt < 0)
+    u = T[tt, kk]
+    v = T[tt, (kk + 1) % 3]
+    assert len(u) == nb, "boundary edge count differs from the polygon"
+    assert np.all(u < nb) and np.all(v == (u + 1) % nb), "boundary edges are not the polygon edges"
+    return float(np.degrees(min(_min_angles(S, T).min(), _min_angles(Tg, T).min())))
+
+
+# --------------------------------------------------------------------------- common diagonals
+def _segments_cross_polygon(P, s0, s1, block=512):
+    """For segments s0[k]-s1[k] (index pairs into polygon P), True if the open segment touches or
+    crosses a polygon edge not incident to its endpoints."""
+    n = len(P)
+    Q = np.roll(P, -1, axis=0)
+    out = np.zeros(len(s0), dtype=bool)
+    scale = float(np.max(np.ptp(P, axis=0)))
+    eps = 1e-12 * scale * scale
+    lo = np.minimum(P, Q)
+    hi = np.maximum(P, Q)
+    for k in range(0, len(s0), block):
+        i0 = s0[k:k + block]
+        i1 = s1[k:k + block]
+        A, B = P[i0], P[i1]
+        slo, shi = np.minimum(A, B), np.maximum(A, B)
+        bb = ((slo[:, None, 0] <= hi[None, :, 0]) & (lo[None, :, 0] <= shi[:, None, 0])
+              & (slo[:, None, 1] <= hi[None, :, 1]) & (lo[None, :, 1] <= shi[:, None, 1]))
+        e = np.arange(n)[None, :]
+        inc = (e == i0[:, None]) | (e == i1[:, None]) | ((e + 1) % n == i0[:, None]) | \
+              ((e + 1) % n == i1[:, None])
+        bb &= ~inc
+        r, c = np.nonzero(bb)
+        if len(r) == 0:
+            continue
+        a, b, p, q = A[r], B[r], P[c], Q[c]
+
+        def o(u, v, w):
+            return (v[:, 0] - u[:, 0]) * (w[:, 1] - u[:, 1]) - (v[:, 1] - u[:, 1]) * (w[:, 0] - u[:, 0])
+        o1, o2, o3, o4 = o(a, b, p), o(a, b, q), o(p, q, a), o(p, q, b)
+        hit = (np.where(np.abs(o1) <= eps, 0, np.sign(o1)) * np.where(np.abs(o2) <= eps, 0, np.sign(o2)) <= 0) & \
+              (np.where(np.abs(o3) <= eps, 0, np.sign(o3)) * np.where(np.abs(o4) <= eps, 0, np.sign(o4)) <= 0)
+        out[k + np.unique(r[hit])] = True
+    return out
+
+
+def _in_cone(P, i, j):
+    """Segment from vertex i towards vertex j starts into the polygon interior (CCW polygon;
+    O'Rourke's InCone test), vectorised over index arrays."""
+    n = len(P)
+    a0, a, a1 = P[(i - 1) % n], P[i], P[(i + 1) % n]
+    b = P[j]
+
+    def o(u, v, w):
+        return (v[..., 0] - u[..., 0]) * (w[..., 1] - u[..., 1]) - (v[..., 1] - u[..., 1]) * (w[..., 0] - u[..., 0])
+    convex = o(a, a1, a0) >= 0
+    conv_ok = (o(a, b, a0) > 0) & (o(b, a, a1) > 0)
+    refl_ok = ~((o(a, b, a1) >= 0) & (o(b, a, a0) >= 0))
+    return np.where(convex, conv_ok, refl_ok)
+
+
+def _valid_diagonals(P, e):
+    """Which index pairs e (k, 2) are diagonals of the simple CCW polygon P."""
+    if len(e) == 0:
+        return np.zeros(0, dtype=bool)
+    i, j = e[:, 0], e[:, 1]
+    ok = _in_cone(P, i, j) & _in_cone(P, j, i)
+    ok[ok] = ~_segments_cross_polygon(P, i[ok], j[ok])
+    return ok
+
+
+def _interleave(c, d):
+    """Boolean matrix: chord c[k] crosses chord d[l] (endpoint indices interleave)."""
+    p, q = c[:, 0][:, None], c[:, 1][:, None]
+    r, s = d[:, 0][None, :], d[:, 1][None, :]
+    return ((p < r) & (r < q) & (q < s)) | ((r < p) & (p < s) & (s < q))
+
+
+def _chord_angle(P, e):
+    """Smallest angle between each chord e (k, 2) and the boundary edges at its endpoints."""
+    n = len(P)
+    out = np.full(len(e), np.pi)
+    for s, t in ((e[:, 0], e[:, 1]), (e[:, 1], e[:, 0])):
+        d = P[t] - P[s]
+        for nb in (P[(s + 1) % n], P[(s - 1) % n]):
+            f = nb - P[s]
+            cr = np.abs(d[:, 0] * f[:, 1] - d[:, 1] * f[:, 0])
+            out = np.minimum(out, np.arctan2(cr, (d * f).sum(1)))
+    return out
+
+
+def common_diagonals(a, b, tri_a, tri_b, min_chord_angle=20.0):
+    """Non-crossing set of chords that are diagonals of both polygons, taken from the chords of
+    ``tri_a`` and ``tri_b``.  Sharing them in both initial triangulations removes every overlay
+    crossing on them (an enhancement in the spirit of §3.1: "similar regions in the shapes will
+    result in similar triangulations").  Chords making an angle below ``min_chord_angle``
+    (degrees) with a boundary edge at an endpoint, in either polygon, are not shared: they would
+    force slivers."""
+    n = len(a)
+
+    def chords(T):
+        e = np.sort(np.concatenate([T[:, [0, 1]], T[:, [1, 2]], T[:, [2, 0]]]), axis=1)
+        e = np.unique(e, axis=0)
+        bnd = (e[:, 1] - e[:, 0] == 1) | ((e[:, 0] == 0) & (e[:, 1] == n - 1))
+        return e[~bnd]
+    ca, cb = chords(np.asarray(tri_a)), chords(np.asarray(tri_b))
+    ka, kb = ca[:, 0] * n + ca[:, 1], cb[:, 0] * n + cb[:, 1]
+    both = ca[np.isin(ka, kb)]
+    ca_only = ca[~np.isin(ka, kb)]
+    cb_only = cb[~np.isin(kb, ka)]
+    a = np.asarray(a, float)
+    b = np.asarray(b, float)
+    ga = ca_only[_valid_diagonals(b, ca_only)]
+    gb = cb_only[_valid_diagonals(a, cb_only)]
+    if min_chord_angle:
+        lim = np.radians(min_chord_angle)
+        ga = ga[(_chord_angle(a, ga) >= lim) & (_chord_angle(b, ga) >= lim)]
+        gb = gb[(_chord_angle(a, gb) >= lim) & (_chord_angle(b, gb) >= lim)]
+    # A chords never cross each other, nor B chords; resolve A/B conflicts greedily, preferring
+    # the chord that crosses fewer chords of the other set
+    if len(ga) and len(gb):
+        X = _interleave(ga, gb)
+        keep_a = np.ones(len(ga), dtype=bool)
+        keep_b = np.ones(len(gb), dtype=bool)
+        while True:
+            Xa = X & keep_a[:, None] & keep_b[None, :]
+            ca_n = Xa.sum(1)
+            cb_n = Xa.sum(0)
+            if ca_n.max(initial=0) == 0:
+                break
+            if ca_n.max() >= cb_n.max():
+                keep_a[np.argmax(ca_n)] = False
+            else:
+                keep_b[np.argmax(cb_n)] = False
+        ga, gb = ga[keep_a], gb[keep_b]
+    return np.concatenate([both, ga, gb]).astype(np.int64)
+
+
+def _split_by_chords(n, chords):
+    """Sub-polygons (lists of boundary indices, CCW) of an n-gon cut by non-crossing chords."""
+    # walk: each region boundary alternates polygon edges and chords
+    adj = {}
+    for p, q in chords:
+        adj.setdefault(int(p), []).append(int(q))
+        adj.setdefault(int(q), []).append(int(p))
+    # directed edges: polygon edges i->i+1 and both directions of chords; next edge after arriving
+    # at v from u: the outgoing edge from v that is the first clockwise from v->u, which for points
+    # in convex position is the candidate with the smallest ccw offset after u... use indices
+    regions = []
+    used = set()
+    edges = [(i, (i + 1) % n) for i in range(n)]
+    for p, q in chords:
+        edges += [(int(p), int(q)), (int(q), int(p))]
+    for e0 in edges:
+        if e0 in used:
+            continue
+        poly = []
+        e = e0
+        while e not in used:
+            used.add(e)
+            u, v = e
+            poly.append(u)
+            # candidates leaving v: v+1 and chord partners; in convex position, the face to the
+            # left of u->v continues with the partner w closest (in ccw order from v) to u going
+            # backwards, i.e. maximise (w - v) mod n below (u - v) mod n
+            du = (u - v) % n
+            best, bd = (v + 1) % n, 1
+            for w in adj.get(v, ()):
+                dw = (w - v) % n
+                if bd < dw < du:
+                    best, bd = w, dw
+            e = (v, best)
+        regions.append(poly)
+    return regions
+
+
+def _triangulate_with_chords(P, chords, method):
+    """Triangulation of polygon P containing the given chords; each piece ear clipped, then
+    Lawson flips with the chords fixed (constrained Delaunay) when method='delaunay'."""
+    n = len(P)
+    if len(chords) == 0:
+        return constrained_delaunay(P) if method == "delaunay" else ear_clipping(P)
+    tris = []
+    for reg in _split_by_chords(n, chords):
+        reg = np.asarray(reg)
+        if len(reg) == 3:
+            tris.append(reg[None, :])
+        else:
+            tris.append(reg[ear_clipping(P[reg])])
+    T = np.concatenate(tris)
+    if method == "delaunay":
+        T = lawson_flip(P, T, fixed_edges=[tuple(c) for c in chords])
+    return T
+
+
+# --------------------------------------------------------------------------- smoothing
+def _colour_classes(nv, T, movable, rng):
+    """Independent sets of movable vertices (no two share a triangle), Luby style, vectorised."""
+    e = np.concatenate([T[:, [0, 1]], T[:, [1, 2]], T[:, [2, 0]]])
+    e = e[movable[e[:, 0]] & movable[e[:, 1]]]
+    left = movable.copy()
+    classes = []
+    while left.any():
+        pr = rng.random(nv)
+        pr[~left] = -1.0
+        mx = np.full(nv, -1.0)
+        if len(e):
+            np.maximum.at(mx, e[:, 0], pr[e[:, 1]])
+            np.maximum.at(mx, e[:, 1], pr[e[:, 0]])
+        sel = left & (pr > mx)
+        classes.append(np.nonzero(sel)[0])
+        left &= ~sel
+        if len(e):
+            e = e[left[e[:, 0]] & left[e[:, 1]]]
+    return classes
+
+
+def _rings(T, verts):
+    """Padded ring edges (a, b) of triangles (v, a, b) around each vertex in ``verts``."""
+    m = len(T)
+    vv = T.ravel()
+    aa = np.roll(T, -1, axis=1).ravel()
+    bb = np.roll(T, -2, axis=1).ravel()
+    order = np.argsort(vv, kind="stable")
+    vs, as_, bs = vv[order], aa[order], bb[order]
+    nv = int(T.max()) + 1
+    start = np.searchsorted(vs, np.arange(nv))
+    deg = np.bincount(vv, minlength=nv)
+    D = int(deg[verts].max()) if len(verts) else 0
+    k = np.arange(D)[None, :]
+    valid = k < deg[verts][:, None]
+    idx = np.where(valid, start[verts][:, None] + k, 0)
+    return as_[idx], bs[idx], valid
+
+
+def _ring_quality(pos, A, B, valid, lim):
+    """Local quality of candidate positions ``pos`` (..., c, 2) of vertices with padded rings
+    A, B (c, D, 2): minus the largest angle cosine over the incident triangles (monotone in the
+    minimum angle); -inf if a triangle would not be positive."""
+    v = pos[..., None, :]
+    e1 = A - v
+    e2 = B - v
+    e3 = B - A
+    area2 = e1[..., 0] * e2[..., 1] - e1[..., 1] * e2[..., 0]
+    l1 = (e1 * e1).sum(-1)
+    l2 = (e2 * e2).sum(-1)
+    l3 = (e3 * e3).sum(-1)
+    # cosines at v, A, B (law of cosines)
+    c_v = (l1 + l2 - l3) / np.sqrt(l1 * l2 + 1e-300)
+    c_a = (l1 + l3 - l2) / np.sqrt(l1 * l3 + 1e-300)
+    c_b = (l2 + l3 - l1) / np.sqrt(l2 * l3 + 1e-300)
+    cmax = 0.5 * np.maximum(np.maximum(c_v, c_a), c_b)
+    cmax = np.where(valid, cmax, -np.inf).max(axis=-1)
+    bad = ((area2 <= lim) & valid).any(axis=-1)
+    return np.where(bad, -np.inf, -cmax)
+
+
+def _smooth_vertices(P, T, movable, rng, sweeps=8, tol=1e-5):
+    """Move interior vertices of ONE mesh to raise the minimum angle of their incident triangles
+    (never creating a non-positive triangle; paper §3.1 "moving interior vertices", after Freitag
+    et al.).  Candidates per vertex: ring centroid, mean of the equilateral apexes over the ring
+    edges, and a numerical ascent step on the local minimum angle, each at several step lengths;
+    the best is accepted if it raises the local minimum angle.  Vertices are processed in
+    independent sets (no two share a triangle), all candidates of a set evaluated at once."""
+    P = P.copy()
+    classes = _colour_classes(len(P), T, movable, rng)
+    rings = [(_rings(T, c)) for c in classes if len(c)]
+    classes = [c for c in classes if len(c)]
+    steps = np.array([1.0, 0.5, 0.2])[:, None, None]
+    scale = float(np.max(np.ptp(P, axis=0)))
+    lim = 1e-12 * scale * scale
+    for _ in range(sweeps):
+        moved = 0.0
+        for cls, (RA, RB, valid) in zip(classes, rings):
+            A, B = P[RA], P[RB]                                   # (c, D, 2)
+            v = P[cls]
+            q0 = _ring_quality(v, A, B, valid, lim)
+            w = valid[..., None]
+            cnt = valid.sum(1)[:, None]
+            cen = (A * w).sum(1) / cnt
+            e = B - A
+            apex = 0.5 * (A + B) + (np.sqrt(3) / 2) * np.stack([-e[..., 1], e[..., 0]], -1)
+            ideal = (apex * w).sum(1) / cnt
+            elen = np.sqrt(((e ** 2).sum(-1) * valid).sum(1) / cnt[:, 0])
+            h = 1e-4 * elen[:, None]
+            qd = _ring_quality(np.stack([v + h * [1.0, 0.0], v + h * [0.0, 1.0]]), A, B, valid, lim)
+            g = (qd - q0[None]).T / h
+            g = np.where(np.isfinite(g), g, 0.0)
+            gn = np.linalg.norm(g, axis=1, keepdims=True)
+            gdir = np.where(gn > 0, g / np.maximum(gn, 1e-300), 0.0) * elen[:, None] * 0.25
+            cand = np.concatenate([v + steps * (cen - v), v + steps * (ideal - v),
+                                   v + steps * gdir])            # (K, c, 2)
+            q = _ring_quality(cand, A, B, valid, lim)             # (K, c)
+            k = np.argmax(q, axis=0)
+            qb = q[k, np.arange(len(cls))]
+            acc = qb > q0 + tol
+            if acc.any():
+                P[cls[acc]] = cand[k[acc], np.nonzero(acc)[0]]
+                moved = max(moved, float((qb[acc] - q0[acc]).max()))
+        if moved < tol:
+            break
+    return P
+
+
+def _edge_table(T):
+    nt, ne = edge_adjacency(T)
+    t0, k = np.nonzero(nt >= 0)
+    t1 = nt[t0, k]
+    keep = t0 < t1
+    t0, k, t1 = t0[keep], k[keep], t1[keep]
+    e1 = ne[t0, k]
+    a = T[t0, k]
+    b = T[t0, (k + 1) % 3]
+    c = T[t0, (k + 2) % 3]
+    d = T[t1, (e1 + 2) % 3]
+    return t0, t1, a, b, c, d
+
+
+def _independent(t0, t1, score, m):
+    """Subset of candidate edges (triangle pairs t0, t1) with no triangle used twice, greedy by
+    score (vectorised claim: every triangle keeps its best candidate)."""
+    if len(score) == 0:
+        return np.zeros(0, dtype=bool)
+    order = np.argsort(score, kind="stable")
+    best = np.full(m, -1)
+    idx = np.arange(len(score))
+    best[t0[order]] = idx[order]   # later (higher score) assignments win
+    best2 = np.full(m, -1)
+    best2[t1[order]] = idx[order]
+    # a triangle may appear as t0 of one candidate and t1 of another: merge the two claims
+    claim = np.full(m, -1)
+    sc = np.full(m, -np.inf)
+    for arr in (best, best2):
+        has = arr >= 0
+        s = np.where(has, score[np.maximum(arr, 0)], -np.inf)
+        up = s > sc
+        claim[up] = arr[up]
+        sc[up] = s[up]
+    return (claim[t0] == idx) & (claim[t1] == idx)
+
+
+def _flip_pass(S, G, T, max_rounds=50, tol=1e-6):
+    """Flip interior edges simultaneously in both meshes when legal in both and raising the
+    minimum angle of the two triangles (over both meshes).  Returns (T, number of flips)."""
+    T = T.copy()
+    total = 0
+    for _ in range(max_rounds):
+        t0, t1, a, b, c, d = _edge_table(T)
+        if len(t0) == 0:
+            break
+        old = np.minimum.reduce([_min_angles(S, T[t0]), _min_angles(S, T[t1]),
+                                 _min_angles(G, T[t0]), _min_angles(G, T[t1])])
+        n0 = np.stack([c, a, d], 1)
+        n1 = np.stack([d, b, c], 1)
+        new = np.minimum.reduce([_min_angles(S, n0), _min_angles(S, n1),
+                                 _min_angles(G, n0), _min_angles(G, n1)])
+        cand = new > old + tol
+        if not cand.any():
+            break
+        ci = np.nonzero(cand)[0]
+        sel = _independent(t0[ci], t1[ci], (new - old)[ci], len(T))
+        ci = ci[sel]
+        T[t0[ci]] = n0[ci]
+        T[t1[ci]] = n1[ci]
+        total += len(ci)
+    return T, total
+
+
+def smooth_compatible(S, G, T, n_boundary, *, max_iter=10, seed=0):
+    """Compatible mesh smoothing (§3.1): vertex moves in each shape and simultaneous flips, "applied
+    in turn until no valid flips are necessary".  Returns (S, G, T)."""
+    rng = np.random.default_rng(seed)
+    movable = np.zeros(len(S), dtype=bool)
+    movable[n_boundary:] = True
+    for _ in range(max_iter):
+        if movable.any():
+            S = _smooth_vertices(S, T, movable, rng)
+            G = _smooth_vertices(G, T, movable, rng)
+        T, nf = _flip_pass(S, G, T)
+        if nf == 0:
+            break
+    return S, G, T
+
+
+def _near(T, verts, nv, rings=2):
+    """Boolean mask of the vertices within ``rings`` triangle rings of ``verts``."""
+    mark = np.zeros(nv, dtype=bool)
+    mark[verts] = True
+    for _ in range(rings):
+        tm = mark[T].any(axis=1)
+        mark[T[tm].ravel()] = True
+    return mark
+
+
+def split_long_edges(S, G, T, n_boundary, max_edge_s, max_edge_g, *, smooth=True,
+                     min_angle=None, max_rounds=80, max_vertices=None, seed=0):
+    """Split interior edges at their midpoints in both meshes at once (paper §3.1, Fig. 8 third
+    row): every edge longer than the bound (``max_edge_s`` in the source, ``max_edge_g`` in the
+    target) and, if ``min_angle`` (degrees) is given, the longest interior edge of every triangle
+    whose minimum angle is below it in either mesh.  Each round splits an independent batch (no
+    triangle touched twice, longest first) and then smooths the meshes around the new vertices
+    and flips compatibly - "after each edge split, the triangulations are smoothed"."""
+    rng = np.random.default_rng(seed)
+    rounds = 0
+    lim = None if min_angle is None else np.radians(min_angle)
+    while rounds < max_rounds:
+        rounds += 1
+        t0, t1, a, b, c, d = _edge_table(T)
+        if len(t0) == 0:
+            break
+        ls = np.linalg.norm(S[a] - S[b], axis=1) / max_edge_s
+        lg = np.linalg.norm(G[a] - G[b], axis=1) / max_edge_g
+        r = np.maximum(ls, lg)
+        want = r > 1.0
+        if lim is not None:
+            qa = np.minimum(_min_angles(S, T), _min_angles(G, T))
+            bad = np.nonzero(qa < lim)[0]
+            if len(bad):
+                eid = _edge_ids(T, t0, t1, a, b)
+                rr = np.where(eid[bad] >= 0, r[np.maximum(eid[bad], 0)], -1.0)
+                kk = np.argmax(rr, axis=1)
+                pick = eid[bad, kk]
+                want[pick[pick >= 0]] = True
+        cand = np.nonzero(want)[0]
+        if len(cand) == 0:
+            break
+        if max_vertices is not None and len(S) >= max_vertices:
+            break
+        sel = cand[_independent(t0[cand], t1[cand], r[cand], len(T))]
+        if max_vertices is not None:
+            sel = sel[np.argsort(-r[sel])][:max(1, max_vertices - len(S))]
+        k = len(sel)
+        mid = len(S) + np.arange(k)
+        S = np.vstack([S, 0.5 * (S[a[sel]] + S[b[sel]])])
+        G = np.vstack([G, 0.5 * (G[a[sel]] + G[b[sel]])])
+        # t0 = (a, b, c) -> (a, m, c), (m, b, c); t1 = (b, a, d) -> (b, m, d), (m, a, d)
+        A, B, C, D = a[sel], b[sel], c[sel], d[sel]
+        T = T.copy()
+        T[t0[sel]] = np.stack([A, mid, C], 1)
+        T[t1[sel]] = np.stack([B, mid, D], 1)
+        T = np.vstack([T, np.stack([mid, B, C], 1), np.stack([mid, A, D], 1)])
+        if smooth:
+            mov = _near(T, mid, len(S))
+            mov[:n_boundary] = False
+            S = _smooth_vertices(S, T, mov, rng, sweeps=4)
+            G = _smooth_vertices(G, T, mov, rng, sweeps=4)
+            T, _ = _flip_pass(S, G, T, max_rounds=10)
+    return S, G, T
+
+
+def _edge_ids(T, t0, t1, a, b):
+    """(m, 3) interior-edge index of each triangle edge (edge k: T[:, k] -> T[:, k+1]), -1 on the
+    boundary."""
+    eid = np.full(T.shape, -1, dtype=np.int64)
+    idx = np.arange(len(t0))
+    for tt in (t0, t1):
+        for k in range(3):
+            u, v = T[tt, k], T[tt, (k + 1) % 3]
+            hit = ((u == a) & (v == b)) | ((u == b) & (v == a))
+            eid[tt[hit], k] = idx[hit]
+    return eid
+
+
+# --------------------------------------------------------------------------- main entry
+def _prepare_matched(a, b, names):
+    a = np.asarray(a, dtype=float)
+    b = np.asarray(b, dtype=float)
+    for p, nm in ((a, names[0]), (b, names[1])):
+        if p.ndim != 2 or p.shape[1] != 2:
+            raise ValueError(f"{nm}: expected an (N, 2) array of points, got shape {p.shape}")
+    if len(a) != len(b):
+        raise ValueError(
+            f"compatible_triangulation needs matched polygons with the same vertex count "
+            f"({names[0]} has {len(a)}, {names[1]} has {len(b)}); run match_contours first or "
+            f"use compatible_triangulation_from_contours")
+    for p, nm in ((a, names[0]), (b, names[1])):
+        if len(p) < 3:
+            raise ValueError(f"{nm}: fewer than 3 distinct points (got {len(p)})")
+        scale = float(np.max(np.ptp(p, axis=0)))
+        seg = np.linalg.norm(np.roll(p, -1, axis=0) - p, axis=1)
+        if np.any(seg <= 1e-12 * max(scale, 1e-300)):
+            k = int(np.nonzero(seg <= 1e-12 * max(scale, 1e-300))[0][0])
+            raise ValueError(f"{nm}: repeated consecutive point at index {k} (matched polygons "
+                             f"must have distinct consecutive vertices)")
+        if abs(signed_area(p)) <= 1e-12 * scale * scale:
+            raise ValueError(f"{nm}: zero area (all points collinear?)")
+    sa, sb = signed_area(a), signed_area(b)
+    if (sa > 0) != (sb > 0):
+        raise ValueError(f"{names[0]} and {names[1]} have opposite orientations under the given "
+                         f"correspondence (one is a mirror image); reverse one and re-match")
+    if sa < 0:
+        a, b = a[::-1].copy(), b[::-1].copy()
+        flipped = True
+    else:
+        flipped = False
+    for p, nm in ((a, names[0]), (b, names[1])):
+        hit = find_self_intersection(p)
+        if hit is not None:
+            raise ValueError(f"{nm}: self-intersecting outline: segment {hit[0]} and segment "
+                             f"{hit[1]} cross")
+    return a, b, flipped
+
+
+def compatible_triangulation(a, b, *, max_edge=None, smooth=True, method="delaunay",
+                             share_diagonals=False, min_angle=None, max_vertices=None,
+                             names=("source", "target"), seed=0):
+    """Compatible triangulations of two MATCHED polygons (paper §3.1).
+
+    Parameters
+    ----------
+    a, b : (n, 2) array_like
+        Source and target outlines with the same vertex count, vertex i of ``a`` corresponding to
+        vertex i of ``b`` (e.g. from :func:`core.contours.match_contours`).  Both clockwise or
+        both counter-clockwise; if clockwise both are reversed (the result is always
+        counter-clockwise and ``stats['reversed']`` is True).  Use
+        :func:`compatible_triangulation_from_contours` for unmatched outlines.
+    max_edge : float, optional
+        Interior edges longer than ``max_edge`` (source units; the target bound is scaled by
+        sqrt(area_target / area_source)) are split.  Default ``0.1 * sqrt(area_source)``;
+        ``float('inf')`` or 0 disables splitting.
+    smooth : bool
+        Compatible mesh smoothing (vertex moves + simultaneous flips) after the overlay and after
+        every split batch.
+    method : "delaunay" | "ear"
+        Initial triangulation (Fig. 7).
+    min_angle : float or None
+        Quality target (degrees) of the splitting stage: the longest interior edge of a triangle
+        with a smaller angle in either shape is split too (None: length criterion only).
+    max_vertices : int, optional
+        Cap on the vertex count during splitting (default max(30 n, 3000)).
+    share_diagonals : bool
+        Use chords valid in both polygons as common constraints of both initial triangulations
+        (fewer Steiner points; see :func:`common_diagonals`).
+
+    Returns
+    -------
+    CompatibleTriangulation
+    """
+    t_start = time.perf_counter()
+    a, b, rev = _prepare_matched(a, b, names)
+    n = len(a)
+    stats = {"reversed": rev, "n_boundary": n}
+    t0 = time.perf_counter()
+    if method not in ("delaunay", "ear"):
+        raise ValueError(f"unknown method {method!r}")
+    if share_diagonals:
+        ta0 = constrained_delaunay(a) if method == "delaunay" else ear_clipping(a)
+        tb0 = constrained_delaunay(b) if method == "delaunay" else ear_clipping(b)
+        common = common_diagonals(a, b, ta0, tb0)
+        ta = _triangulate_with_chords(a, common, method)
+        tb = _triangulate_with_chords(b, common, method)
+        stats["shared_diagonals"] = len(common)
+    else:
+        ta = constrained_delaunay(a) if method == "delaunay" else ear_clipping(a)
+        tb = constrained_delaunay(b) if method == "delaunay" else ear_clipping(b)
+    t1 = time.perf_counter()
+    ov = overlay_triangulations(a, b, ta, tb)
+    S, G, T = ov.points_a, ov.points_b, ov.triangles
+    t2 = time.perf_counter()
+    stats["time_triangulate"] = t1 - t0
+    stats["time_overlay"] = t2 - t1
+    stats["steiner_overlay"] = ov.n_steiner
+    stats["triangles_overlay"] = len(T)
+    stats["min_angle_initial"] = float(np.degrees(min(_min_angles(a, ta).min(), _min_angles(b, tb).min())))
+    stats["min_angle_overlay"] = float(np.degrees(min(_min_angles(S, T).min(), _min_angles(G, T).min())))
+    if smooth:
+        S, G, T = smooth_compatible(S, G, T, n, seed=seed)
+    stats["min_angle_smoothed"] = float(np.degrees(min(_min_angles(S, T).min(), _min_angles(G, T).min())))
+    t3 = time.perf_counter()
+    stats["time_smooth"] = t3 - t2
+    if max_edge is None:
+        max_edge = 0.1 * np.sqrt(abs(signed_area(a)))
+    if max_edge and np.isfinite(max_edge):
+        ratio = np.sqrt(abs(signed_area(b)) / abs(signed_area(a)))
+        if max_vertices is None:
+            max_vertices = max(30 * n, 3000)
+        S, G, T = split_long_edges(S, G, T, n, float(max_edge), float(max_edge) * ratio,
+                                   smooth=smooth, min_angle=min_angle if smooth else None,
+                                   max_vertices=max_vertices, seed=seed)
+        if smooth:
+            S, G, T = smooth_compatible(S, G, T, n, seed=seed + 1)
+    t4 = time.perf_counter()
+    stats["time_split"] = t4 - t3
+    stats["max_edge"] = float(max_edge) if max_edge else float("inf")
+    stats["min_angle_final"] = float(np.degrees(min(_min_angles(S, T).min(), _min_angles(G, T).min())))
+    stats["time_total"] = t4 - t_start
+    return CompatibleTriangulation(source_points=S, target_points=G, triangles=T,
+                                   boundary=np.arange(n), n_steiner=len(S) - n, stats=stats)
+
+
+def compatible_triangulation_from_contours(a, b, *, anchors=None, count=None, **kwargs):
+    """Convenience: :func:`core.contours.match_contours` (any vertex counts, orientations and
+    starts) followed by :func:`compatible_triangulation`.  ``stats['time_match']`` is added."""
+    t0 = time.perf_counter()
+    names = kwargs.get("names", ("source", "target"))
+    a2, b2 = match_contours(a, b, anchors=anchors, count=count, names=names)
+    t1 = time.perf_counter()
+    ct = compatible_triangulation(a2, b2, **kwargs)
+    ct.stats["time_match"] = t1 - t0
+    ct.stats["time_total"] += t1 - t0
+    return ct
