@@ -70,7 +70,9 @@ class VolumeMorph:
     ``threads`` (fTetWild options, see :func:`core.tetra.tetrahedralize`), ``tetmesh`` (a
     :class:`core.tetra.TetMesh` or a path of a saved one: reuse a cached tetrahedralisation of the
     source), ``constraint_weight`` and ``iterations`` (target deformation, see
-    :func:`core.volume_deform.arap_deform`).
+    :func:`core.volume_deform.arap_deform`), ``apex`` (surface mode: "edge" = one normal offset
+    of ``edge_length`` x the mean edge length for all triangles, default; "area" = the
+    deformation-transfer offset ``sqrt(2 area)`` per triangle).
 
     Attributes
     ----------
@@ -99,10 +101,14 @@ class VolumeMorph:
         tetmesh=None,
         constraint_weight: float = DEFAULT_CONSTRAINT_WEIGHT,
         iterations: int = 30,
+        apex: str = "edge",
         _state: dict | None = None,
     ):
         if mode not in _MODES:
             raise ValueError(f"mode must be one of {_MODES}, got {mode!r}")
+        if apex not in ("edge", "area"):
+            raise ValueError(f"apex must be 'edge' or 'area', got {apex!r}")
+        self.apex = apex
         self._progress = progress
         S, T, F = validate_pair(source_vertices, target_vertices, faces, target_faces)
         diag = float(np.linalg.norm(S.max(axis=0) - S.min(axis=0)))
@@ -120,6 +126,7 @@ class VolumeMorph:
             "coarsen": bool(coarsen),
             "constraint_weight": float(constraint_weight),
             "iterations": int(iterations),
+            "apex": apex,
         }
         warnings, topo = mesh_warnings(S, T, F)
         self.report = MorphReport(
@@ -211,17 +218,27 @@ class VolumeMorph:
     def _build_surface(self, scale):
         t0 = time.perf_counter()
         S, T, F = self.source, self.target, self.faces
-        tol = (1e-10 * self.diagonal) ** 2
-        keep = face_areas(S, F) > tol
-        if not keep.all():
-            self.report.warnings.append(
-                f"surface mode: {int(np.sum(~keep))} degenerate source faces get no tetrahedron"
-            )
         s = 1.0 if scale is None else float(scale)
         if not s > 0:
             raise ValueError(f"surface mode: edge_length (apex scale) must be > 0, got {scale}")
-        Ps, tets = surface_tet_mesh(S, F, keep, s)
-        Pt, _ = surface_tet_mesh(T, F, keep, s)
+        if self.apex == "area":  # deformation transfer: offset sqrt(2 area) per triangle
+            height = None
+        else:  # one offset for all triangles: scale x mean edge length of the source
+            E = S[F[:, [1, 2, 0]]] - S[F]
+            height = s * float(np.mean(np.linalg.norm(E, axis=2)))
+        Ps_all, tets_all = surface_tet_mesh(S, F, None, s, height)
+        Pt_all, _ = surface_tet_mesh(T, F, None, s, height)
+        # the interpolator rejects |vol| <= 1e-12 diag**3 (diag of all its points): give such
+        # faces no tetrahedron (10x safety margin)
+        D = float(np.linalg.norm(np.ptp(np.vstack([Ps_all, Pt_all]), axis=0)))
+        keep = tet_volumes(Ps_all, tets_all) > 1e-11 * D**3
+        if not keep.all():
+            self.report.warnings.append(
+                f"surface mode: {int(np.sum(~keep))} tiny or degenerate source faces get no "
+                f"tetrahedron"
+            )
+        Ps, tets = surface_tet_mesh(S, F, keep, s, height)
+        Pt, _ = surface_tet_mesh(T, F, keep, s, height)
         used = np.zeros(self.n, dtype=bool)
         used[F[keep].ravel()] = True
         if not used.all():
@@ -346,6 +363,7 @@ class VolumeMorph:
         return cls(
             d["source"], d["target"], d["faces"], mode=str(d["mode"]),
             edge_length=opts.get("edge_length"), symmetric=bool(d["symmetric"]),
+            apex=opts.get("apex", "edge"),
             progress=progress, _state=d,
         )
 

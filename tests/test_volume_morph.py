@@ -96,12 +96,13 @@ TET_F = np.array([[0, 2, 1], [0, 1, 3], [0, 3, 2], [1, 2, 3]])
         (dict(target_faces=TET_F[:3]), r"source has 4 faces, target has 3"),
         (dict(target_faces=TET_F[[0, 1, 3, 2]]), r"first differing face is 2: source \[0, 3, 2\] vs target \[1, 2, 3\]"),
         (dict(mode="bogus"), r"mode must be one of"),
+        (dict(apex="bogus"), r"apex must be 'edge' or 'area'"),
         (dict(source=np.zeros((4, 3)), target=np.zeros((4, 3))), r"degenerate: all vertices coincide"),
     ],
 )
 def test_validation_errors(kwargs, match):
     args = dict(source=TET_V, target=TET_V, faces=TET_F)
-    extra = {k: kwargs.pop(k) for k in ("target_faces", "mode") if k in kwargs}
+    extra = {k: kwargs.pop(k) for k in ("target_faces", "mode", "apex") if k in kwargs}
     args.update(kwargs)
     with pytest.raises(ValueError, match=match):
         VolumeMorph(args["source"], args["target"], args["faces"], **extra)
@@ -245,6 +246,29 @@ def test_symmetric_variant(cylinder, cylinder_tets):
     d = diag(S)
     assert np.abs(m(0.0) - S).max() <= 1e-9 * d and np.abs(m(1.0) - T).max() <= 1e-9 * d
     np.testing.assert_allclose(m(0.3), back(0.7), atol=1e-6 * d)
+
+
+def test_surface_mode_apex_variants(cylinder):
+    S, F, poses = cylinder
+    T = poses["cylinder-2"]
+    d = diag(S)
+    for kw in (dict(apex="area"), dict(apex="edge", edge_length=2.0)):
+        m = VolumeMorph(S, T, F, mode="surface", **kw)
+        assert m.tet_source.shape[0] == S.shape[0] + F.shape[0]
+        assert np.abs(m(1.0) - T).max() <= 1e-9 * d
+        assert all(m.inverted_tets(t) == 0 for t in (0.25, 0.5, 0.75))
+    with pytest.raises(ValueError, match="apex scale"):
+        VolumeMorph(S, T, F, mode="surface", edge_length=0.0)
+
+
+def test_surface_mode_tiny_faces_get_no_tet():
+    # a large triangle fan plus a sliver face of ~1e-12 area
+    V = np.array([[0, 0, 0], [1, 0, 0], [0, 1, 0], [0, 0, 1], [1e-12, 1e-12, 1.0]], float)
+    F = np.vstack([TET_F, [[3, 1, 4]]])
+    m = VolumeMorph(V, V * 1.1, F, mode="surface")
+    assert m.tets.shape[0] == 4
+    assert any("get no tetrahedron" in w for w in m.report.warnings)
+    np.testing.assert_allclose(m(1.0), V * 1.1, atol=1e-12)
 
 
 def test_frames_and_bad_t(cylinder_morphs):
