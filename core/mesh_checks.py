@@ -10,8 +10,9 @@ coordinates, faces that index missing vertices, malformed arrays.
 Soft findings (warnings, the pipeline proceeds): open surfaces (boundary edges), non-manifold
 edges, several connected components, inconsistently oriented faces, degenerate (zero-area) faces,
 duplicate faces and unreferenced vertices.  Real assets have these; fTetWild is built for them.
-Self-intersections are *not* searched for (an exact test is expensive on 80k-triangle meshes);
-fTetWild's winding-number filtering copes with them.
+Self-intersections (pairs of faces that cross, :func:`self_intersections`) are counted for
+meshes up to :data:`AUTO_INTERSECTION_FACES` faces unless asked explicitly; fTetWild's
+winding-number filtering copes with them, and in the target they explain inverted tets.
 """
 from __future__ import annotations
 
@@ -199,11 +200,29 @@ def face_areas(points: np.ndarray, faces: np.ndarray) -> np.ndarray:
     return 0.5 * np.linalg.norm(np.cross(P[:, 1] - P[:, 0], P[:, 2] - P[:, 0]), axis=1)
 
 
-def mesh_warnings(source: np.ndarray, target: np.ndarray, faces: np.ndarray) -> tuple[list, dict]:
-    """Human-readable warnings for soft problems of the (validated) pair, plus the raw numbers."""
+#: ``check_self_intersections=None`` (auto) checks meshes up to this many faces (~0.2 s for the
+#: 17k-face horse, ~1 s per mesh for the 85k-face elephant).
+AUTO_INTERSECTION_FACES = 50_000
+
+
+def mesh_warnings(source: np.ndarray, target: np.ndarray, faces: np.ndarray,
+                  check_self_intersections: bool | None = None) -> tuple[list, dict]:
+    """Human-readable warnings for soft problems of the (validated) pair, plus the raw numbers.
+
+    ``check_self_intersections``: True / False, or None = only for meshes of at most
+    :data:`AUTO_INTERSECTION_FACES` faces.
+    """
     n = source.shape[0]
     topo = edge_topology(faces, n)
     warnings = []
+    check = (faces.shape[0] <= AUTO_INTERSECTION_FACES if check_self_intersections is None
+             else bool(check_self_intersections))
+    if check:
+        for name, P in (("source", source), ("target", target)):
+            k = int(self_intersections(P, faces).shape[0])
+            topo[f"{name}_self_intersections"] = k
+            if k:
+                warnings.append(f"{name} surface self-intersects: {k} intersecting face pairs")
     if topo["boundary_edges"]:
         warnings.append(
             f"open surface: {topo['boundary_edges']} boundary edges (the interior is closed by "
@@ -231,3 +250,96 @@ def mesh_warnings(source: np.ndarray, target: np.ndarray, faces: np.ndarray) -> 
     if diag == 0.0:
         warnings.append("source mesh has zero extent (all vertices coincide)")
     return warnings, topo
+
+
+def _orient(a, b, c, d):
+    """Signed volume (x6) of (a, b, c, d), vectorised over the leading axis."""
+    return np.einsum("ij,ij->i", np.cross(b - a, c - a), d - a)
+
+
+def _edges_pierce(P, Q, E0, E1):
+    """Does the segment E0[k]-E1[k] cross the triangle P[k] (k, 3, 3)?  Ignores coplanar cases.
+    (Computed for the 3 edges of Q against P by the caller.)"""
+    a, b, c = P[:, 0], P[:, 1], P[:, 2]
+    s1 = _orient(a, b, c, E0)
+    s2 = _orient(a, b, c, E1)
+    cross = s1 * s2 < 0
+    t1 = _orient(E0, E1, a, b)
+    t2 = _orient(E0, E1, b, c)
+    t3 = _orient(E0, E1, c, a)
+    same = ((t1 > 0) & (t2 > 0) & (t3 > 0)) | ((t1 < 0) & (t2 < 0) & (t3 < 0))
+    return cross & same
+
+
+def _candidate_pairs(lo, hi, max_cells=64):
+    """Face pairs whose bounding boxes share a cell of a uniform grid (vectorised hashing)."""
+    m = lo.shape[0]
+    ext = (hi - lo).max(axis=1)
+    h = 1.5 * float(np.median(ext)) if m else 1.0
+    if not h > 0:
+        h = float(ext.max()) or 1.0
+    origin = lo.min(axis=0)
+    c0 = np.floor((lo - origin) / h).astype(np.int64)
+    c1 = np.floor((hi - origin) / h).astype(np.int64)
+    span = c1 - c0 + 1
+    # huge faces would be hashed into very many cells: clip their span (they are rare; their
+    # intersections with far-apart faces may then be missed)
+    span = np.minimum(span, max_cells)
+    counts = span.prod(axis=1)
+    tri = np.repeat(np.arange(m), counts)
+    start = np.repeat(np.cumsum(counts) - counts, counts)
+    local = np.arange(tri.size) - start
+    sx, sy = span[tri, 0], span[tri, 1]
+    dx = local % sx
+    dy = (local // sx) % sy
+    dz = local // (sx * sy)
+    cx, cy, cz = c0[tri, 0] + dx, c0[tri, 1] + dy, c0[tri, 2] + dz
+    nx, ny = int(cx.max()) + 1, int(cy.max()) + 1
+    key = cx + nx * (cy + ny * cz)
+    order = np.argsort(key, kind="stable")
+    key, tri = key[order], tri[order]
+    # all pairs inside each group of equal keys
+    bounds = np.flatnonzero(np.diff(key)) + 1
+    gstart = np.concatenate([[0], bounds])
+    gsize = np.diff(np.concatenate([gstart, [key.size]]))
+    gs = np.repeat(gstart, gsize)
+    gsz = np.repeat(gsize, gsize)
+    rank = np.arange(key.size) - gs
+    npart = gsz - 1 - rank
+    first = np.repeat(np.arange(key.size), npart)
+    offs = np.arange(first.size) - np.repeat(np.cumsum(npart) - npart, npart)
+    second = first + 1 + offs
+    a, b = tri[first], tri[second]
+    lo_ab, hi_ab = np.minimum(a, b), np.maximum(a, b)
+    pairs = np.unique(lo_ab * m + hi_ab)
+    return pairs // m, pairs % m
+
+
+def self_intersections(points, faces, *, chunk: int = 200_000) -> np.ndarray:
+    """Pairs of faces (k, 2) that intersect each other, excluding pairs sharing a vertex.
+
+    Candidate pairs come from a uniform grid over the face bounding boxes; each candidate is
+    tested exactly (an edge of one triangle piercing the other, orientation predicates in floating
+    point).  Coplanar overlaps and faces sharing a vertex are not reported.
+    """
+    P = np.asarray(points, dtype=np.float64)
+    F = np.asarray(faces, dtype=np.int64)
+    if F.shape[0] < 2:
+        return np.zeros((0, 2), dtype=np.int64)
+    T = P[F]
+    lo, hi = T.min(axis=1), T.max(axis=1)
+    a, b = _candidate_pairs(lo, hi)
+    keep = np.all((lo[a] <= hi[b]) & (lo[b] <= hi[a]), axis=1)
+    a, b = a[keep], b[keep]
+    share = (F[a][:, :, None] == F[b][:, None, :]).any(axis=(1, 2))
+    a, b = a[~share], b[~share]
+    hits = []
+    for s in range(0, a.size, chunk):
+        ia, ib = a[s:s + chunk], b[s:s + chunk]
+        A, B = T[ia], T[ib]
+        hit = np.zeros(ia.size, dtype=bool)
+        for X, Y in ((A, B), (B, A)):
+            for i, j in ((0, 1), (1, 2), (2, 0)):
+                hit |= _edges_pierce(X, None, Y[:, i], Y[:, j])
+        hits.append(np.stack([ia[hit], ib[hit]], axis=1))
+    return np.concatenate(hits) if hits else np.zeros((0, 2), dtype=np.int64)

@@ -72,7 +72,8 @@ class VolumeMorph:
     source), ``constraint_weight`` and ``iterations`` (target deformation, see
     :func:`core.volume_deform.arap_deform`), ``apex`` (surface mode: "edge" = one normal offset
     of ``edge_length`` x the mean edge length for all triangles, default; "area" = the
-    deformation-transfer offset ``sqrt(2 area)`` per triangle).
+    deformation-transfer offset ``sqrt(2 area)`` per triangle), ``check_self_intersections``
+    (True / False / None = automatic for meshes up to 50k faces; counts go to the warnings).
 
     Attributes
     ----------
@@ -102,6 +103,7 @@ class VolumeMorph:
         constraint_weight: float = DEFAULT_CONSTRAINT_WEIGHT,
         iterations: int = 30,
         apex: str = "edge",
+        check_self_intersections: bool | None = None,
         _state: dict | None = None,
     ):
         if mode not in _MODES:
@@ -128,7 +130,7 @@ class VolumeMorph:
             "iterations": int(iterations),
             "apex": apex,
         }
-        warnings, topo = mesh_warnings(S, T, F)
+        warnings, topo = mesh_warnings(S, T, F, check_self_intersections)
         self.report = MorphReport(
             warnings=warnings, mode=mode, n_vertices=self.n, n_faces=F.shape[0], topology=topo
         )
@@ -363,7 +365,7 @@ class VolumeMorph:
         return cls(
             d["source"], d["target"], d["faces"], mode=str(d["mode"]),
             edge_length=opts.get("edge_length"), symmetric=bool(d["symmetric"]),
-            apex=opts.get("apex", "edge"),
+            apex=opts.get("apex", "edge"), check_self_intersections=False,
             progress=progress, _state=d,
         )
 

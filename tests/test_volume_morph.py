@@ -356,3 +356,40 @@ def test_horse_gallop_in_betweens(mode):
               f"real {e_true:.4f}")
         assert rms_arap < 0.1  # same ballpark as linear (the gallop is not uniform in time)
         assert e_arap < e_lin
+
+
+# ---------------------------------------------------------------------------- self-intersections
+def test_self_intersections_exact_cases():
+    from core.mesh_checks import self_intersections
+
+    V = np.array([[0, 0, 0], [2, 0, 0], [0, 2, 0],  # triangle in z = 0
+                  [0.5, 0.5, -1], [0.5, 0.5, 1], [1.5, 1.5, 0.5],  # pierces it
+                  [5, 5, -1], [5, 5, 1], [6, 6, 0]], float)  # far away
+    F = np.array([[0, 1, 2], [3, 4, 5], [6, 7, 8]])
+    np.testing.assert_array_equal(self_intersections(V, F), [[0, 1]])
+    assert self_intersections(V, F[[0, 2]]).shape == (0, 2)
+
+
+def test_self_intersections_match_brute_force(cylinder):
+    from core.mesh_checks import _edges_pierce, self_intersections
+
+    S, F, poses = cylinder
+    # fold the tube onto itself so that it intersects
+    V = S.copy()
+    V[:, 1] += 0.8 * np.sign(V[:, 0]) * np.abs(V[:, 0]) ** 2 / 4
+    V[V[:, 0] > 1, 0] = 2 - V[V[:, 0] > 1, 0]
+    got = {tuple(p) for p in self_intersections(V, F).tolist()}
+    a, b = np.triu_indices(F.shape[0], 1)
+    share = (F[a][:, :, None] == F[b][:, None, :]).any(axis=(1, 2))
+    a, b = a[~share], b[~share]
+    A, B = V[F[a]], V[F[b]]
+    hit = np.zeros(a.size, bool)
+    for X, Y in ((A, B), (B, A)):
+        for i, j in ((0, 1), (1, 2), (2, 0)):
+            hit |= _edges_pierce(X, None, Y[:, i], Y[:, j])
+    expected = {(int(i), int(j)) for i, j in zip(a[hit], b[hit])}
+    assert len(expected) > 10
+    assert got == expected
+    m = VolumeMorph(S, V, F, mode="surface")
+    assert any(f"target surface self-intersects: {len(expected)} intersecting" in w for w in m.report.warnings)
+    assert m.report.topology["source_self_intersections"] == 0
