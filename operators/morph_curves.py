@@ -59,6 +59,20 @@ def _anchor_samples(ctrl: np.ndarray, selected: np.ndarray) -> list[int]:
     return out
 
 
+def _pipeline_2d(core):
+    """core.match_contours / core.compatible_triangulation (or their modules before export)."""
+    mc = getattr(core, "match_contours", None)
+    ct = getattr(core, "compatible_triangulation", None)
+    try:
+        if mc is None:
+            from ..core.contours import match_contours as mc
+        if ct is None:
+            from ..core.compatible import compatible_triangulation as ct
+    except ImportError as exc:
+        raise MorphError(f"The 2D pipeline is not available in this build ({exc})") from exc
+    return mc, ct
+
+
 class PlanarMorph:
     """A 2D morph lifted into the source's plane: c + x u + y v + t h n."""
 
@@ -170,18 +184,17 @@ compatible triangulation) animated as rigidly as possible, with UV maps of both 
                 anchors = list(zip(ia, ib)) or None
 
             core = import_core()
-            for name in ("match_contours", "compatible_triangulation"):
-                if not hasattr(core, name):
-                    raise MorphError(f"The 2D pipeline (core.{name}) is not available in this build")
+            match_contours, compatible_triangulation = _pipeline_2d(core)
+            names = (f"source curve '{src_obj.name}'", f"target curve '{tgt_obj.name}'")
             progress(0.05, "boundary correspondence")
             try:
-                a3, b3 = core.match_contours(a2, b2, anchors=anchors)
+                a3, b3 = match_contours(a2, b2, anchors=anchors, names=names)
                 progress(0.15, "compatible triangulation")
                 size2 = float(np.linalg.norm(np.ptp(a2, axis=0)))
                 max_edge = self.max_edge * size2 if self.max_edge > 0 else None
-                ct = core.compatible_triangulation(a3, b3, max_edge=max_edge, smooth=self.smooth)
+                ct = compatible_triangulation(a3, b3, max_edge=max_edge, smooth=self.smooth, names=names)
             except ValueError as exc:
-                raise MorphError(f"Curves (source '{src_obj.name}', target '{tgt_obj.name}'): {exc}") from exc
+                raise MorphError(str(exc)) from exc
             sp = np.asarray(ct.source_points, dtype=np.float64)
             tp = np.asarray(ct.target_points, dtype=np.float64)
             tris = np.asarray(ct.triangles, dtype=np.int64)

@@ -347,8 +347,9 @@ baking the animation on a new object"""
             for w in list(getattr(report, "warnings", None) or [])[:3]:
                 self.report({'WARNING'}, f"{w}")
             if getattr(report, "inverted_target_tets", 0):
-                self.report({'WARNING'}, f"{report.inverted_target_tets} target tetrahedra are inverted; "
-                                         "try a larger Tet Edge Length")
+                hint = "; try a larger Tet Edge Length" if mode == 'VOLUME' else ""
+                self.report({'WARNING'}, f"{report.inverted_target_tets} target tetrahedra are "
+                                         f"inverted{hint}")
 
             new_obj = new_mesh_object_from(context, src_obj, evaluated=self.use_evaluated,
                                            depsgraph=depsgraph, name=f"{src_obj.name}_ARAP_{tgt_obj.name}")

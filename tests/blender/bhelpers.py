@@ -83,6 +83,7 @@ def select(bpy, objs, active):
 
 def snapshot(bpy):
     """Everything a failed operator must leave untouched."""
+    bpy.context.view_layer.update()
     state = {"objects": sorted(o.name for o in bpy.data.objects),
              "meshes": sorted(m.name for m in bpy.data.meshes),
              "actions": sorted(a.name for a in bpy.data.actions)}
@@ -102,3 +103,52 @@ def data_dir(*parts) -> pathlib.Path | None:
         if p.exists():
             return p
     return None
+
+
+def bezier_outline(bpy, name, points, *, location=(0, 0, 0), handles='AUTO', resolution=6, cyclic=True,
+                   z=None, kind='BEZIER'):
+    """A curve object with one spline through the 2D ``points`` (closed unless ``cyclic=False``)."""
+    cu = bpy.data.curves.new(name, 'CURVE')
+    cu.dimensions = '3D'
+    cu.resolution_u = resolution
+    pts = np.asarray(points, dtype=float)
+    zz = np.zeros(len(pts)) if z is None else np.asarray(z, dtype=float)
+    if kind == 'BEZIER':
+        sp = cu.splines.new('BEZIER')
+        sp.bezier_points.add(len(pts) - 1)
+        for bp, (x, y), h in zip(sp.bezier_points, pts, zz):
+            bp.co = (x, y, h)
+            bp.handle_left_type = bp.handle_right_type = handles
+    else:
+        sp = cu.splines.new('POLY')
+        sp.points.add(len(pts) - 1)
+        for p, (x, y), h in zip(sp.points, pts, zz):
+            p.co = (x, y, h, 1.0)
+    sp.use_cyclic_u = cyclic
+    sp.resolution_u = resolution
+    ob = bpy.data.objects.new(name, cu)
+    ob.location = location
+    bpy.context.scene.collection.objects.link(ob)
+    return ob
+
+
+def blob(n=8, rx=1.0, ry=0.7):
+    a = 2 * np.pi * np.arange(n) / n
+    return np.stack([rx * np.cos(a), ry * np.sin(a)], axis=1)
+
+
+def star(n=5, r_out=1.2, r_in=0.5):
+    a = np.pi / 2 + np.pi * np.arange(2 * n) / n
+    r = np.where(np.arange(2 * n) % 2 == 0, r_out, r_in)
+    return np.stack([r * np.cos(a), r * np.sin(a)], axis=1)
+
+
+def signed_areas_xy(co, tris):
+    p = co[:, :2]
+    a, b, c = p[tris[:, 0]], p[tris[:, 1]], p[tris[:, 2]]
+    return 0.5 * ((b[:, 0] - a[:, 0]) * (c[:, 1] - a[:, 1]) - (b[:, 1] - a[:, 1]) * (c[:, 0] - a[:, 0]))
+
+
+def polygon_area(p):
+    x, y = p[:, 0], p[:, 1]
+    return 0.5 * float(np.sum(x * np.roll(y, -1) - np.roll(x, -1) * y))
