@@ -1,0 +1,197 @@
+#!/usr/bin/env python3
+# SPDX-License-Identifier: GPL-3.0-or-later
+"""ARAP Morph batch: morph two meshes (OBJ files or objects of a .blend) without a UI and write a
+.blend with the baked animation and/or a .pc2 point cache.
+
+Run it with Blender:
+
+    blender -b --python scripts/arap_morph_batch.py -- --obj rest.obj pose.obj --output-blend out.blend
+
+or with the bpy module (pip install bpy==5.0.1):
+
+    python scripts/arap_morph_batch.py --obj rest.obj pose.obj --pc2 out.pc2 --frames 1 48
+
+The installed ARAP Morph extension is used when Blender has it; otherwise the add-on is loaded from
+this source tree. Exit code: 0 success, 1 the morph failed (message on stderr), 2 bad arguments.
+"""
+from __future__ import annotations
+
+import argparse
+import importlib.util
+import os
+import pathlib
+import sys
+import time
+
+SOURCE_ROOT = pathlib.Path(__file__).resolve().parents[1]
+OP_NAME = "ARAP_MORPH_OT_morph_meshes"
+
+
+def parse_args(argv):
+    p = argparse.ArgumentParser(
+        prog="arap_morph_batch.py",
+        description="As-rigid-as-possible morph of two meshes (same topology) or two closed planar "
+                    "curves, baked into a .blend (shape keys or Mesh Cache) and/or a .pc2 file.",
+        epilog="Blender: blender -b --python scripts/arap_morph_batch.py -- ARGS   "
+               "bpy module: python scripts/arap_morph_batch.py ARGS")
+    src = p.add_mutually_exclusive_group(required=True)
+    src.add_argument("--obj", nargs=2, metavar=("SOURCE.obj", "TARGET.obj"),
+                     help="two OBJ files with the same vertices and faces (vertex i ↔ vertex i)")
+    src.add_argument("--blend", metavar="FILE.blend", help="a .blend file holding the two objects")
+    p.add_argument("--objects", nargs=2, metavar=("SOURCE", "TARGET"),
+                   help="object names in --blend (required with --blend)")
+    p.add_argument("--curves", action="store_true",
+                   help="the two --blend objects are closed planar curves (Morph Curves)")
+    p.add_argument("--output-blend", metavar="OUT.blend", help="write a .blend with the morph object")
+    p.add_argument("--pc2", metavar="OUT.pc2", help="write the animation as a PC2 point cache "
+                   "(with --output-blend the .blend plays it through a Mesh Cache modifier)")
+    p.add_argument("--frames", nargs=2, type=int, default=(1, 48), metavar=("START", "END"),
+                   help="frame range (default 1 48)")
+    p.add_argument("--method", choices=("arap", "symmetric", "linear"), default="arap",
+                   help="interpolation: ARAP (default), symmetric ARAP, or plain linear blending")
+    p.add_argument("--mode", choices=("volume", "surface"), default="volume",
+                   help="meshes: volume (tetrahedralised interior, default) or fast surface mode")
+    p.add_argument("--inbetweens", type=int, default=0,
+                   help="shape keys: number of in-between keys (default 0 = one per frame)")
+    p.add_argument("--t-range", nargs=2, type=float, default=(0.0, 1.0), metavar=("TMIN", "TMAX"),
+                   help="morph parameter at the first and last frame (default 0 1; e.g. -0.5 1.5 "
+                        "extrapolates)")
+    p.add_argument("--space", choices=("world", "local"), default="world")
+    p.add_argument("--evaluated", action="store_true", help="use the meshes with modifiers applied")
+    p.add_argument("--tet-edge-length", type=float, default=0.0,
+                   help="volume mode: tet edge length relative to the bounding-box diagonal (0 = auto)")
+    args = p.parse_args(argv)
+    if args.blend and not args.objects:
+        p.error("--blend needs --objects SOURCE TARGET")
+    if args.obj and (args.objects or args.curves):
+        p.error("--objects/--curves go with --blend, not with --obj")
+    if not (args.output_blend or args.pc2):
+        p.error("nothing to write: give --output-blend and/or --pc2")
+    for f in (args.obj or []) + ([args.blend] if args.blend else []):
+        if not os.path.isfile(f):
+            p.error(f"no such file: {f}")
+    if args.frames[1] <= args.frames[0]:
+        p.error(f"--frames: END ({args.frames[1]}) must be after START ({args.frames[0]})")
+    return args
+
+
+def script_argv():
+    """Arguments after ``--`` under Blender, else everything after the script name."""
+    if "--" in sys.argv:
+        return sys.argv[sys.argv.index("--") + 1:]
+    return sys.argv[1:]
+
+
+def ensure_extension(bpy) -> str:
+    """Enable the installed extension, or load the add-on from this source tree."""
+    if hasattr(bpy.types, OP_NAME):
+        return "already enabled"
+    import addon_utils
+    for repo in bpy.context.preferences.extensions.repos:
+        name = f"bl_ext.{repo.module}.arap_morph"
+        try:
+            addon_utils.enable(name, default_set=True, handle_error=lambda exc: None)
+        except Exception:
+            pass
+        if hasattr(bpy.types, OP_NAME):
+            return name
+    spec = importlib.util.spec_from_file_location(
+        "arap_morph", SOURCE_ROOT / "__init__.py", submodule_search_locations=[str(SOURCE_ROOT)])
+    module = importlib.util.module_from_spec(spec)
+    sys.modules["arap_morph"] = module
+    spec.loader.exec_module(module)
+    module.register()
+    return f"source tree {SOURCE_ROOT}"
+
+
+def import_obj(bpy, path: str, name: str):
+    before = set(bpy.data.objects)
+    bpy.ops.wm.obj_import(filepath=os.path.abspath(path))
+    new = [o for o in bpy.data.objects if o not in before and o.type == 'MESH']
+    if len(new) != 1:
+        raise RuntimeError(f"{path}: expected one mesh object, the OBJ importer made {len(new)}")
+    new[0].name = name
+    return new[0]
+
+
+def fail(message: str, code: int = 1):
+    print(f"arap_morph_batch: error: {message}", file=sys.stderr)
+    sys.stdout.flush()
+    sys.exit(code)
+
+
+def main(argv=None) -> int:
+    args = parse_args(script_argv() if argv is None else argv)
+    try:
+        import bpy
+    except ImportError:
+        fail("needs Blender (blender -b --python ...) or the bpy module (pip install bpy)", 2)
+
+    t0 = time.perf_counter()
+    if args.blend:
+        bpy.ops.wm.open_mainfile(filepath=os.path.abspath(args.blend))
+        src_name, tgt_name = args.objects
+        for n in (src_name, tgt_name):
+            if n not in bpy.data.objects:
+                fail(f"{args.blend} has no object named '{n}' "
+                     f"(objects: {', '.join(sorted(o.name for o in bpy.data.objects))})", 2)
+    else:
+        bpy.ops.wm.read_homefile(use_empty=True)
+        try:
+            a = import_obj(bpy, args.obj[0], pathlib.Path(args.obj[0]).stem)
+            b = import_obj(bpy, args.obj[1], pathlib.Path(args.obj[1]).stem + "_target")
+        except RuntimeError as exc:
+            fail(str(exc), 2)
+        src_name, tgt_name = a.name, b.name
+    where = ensure_extension(bpy)
+    print(f"arap_morph_batch: ARAP Morph from {where}")
+
+    scene = bpy.context.scene
+    scene.frame_start, scene.frame_end = args.frames
+    had_backup = bool(args.output_blend) and os.path.isfile(os.path.abspath(args.output_blend) + "1")
+    if args.output_blend:
+        os.makedirs(os.path.dirname(os.path.abspath(args.output_blend)), exist_ok=True)
+        # saved first so that the point cache path can be stored relative to it (//...)
+        bpy.ops.wm.save_as_mainfile(filepath=os.path.abspath(args.output_blend))
+
+    method = {"arap": 'ARAP', "symmetric": 'ARAP_SYMMETRIC', "linear": 'LINEAR'}[args.method]
+    kw = dict(source=src_name, target=tgt_name, frame_start=args.frames[0], frame_end=args.frames[1],
+              method=method, t_min=args.t_range[0], t_max=args.t_range[1], space=args.space.upper(),
+              inbetweens=args.inbetweens)
+    if args.pc2:
+        os.makedirs(os.path.dirname(os.path.abspath(args.pc2)), exist_ok=True)
+        kw.update(output='POINT_CACHE', cache_path=os.path.abspath(args.pc2))
+    else:
+        kw.update(output='SHAPE_KEYS')
+    if args.curves:
+        op = bpy.ops.arap_morph.morph_curves
+    else:
+        op = bpy.ops.arap_morph.morph_meshes
+        kw.update(mode=args.mode.upper(), use_evaluated=args.evaluated, tet_detail=args.tet_edge_length)
+    try:
+        result = op(**kw)
+    except RuntimeError as exc:  # the operator's ERROR report
+        msg = str(exc).strip()
+        if msg.startswith("Error: "):
+            msg = msg[len("Error: "):]
+        fail(msg.splitlines()[0] if msg else "the morph failed", 1)
+    if result != {'FINISHED'}:
+        fail(f"the morph did not finish ({', '.join(result)})", 1)
+    new = bpy.context.view_layer.objects.active
+    if args.output_blend:
+        bpy.ops.wm.save_as_mainfile(filepath=os.path.abspath(args.output_blend))
+        backup = os.path.abspath(args.output_blend) + "1"
+        if os.path.isfile(backup) and not had_backup:
+            os.remove(backup)  # the .blend1 of our own first save
+    out = [f for f in (args.output_blend, args.pc2) if f]
+    kind = "point cache" if args.pc2 else f"{len(new.data.shape_keys.key_blocks) - 1} shape keys"
+    print(f"arap_morph_batch: '{src_name}' -> '{tgt_name}': object '{new.name}', {len(new.data.vertices)} "
+          f"vertices, frames {args.frames[0]}-{args.frames[1]}, {kind}; wrote {', '.join(out)} "
+          f"in {time.perf_counter() - t0:.2f} s")
+    return 0
+
+
+if __name__ == "__main__":
+    code = main()
+    sys.stdout.flush()
+    sys.exit(code)

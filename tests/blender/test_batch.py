@@ -1,0 +1,98 @@
+"""The batch script end to end on OBJ files (python scripts/arap_morph_batch.py ... with the bpy module),
+using the built extension installed by the session fixture."""
+import os
+import subprocess
+import sys
+
+import numpy as np
+import pytest
+
+from bhelpers import ROOT, evaluated_coords, tube
+
+core = pytest.importorskip("core")
+SCRIPT = ROOT / "scripts" / "arap_morph_batch.py"
+
+
+def _triangulated(faces):
+    out = []
+    for q in faces:
+        out += [(q[0], q[i], q[i + 1]) for i in range(1, len(q) - 1)]
+    return np.array(out)
+
+
+@pytest.fixture
+def obj_pair(tmp_path):
+    v, f = tube()
+    ang = 0.6 * v[:, 2]
+    w = v.copy()
+    w[:, 0] = v[:, 0] * np.cos(ang) - v[:, 1] * np.sin(ang)
+    w[:, 1] = v[:, 0] * np.sin(ang) + v[:, 1] * np.cos(ang)
+    tris = _triangulated(f)
+    core.write_obj(tmp_path / "rest.obj", v, tris)
+    core.write_obj(tmp_path / "twist.obj", w + [0.5, 0, 0], tris)
+    v2, f2 = tube(rings=5)
+    core.write_obj(tmp_path / "other.obj", v2, _triangulated(f2))
+    return tmp_path
+
+
+def run(blender, *args, cwd):
+    env = dict(os.environ, BLENDER_USER_RESOURCES=str(blender.user_resources))
+    return subprocess.run([sys.executable, str(SCRIPT), *map(str, args)], capture_output=True, text=True,
+                          cwd=cwd, env=env, timeout=300)
+
+
+def test_batch_obj_to_blend_and_pc2(blender, bpy, obj_pair):
+    from core.cache_formats import read_pc2
+    d = obj_pair
+    res = run(blender, "--obj", "rest.obj", "twist.obj", "--output-blend", "out/morph.blend", "--pc2",
+              "out/morph.pc2", "--frames", 1, 12, "--mode", "surface", cwd=d)
+    assert res.returncode == 0, res.stderr
+    assert "ARAP Morph from bl_ext.user_default.arap_morph" in res.stdout  # the installed extension
+    assert "object 'rest_ARAP_twist_target'" in res.stdout
+    cache = read_pc2(d / "out" / "morph.pc2")
+    assert cache.frame_count == 12 and cache.start == 1.0 and cache.vertex_count == 110
+    assert not (d / "out" / "morph.blend1").exists()
+    # the written .blend plays the cache through a Mesh Cache modifier (relative path)
+    bpy.ops.wm.open_mainfile(filepath=str(d / "out" / "morph.blend"))
+    new = bpy.data.objects["rest_ARAP_twist_target"]
+    mod = new.modifiers[0]
+    assert mod.type == 'MESH_CACHE' and mod.filepath == "//morph.pc2"
+    for frame in (1, 6, 12):
+        np.testing.assert_allclose(evaluated_coords(bpy, new, frame), cache.frames[frame - 1], atol=1e-6)
+    # frames 1 and 12 are the two OBJ shapes (as imported: Y-up converted to Z-up)
+    src, tgt = bpy.data.objects["rest"], bpy.data.objects["twist_target"]
+    np.testing.assert_allclose(cache.frames[0], np.array([v.co for v in src.data.vertices]), atol=1e-5)
+    m = np.linalg.inv(np.array(src.matrix_world)) @ np.array(tgt.matrix_world)
+    tco = np.array([v.co for v in tgt.data.vertices]) @ m[:3, :3].T + m[:3, 3]
+    np.testing.assert_allclose(cache.frames[-1], tco, atol=1e-5)
+
+
+def test_batch_shape_keys_blend(blender, bpy, obj_pair):
+    d = obj_pair
+    res = run(blender, "--obj", "rest.obj", "twist.obj", "--output-blend", "keys.blend", "--frames", 1, 20,
+              "--inbetweens", 5, "--method", "linear", cwd=d)
+    assert res.returncode == 0, res.stderr
+    assert "5 shape keys" in res.stdout
+    bpy.ops.wm.open_mainfile(filepath=str(d / "keys.blend"))
+    new = bpy.data.objects["rest_ARAP_twist_target"]
+    assert len(new.data.shape_keys.key_blocks) == 6
+    assert new.data.shape_keys.animation_data.action is not None
+
+
+@pytest.mark.parametrize("args, code, message", [
+    (("--obj", "rest.obj", "other.obj", "--pc2", "x.pc2", "--mode", "surface"), 1,
+     "Topology differs: source 'rest' has 110 vertices, target 'other_target' has 62"),
+    (("--obj", "rest.obj", "missing.obj", "--pc2", "x.pc2"), 2, "no such file: missing.obj"),
+    (("--obj", "rest.obj", "twist.obj"), 2, "nothing to write"),
+    (("--obj", "rest.obj", "twist.obj", "--pc2", "x.pc2", "--frames", 5, 5), 2, "must be after START"),
+])
+def test_batch_bad_input(blender, obj_pair, args, code, message):
+    res = run(blender, *args, cwd=obj_pair)
+    assert res.returncode == code
+    assert message in res.stderr
+    assert not (obj_pair / "x.pc2").exists()
+
+
+def test_batch_help(blender, obj_pair):
+    res = run(blender, "--help", cwd=obj_pair)
+    assert res.returncode == 0 and "--output-blend" in res.stdout and "blender -b --python" in res.stdout
