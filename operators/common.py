@@ -45,13 +45,25 @@ def get_prefs(context):
     return addon.preferences if addon is not None else None
 
 
+_VOLUME_MODE = None  # (available, reason), computed once per session
+
+
+def volume_mode_status():
+    """(available, reason): whether fTetWild (pytetwild) loads on this platform; checked once."""
+    global _VOLUME_MODE
+    if _VOLUME_MODE is None:
+        try:
+            from ..core.tetwild_import import load_ftetwild
+            load_ftetwild()
+            _VOLUME_MODE = (True, "")
+        except Exception as exc:  # ImportError, OSError (wrong macOS version), missing scipy
+            _VOLUME_MODE = (False, str(exc) or type(exc).__name__)
+    return _VOLUME_MODE
+
+
 def volume_mode_available() -> bool:
-    """True when pytetwild (fTetWild) is importable on this platform."""
-    import importlib.util
-    try:
-        return importlib.util.find_spec("pytetwild") is not None
-    except (ImportError, ValueError):
-        return False
+    """True when pytetwild (fTetWild) is usable here; otherwise Morph Meshes uses Surface mode."""
+    return volume_mode_status()[0]
 
 
 def import_core():

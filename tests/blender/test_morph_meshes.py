@@ -181,3 +181,31 @@ def test_cragl_cylinder_volume_mode_and_cache_reuse(bpy):
     again = bpy.context.view_layer.objects.active
     assert again["arap_morph"]["cached"]
     np.testing.assert_allclose(evaluated_coords(bpy, again, 51), ref(50 / 99), atol=5e-5)
+
+
+def test_without_pytetwild_volume_falls_back_to_surface(bpy, blender, monkeypatch):
+    import sys
+    mm = sys.modules[blender.module.__name__ + ".operators.morph_meshes"]
+    monkeypatch.setattr(mm, "volume_mode_available", lambda: False)
+    src, tgt = bent_pair(bpy)
+    res = bpy.ops.arap_morph.morph_meshes(source=src.name, target=tgt.name, mode='VOLUME',
+                                          frame_start=1, frame_end=3)
+    assert res == {'FINISHED'}
+    assert bpy.data.objects["Tube_ARAP_TubeBent"]["arap_morph"]["mode"] == 'SURFACE'
+
+
+def test_panel_and_menu(bpy, blender):
+    import sys
+    panels = sys.modules[blender.module.__name__ + ".arap_morph_addon.panels"]
+    menus = sys.modules[blender.module.__name__ + ".arap_morph_addon.menus"]
+    assert bpy.types.ARAP_MORPH_PT_main.bl_category == "ARAP Morph"
+    assert bpy.types.ARAP_MORPH_PT_main.bl_region_type == 'UI'
+    assert menus.draw_animation_menu in bpy.types.VIEW3D_MT_object_animation._dyn_ui_initialize()
+    src, tgt = bent_pair(bpy)
+    with bpy.context.temp_override(active_object=src, selected_objects=[src, tgt]):
+        ok, s, t, msg = panels.selection_status(bpy.context, 'MESH')
+    assert ok and (s, t) == (src, tgt) and msg.startswith("Ready")
+    with bpy.context.temp_override(active_object=src, selected_objects=[src]):
+        ok, _, _, msg = panels.selection_status(bpy.context, 'MESH')
+    assert not ok and "exactly two" in msg
+    assert bpy.context.scene.arap_morph.method == 'ARAP'
