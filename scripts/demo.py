@@ -1,57 +1,323 @@
-"""ARAP Morph demo: morph built-in sample shapes and compare ARAP with linear blending.
+"""ARAP Morph demo: morph built-in sample shapes in Blender and compare ARAP with linear blending.
 
-Prints, per pair: vertices, simplices, precompute time, per-frame time, flipped
-simplices and rigidity error of ARAP vs plain linear vertex blending.
+Runs the real extension in the bpy module (built, installed into a temporary
+BLENDER_USER_RESOURCES, enabled) on three sample pairs:
+
+* 2D: two outlines from the 2D Shape Structure dataset (MIT), as curve objects,
+  morphed with Object > Animation > ARAP Morph Curves;
+* 3D: the paper's bent "cigar" (Fig. 14), a Blender UV sphere stretched along x and
+  bent with a Simple Deform modifier, morphed through its tetrahedralised interior;
+* 3D: the cragl cylinder (MIT), straight -> bent at two joints, baked to a point cache.
+
+Writes into the output folder (default out/demo): arap_morph_demo.blend with the
+baked morphs ready to play (camera, light, frame range), the .pc2 point cache, and
+PNG filmstrips rendered with Cycles on the CPU (linear blending above ARAP at
+t = 0, 0.25, 0.5, 0.75, 1; the 2D pair extrapolated to t = -0.5 and 1.5 as in
+Fig. 13). Prints a table per pair.
 """
 import argparse
 import os
+import pathlib
 import sys
+import tempfile
 import time
 
 import numpy as np
 
-sys.path.insert(0, os.path.dirname(os.path.dirname(os.path.abspath(__file__))))
+HERE = pathlib.Path(__file__).resolve().parent
+ROOT = HERE.parent
+sys.path.insert(0, str(ROOT))
+sys.path.insert(0, str(HERE))
 
-from core import ARAPInterpolator, signed_volumes  # noqa: E402
-from core.primitives import bend, tetra_box, triangle_grid, twist  # noqa: E402
+from core import ARAPInterpolator, VolumeMorph, compatible_triangulation_from_contours, read_obj  # noqa: E402
 
-
-def sample_pairs():
-    """Built-in pairs: a 2D strip bent by 270 degrees, a 3D bar bent and twisted."""
-    p, t = triangle_grid(81, 9, 10.0, 1.0)
-    p = p - [0, 0.5]
-    yield "2D strip, bent 270 deg", p, bend(p, np.deg2rad(270)), t
-    p, t = tetra_box(41, 5, 5, (10.0, 1.0, 1.0))
-    p = p - [0, 0.5, 0.5]
-    yield "3D bar, twisted 90 + bent 180 deg", p, bend(twist(p, np.pi / 2), np.pi), t
+TS = (0.0, 0.25, 0.5, 0.75, 1.0)
+TS_EXTRA = (-0.5, 0.0, 1.0, 1.5)
+POLYGONS = ROOT / "tests" / "data" / "2d" / "shape_structure_2d"
+CYLINDER = ROOT / "tests" / "data" / "3d" / "cragl_cylinder"
+PAIR_2D = ("elephant-16", "elephant-19")  # trunk hanging -> trunk raised and curled
 
 
-def report(name, p, q, t, ts=np.linspace(0, 1, 11)):
+class Progress:
+    """One line per step with the elapsed time, so a long run shows where it is."""
+
+    def __init__(self, total):
+        self.total, self.k, self.t0 = total, 0, time.perf_counter()
+
+    def __call__(self, msg):
+        self.k += 1
+        print(f"[{self.k:>2}/{self.total}] {time.perf_counter() - self.t0:6.1f} s  {msg}", flush=True)
+
+
+def load_polygon(name):
+    path = POLYGONS / f"{name}_points.txt"
+    if not path.exists():
+        raise SystemExit(f"sample polygon {path} is missing from the repository")
+    return np.loadtxt(path)
+
+
+def stats(name, morph, linear, simplices, frame_fn, tet_counts=None):
+    """Table row: sizes, precompute/per-frame times, flips and rigidity of ARAP vs linear."""
+    inner = np.linspace(0.1, 0.9, 9)
     t0 = time.perf_counter()
-    arap = ARAPInterpolator(p, q, t)
-    setup = time.perf_counter() - t0
-    lin = ARAPInterpolator(p, q, t, rotation="linear")
-    t0 = time.perf_counter()
-    frames = arap.frames(ts)
-    per_frame = (time.perf_counter() - t0) / len(ts)
-    lframes = lin.frames(ts)
-    vol0 = signed_volumes(p, t).sum()
-    print(f"\n{name}: {len(p)} vertices, {len(t)} simplices; precompute {setup * 1e3:.1f} ms, "
-          f"{per_frame * 1e3:.2f} ms per frame")
-    print(f"{'t':>5} | {'flipped ARAP':>12} {'linear':>7} | {'rigidity ARAP':>13} {'linear':>8} | "
-          f"{'size ARAP':>9} {'linear':>7}")
-    for x, va, vl in zip(ts, frames, lframes):
-        print(f"{x:5.2f} | {arap.flipped(va):>12d} {lin.flipped(vl):>7d} | {arap.rigidity(va):>13.4f} "
-              f"{arap.rigidity(vl):>8.4f} | {signed_volumes(va, t).sum() / vol0:>9.3f} "
-              f"{signed_volumes(vl, t).sum() / vol0:>7.3f}")
+    for t in inner:
+        frame_fn(t)
+    per_frame = (time.perf_counter() - t0) / len(inner)
+    fa = [morph.flipped(t) for t in inner]
+    fl = [linear.flipped(t) for t in inner]
+    ra = [morph.rigidity(t) for t in inner]
+    rl = [morph.rigidity(linear(t)) for t in inner]
+    return {
+        "pair": name, "vertices": len(morph.source), "simplices": len(simplices),
+        "frame_ms": per_frame * 1e3, "flip_arap": max(fa), "flip_lin": max(fl),
+        "rig_arap": float(np.mean(ra)), "rig_lin": float(np.mean(rl)),
+    }
 
 
+def print_table(rows):
+    print()
+    print("Per pair: simplices are triangles (2D) or tetrahedra (3D); flipped = most flipped simplices at any")
+    print("t in 0.1..0.9; rigidity = mean over those t of the weighted mean ||B - nearest rotation||^2.")
+    hdr = (f"{'pair':<26} {'vertices':>8} {'simplices':>9} {'precompute s':>12} {'ms/frame':>9} | "
+           f"{'flipped ARAP':>12} {'linear':>7} | {'rigidity ARAP':>13} {'linear':>8} {'ratio':>6}")
+    print(hdr)
+    print("-" * len(hdr))
+    for r in rows:
+        ratio = r["rig_lin"] / r["rig_arap"] if r["rig_arap"] > 0 else float("inf")
+        print(f"{r['pair']:<26} {r['vertices']:>8} {r['simplices']:>9} {r['precompute_s']:>12.2f} "
+              f"{r['frame_ms']:>9.2f} | {r['flip_arap']:>12} {r['flip_lin']:>7} | "
+              f"{r['rig_arap']:>13.4f} {r['rig_lin']:>8.4f} {ratio:>6.1f}")
+
+
+# ------------------------------------------------------------------------------ Blender side
+def select_only(bpy, objs, active):
+    for o in bpy.context.view_layer.objects:
+        o.select_set(False)
+    for o in objs:
+        o.select_set(True)
+    bpy.context.view_layer.objects.active = active
+
+
+def run_operator(bpy, op, **kw):
+    with bpy.context.temp_override(scene=bpy.context.scene, view_layer=bpy.context.view_layer):
+        res = op(**kw)
+    if res != {"FINISHED"}:
+        raise SystemExit(f"{op.idname()} did not finish: {res}")
+    return bpy.context.view_layer.objects.active
+
+
+def hide(objs):
+    for o in objs:
+        o.hide_set(True)
+        o.hide_render = True
+
+
+def curve_object(bpy, name, pts, location):
+    cu = bpy.data.curves.new(name, "CURVE")
+    cu.dimensions = "2D"
+    sp = cu.splines.new("POLY")
+    sp.points.add(len(pts) - 1)
+    co = np.c_[pts, np.zeros(len(pts)), np.ones(len(pts))].astype(np.float32)
+    sp.points.foreach_set("co", co.ravel())
+    sp.use_cyclic_u = True
+    ob = bpy.data.objects.new(name, cu)
+    ob.location = location
+    bpy.context.scene.collection.objects.link(ob)
+    return ob
+
+
+def cigar_objects(bpy, location, quick):
+    """Fig. 14's cigar: a UV sphere stretched along x; the target bent 270 degrees by Simple Deform."""
+    segs, rings = (16, 12) if quick else (24, 32)
+    bpy.ops.mesh.primitive_uv_sphere_add(segments=segs, ring_count=rings, radius=1.0, location=(0, 0, 0),
+                                         rotation=(0.0, np.pi / 2, 0.0))
+    src = bpy.context.active_object
+    src.name = "Cigar source"
+    src.scale = (0.55, 0.55, 3.0)  # local z (the poles) becomes world x
+    with bpy.context.temp_override(active_object=src, selected_editable_objects=[src], object=src):
+        bpy.ops.object.transform_apply(location=False, rotation=True, scale=True)
+    tgt = src.copy()
+    tgt.data = src.data.copy()
+    tgt.name = tgt.data.name = "Cigar target"
+    bpy.context.scene.collection.objects.link(tgt)
+    mod = tgt.modifiers.new("bend", "SIMPLE_DEFORM")
+    mod.deform_method = "BEND"
+    mod.deform_axis = "Z"
+    mod.angle = np.deg2rad(270.0)
+    with bpy.context.temp_override(active_object=tgt, object=tgt):
+        bpy.ops.object.modifier_apply(modifier=mod.name)
+    for o in (src, tgt):
+        o.location = location
+    return src, tgt
+
+
+def obj_objects(bpy, name, src_path, tgt_path, location):
+    import demo_scene
+
+    objs = []
+    for label, path in (("source", src_path), ("target", tgt_path)):
+        v, f = read_obj(path)
+        me = demo_scene.mesh_from_arrays(bpy, f"{name} {label}", v, f)
+        ob = bpy.data.objects.new(me.name, me)
+        ob.location = location
+        bpy.context.scene.collection.objects.link(ob)
+        objs.append(ob)
+    return objs
+
+
+def world_vertices(obj):
+    me = obj.data
+    co = np.empty(3 * len(me.vertices), np.float32)
+    me.vertices.foreach_get("co", co)
+    m = np.array(obj.matrix_world)
+    return co.reshape(-1, 3).astype(np.float64) @ m[:3, :3].T + m[:3, 3]
+
+
+def triangles_of(obj):
+    me = obj.data
+    me.calc_loop_triangles()
+    t = np.empty(3 * len(me.loop_triangles), np.int32)
+    me.loop_triangles.foreach_get("vertices", t)
+    return t.reshape(-1, 3)
+
+
+def setup_main_scene(bpy, frame_end, centres):
+    scene = bpy.context.scene
+    scene.frame_start, scene.frame_end = 1, frame_end
+    scene.render.fps = 24
+    xs = [c[0] for c in centres]
+    mid = np.array([(min(xs) + max(xs)) / 2, 0.0, 0.0])
+    cam = bpy.data.cameras.new("Demo camera")
+    cam.lens = 35
+    cam_ob = bpy.data.objects.new("Demo camera", cam)
+    cam_ob.location = mid + [0.0, -22.0, 16.0]
+    direction = mid - np.array(cam_ob.location)
+    # aim at the middle of the row
+    import mathutils
+
+    cam_ob.rotation_euler = mathutils.Vector(direction.tolist()).to_track_quat("-Z", "Y").to_euler()
+    scene.collection.objects.link(cam_ob)
+    scene.camera = cam_ob
+    sun = bpy.data.lights.new("Demo sun", "SUN")
+    sun.energy = 3.0
+    sun_ob = bpy.data.objects.new("Demo sun", sun)
+    sun_ob.rotation_euler = (0.7, 0.2, 0.4)
+    scene.collection.objects.link(sun_ob)
+    scene.render.engine = "CYCLES"
+    scene.cycles.device = "CPU"
+
+
+# ------------------------------------------------------------------------------ main
 def main(argv=None):
-    ap = argparse.ArgumentParser(description=__doc__)
-    ap.parse_args(argv)
-    print("ARAP Morph demo -- as-rigid-as-possible shape interpolation vs linear vertex blending")
-    for pair in sample_pairs():
-        report(*pair)
+    ap = argparse.ArgumentParser(description=__doc__.split("\n\n")[0])
+    ap.add_argument("--out", default=str(ROOT / "out" / "demo"), help="output folder (default: out/demo)")
+    ap.add_argument("--quick", action="store_true", help="small sizes and fast renders (for the tests)")
+    ap.add_argument("--samples", type=int, default=None, help="Cycles samples per pixel")
+    ap.add_argument("--width", type=int, default=None, help="picture width in pixels (default 1600; quick 480)")
+    args = ap.parse_args(argv)
+    out = pathlib.Path(args.out).resolve()
+    out.mkdir(parents=True, exist_ok=True)
+    quick = args.quick
+    samples = args.samples or (4 if quick else 24)
+    width = args.width or (480 if quick else 1600)
+    frame_end = 24 if quick else 72
+    step = Progress(13)
+    print(f"ARAP Morph demo -> {out}{' (quick mode)' if quick else ''}")
+
+    from extension_env import start_blender
+
+    tmp = tempfile.TemporaryDirectory(prefix="arap_morph_demo_")
+    step("building and enabling the ARAP Morph extension")
+    bpy = start_blender(pathlib.Path(tmp.name) / "user_resources")
+    import demo_scene
+
+    bpy.ops.wm.read_homefile(use_empty=True)  # keeps the preferences (the enabled extension)
+    bpy.context.preferences.filepaths.save_version = 0  # no .blend1 backups in the output
+    blend = out / "arap_morph_demo.blend"
+    bpy.ops.wm.save_as_mainfile(filepath=str(blend))  # so that // paths (point cache) land in out/
+    rows, scene_rows = [], []
+    centres = [(-9.0, 0.0, 0.0), (0.0, 0.0, 0.0), (9.0, 0.0, 0.0)]
+
+    # ---- 2D pair ------------------------------------------------------------------
+    step(f"2D: {PAIR_2D[0]} -> {PAIR_2D[1]}: correspondence and compatible triangulation")
+    a, b = (load_polygon(n) * 6.0 for n in PAIR_2D)
+    t0 = time.perf_counter()
+    ct = compatible_triangulation_from_contours(a, b)
+    arap2 = ARAPInterpolator(ct.source_points, ct.target_points, ct.triangles)
+    pre = time.perf_counter() - t0
+    lin2 = ARAPInterpolator(ct.source_points, ct.target_points, ct.triangles, rotation="linear")
+    row = stats(f"2D {PAIR_2D[0]}->{PAIR_2D[1]}", arap2, lin2, ct.triangles, arap2)
+    row["precompute_s"] = pre
+    rows.append(row)
+    step("2D: baking shape keys with Morph Curves")
+    ca = curve_object(bpy, "Elephant source", a - a.mean(0), centres[0])
+    cb = curve_object(bpy, "Elephant target", b - b.mean(0), centres[0])
+    select_only(bpy, [ca, cb], ca)
+    run_operator(bpy, bpy.ops.arap_morph.morph_curves, source=ca.name, target=cb.name, output="SHAPE_KEYS",
+                 frame_start=1, frame_end=frame_end)
+    hide([ca, cb])
+    step("2D: rendering the filmstrip and the extrapolation")
+    demo_scene.filmstrip(bpy, "Filmstrip 2D", [("linear", lin2.frames(TS)), ("ARAP", arap2.frames(TS))],
+                         ct.triangles, TS, out / "filmstrip_2d.png", width=width, samples=samples, flat=True)
+    demo_scene.filmstrip(bpy, "Extrapolation 2D", [("linear", lin2.frames(TS_EXTRA)),
+                                                   ("ARAP", arap2.frames(TS_EXTRA))],
+                         ct.triangles, TS_EXTRA, out / "extrapolation_2d.png", width=width * 4 // 5,
+                         samples=samples, flat=True)
+
+    # ---- 3D cigar ------------------------------------------------------------------
+    mode = "surface" if quick else "volume"
+    step(f"3D: bent cigar (Fig. 14), {mode} mode")
+    src, tgt = cigar_objects(bpy, centres[1], quick)
+    p, q, f = world_vertices(src), world_vertices(tgt), triangles_of(src)
+    t0 = time.perf_counter()
+    vm = VolumeMorph(p, q, f, mode=mode)
+    pre = time.perf_counter() - t0
+    lin = ARAPInterpolator(vm.tet_source, vm.tet_target, vm.tets, rotation="linear", allow_flipped=True)
+    row = stats("3D cigar bent 270 deg", vm.tet_morph, lin, vm.tets, vm)
+    row["precompute_s"] = pre
+    rows.append(row)
+    step("3D cigar: baking shape keys with Morph Meshes")
+    select_only(bpy, [src, tgt], src)
+    run_operator(bpy, bpy.ops.arap_morph.morph_meshes, source=src.name, target=tgt.name, output="SHAPE_KEYS",
+                 frame_start=1, frame_end=frame_end, mode=mode.upper())
+    hide([src, tgt])
+    step("3D cigar: rendering the filmstrip")
+    lin_surface = np.array([(1 - t) * p + t * q for t in TS])
+    demo_scene.filmstrip(bpy, "Filmstrip cigar", [("linear", lin_surface), ("ARAP", vm.frames(TS))], f, TS,
+                         out / "filmstrip_cigar.png", width=width, samples=samples)
+
+    # ---- 3D cylinder poses ------------------------------------------------------------
+    step(f"3D: cragl cylinder, straight -> bent at two joints, {mode} mode")
+    src, tgt = obj_objects(bpy, "Cylinder", CYLINDER / "cylinder.obj", CYLINDER / "poses-2" / "cylinder-2.obj",
+                           centres[2])
+    p, q, f = world_vertices(src), world_vertices(tgt), triangles_of(src)
+    t0 = time.perf_counter()
+    vm = VolumeMorph(p, q, f, mode=mode)
+    pre = time.perf_counter() - t0
+    lin = ARAPInterpolator(vm.tet_source, vm.tet_target, vm.tets, rotation="linear", allow_flipped=True)
+    row = stats("3D cylinder bent", vm.tet_morph, lin, vm.tets, vm)
+    row["precompute_s"] = pre
+    rows.append(row)
+    step("3D cylinder: baking a point cache (.pc2 + Mesh Cache modifier)")
+    select_only(bpy, [src, tgt], src)
+    run_operator(bpy, bpy.ops.arap_morph.morph_meshes, source=src.name, target=tgt.name, output="POINT_CACHE",
+                 frame_start=1, frame_end=frame_end, mode=mode.upper())
+    hide([src, tgt])
+    step("3D cylinder: rendering the filmstrip")
+    lin_surface = np.array([(1 - t) * p + t * q for t in TS])
+    demo_scene.filmstrip(bpy, "Filmstrip cylinder", [("linear", lin_surface), ("ARAP", vm.frames(TS))], f, TS,
+                         out / "filmstrip_cylinder.png", width=width, samples=samples)
+
+    # ---- the .blend -----------------------------------------------------------------
+    step("saving the .blend (camera, light, frame range set)")
+    setup_main_scene(bpy, frame_end, centres)
+    bpy.ops.wm.save_as_mainfile(filepath=str(blend))
+    step("done")
+    print_table(rows)
+    print(f"\nWrote {blend.name}, {', '.join(sorted(p.name for p in out.glob('*.png')))}, "
+          f"{', '.join(sorted(p.name for p in out.glob('*.pc2')))} in {out}")
+    print("Open the .blend in Blender and press Play; or render: blender -b out/demo/arap_morph_demo.blend -a")
+    tmp.cleanup()
 
 
 if __name__ == "__main__":
