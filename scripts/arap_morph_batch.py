@@ -60,6 +60,8 @@ def parse_args(argv):
     p.add_argument("--evaluated", action="store_true", help="use the meshes with modifiers applied")
     p.add_argument("--tet-edge-length", type=float, default=0.0,
                    help="volume mode: tet edge length relative to the bounding-box diagonal (0 = auto)")
+    p.add_argument("--max-edge", type=float, default=0.0,
+                   help="curves: longest triangle edge relative to the shape size (0 = automatic)")
     args = p.parse_args(argv)
     if args.blend and not args.objects:
         p.error("--blend needs --objects SOURCE TARGET")
@@ -165,6 +167,7 @@ def main(argv=None) -> int:
         kw.update(output='SHAPE_KEYS')
     if args.curves:
         op = bpy.ops.arap_morph.morph_curves
+        kw.update(max_edge=args.max_edge)
     else:
         op = bpy.ops.arap_morph.morph_meshes
         kw.update(mode=args.mode.upper(), use_evaluated=args.evaluated, tet_detail=args.tet_edge_length)

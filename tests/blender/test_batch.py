@@ -96,3 +96,20 @@ def test_batch_bad_input(blender, obj_pair, args, code, message):
 def test_batch_help(blender, obj_pair):
     res = run(blender, "--help", cwd=obj_pair)
     assert res.returncode == 0 and "--output-blend" in res.stdout and "blender -b --python" in res.stdout
+
+
+def test_batch_curves_from_blend(blender, bpy, tmp_path):
+    from bhelpers import bezier_outline, blob, star
+    bezier_outline(bpy, "Blob", blob())
+    bezier_outline(bpy, "Star", star(), handles='VECTOR', resolution=2)
+    scene_file = tmp_path / "curves.blend"
+    bpy.ops.wm.save_as_mainfile(filepath=str(scene_file))
+    bpy.ops.wm.read_homefile(use_empty=True)
+    res = run(blender, "--blend", scene_file, "--objects", "Blob", "Star", "--curves", "--frames", 1, 6, "--max-edge", 0.3,
+              "--output-blend", tmp_path / "morphed.blend", cwd=tmp_path)
+    assert res.returncode == 0, res.stderr
+    bpy.ops.wm.open_mainfile(filepath=str(tmp_path / "morphed.blend"))
+    new = bpy.data.objects["Blob_ARAP_Star"]
+    assert len(new.data.shape_keys.key_blocks) == 7 and len(new.data.uv_layers) == 2
+    res = run(blender, "--blend", scene_file, "--objects", "Blob", "Nope", "--pc2", "x.pc2", cwd=tmp_path)
+    assert res.returncode == 2 and "has no object named 'Nope'" in res.stderr

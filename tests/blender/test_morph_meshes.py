@@ -209,3 +209,20 @@ def test_panel_and_menu(bpy, blender):
         ok, _, _, msg = panels.selection_status(bpy.context, 'MESH')
     assert not ok and "exactly two" in msg
     assert bpy.context.scene.arap_morph.method == 'ARAP'
+
+
+def test_evaluated_mesh_uses_modifiers_and_drops_them_on_the_result(bpy):
+    v, f = tube()
+    src = mesh_object(bpy, "Live", v, f)
+    mod = src.modifiers.new("Bend", 'SIMPLE_DEFORM')
+    mod.deform_method, mod.deform_axis, mod.angle = 'BEND', 'X', math.radians(60)
+    tgt = mesh_object(bpy, "Straight", v, f, location=(0, 2, 0))
+    res = bpy.ops.arap_morph.morph_meshes(source="Live", target="Straight", use_evaluated=True, mode='SURFACE',
+                                          frame_start=1, frame_end=5)
+    assert res == {'FINISHED'}
+    new = bpy.data.objects["Live_ARAP_Straight"]
+    assert len(new.modifiers) == 0 and len(src.modifiers) == 1
+    bent = evaluated_coords(bpy, src, 1)
+    np.testing.assert_allclose(coords(new.data), bent, atol=1e-5)      # basis = evaluated source
+    np.testing.assert_allclose(evaluated_coords(bpy, new, 1), bent, atol=1e-5)
+    np.testing.assert_allclose(evaluated_coords(bpy, new, 5), world_coords(tgt) - [0, 0, 0], atol=2e-5)
