@@ -12,17 +12,15 @@ from bpy.props import BoolProperty, FloatProperty
 from .common import (
     MorphCancelled,
     MorphError,
-    Progress,
     check_scale,
     frame_range,
     import_core,
     link_like,
     make_active,
-    remove_object,
     resolve_pair,
 )
 from .mesh_io import add_uv_map, matrix_np, new_mesh_object, read_curve_outline
-from .morph_meshes import MorphOperatorBase, morph_properties_draw
+from .runner import Job, MorphOperatorBase, morph_properties_draw
 
 PLANARITY_TOLERANCE = 1e-4  # relative to the outline's bounding-box diagonal
 
@@ -139,124 +137,112 @@ compatible triangulation) animated as rigidly as possible, with UV maps of both 
         col.prop(self, "max_edge")
         col.prop(self, "smooth")
 
-    def invoke(self, context, event):
-        return self.execute(context)
+    def prepare(self, context) -> Job:
+        src_obj, tgt_obj = resolve_pair(context, self.source, self.target, ('CURVE',), "curve")
+        if self.space == 'WORLD':
+            check_scale(src_obj, "source")
+            check_scale(tgt_obj, "target")
+        fs, fe = frame_range(self, context)
+        pa, ca, sel_a = read_curve_outline(src_obj, self.space)
+        pb, cb, sel_b = read_curve_outline(tgt_obj, self.space)
+        diag = float(np.linalg.norm(np.ptp(np.vstack([pa, pb]), axis=0)))
+        tol = PLANARITY_TOLERANCE * max(diag, 1e-12)
+        origin, u, v, n, dev_a = plane_frame(pa)
+        if dev_a > tol:
+            raise MorphError(f"Curve '{src_obj.name}' is not planar (points up to {dev_a:.4g} off "
+                             "its plane); flatten it, e.g. scale by 0 along its normal")
+        _, _, _, nb, dev_b = plane_frame(pb)
+        if dev_b > tol:
+            raise MorphError(f"Curve '{tgt_obj.name}' is not planar (points up to {dev_b:.4g} off "
+                             "its plane); flatten it, e.g. scale by 0 along its normal")
+        if abs(float(n @ nb)) < 1 - 1e-6:
+            angle = np.degrees(np.arccos(min(1.0, abs(float(n @ nb)))))
+            raise MorphError(f"Curves '{src_obj.name}' and '{tgt_obj.name}' lie in planes {angle:.1f}° "
+                             "apart; they must be parallel")
+        eps = 1e-9 * max(diag, 1e-12)
+        pa, ca = _dedup(pa, ca, eps)
+        pb, cb = _dedup(pb, cb, eps)
+        basis = np.stack([u, v], axis=1)
+        anchors = None
+        if self.use_anchors:
+            ia, ib = _anchor_samples(ca, sel_a), _anchor_samples(cb, sel_b)
+            if len(ia) != len(ib):
+                raise MorphError(f"Anchors: select the same number of control points on both curves "
+                                 f"(source '{src_obj.name}': {len(ia)}, target '{tgt_obj.name}': {len(ib)})")
+            anchors = list(zip(ia, ib)) or None
+        job = Job(kind="curve", src_name=src_obj.name, tgt_name=tgt_obj.name, method=self.method,
+                  space=self.space, a2=(pa - origin) @ basis, b2=(pb - origin) @ basis,
+                  plane=(origin, u, v, n), offset=float(np.mean((pb - origin) @ n)), anchors=anchors,
+                  max_edge=self.max_edge, smooth=self.smooth)
+        job.to_local = (np.linalg.inv(matrix_np(src_obj.matrix_world)) if self.space == 'WORLD' else None)
+        self.prepare_output(context, job, fs, fe, f"{src_obj.name}_ARAP_{tgt_obj.name}")
+        _pipeline_2d(import_core())  # fail early when the 2D pipeline is missing
+        return job
 
-    def execute(self, context):
-        new_obj = None
-        progress = Progress(context, "Morph Curves")
+    @staticmethod
+    def compute(job, progress, is_cancelled):
         t0 = time.perf_counter()
+        match_contours, compatible_triangulation = _pipeline_2d(import_core())
+        names = (f"source curve '{job.src_name}'", f"target curve '{job.tgt_name}'")
+        progress(0.02, "boundary correspondence")
         try:
-            src_obj, tgt_obj = resolve_pair(context, self.source, self.target, ('CURVE',), "curve")
-            if self.space == 'WORLD':
-                check_scale(src_obj, "source")
-                check_scale(tgt_obj, "target")
-            fs, fe = frame_range(self, context)
-            pa, ca, sel_a = read_curve_outline(src_obj, self.space)
-            pb, cb, sel_b = read_curve_outline(tgt_obj, self.space)
-            diag = float(np.linalg.norm(np.ptp(np.vstack([pa, pb]), axis=0)))
-            tol = PLANARITY_TOLERANCE * max(diag, 1e-12)
-            origin, u, v, n, dev_a = plane_frame(pa)
-            if dev_a > tol:
-                raise MorphError(f"Curve '{src_obj.name}' is not planar (points up to {dev_a:.4g} off "
-                                 "its plane); flatten it, e.g. scale by 0 along its normal")
-            _, _, _, nb, dev_b = plane_frame(pb)
-            if dev_b > tol:
-                raise MorphError(f"Curve '{tgt_obj.name}' is not planar (points up to {dev_b:.4g} off "
-                                 "its plane); flatten it, e.g. scale by 0 along its normal")
-            if abs(float(n @ nb)) < 1 - 1e-6:
-                angle = np.degrees(np.arccos(min(1.0, abs(float(n @ nb)))))
-                raise MorphError(f"Curves '{src_obj.name}' and '{tgt_obj.name}' lie in planes {angle:.1f}° "
-                                 "apart; they must be parallel")
-            eps = 1e-9 * max(diag, 1e-12)
-            pa, ca = _dedup(pa, ca, eps)
-            pb, cb = _dedup(pb, cb, eps)
-            basis = np.stack([u, v], axis=1)
-            a2 = (pa - origin) @ basis
-            b2 = (pb - origin) @ basis
-            offset = float(np.mean((pb - origin) @ n))
-            anchors = None
-            if self.use_anchors:
-                ia, ib = _anchor_samples(ca, sel_a), _anchor_samples(cb, sel_b)
-                if len(ia) != len(ib):
-                    raise MorphError(f"Anchors: select the same number of control points on both curves "
-                                     f"(source '{src_obj.name}': {len(ia)}, target '{tgt_obj.name}': {len(ib)})")
-                anchors = list(zip(ia, ib)) or None
-
+            a3, b3 = match_contours(job.a2, job.b2, anchors=job.anchors, names=names)
+            progress(0.08, "compatible triangulation")
+            size2 = float(np.linalg.norm(np.ptp(job.a2, axis=0)))
+            max_edge = job.max_edge * size2 if job.max_edge > 0 else None
+            ct = compatible_triangulation(a3, b3, max_edge=max_edge, smooth=job.smooth, names=names)
+        except ValueError as exc:
+            raise MorphError(str(exc)) from exc
+        if is_cancelled():
+            raise MorphCancelled()
+        sp = np.asarray(ct.source_points, dtype=np.float64)
+        tp = np.asarray(ct.target_points, dtype=np.float64)
+        job.triangles = np.asarray(ct.triangles, dtype=np.int64)
+        job.source_points, job.target_points = sp, tp
+        job.n_boundary = int(len(a3))
+        progress(0.45, "factorising")
+        if job.method == 'LINEAR':
+            morph2d = Linear2D(sp, tp)
+        else:
             core = import_core()
-            match_contours, compatible_triangulation = _pipeline_2d(core)
-            names = (f"source curve '{src_obj.name}'", f"target curve '{tgt_obj.name}'")
-            progress(0.05, "boundary correspondence")
             try:
-                a3, b3 = match_contours(a2, b2, anchors=anchors, names=names)
-                progress(0.15, "compatible triangulation")
-                size2 = float(np.linalg.norm(np.ptp(a2, axis=0)))
-                max_edge = self.max_edge * size2 if self.max_edge > 0 else None
-                ct = compatible_triangulation(a3, b3, max_edge=max_edge, smooth=self.smooth, names=names)
+                morph2d = core.ARAPInterpolator(sp, tp, job.triangles, symmetric=job.method == 'ARAP_SYMMETRIC')
             except ValueError as exc:
-                raise MorphError(str(exc)) from exc
-            sp = np.asarray(ct.source_points, dtype=np.float64)
-            tp = np.asarray(ct.target_points, dtype=np.float64)
-            tris = np.asarray(ct.triangles, dtype=np.int64)
-            progress(0.3, "factorising")
-            if self.method == 'LINEAR':
-                morph2d = Linear2D(sp, tp)
-            else:
-                try:
-                    morph2d = core.ARAPInterpolator(sp, tp, tris, symmetric=self.method == 'ARAP_SYMMETRIC')
-                except ValueError as exc:
-                    raise MorphError(f"Cannot morph the triangulation: {exc}") from exc
-            morph = PlanarMorph(morph2d, origin, u, v, n, offset)
-            t_pre = time.perf_counter() - t0
+                raise MorphError(f"Cannot morph the triangulation: {exc}") from exc
+        morph = PlanarMorph(morph2d, *job.plane, job.offset)
+        base = morph.lift(sp[None], [0.0])[0]
+        inv = job.to_local
+        job.base = base if inv is None else base @ inv[:3, :3].T + inv[:3, 3]
+        job.n_vertices = len(sp)
+        job.info = {"precompute": time.perf_counter() - t0}
+        MorphOperatorBase.compute_frames(job, morph, lambda f, s=None: progress(0.5 + 0.5 * f, s),
+                                         is_cancelled)
 
-            to_world = matrix_np(src_obj.matrix_world)
-            inv = np.linalg.inv(to_world)
-            if self.space == 'WORLD':
-                def to_local(c):
-                    return c @ inv[:3, :3].T + inv[:3, 3]
-            else:
-                def to_local(c):
-                    return c
-            base = to_local(morph.lift(sp[None], [0.0])[0])
-            name = f"{src_obj.name}_ARAP_{tgt_obj.name}"
-            new_obj = new_mesh_object(name, base, tris, matrix=src_obj.matrix_world.copy())
-            mesh = new_obj.data
-            for mat in src_obj.data.materials:
-                mesh.materials.append(mat)
+    def finish(self, context, job) -> str:
+        src_obj = bpy.data.objects.get(job.src_name)
+        if src_obj is None:
+            raise MorphError(f"The source '{job.src_name}' was removed during the morph")
+        new_obj = new_mesh_object(job.new_name, job.base, job.triangles, matrix=src_obj.matrix_world.copy())
+        job.new_obj = new_obj
+        mesh = new_obj.data
+        for mat in src_obj.data.materials:
+            mesh.materials.append(mat)
 
-            def bounds_uv(p):
-                lo, hi = p.min(axis=0), p.max(axis=0)
-                return (p - lo) / np.where(hi - lo > 0, hi - lo, 1.0)
-            add_uv_map(mesh, "UVMap", bounds_uv(sp))
-            add_uv_map(mesh, "UVMap Target", bounds_uv(tp))
-            mesh.uv_layers.active_index = 0
-            link_like(new_obj, src_obj, context)
-            new_obj["arap_morph"] = {
-                "source": src_obj.name, "target": tgt_obj.name, "method": self.method,
-                "t_min": self.t_min, "t_max": self.t_max, "frame_start": fs, "frame_end": fe,
-                "space": self.space, "boundary_vertices": int(len(a3)),
-            }
-            what = self._bake(context, new_obj, morph, to_local, fs, fe, progress)
-        except MorphCancelled:
-            if new_obj is not None:
-                remove_object(new_obj)
-            self.report({'WARNING'}, "Morph cancelled; nothing was changed")
-            return {'CANCELLED'}
-        except MorphError as exc:
-            if new_obj is not None:
-                remove_object(new_obj)
-            self.report({'ERROR'}, str(exc))
-            return {'CANCELLED'}
-        except Exception:
-            if new_obj is not None:
-                remove_object(new_obj)
-            raise
-        finally:
-            progress.end()
+        def bounds_uv(p):
+            lo, hi = p.min(axis=0), p.max(axis=0)
+            return (p - lo) / np.where(hi - lo > 0, hi - lo, 1.0)
+        add_uv_map(mesh, "UVMap", bounds_uv(job.source_points))
+        add_uv_map(mesh, "UVMap Target", bounds_uv(job.target_points))
+        mesh.uv_layers.active_index = 0
+        link_like(new_obj, src_obj, context)
+        new_obj["arap_morph"] = {
+            "source": job.src_name, "target": job.tgt_name, "method": job.method,
+            "t_min": self.t_min, "t_max": self.t_max, "frame_start": job.fs, "frame_end": job.fe,
+            "space": job.space, "boundary_vertices": job.n_boundary,
+        }
+        what = self.bake_into(new_obj, job)
         make_active(context, new_obj)
-        self.report({'INFO'}, f"'{new_obj.name}': {len(sp)} vertices, {len(tris)} triangles; {what}; "
-                              f"setup {t_pre:.2f} s, total {time.perf_counter() - t0:.2f} s")
-        return {'FINISHED'}
+        return f"{job.n_vertices} vertices, {len(job.triangles)} triangles; {what}"
 
 
 classes = (ARAP_MORPH_OT_morph_curves,)
