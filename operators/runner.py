@@ -102,6 +102,37 @@ def morph_properties_draw(op, layout, *, mesh=True):
     col.prop(op, "t_max")
 
 
+def start_worker(job: Job, compute) -> threading.Thread:
+    """Run ``compute(job, progress, is_cancelled)`` in a daemon thread.
+
+    Progress goes into ``job.fraction`` / ``job.text`` (read by the modal timer; no bpy here).
+    Setting ``job.cancelled`` stops the work at its next progress step with MorphCancelled.
+    ``job.done`` is set at the end, ``job.error`` holds what went wrong."""
+    def progress(fraction=None, text=None):
+        if fraction is not None:
+            job.fraction = 0.85 * float(fraction)
+        if text:
+            job.text = text
+        if job.cancelled:
+            raise MorphCancelled()
+
+    def worker():
+        try:
+            if job.cancelled:
+                raise MorphCancelled()
+            compute(job, progress, lambda: job.cancelled)
+        except BaseException as exc:  # reported by the modal handler
+            job.error = exc
+            if not isinstance(exc, (MorphError, MorphCancelled)):
+                job.traceback = traceback.format_exc()
+        finally:
+            job.done = True
+
+    thread = threading.Thread(target=worker, name="arap_morph", daemon=True)
+    thread.start()
+    return thread
+
+
 class MorphOperatorBase:
     """Properties (stable names for scripts) and the prepare/compute/finish run."""
 
@@ -287,26 +318,7 @@ class MorphOperatorBase:
         self._job = job
         self._progress = Progress(context, self.bl_label)
 
-        def progress(fraction=None, text=None):
-            if fraction is not None:
-                job.fraction = 0.85 * float(fraction)
-            if text:
-                job.text = text
-            if job.cancelled:
-                raise MorphCancelled()
-
-        def worker():
-            try:
-                self.compute(job, progress, lambda: job.cancelled)
-            except BaseException as exc:  # reported by modal()
-                job.error = exc
-                if not isinstance(exc, (MorphError, MorphCancelled)):
-                    job.traceback = traceback.format_exc()
-            finally:
-                job.done = True
-
-        self._thread = threading.Thread(target=worker, name="arap_morph", daemon=True)
-        self._thread.start()
+        self._thread = start_worker(job, self.compute)
         wm = context.window_manager
         self._timer = wm.event_timer_add(0.1, window=context.window)
         wm.modal_handler_add(self)

@@ -226,3 +226,45 @@ def test_evaluated_mesh_uses_modifiers_and_drops_them_on_the_result(bpy):
     np.testing.assert_allclose(coords(new.data), bent, atol=1e-5)      # basis = evaluated source
     np.testing.assert_allclose(evaluated_coords(bpy, new, 1), bent, atol=1e-5)
     np.testing.assert_allclose(evaluated_coords(bpy, new, 5), world_coords(tgt) - [0, 0, 0], atol=2e-5)
+
+
+def test_worker_thread_computes_and_cancels(bpy, blender, tmp_path):
+    """The UI path runs compute() in a worker thread (modal timer); check it, and that a cancel
+    leaves no file behind."""
+    import sys
+    from core.cache_formats import read_pc2
+    runner = sys.modules[blender.module.__name__ + ".operators.runner"]
+    mm = sys.modules[blender.module.__name__ + ".operators.morph_meshes"]
+    v, f = tube()
+    tris = np.array([(q[0], q[i], q[i + 1]) for q in f for i in range(1, len(q) - 1)])
+    w = v * [1.0, 1.0, 1.5]
+
+    def job(name):
+        return runner.Job(kind="mesh", src_name="A", tgt_name="B", method='ARAP', mode='SURFACE', use_cache=False,
+                          evaluated=False, space='LOCAL', source_co=v, target_co=w, faces=tris,
+                          n_vertices=len(v), edge_length=None, cache_path=str(tmp_path / "p_{key}.npz"),
+                          to_local=None, output='POINT_CACHE', fs=1, fe=10, ts=np.linspace(0, 1, 10),
+                          frames=np.arange(1, 11), cache_file=str(tmp_path / name), cache_note="")
+    ok = job("ok.pc2")
+    runner.start_worker(ok, mm.ARAP_MORPH_OT_morph_meshes.compute).join(120)
+    assert ok.done and ok.error is None, getattr(ok, "traceback", ok.error)
+    assert read_pc2(ok.cache_file).frame_count == 10 and 0 < ok.fraction <= 0.85
+    stop = job("stop.pc2")
+    stop.cancelled = True
+    runner.start_worker(stop, mm.ARAP_MORPH_OT_morph_meshes.compute).join(120)
+    assert stop.done and type(stop.error).__name__ == "MorphCancelled"
+    assert sorted(p.name for p in tmp_path.iterdir()) == ["ok.pc2"]
+    # cancelled in the middle of the precompute: the core's progress callback raises and unwinds
+    mid = job("mid.pc2")
+    calls = []
+
+    def compute(j, progress, is_cancelled):
+        def spy(fraction=None, text=None):
+            calls.append(fraction)
+            if fraction is not None and fraction > 0.05:
+                j.cancelled = True
+            progress(fraction, text)
+        mm.ARAP_MORPH_OT_morph_meshes.compute(j, spy, is_cancelled)
+    runner.start_worker(mid, compute).join(120)
+    assert type(mid.error).__name__ == "MorphCancelled" and len(calls) >= 2
+    assert sorted(p.name for p in tmp_path.iterdir()) == ["ok.pc2"]
