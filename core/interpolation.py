@@ -115,7 +115,7 @@ class _MapInterpolation:
 
 
 class _Energy:
-    """The quadratic form of eq. 8 for one reference shape: K, W, H = K^T W K."""
+    """The quadratic form of eq. 8 for one reference shape: K^T W and H = K^T W K (eq. 9)."""
 
     def __init__(self, reference, simplices, weighting):
         n, d = reference.shape
@@ -130,9 +130,11 @@ class _Energy:
         vals = grad * self.weights[:, None, None]
         # K^T W as an (n, m d) CSR matrix: the right-hand side is K^T W M(t)
         self.ktw = sp.csr_matrix((vals.ravel(), (cols.ravel(), rows.ravel())), shape=(n, m * d))
-        k = sp.csr_matrix((grad.ravel(), (rows.ravel(), cols.ravel())), shape=(m * d, n))
-        self.h = (self.ktw @ k).tocsc()
-        self.h = 0.5 * (self.h + self.h.T)
+        # H = K^T W K assembled from the element matrices w_f G_f G_f^T, (m, d+1, d+1)
+        local = np.einsum("mij,mkj->mik", vals, grad)
+        r = np.repeat(simplices, d + 1, axis=1).ravel()
+        c = np.tile(simplices, (1, d + 1)).ravel()
+        self.h = sp.csc_matrix((local.ravel(), (r, c)), shape=(n, n))
         # lumped vertex masses for the centroid gauge
         self.masses = np.bincount(simplices.ravel(), np.repeat(self.volumes, d + 1), minlength=n) / (d + 1)
 
