@@ -3,7 +3,7 @@
 import bpy
 import numpy as np
 
-from ..operators.common import volume_mode_available
+from ..operators.common import ADDON_ID, volume_mode_available
 
 
 def _pair(context):
@@ -61,7 +61,8 @@ def _fill(op, s, scene, *, mesh):
     else:
         op.frame_start, op.frame_end = s.frame_start, s.frame_end
     if mesh:
-        op.mode = s.mode
+        if s.mode != 'DEFAULT':  # otherwise the operator takes the preferences' default mode
+            op.mode = s.mode
         op.use_evaluated = s.use_evaluated
         op.tet_detail = s.tet_detail
     else:
@@ -96,9 +97,11 @@ class ARAP_MORPH_PT_main(bpy.types.Panel):
         col.prop(s, "method")
         if kind == 'MESH':
             col.prop(s, "mode")
-            if s.mode == 'VOLUME' and not volume_mode_available():
+            prefs = context.preferences.addons.get(ADDON_ID)
+            mode = s.mode if s.mode != 'DEFAULT' or prefs is None else prefs.preferences.default_mode
+            if mode == 'VOLUME' and not volume_mode_available():
                 col.label(text="No pytetwild here: Surface mode will be used", icon='INFO')
-            if s.mode == 'VOLUME':
+            if mode == 'VOLUME':
                 col.prop(s, "tet_detail")
             col.prop(s, "use_evaluated")
         else:

@@ -9,7 +9,9 @@ from ..operators.common import METHOD_ITEMS, MODE_ITEMS, OUTPUT_ITEMS, SPACE_ITE
 class ARAP_MORPH_PG_settings(bpy.types.PropertyGroup):
     method: EnumProperty(name="Method", items=METHOD_ITEMS, default='ARAP',
                          description="Interpolation method")
-    mode: EnumProperty(name="Mode", items=MODE_ITEMS, default='VOLUME',
+    mode: EnumProperty(name="Mode", items=(('DEFAULT', "Default", "The Default Mode of the add-on "
+                                                              "preferences"),) + MODE_ITEMS,
+                       default='DEFAULT',
                        description="Volume: tetrahedralised interior; Surface: fast, no tetrahedralisation")
     output: EnumProperty(name="Output", items=OUTPUT_ITEMS, default='SHAPE_KEYS',
                          description="How the animation is stored on the new object")

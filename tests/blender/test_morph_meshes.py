@@ -268,3 +268,53 @@ def test_worker_thread_computes_and_cancels(bpy, blender, tmp_path):
     runner.start_worker(mid, compute).join(120)
     assert type(mid.error).__name__ == "MorphCancelled" and len(calls) >= 2
     assert sorted(p.name for p in tmp_path.iterdir()) == ["ok.pc2"]
+
+
+class _Layout:
+    """Records a panel's draw calls; checks every prop/operator property name really exists."""
+
+    def __init__(self, bpy, log):
+        self.bpy, self.log = bpy, log
+        self.use_property_split = self.use_property_decorate = self.enabled = self.active = True
+        self.scale_y = 1.0
+
+    def _sub(self, *a, **k):
+        return _Layout(self.bpy, self.log)
+    box = column = row = _sub
+
+    def separator(self, *a, **k):
+        pass
+
+    def label(self, text="", **k):
+        self.log.append(("label", text))
+
+    def prop(self, data, name, **k):
+        assert name in data.bl_rna.properties, name
+        self.log.append(("prop", name))
+
+    def operator(self, idname, **k):
+        mod, name = idname.split(".")
+        rna = getattr(getattr(self.bpy.ops, mod), name).get_rna_type()
+        log = self.log
+
+        class Props:
+            def __setattr__(self, key, value):
+                assert key in rna.properties, key
+                log.append(("set", idname, key, value))
+        log.append(("operator", idname))
+        return Props()
+
+
+def test_panel_draw_shows_selection_and_passes_settings(bpy, blender):
+    src, tgt = bent_pair(bpy)
+    log = []
+    panel = type("P", (), {"layout": _Layout(bpy, log)})()
+    bpy.context.scene.arap_morph.output = 'POINT_CACHE'
+    with bpy.context.temp_override(active_object=src, selected_objects=[src, tgt]):
+        bpy.types.ARAP_MORPH_PT_main.draw(panel, bpy.context)
+    labels = [e[1] for e in log if e[0] == "label"]
+    assert "Source: Tube" in labels and "Target: TubeBent" in labels
+    assert any(t.startswith("Ready: 110 vertices") for t in labels)
+    assert ("operator", "arap_morph.morph_meshes") in log and ("operator", "arap_morph.morph_curves") in log
+    assert ("set", "arap_morph.morph_meshes", "output", 'POINT_CACHE') in log
+    assert not any(e[:3] == ("set", "arap_morph.morph_meshes", "mode") for e in log)  # DEFAULT → prefs
