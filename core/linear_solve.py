@@ -9,6 +9,9 @@ Two backends, same results (to round-off):
   magnitude faster than SciPy's default COLAMD column ordering (1.4 s vs 139 s
   measured on ~50k vertices). Always available.
 """
+import atexit
+import weakref
+
 import numpy as np
 import scipy.sparse as sp
 import scipy.sparse.linalg as spla
@@ -19,6 +22,17 @@ try:  # optional speed-up
     from cholespy import CholeskySolverD, MatrixType
 except ImportError:  # pragma: no cover - depends on the environment
     CholeskySolverD = None
+
+
+# Factors still alive when Python exits (e.g. in a precompute cache) would make cholespy's
+# bindings print "nanobind: leaked instances" warnings; drop them before interpreter teardown.
+_LIVE_CHOLESKY = weakref.WeakSet()
+
+
+@atexit.register
+def _release_cholesky_factors():
+    for factor in list(_LIVE_CHOLESKY):
+        factor._chol = None
 
 
 def available_backends():
@@ -47,6 +61,7 @@ class SPDFactor:
                 self.shape[0], coo.row.astype(np.int32), coo.col.astype(np.int32),
                 coo.data.astype(np.float64), MatrixType.COO,
             )
+            _LIVE_CHOLESKY.add(self)
         else:
             self._lu = spla.splu(
                 sp.csc_matrix(matrix),

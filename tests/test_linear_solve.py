@@ -5,6 +5,7 @@ import pytest
 from core import ARAPInterpolator
 from core.linear_solve import SPDFactor, available_backends
 from core.primitives import bend, tetra_box
+from datapaths import ROOT
 
 
 def test_superlu_is_always_available():
@@ -35,3 +36,15 @@ def test_backends_agree_on_a_morph():
 def test_unknown_backend_is_a_clear_error():
     with pytest.raises(ValueError, match="not available"):
         SPDFactor(np.eye(3), backend="pardiso")
+
+
+@pytest.mark.skipif("cholesky" not in available_backends(), reason="cholespy is not installed")
+def test_no_binding_leak_warnings_when_factors_outlive_the_script():
+    import subprocess
+    import sys
+
+    code = ("from core import ARAPInterpolator; from core.primitives import triangle_grid; "
+            "p, t = triangle_grid(5, 5); KEEP = ARAPInterpolator(p, p * 2, t)")
+    res = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True, cwd=ROOT)
+    assert res.returncode == 0, res.stderr
+    assert "leaked" not in res.stderr
