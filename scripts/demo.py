@@ -181,6 +181,30 @@ def triangles_of(obj):
     return t.reshape(-1, 3)
 
 
+def morph_3d_pair(bpy, step, key, label, src, tgt, mode, output, frame_end, out, width, samples):
+    """Core figures, the operator's bake and the filmstrip for one pair of mesh objects; returns the table row."""
+    import demo_scene
+
+    p, q, f = world_vertices(src), world_vertices(tgt), triangles_of(src)
+    t0 = time.perf_counter()
+    vm = VolumeMorph(p, q, f, mode=mode)
+    pre = time.perf_counter() - t0
+    lin = ARAPInterpolator(vm.tet_source, vm.tet_target, vm.tets, rotation="linear", allow_flipped=True)
+    row = stats(label, vm.tet_morph, lin, vm.tets, vm)
+    row["precompute_s"] = pre
+    what = "shape keys" if output == "SHAPE_KEYS" else "a point cache (.pc2 + Mesh Cache modifier)"
+    step(f"3D {key}: baking {what} with Morph Meshes")
+    select_only(bpy, [src, tgt], src)
+    run_operator(bpy, bpy.ops.arap_morph.morph_meshes, source=src.name, target=tgt.name, output=output,
+                 frame_start=1, frame_end=frame_end, mode=mode.upper())
+    hide([src, tgt])
+    step(f"3D {key}: rendering the filmstrip")
+    lin_surface = np.array([(1 - t) * p + t * q for t in TS])
+    demo_scene.filmstrip(bpy, f"Filmstrip {key}", [("linear", lin_surface), ("ARAP", vm.frames(TS))], f, TS,
+                         out / f"filmstrip_{key}.png", width=width, samples=samples)
+    return row
+
+
 def setup_main_scene(bpy, frame_end, centres):
     scene = bpy.context.scene
     scene.frame_start, scene.frame_end = 1, frame_end
@@ -264,49 +288,17 @@ def main(argv=None):
                          ct.triangles, TS_EXTRA, out / "extrapolation_2d.png", width=width * 4 // 5,
                          samples=samples, flat=True)
 
-    # ---- 3D cigar ------------------------------------------------------------------
+    # ---- 3D pairs ------------------------------------------------------------------
     mode = "surface" if quick else "volume"
     step(f"3D: bent cigar (Fig. 14), {mode} mode")
     src, tgt = cigar_objects(bpy, centres[1], quick)
-    p, q, f = world_vertices(src), world_vertices(tgt), triangles_of(src)
-    t0 = time.perf_counter()
-    vm = VolumeMorph(p, q, f, mode=mode)
-    pre = time.perf_counter() - t0
-    lin = ARAPInterpolator(vm.tet_source, vm.tet_target, vm.tets, rotation="linear", allow_flipped=True)
-    row = stats("3D cigar bent 270 deg", vm.tet_morph, lin, vm.tets, vm)
-    row["precompute_s"] = pre
-    rows.append(row)
-    step("3D cigar: baking shape keys with Morph Meshes")
-    select_only(bpy, [src, tgt], src)
-    run_operator(bpy, bpy.ops.arap_morph.morph_meshes, source=src.name, target=tgt.name, output="SHAPE_KEYS",
-                 frame_start=1, frame_end=frame_end, mode=mode.upper())
-    hide([src, tgt])
-    step("3D cigar: rendering the filmstrip")
-    lin_surface = np.array([(1 - t) * p + t * q for t in TS])
-    demo_scene.filmstrip(bpy, "Filmstrip cigar", [("linear", lin_surface), ("ARAP", vm.frames(TS))], f, TS,
-                         out / "filmstrip_cigar.png", width=width, samples=samples)
-
-    # ---- 3D cylinder poses ------------------------------------------------------------
+    rows.append(morph_3d_pair(bpy, step, "cigar", "3D cigar bent 270 deg", src, tgt, mode, "SHAPE_KEYS",
+                              frame_end, out, width, samples))
     step(f"3D: cragl cylinder, straight -> bent at two joints, {mode} mode")
     src, tgt = obj_objects(bpy, "Cylinder", CYLINDER / "cylinder.obj", CYLINDER / "poses-2" / "cylinder-2.obj",
                            centres[2])
-    p, q, f = world_vertices(src), world_vertices(tgt), triangles_of(src)
-    t0 = time.perf_counter()
-    vm = VolumeMorph(p, q, f, mode=mode)
-    pre = time.perf_counter() - t0
-    lin = ARAPInterpolator(vm.tet_source, vm.tet_target, vm.tets, rotation="linear", allow_flipped=True)
-    row = stats("3D cylinder bent", vm.tet_morph, lin, vm.tets, vm)
-    row["precompute_s"] = pre
-    rows.append(row)
-    step("3D cylinder: baking a point cache (.pc2 + Mesh Cache modifier)")
-    select_only(bpy, [src, tgt], src)
-    run_operator(bpy, bpy.ops.arap_morph.morph_meshes, source=src.name, target=tgt.name, output="POINT_CACHE",
-                 frame_start=1, frame_end=frame_end, mode=mode.upper())
-    hide([src, tgt])
-    step("3D cylinder: rendering the filmstrip")
-    lin_surface = np.array([(1 - t) * p + t * q for t in TS])
-    demo_scene.filmstrip(bpy, "Filmstrip cylinder", [("linear", lin_surface), ("ARAP", vm.frames(TS))], f, TS,
-                         out / "filmstrip_cylinder.png", width=width, samples=samples)
+    rows.append(morph_3d_pair(bpy, step, "cylinder", "3D cylinder bent", src, tgt, mode, "POINT_CACHE",
+                              frame_end, out, width, samples))
 
     # ---- the .blend -----------------------------------------------------------------
     step("saving the .blend (camera, light, frame range set)")
