@@ -121,6 +121,7 @@ def arap_deform(
     tol: float = 1e-5,
     relax_rounds: int = 3,
     relax_factor: float = 0.1,
+    point_weights=None,
     progress=None,
 ) -> DeformResult:
     """Deform the tet mesh ``(points, tets)`` so that ``B @ X`` approaches ``targets``, ARAP-style.
@@ -132,7 +133,9 @@ def arap_deform(
     linear-blend-skinned joint) hard-ish constraints force tets to invert.  After convergence,
     the weights of the constraint points embedded in tets that share a vertex with an inverted tet
     are multiplied by ``relax_factor`` and the iterations continue (re-factorising), for at most
-    ``relax_rounds`` rounds.  What the constraints then do not reach is left to the embedding
+    ``relax_rounds`` rounds.  ``point_weights`` (n,) are optional relative multipliers of the
+    constraint weight per point (e.g. small for points embedded far outside the mesh).  What the
+    constraints then do not reach is left to the embedding
     residual of the morph (:mod:`core.volume_morph`), which keeps the endpoints exact.
     """
     X0 = np.asarray(points, dtype=np.float64)
@@ -151,6 +154,8 @@ def arap_deform(
     Bc = sp.csr_matrix(B)
     n = Bc.shape[0]
     w_rows = np.full(n, w)
+    if point_weights is not None:
+        w_rows = w_rows * np.asarray(point_weights, dtype=np.float64)
     timings["assemble"] = time.perf_counter() - t0
     energies: list = []
     X = None
@@ -182,7 +187,7 @@ def arap_deform(
         if not touch.any():
             break
         w_rows[touch] *= relax_factor
-        relaxed_points = int(np.sum(w_rows < w))
+        relaxed_points += int(np.sum(touch))
     timings["iterate"] = t_iter
     fit = Bc @ X - Q
     return DeformResult(

@@ -14,10 +14,11 @@ of the paper's convexification/overlay construction of compatible dissections, w
 5. interpolate the two tet meshes with :class:`core.ARAPInterpolator` (§2.2, optionally §2.3
    symmetric) and map the surface along:
 
-       S(t) = B X(t) + (1 - t) r0 + t r1,   r0 = S_source - B X_source,  r1 = S_target - B X_target,
+       S(t) = B X(t) + r(t),   r0 = S_source - B X_source,  r1 = S_target - B X_target,
 
    so ``S(0)`` and ``S(1)`` reproduce the two input meshes exactly (the residuals absorb what the
-   embedding and the soft constraints could not represent).
+   embedding and the soft constraints could not represent).  The residual is blended
+   linearly, ``r(t) = (1 - t) r0 + t r1``.
 
 ``mode="surface"`` (:mod:`core.surface_tets`) skips steps 2-4: one tetrahedron per triangle with
 an apex offset along the normal (deformation-transfer style), apexes as extra unknowns.
@@ -70,7 +71,8 @@ class VolumeMorph:
     ``threads`` (fTetWild options, see :func:`core.tetra.tetrahedralize`), ``tetmesh`` (a
     :class:`core.tetra.TetMesh` or a path of a saved one: reuse a cached tetrahedralisation of the
     source), ``constraint_weight`` and ``iterations`` (target deformation, see
-    :func:`core.volume_deform.arap_deform`), ``apex`` (surface mode: "edge" = one normal offset
+    :func:`core.volume_deform.arap_deform`), ``clamped_weight`` (relative constraint weight of
+    surface vertices embedded far outside the tet mesh, default 0.1), ``apex`` (surface mode: "edge" = one normal offset
     of ``edge_length`` x the mean edge length for all triangles, default; "area" = the
     deformation-transfer offset ``sqrt(2 area)`` per triangle), ``check_self_intersections``
     (True / False / None = automatic for meshes up to 50k faces; counts go to the warnings).
@@ -104,6 +106,7 @@ class VolumeMorph:
         iterations: int = 30,
         apex: str = "edge",
         check_self_intersections: bool | None = None,
+        clamped_weight: float = 0.1,
         _state: dict | None = None,
     ):
         if mode not in _MODES:
@@ -111,6 +114,7 @@ class VolumeMorph:
         if apex not in ("edge", "area"):
             raise ValueError(f"apex must be 'edge' or 'area', got {apex!r}")
         self.apex = apex
+        self.clamped_weight = float(clamped_weight)
         self._progress = progress
         S, T, F = validate_pair(source_vertices, target_vertices, faces, target_faces)
         diag = float(np.linalg.norm(S.max(axis=0) - S.min(axis=0)))
@@ -129,6 +133,7 @@ class VolumeMorph:
             "constraint_weight": float(constraint_weight),
             "iterations": int(iterations),
             "apex": apex,
+            "clamped_weight": float(clamped_weight),
         }
         warnings, topo = mesh_warnings(S, T, F, check_self_intersections)
         self.report = MorphReport(
@@ -195,8 +200,10 @@ class VolumeMorph:
         self.report.outside_points = int(np.sum(~emb.inside))
         if emb.clamped.any():
             self.report.warnings.append(
-                f"{int(emb.clamped.sum())} surface vertices lie far outside the tet mesh "
-                f"(clamped embedding; they follow the nearest tet)"
+                f"{int(emb.clamped.sum())} surface vertices lie far outside the tet mesh (thin parts "
+                f"the tetrahedraliser dropped?): clamped embedding, weak constraints, they follow "
+                f"the nearest tet plus a linearly blended residual; try mode='surface' or a "
+                f"smaller envelope"
             )
         self.residual_source = self.source - self._B @ P
         self.report.max_embedding_residual = float(
@@ -207,8 +214,9 @@ class VolumeMorph:
         def sub2(f, msg):
             self._emit(0.65 + 0.25 * f, msg)
 
+        pw = np.where(emb.clamped, self.clamped_weight, 1.0)
         res = arap_deform(P, tets, self._B, self.target, constraint_weight=weight,
-                          iterations=iterations, progress=sub2)
+                          iterations=iterations, point_weights=pw, progress=sub2)
         timings["target_deform"] = sum(res.timings.values())
         timings["target_deform_factorize"] = res.timings.get("factorize", 0.0)
         self.tet_source, self.tet_target, self.tets = P, res.points, tets
@@ -269,6 +277,7 @@ class VolumeMorph:
             allow_flipped=True,
         )
         self.report.timings["interpolator"] = time.perf_counter() - t0
+
         self.report.n_tet_vertices = int(self.tet_source.shape[0])
         self.report.n_tets = int(self.tets.shape[0])
         if self.report.inverted_target_tets:

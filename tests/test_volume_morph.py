@@ -282,8 +282,8 @@ def test_frames_and_bad_t(cylinder_morphs):
 
 # ---------------------------------------------------------------------------- horse (shared data)
 HORSE_POSES = ("horse-01", "horse-03", "horse-09")
-# surface mode: target triangles of horse-01 are compressed to 20 % of their area in places and
-# two of the 16.8k apex tets fold at t = 0.5; allow a tiny fraction there, none in volume mode.
+# surface mode: target triangles of horse-01 are compressed to a third of their area in places
+# and one of the 16.8k apex tets folds at t = 0.5; allow a tiny fraction, none in volume mode.
 SURFACE_INVERTED_FRACTION = 5e-4
 
 
