@@ -34,7 +34,7 @@ from scipy.sparse.csgraph import connected_components
 
 from .embedding import Embedding, embed_points
 from .interpolation import ARAPInterpolator
-from .mesh_checks import MorphReport, face_areas, mesh_warnings, validate_pair
+from .mesh_checks import MorphReport, mesh_warnings, validate_pair
 from .surface_tets import surface_tet_mesh
 from .tetra import TetMesh, clean_tets, load_tetmesh, tet_volumes, tetrahedralize
 from .volume_deform import DEFAULT_CONSTRAINT_WEIGHT, arap_deform
@@ -193,6 +193,12 @@ class VolumeMorph:
             dropped += n_lost
             emb = embed_points(self.source, P, tets)
         timings["embed"] = time.perf_counter() - t0
+        if emb.clamped.mean() > 0.5:
+            raise ValueError(
+                f"the tet mesh does not fit the source surface: {int(emb.clamped.sum())} of "
+                f"{self.n} vertices lie far outside it (a cached tet mesh of another object or "
+                f"transform?)"
+            )
         self.tetmesh = TetMesh(P, tets, dict(tetmesh.info))
         self.embedding = emb
         self._B = emb.matrix(tets)

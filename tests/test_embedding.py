@@ -3,7 +3,6 @@
 Uses Delaunay tetrahedralisations of grids, so no fTetWild run is needed.
 """
 import numpy as np
-import pytest
 from scipy.spatial.transform import Rotation
 
 from core.embedding import embed_points

@@ -238,6 +238,13 @@ def test_cached_tetmesh_from_file_and_progress(cylinder, cylinder_tets, tmp_path
     assert all(0.0 <= f <= 1.0 for f in fr)
 
 
+def test_mismatched_cached_tetmesh_is_rejected(cylinder, cylinder_tets):
+    S, F, poses = cylinder
+    moved = TetMesh(cylinder_tets.points + np.array([10.0, 0.0, 0.0]), cylinder_tets.tets)
+    with pytest.raises(ValueError, match="does not fit the source surface"):
+        VolumeMorph(S, poses["cylinder-2"], F, tetmesh=moved)
+
+
 def test_symmetric_variant(cylinder, cylinder_tets):
     S, F, poses = cylinder
     T = poses["cylinder-4"]
