@@ -37,6 +37,7 @@ __all__ = [
     "common_diagonals",
     "smooth_compatible",
     "split_long_edges",
+    "collapse_bad_vertices",
     "check_compatible",
 ]
 
@@ -357,7 +358,7 @@ def _ring_quality(pos, A, B, valid, lim):
     return np.where(bad, -np.inf, -cmax)
 
 
-def _smooth_vertices(P, T, movable, rng, sweeps=8, tol=1e-5):
+def _smooth_vertices(P, T, movable, rng, sweeps=8, tol=1e-5, other=None):
     """Move interior vertices of ONE mesh to raise the minimum angle of their incident triangles
     (never creating a non-positive triangle; paper §3.1 "moving interior vertices", after Freitag
     et al.).  Candidates per vertex: ring centroid, mean of the equilateral apexes over the ring
@@ -386,12 +387,27 @@ def _smooth_vertices(P, T, movable, rng, sweeps=8, tol=1e-5):
             elen = np.sqrt(((e ** 2).sum(-1) * valid).sum(1) / cnt[:, 0])
             h = 1e-4 * elen[:, None]
             qd = _ring_quality(np.stack([v + h * [1.0, 0.0], v + h * [0.0, 1.0]]), A, B, valid, lim)
-            g = (qd - q0[None]).T / h
+            with np.errstate(invalid="ignore"):
+                g = (qd - q0[None]).T / h
             g = np.where(np.isfinite(g), g, 0.0)
             gn = np.linalg.norm(g, axis=1, keepdims=True)
             gdir = np.where(gn > 0, g / np.maximum(gn, 1e-300), 0.0) * elen[:, None] * 0.25
-            cand = np.concatenate([v + steps * (cen - v), v + steps * (ideal - v),
-                                   v + steps * gdir])            # (K, c, 2)
+            parts = [v + steps * (cen - v), v + steps * (ideal - v), v + steps * gdir]
+            if other is not None:
+                # where the other shape's ring, fitted to this ring by a similarity, puts v:
+                # lowers the distortion between the two triangulations
+                Ao = other[RA]
+                vo = other[cls]
+                zs = (A[..., 0] + 1j * A[..., 1])
+                zo = (Ao[..., 0] + 1j * Ao[..., 1])
+                ms = (zs * valid).sum(1) / cnt[:, 0]
+                mo = (zo * valid).sum(1) / cnt[:, 0]
+                ds, do = (zs - ms[:, None]) * valid, (zo - mo[:, None]) * valid
+                rot = (ds * np.conj(do)).sum(1) / np.maximum((np.abs(do) ** 2).sum(1), 1e-300)
+                zv = ms + rot * ((vo[:, 0] + 1j * vo[:, 1]) - mo)
+                sim = np.stack([zv.real, zv.imag], 1)
+                parts.append(v + steps * (sim - v))
+            cand = np.concatenate(parts)                          # (K, c, 2)
             q = _ring_quality(cand, A, B, valid, lim)             # (K, c)
             k = np.argmax(q, axis=0)
             qb = q[k, np.arange(len(cls))]
@@ -476,8 +492,8 @@ def smooth_compatible(S, G, T, n_boundary, *, max_iter=10, seed=0):
     movable[n_boundary:] = True
     for _ in range(max_iter):
         if movable.any():
-            S = _smooth_vertices(S, T, movable, rng)
-            G = _smooth_vertices(G, T, movable, rng)
+            S = _smooth_vertices(S, T, movable, rng, other=G)
+            G = _smooth_vertices(G, T, movable, rng, other=S)
         T, nf = _flip_pass(S, G, T)
         if nf == 0:
             break
@@ -544,8 +560,8 @@ def split_long_edges(S, G, T, n_boundary, max_edge_s, max_edge_g, *, smooth=True
         if smooth:
             mov = _near(T, mid, len(S))
             mov[:n_boundary] = False
-            S = _smooth_vertices(S, T, mov, rng, sweeps=4)
-            G = _smooth_vertices(G, T, mov, rng, sweeps=4)
+            S = _smooth_vertices(S, T, mov, rng, sweeps=4, other=G)
+            G = _smooth_vertices(G, T, mov, rng, sweeps=4, other=S)
             T, _ = _flip_pass(S, G, T, max_rounds=10)
     return S, G, T
 
@@ -561,6 +577,91 @@ def _edge_ids(T, t0, t1, a, b):
             hit = ((u == a) & (v == b)) | ((u == b) & (v == a))
             eid[tt[hit], k] = idx[hit]
     return eid
+
+
+def collapse_bad_vertices(S, G, T, n_boundary, *, angle=15.0, max_passes=3):
+    """Compatible edge collapses (an addition to the paper's smoothing): an interior vertex v of a
+    triangle with an angle below ``angle`` (degrees, either mesh) is merged into a neighbour u
+    when every remaining triangle stays positive in BOTH meshes, the link condition holds, and the
+    minimum angle around v (over both meshes) increases.  Removes the clusters of near-coincident
+    Steiner points the overlay creates where chords of the two triangulations are almost parallel.
+    Returns (S, G, T) with the collapsed vertices removed (boundary vertices keep indices 0..n-1)."""
+    lim = np.radians(angle)
+    scale = max(float(np.max(np.ptp(S, axis=0))), 1e-300)
+    scale_g = max(float(np.max(np.ptp(G, axis=0))), 1e-300)
+    eps_s, eps_g = 1e-12 * scale * scale, 1e-12 * scale_g * scale_g
+    T = T.copy()
+    for _ in range(max_passes):
+        q = np.minimum(_min_angles(S, T), _min_angles(G, T))
+        bad = np.nonzero(q < lim)[0]
+        if len(bad) == 0:
+            break
+        nv = len(S)
+        alive_t = np.ones(len(T), dtype=bool)
+        inc = [[] for _ in range(nv)]
+        for t, (i, j, k) in enumerate(T.tolist()):
+            inc[i].append(t)
+            inc[j].append(t)
+            inc[k].append(t)
+        inc = [set(x) for x in inc]
+        dead_v = np.zeros(nv, dtype=bool)
+        cand_v = np.unique(T[bad].ravel())
+        cand_v = cand_v[cand_v >= n_boundary]
+        # worst first
+        vq = np.full(nv, np.inf)
+        np.minimum.at(vq, T[bad].ravel(), np.repeat(q[bad], 3))
+        cand_v = cand_v[np.argsort(vq[cand_v])]
+        done = 0
+        for v in cand_v.tolist():
+            if dead_v[v]:
+                continue
+            tv = [t for t in inc[v] if alive_t[t]]
+            Tv = T[tv]
+            old = min(_min_angles(S, Tv).min(), _min_angles(G, Tv).min())
+            if old >= lim:
+                continue
+            nbrs = set(Tv.ravel().tolist()) - {v}
+            best = None
+            for u in nbrs:
+                if dead_v[u]:
+                    continue
+                shared = [t for t in tv if u in T[t]]
+                if len(shared) != 2:
+                    continue
+                opp = set(T[shared].ravel().tolist()) - {u, v}
+                nu = set(T[[t for t in inc[u] if alive_t[t]]].ravel().tolist()) - {u}
+                if (nu & nbrs) != opp:
+                    continue
+                rest = [t for t in tv if t not in shared]
+                R = T[rest].copy()
+                R[R == v] = u
+                if (signed_areas(S, R).min() <= eps_s) or (signed_areas(G, R).min() <= eps_g):
+                    continue
+                new = min(_min_angles(S, R).min(), _min_angles(G, R).min())
+                # the triangles of u outside v's star are unchanged
+                if new > old + 1e-9 and (best is None or new > best[0]):
+                    best = (new, u, shared, rest, R)
+            if best is None:
+                continue
+            _, u, shared, rest, R = best
+            for t in shared:
+                alive_t[t] = False
+                for w in T[t].tolist():
+                    inc[w].discard(t)
+            for t, row in zip(rest, R):
+                T[t] = row
+                inc[u].add(t)
+            inc[v] = set()
+            dead_v[v] = True
+            done += 1
+        if done == 0:
+            break
+        # compact
+        keep_v = ~dead_v
+        new_id = np.cumsum(keep_v) - 1
+        T = new_id[T[alive_t]]
+        S, G = S[keep_v], G[keep_v]
+    return S, G, T
 
 
 # --------------------------------------------------------------------------- main entry
@@ -605,7 +706,7 @@ def _prepare_matched(a, b, names):
 
 def compatible_triangulation(a, b, *, max_edge=None, smooth=True, method="delaunay",
                              share_diagonals=False, min_angle=None, max_vertices=None,
-                             names=("source", "target"), seed=0):
+                             collapse=False, names=("source", "target"), seed=0):
     """Compatible triangulations of two MATCHED polygons (paper §3.1).
 
     Parameters
@@ -630,6 +731,9 @@ def compatible_triangulation(a, b, *, max_edge=None, smooth=True, method="delaun
         with a smaller angle in either shape is split too (None: length criterion only).
     max_vertices : int, optional
         Cap on the vertex count during splitting (default max(30 n, 3000)).
+    collapse : bool
+        After smoothing, merge interior vertices of bad triangles into a neighbour when that is
+        valid in both shapes and raises the minimum angle (:func:`collapse_bad_vertices`).
     share_diagonals : bool
         Use chords valid in both polygons as common constraints of both initial triangulations
         (fewer Steiner points; see :func:`common_diagonals`).
@@ -667,6 +771,10 @@ def compatible_triangulation(a, b, *, max_edge=None, smooth=True, method="delaun
     stats["min_angle_overlay"] = float(np.degrees(min(_min_angles(S, T).min(), _min_angles(G, T).min())))
     if smooth:
         S, G, T = smooth_compatible(S, G, T, n, seed=seed)
+        if collapse:
+            S, G, T = collapse_bad_vertices(S, G, T, n)
+            S, G, T = smooth_compatible(S, G, T, n, seed=seed)
+    stats["steiner_smoothed"] = len(S) - n
     stats["min_angle_smoothed"] = float(np.degrees(min(_min_angles(S, T).min(), _min_angles(G, T).min())))
     t3 = time.perf_counter()
     stats["time_smooth"] = t3 - t2
@@ -680,6 +788,8 @@ def compatible_triangulation(a, b, *, max_edge=None, smooth=True, method="delaun
                                    smooth=smooth, min_angle=min_angle if smooth else None,
                                    max_vertices=max_vertices, seed=seed)
         if smooth:
+            if collapse:
+                S, G, T = collapse_bad_vertices(S, G, T, n)
             S, G, T = smooth_compatible(S, G, T, n, seed=seed + 1)
     t4 = time.perf_counter()
     stats["time_split"] = t4 - t3

@@ -248,6 +248,22 @@ def _feature_cost(fa, fb, weights=None):
 # --------------------------------------------------------------------------- dynamic programming
 _ARC_WEIGHT = 3.0     # cost per unit of normalised arc-length mismatch
 _STEP_PENALTY = 0.05  # extra cost of a non-diagonal step
+_POS_WEIGHT = 1.0     # cost per unit of distance between normalised positions (the shapes are
+                      # morphed in place, so corresponding points should be spatially coherent)
+
+
+def _frame(p):
+    """Centroid and scale (sqrt of area) used to compare positions of two outlines."""
+    x, y = p[:, 0], p[:, 1]
+    xn, yn = np.roll(x, -1), np.roll(y, -1)
+    cr = x * yn - xn * y
+    A = 0.5 * cr.sum()
+    c = np.array([((x + xn) * cr).sum(), ((y + yn) * cr).sum()]) / (6.0 * A)
+    return c, np.sqrt(abs(A))
+
+
+def _nrm(x, frame):
+    return (x - frame[0]) / frame[1]
 
 
 def _dtw_batch(C):
@@ -279,7 +295,7 @@ def _dtw_batch(C):
     return prev1[:, N1 - 1]
 
 
-def _dtw_path(fa, fb, sa, sb):
+def _dtw_path(fa, fb, sa, sb, xa=None, xb=None):
     """Monotone alignment of feature sequences ``fa`` (N+1 rows) and ``fb`` (M+1 rows) with fixed
     ends; ``sa``, ``sb`` are the normalised arc-length positions in [0, 1].
 
@@ -297,6 +313,8 @@ def _dtw_path(fa, fb, sa, sb):
         ii = np.arange(i0, i1 + 1)
         jj = k - ii
         c = (np.abs(fa[ii] - fb[jj]) @ w) + _ARC_WEIGHT * np.abs(sa[ii] - sb[jj])
+        if xa is not None:
+            c = c + _POS_WEIGHT * np.hypot(*(xa[ii] - xb[jj]).T)
         cand = np.full((3, len(ii)), INF)
         m = ii >= 1
         cand[0, m] = prev2[ii[m] - 1]
@@ -327,7 +345,7 @@ def _dtw_path(fa, fb, sa, sb):
     return path[::-1]
 
 
-def _align_interval(pa, sa_all, La, ia0, ia1, pb, sb_all, Lb, jb0, jb1):
+def _align_interval(pa, sa_all, La, ia0, ia1, pb, sb_all, Lb, jb0, jb1, frames=None):
     """Align the boundary arc a[ia0..ia1] with b[jb0..jb1] (indices may exceed n: unrolled).
 
     Returns the list of vertex-to-vertex matches (i, j) (unrolled indices) strictly increasing in
@@ -343,7 +361,11 @@ def _align_interval(pa, sa_all, La, ia0, ia1, pb, sb_all, Lb, jb0, jb1):
     tb = (ub - ub[0]) / max(ub[-1] - ub[0], 1e-300)
     if len(ia) == 2 or len(jb) == 2:
         return [(ia0, jb0), (ia1, jb1)]
-    path = _dtw_path(fa, fb, ta, tb)
+    xa = xb = None
+    if frames is not None:
+        xa = _nrm(_eval_at(pa, sa_all, La, ua), frames[0])
+        xb = _nrm(_eval_at(pb, sb_all, Lb, ub), frames[1])
+    path = _dtw_path(fa, fb, ta, tb, xa, xb)
     # vertex-to-vertex matches: cells entered by a diagonal step, plus both ends
     out = [(ia0, jb0)]
     for (i_prev, j_prev), (i, j) in zip(path[:-1], path[1:]):
@@ -353,7 +375,7 @@ def _align_interval(pa, sa_all, La, ia0, ia1, pb, sb_all, Lb, jb0, jb1):
     return out
 
 
-def _coarse_offset(pa, pb, K=128):
+def _coarse_offset(pa, pb, K=128, frames=None):
     """Best cyclic start for b given a's vertex 0: returns the arc-length parameter on b matched
     to a's vertex 0, searched over all K offsets of uniform K-point resamplings (batched DTW).
     Only feature scales wider than the sample spacing are used (no aliasing of sub-sample
@@ -369,6 +391,10 @@ def _coarse_offset(pa, pb, K=128):
     ub0 = np.arange(K) * (Lb / K)
     fb0 = _features(pb, sb, Lb, ub0, scales=sc)
     F = _feature_cost(fa, fb0, weights=wt)  # (K+1, K)
+    if frames is not None:
+        xa = _nrm(_eval_at(pa, sa, La, ua), frames[0])
+        xb = _nrm(_eval_at(pb, sb, Lb, ub0), frames[1])
+        F = F + _POS_WEIGHT * np.hypot(xa[:, None, 0] - xb[None, :, 0], xa[:, None, 1] - xb[None, :, 1])
     offs = np.arange(K)
     jidx = (np.arange(K + 1)[None, :] + offs[:, None]) % K  # (K, K+1)
     C = F[:, jidx].transpose(1, 0, 2) + arc[None]
@@ -383,7 +409,7 @@ def _salient_vertex(p, s, L):
 
 
 def match_contours(a, b, *, anchors=None, count=None, names=("source", "target"),
-                   return_info=False):
+                   use_position=True, return_info=False):
     """Boundary correspondence of two closed outlines (paper §3: "a bijective map between boundary
     vertices"; automatic, with optional manual anchors).
 
@@ -396,11 +422,18 @@ def match_contours(a, b, *, anchors=None, count=None, names=("source", "target")
         Index pairs into the ORIGINAL ``a`` and ``b`` that must correspond.  They must be in the
         same cyclic order along both outlines.  Between anchors the alignment is automatic.
     count : int, optional
-        Number of output vertices.  Default: every original vertex of both outlines is kept and
+        Number of output vertices (a few more are added back where uniform resampling would
+        make an outline self-intersect, e.g. across a narrow gap).  Default: every original
+        vertex of both outlines is kept and
         the other outline gets a matching vertex inserted (so the count is between max(N, M) and
         N + M; vertex-to-vertex matches are merged).  With ``count`` the matched boundary is
         resampled uniformly in the common parameter, snapping samples to sharp corners and
         anchors so they stay vertices.
+
+    use_position : bool
+        Also compare positions normalised by centroid and sqrt(area) (the morph is done in
+        place, so corresponding points should be near each other); set False for shapes given
+        in unrelated poses/frames.
 
     Returns
     -------
@@ -420,6 +453,7 @@ def match_contours(a, b, *, anchors=None, count=None, names=("source", "target")
     na, nb = len(pa), len(pb)
     sa, La = _arclength(pa)
     sb, Lb = _arclength(pb)
+    frames = (_frame(pa), _frame(pb)) if use_position else None
 
     if anchors is not None and len(anchors) > 0:
         anc = np.asarray(anchors, dtype=int).reshape(-1, 2)
@@ -442,7 +476,7 @@ def match_contours(a, b, *, anchors=None, count=None, names=("source", "target")
         # coarse offset from a's salient vertex
         i0 = _salient_vertex(pa, sa, La)
         pa_r = np.roll(pa, -i0, axis=0)
-        u_b, _ = _coarse_offset(pa_r, pb)
+        u_b, _ = _coarse_offset(pa_r, pb, frames=frames)
         # refine: among b vertices within +-1.5/128 perimeter of u_b, the most similar feature
         fa0 = _features(pa, sa, La, sa[i0:i0 + 1])
         dist = np.abs(((sb - u_b + Lb / 2) % Lb) - Lb / 2)
@@ -451,6 +485,9 @@ def match_contours(a, b, *, anchors=None, count=None, names=("source", "target")
             near = np.array([int(np.argmin(dist))])
         fbn = _features(pb, sb, Lb, sb[near])
         cst = _feature_cost(fa0, fbn)[0] + _ARC_WEIGHT * dist[near] / Lb
+        if frames is not None:
+            cst = cst + _POS_WEIGHT * np.hypot(*(_nrm(pb[near], frames[1]) -
+                                                 _nrm(pa[i0], frames[0])).T)
         j0 = int(near[np.argmin(cst)])
         starts = [(i0, j0)]
 
@@ -464,7 +501,7 @@ def match_contours(a, b, *, anchors=None, count=None, names=("source", "target")
             i_e, j_e = starts[0][0] + na, starts[0][1] + nb
         if j_e <= j_s:
             j_e += nb
-        seg = _align_interval(pa, sa, La, i_s, i_e, pb, sb, Lb, j_s, j_e)
+        seg = _align_interval(pa, sa, La, i_s, i_e, pb, sb, Lb, j_s, j_e, frames=frames)
         matches.extend(seg[:-1])
     # matches: strictly increasing unrolled (i, j); build the parameter pairs of the union
     i_base, j_base = starts[0]
@@ -514,20 +551,57 @@ def match_contours(a, b, *, anchors=None, count=None, names=("source", "target")
         count = int(count)
         if count < 3:
             raise ValueError("count must be at least 3")
+        full = (pu, pv, sA, sB)
         pu, pv, sA, sB = _resample_common(pa, sa, La, pb, sb, Lb, pu, pv, sA, sB, count,
                                           anchors_a=None if anchors is None else
                                           [s[0] for s in starts])
-    a2 = _eval_at(pa, sa, La, pu)
-    b2 = _eval_at(pb, sb, Lb, pv)
-    # exact original coordinates where available
-    a2[sA >= 0] = pa[sA[sA >= 0]]
-    b2[sB >= 0] = pb[sB[sB >= 0]]
+        # resampling may cut across a narrow gap: put original vertices back there
+        for _ in range(50):
+            a2, b2 = _points(pa, sa, La, pb, sb, Lb, pu, pv, sA, sB)
+            hit = find_self_intersection(a2) or find_self_intersection(b2)
+            if hit is None:
+                break
+            K = len(pu)
+            add = np.zeros(len(full[0]), dtype=bool)
+            for i in hit:
+                lo_u = pu[i]
+                hi_u = pu[i + 1] if i + 1 < K else pu[0] + La
+                add |= (full[0] > lo_u) & (full[0] < hi_u)
+                if i + 1 >= K:
+                    add |= full[0] < pu[0]
+            add &= ~np.isin(full[0], pu)
+            if not add.any():
+                break
+            pu = np.concatenate([pu, full[0][add]])
+            pv = np.concatenate([pv, full[1][add]])
+            sA = np.concatenate([sA, full[2][add]])
+            sB = np.concatenate([sB, full[3][add]])
+            o = np.argsort(pu, kind="stable")
+            pu, pv, sA, sB = pu[o], pv[o], sA[o], sB[o]
+            ok = np.ones(len(pu), dtype=bool)
+            last = 0
+            for k in range(1, len(pu)):   # keep both parameters strictly increasing
+                if pu[k] - pu[last] > 1e-9 * La and pv[k] - pv[last] > 1e-9 * Lb:
+                    last = k
+                else:
+                    ok[k] = False
+            pu, pv, sA, sB = pu[ok], pv[ok], sA[ok], sB[ok]
+    a2, b2 = _points(pa, sa, La, pb, sb, Lb, pu, pv, sA, sB)
     if return_info:
         info = {
             "index_a": np.where(sA >= 0, ida[np.maximum(sA, 0)], -1),
             "index_b": np.where(sB >= 0, idb[np.maximum(sB, 0)], -1),
         }
         return a2, b2, info
+    return a2, b2
+
+
+def _points(pa, sa, La, pb, sb, Lb, pu, pv, sA, sB):
+    """Coordinates of the matched pairs; exact original coordinates where available."""
+    a2 = _eval_at(pa, sa, La, pu)
+    b2 = _eval_at(pb, sb, Lb, pv)
+    a2[sA >= 0] = pa[sA[sA >= 0]]
+    b2[sB >= 0] = pb[sB[sB >= 0]]
     return a2, b2
 
 

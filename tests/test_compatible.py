@@ -1,0 +1,260 @@
+"""Compatible triangulations of two polygons (paper §3.1): overlay, smoothing, splitting, and the
+ARAP morph of the result (no flipped triangle at t = 0.1 ... 0.9)."""
+import pathlib
+
+import numpy as np
+import pytest
+
+from core import ARAPInterpolator, count_flipped
+from core.compatible import (check_compatible, compatible_triangulation,
+                             compatible_triangulation_from_contours)
+from core.contours import match_contours, resample_polygon, signed_area, turning_angles
+from core.overlay import _chords, overlay_triangulations
+from core.triangulate import constrained_delaunay, ear_clipping, edge_adjacency
+
+BUNDLED = pathlib.Path(__file__).parent / "data" / "2d" / "shape_structure_2d"
+BUNDLED_PAIRS = [("horse-1", "horse-17"), ("elephant-16", "elephant-19"), ("stef-04", "stef-08")]
+
+
+def _pairs_txt(shared):
+    out = []
+    for line in (shared / "2d" / "PAIRS.txt").read_text().splitlines():
+        f = line.split()
+        if f and f[0].rstrip(".").isdigit() and "->" in f:
+            out.append((f[1], f[3]))
+    return out
+
+
+def _densify(corners, step):
+    corners = np.asarray(corners, float)
+    out = []
+    for i in range(len(corners)):
+        p, q = corners[i], corners[(i + 1) % len(corners)]
+        m = max(1, int(np.ceil(np.linalg.norm(q - p) / step)))
+        out += [p + (q - p) * s for s in np.arange(m) / m]
+    return np.array(out)
+
+
+L_SHAPE = [[0, 0], [3, 0], [3, 1], [1, 1], [1, 4], [0, 4]]
+T_SHAPE = [[1, 0], [2, 0], [2, 3], [3.5, 3], [3.5, 4], [-0.5, 4], [-0.5, 3], [1, 3]]
+U_SHAPE = [[0, 0], [3, 0], [3, 4], [2, 4], [2, 1], [1, 1], [1, 4], [0, 4]]
+SPIKE = [[0, 0], [4, 0], [4, 1], [2.04, 1], [2, 6], [1.96, 1], [0, 1]]
+BUMP = [[0, 0], [4, 0], [4, 1], [2.6, 1], [2, 2.0], [1.4, 1], [0, 1]]
+
+
+def _assert_morph_ok(ct, ts=np.linspace(0.1, 0.9, 9)):
+    morph = ARAPInterpolator(ct.source_points, ct.target_points, ct.triangles)
+    for t in ts:
+        V = morph(t)
+        assert count_flipped(V, ct.triangles) == 0, f"flipped triangles at t={t:.1f}"
+
+
+def _assert_result_shape(ct):
+    k = len(ct.source_points)
+    assert ct.source_points.shape == (k, 2) and ct.target_points.shape == (k, 2)
+    assert ct.triangles.ndim == 2 and ct.triangles.shape[1] == 3
+    assert np.array_equal(ct.boundary, np.arange(len(ct.boundary)))
+    assert ct.n_steiner == k - len(ct.boundary)
+    assert ct.triangles.min() >= 0 and ct.triangles.max() == k - 1
+
+
+# ----------------------------------------------------------------------------- hand-made
+def test_convex_pair_matched():
+    t = np.linspace(0, 2 * np.pi, 32, endpoint=False)
+    circle = np.column_stack([np.cos(t), np.sin(t)])
+    square = resample_polygon(np.array([[1, -1], [1, 1], [-1, 1], [-1, -1]], float) * 1.2, 32)
+    ct = compatible_triangulation(circle, square)
+    _assert_result_shape(ct)
+    check_compatible(ct)
+    assert np.allclose(ct.source_points[:32], circle) and np.allclose(ct.target_points[:32], square)
+    _assert_morph_ok(ct)
+
+
+@pytest.mark.parametrize("src, dst", [(L_SHAPE, T_SHAPE), (U_SHAPE, T_SHAPE), (SPIKE, BUMP)],
+                         ids=["L-T", "U-T", "spike-bump"])
+def test_hand_made_pairs(src, dst):
+    a = _densify(src, 0.25)
+    b = _densify(dst, 0.3)[::-1]              # other orientation, other count
+    ct = compatible_triangulation_from_contours(a, b)
+    _assert_result_shape(ct)
+    ang = check_compatible(ct)
+    n = ct.n_boundary
+    inherent = min(np.degrees(np.pi - turning_angles(ct.source_points[:n])).min(),
+                   np.degrees(np.pi - turning_angles(ct.target_points[:n])).min())
+    assert ang > 0.3 * min(inherent, 10.0)
+    # the matched boundary lies on the input outlines and keeps their corners
+    for c in src:
+        assert np.min(np.linalg.norm(ct.source_points[:ct.n_boundary] - c, axis=1)) < 1e-9
+    _assert_morph_ok(ct)
+
+
+def test_shape_and_its_mirror():
+    a = _densify([[0, 0], [5, 0], [5, 1], [2, 1], [2, 3], [1, 3], [1, 1], [0, 1]], 0.25)
+    b = a * [-1.0, 1.0]                        # mirror image: clockwise as given
+    ct = compatible_triangulation_from_contours(a, b)
+    check_compatible(ct)
+    # the reflection reverses orientation, so the correspondence cannot be p <-> mirror(p);
+    # the post (top corners at y = 3) must still map onto the post of the mirror image
+    sa, sb = ct.source_points[:ct.n_boundary], ct.target_points[:ct.n_boundary]
+    top = np.nonzero(np.isclose(sa[:, 1], 3.0))[0]
+    assert len(top) >= 2
+    assert np.all(np.abs(sb[top, 1] - 3.0) < 0.3)
+    assert np.all((sb[top, 0] > -2.3) & (sb[top, 0] < -0.7))
+    _assert_morph_ok(ct)
+
+
+def test_very_thin_spike():
+    a = _densify([[0, 0], [4, 0], [4, 1], [2.005, 1], [2, 5], [1.995, 1], [0, 1]], 0.2)
+    b = _densify([[0, 0], [4, 0], [4, 1], [3.005, 1], [3.5, 4.5], [2.995, 1], [0, 1]], 0.2)
+    ct = compatible_triangulation_from_contours(a, b)
+    check_compatible(ct)
+    _assert_morph_ok(ct)
+
+
+def test_ear_start_valid_and_more_steiner_than_delaunay():
+    """Fig. 7: ear clipping as the initial triangulation induces more overlay vertices."""
+    a = np.loadtxt(BUNDLED / "horse-1_points.txt")
+    b = np.loadtxt(BUNDLED / "horse-17_points.txt")
+    a2, b2 = match_contours(a, b)
+    kw = dict(smooth=False, max_edge=float("inf"))
+    ear = compatible_triangulation(a2, b2, method="ear", **kw)
+    dl = compatible_triangulation(a2, b2, method="delaunay", **kw)
+    check_compatible(ear)
+    check_compatible(dl)
+    assert dl.n_steiner < ear.n_steiner
+
+
+def test_overlay_steiner_points_are_chord_crossings():
+    t = np.linspace(0, 2 * np.pi, 20, endpoint=False)
+    a = np.column_stack([np.cos(t), np.sin(t)])
+    b = np.column_stack([2 * np.cos(t), 0.5 * np.sin(t)])
+    ta = ear_clipping(a)                       # a fan from one vertex
+    tb = constrained_delaunay(b)
+    ov = overlay_triangulations(a, b, ta, tb)
+    ca, cb = _chords(ta, 20), _chords(tb, 20)
+    n_cross = sum(1 for p, q in ca for r, s in cb if (p < r < q < s) or (r < p < s < q))
+    assert ov.n_steiner == n_cross > 0
+    check_compatible(ov.points_a, ov.points_b, ov.triangles, 20)
+    # every Steiner point lies on a chord of A and on a chord of B (in the circle domain)
+    X = ov.circle[20:]
+
+    def dist_to_chords(ch):
+        P, Q = ov.circle[ch[:, 0]], ov.circle[ch[:, 1]]
+        d = Q - P
+        w = X[:, None, :] - P[None]
+        cr = np.abs(w[..., 0] * d[None, :, 1] - w[..., 1] * d[None, :, 0]) / np.linalg.norm(d, axis=1)
+        return cr.min(axis=1)
+    assert dist_to_chords(ca).max() < 1e-9 and dist_to_chords(cb).max() < 1e-9
+    assert np.all(np.linalg.norm(X, axis=1) < 1.0)
+    # the circle positions coincide for corresponding boundary vertices
+    assert np.allclose(np.linalg.norm(ov.circle[:20], axis=1), 1.0)
+
+
+def test_smoothing_raises_min_angle_and_keeps_validity():
+    a = np.loadtxt(BUNDLED / "stef-04_points.txt")
+    b = np.loadtxt(BUNDLED / "stef-08_points.txt")
+    ct = compatible_triangulation_from_contours(a, b, max_edge=float("inf"))
+    s = ct.stats
+    assert s["min_angle_smoothed"] > s["min_angle_overlay"] + 1.0
+    assert np.isclose(check_compatible(ct), s["min_angle_final"])
+
+
+def test_split_bounds_interior_edges():
+    a = _densify(L_SHAPE, 0.5)
+    b = _densify(T_SHAPE, 0.5)
+    a2, b2 = match_contours(a, b)
+    bound = 0.4
+    ct = compatible_triangulation(a2, b2, max_edge=bound, smooth=False)
+    check_compatible(ct)
+    ratio = np.sqrt(signed_area(b2) / signed_area(a2))
+    T = ct.triangles
+    nt, _ = edge_adjacency(T)
+    t0, k = np.nonzero(nt >= 0)
+    u, v = T[t0, k], T[t0, (k + 1) % 3]
+    assert np.all(np.linalg.norm(ct.source_points[u] - ct.source_points[v], axis=1) <= bound + 1e-12)
+    assert np.all(np.linalg.norm(ct.target_points[u] - ct.target_points[v], axis=1)
+                  <= bound * ratio + 1e-12)
+    no_split = compatible_triangulation(a2, b2, max_edge=float("inf"), smooth=False)
+    assert ct.n_steiner > no_split.n_steiner
+
+
+# ----------------------------------------------------------------------------- errors
+def test_error_different_counts():
+    with pytest.raises(ValueError, match="same vertex count.*match_contours"):
+        compatible_triangulation(np.array(L_SHAPE, float), np.array(T_SHAPE, float))
+
+
+def test_error_opposite_orientation():
+    a = np.array(U_SHAPE, float)
+    with pytest.raises(ValueError, match="opposite orientations"):
+        compatible_triangulation(a, a[::-1] + 1.0)
+
+
+def test_error_repeated_point_and_zero_area():
+    a = np.array(L_SHAPE, float)
+    b = a.copy()
+    b[3] = b[2]
+    with pytest.raises(ValueError, match="target: repeated consecutive point at index 2"):
+        compatible_triangulation(a, b)
+    with pytest.raises(ValueError, match="source: zero area"):
+        compatible_triangulation(np.array([[0, 0], [1, 0], [2, 0]], float), a[:3])
+
+
+def test_error_self_intersection_names_polygon():
+    a = np.array(U_SHAPE, float)
+    b = a.copy()
+    b[[2, 6]] = b[[6, 2]]                        # swap two vertices -> crossing edges
+    with pytest.raises(ValueError, match=r"target: self-intersecting outline: segment \d+ and segment \d+"):
+        compatible_triangulation(a, b)
+    with pytest.raises(ValueError, match="target: self-intersecting"):
+        compatible_triangulation_from_contours(a, b)
+
+
+# ----------------------------------------------------------------------------- real contours
+def _run_real(a, b, **kw):
+    ct = compatible_triangulation_from_contours(a, b, **kw)
+    _assert_result_shape(ct)
+    check_compatible(ct)
+    _assert_morph_ok(ct)
+    return ct
+
+
+@pytest.mark.parametrize("pair", BUNDLED_PAIRS, ids=lambda p: f"{p[0]}->{p[1]}")
+def test_bundled_real_pairs(pair):
+    a = np.loadtxt(BUNDLED / f"{pair[0]}_points.txt")
+    b = np.loadtxt(BUNDLED / f"{pair[1]}_points.txt")
+    _run_real(a, b)
+
+
+ALL_PAIRS = [("horse-1", "horse-10"), ("horse-1", "horse-17"), ("elephant-16", "elephant-19"),
+             ("stef-04", "stef-08"), ("stef-01", "stef-03"), ("elephant-13", "camel-2"),
+             ("horse-7", "deer-14")]
+
+
+def test_pairs_list_is_current(shared_data):
+    assert _pairs_txt(shared_data) == ALL_PAIRS
+
+
+# Known miss (see the report): the ARAP morph of the 2D-Shape-Structure horse-7 -> deer-14
+# result flips one triangle at t = 0.6-0.7, in the concave corner of the folded foreleg that
+# becomes a straight leg (a joint rotating by more than 120 degrees at the mesh resolution used).
+SS_XFAIL = {("horse-7", "deer-14"): "1 flipped triangle at t=0.6-0.7 in the folded foreleg"}
+
+
+def _maybe_xfail(pairs, known):
+    return [pytest.param(p, marks=pytest.mark.xfail(reason=known[p], strict=False))
+            if p in known else p for p in pairs]
+
+
+@pytest.mark.parametrize("pair", _maybe_xfail([p for p in ALL_PAIRS if p not in BUNDLED_PAIRS],
+                                              SS_XFAIL), ids=lambda p: f"{p[0]}->{p[1]}")
+def test_shared_shape_structure_pairs(shared_data, pair):
+    d = shared_data / "2d" / "shape_structure_2d" / "polygons"
+    _run_real(np.load(d / f"{pair[0]}_points.npy"), np.load(d / f"{pair[1]}_points.npy"))
+
+
+@pytest.mark.parametrize("pair", ALL_PAIRS, ids=lambda p: f"{p[0]}->{p[1]}")
+def test_shared_mpeg7_pairs(shared_data, pair):
+    d = shared_data / "2d" / "mpeg7_ce_shape1" / "contours"
+    # traced pixel contours (256 points), resampled on the matched boundary to 150 vertices
+    _run_real(np.load(d / f"{pair[0]}_n256.npy"), np.load(d / f"{pair[1]}_n256.npy"), count=150)
