@@ -319,20 +319,28 @@ class ARAPInterpolator:
         return self._apply_gauge(x, t, self._fwd_energy.masses, self._ends)
 
     def frames(self, ts):
-        """V(t) for every t in ts, (k, n, d); non-symmetric morphs solve all frames in one call."""
+        """V(t) for every t in ts, (k, n, d).
+
+        Non-symmetric morphs back-substitute several frames per solver call (the
+        factor's preferred block of right-hand-side columns), which is cheaper than
+        one call per frame with the Cholesky backend.
+        """
         ts = np.asarray(ts, dtype=np.float64).ravel()
         n, d = self.source.shape
         if not np.all(np.isfinite(ts)):
             raise ValueError("every t must be a finite number")
         if self.rotation == "linear" or self.symmetric or len(ts) == 0:
             return np.array([self(t) for t in ts]).reshape(len(ts), n, d)
-        b = np.concatenate([self._rhs_forward(t)[self._free_idx] for t in ts], axis=1)
-        sol = self._factor.solve(b)
         out = np.empty((len(ts), n, d))
-        for i, t in enumerate(ts):
-            x = np.zeros((n, d))
-            x[self._free_idx] = sol[:, i * d : (i + 1) * d]
-            out[i] = self._apply_gauge(x, t, self._fwd_energy.masses, self._ends)
+        block = max(1, self._factor.preferred_columns // d)
+        for start in range(0, len(ts), block):
+            chunk = ts[start : start + block]
+            b = np.concatenate([self._rhs_forward(t)[self._free_idx] for t in chunk], axis=1)
+            sol = self._factor.solve(b)
+            for i, t in enumerate(chunk):
+                x = np.zeros((n, d))
+                x[self._free_idx] = sol[:, i * d : (i + 1) * d]
+                out[start + i] = self._apply_gauge(x, t, self._fwd_energy.masses, self._ends)
         return out
 
     # ----------------------------------------------------------- diagnostics

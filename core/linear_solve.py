@@ -70,6 +70,12 @@ class SPDFactor:
                 options={"SymmetricMode": True},
             )
 
+    @property
+    def preferred_columns(self):
+        """Right-hand-side columns per solve() call that amortise best (measured: SuperLU's
+        multi-column solve is slower than column blocks of 3; cholespy gains up to ~24)."""
+        return 24 if self.backend == "cholesky" else 3
+
     def solve(self, b):
         b = np.asarray(b, dtype=np.float64)
         if self.backend == "superlu":
