@@ -228,6 +228,8 @@ def read_curve_outline(obj, space: str):
                          "(Curve ▸ Set Spline Type)")
     if len(pts) < 3:
         raise MorphError(f"Curve '{obj.name}' has fewer than 3 points")
+    if not np.all(np.isfinite(pts)):
+        raise MorphError(f"Curve '{obj.name}' has non-finite control point coordinates")
     if space == 'WORLD':
         pts = transform_points(pts, obj.matrix_world)
     return pts, ctrl, selected

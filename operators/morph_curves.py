@@ -26,9 +26,11 @@ PLANARITY_TOLERANCE = 1e-4  # relative to the outline's bounding-box diagonal
 
 
 def plane_frame(points: np.ndarray):
-    """Best-fit plane of ``points``: (origin, u, v, n, max deviation)."""
+    """Best-fit plane of ``points``: (origin, u, v, n, max deviation, in-plane extent).
+
+    The extent is the second singular value over the first: about 0 when the points lie on a line."""
     c = points.mean(axis=0)
-    _, _, vt = np.linalg.svd(points - c, full_matrices=False)
+    _, sv, vt = np.linalg.svd(points - c, full_matrices=False)
     n = vt[2] / np.linalg.norm(vt[2])
     axes = np.eye(3)
     # u: the world X axis in the plane (Y when the plane is perpendicular to X)
@@ -40,7 +42,8 @@ def plane_frame(points: np.ndarray):
     if v @ up < 0:  # keep the picture upright: v points "up"
         n, v = -n, -v
     deviation = float(np.max(np.abs((points - c) @ n)))
-    return c, u, v, n, deviation
+    flatness = float(sv[1] / sv[0]) if sv[0] > 0 else 0.0
+    return c, u, v, n, deviation, flatness
 
 
 def _dedup(points: np.ndarray, ctrl: np.ndarray, eps: float):
@@ -72,11 +75,16 @@ def _pipeline_2d(core):
 
 
 class PlanarMorph:
-    """A 2D morph lifted into the source's plane: c + x u + y v + t h n."""
+    """A 2D morph lifted into the source's plane: c + x u + y v + t h n.
 
-    def __init__(self, morph2d, origin, u, v, n, offset):
+    With ``triangles`` it also counts, per evaluated frame, the triangles that are flipped or
+    degenerate (ARAP does not guarantee none): ``flipped`` maps t -> count."""
+
+    def __init__(self, morph2d, origin, u, v, n, offset, triangles=None):
         self.morph2d = morph2d
         self.origin, self.u, self.v, self.n, self.offset = origin, u, v, n, offset
+        self.triangles = triangles
+        self.flipped = {}
 
     def lift(self, xy, t):
         return (self.origin + xy[..., :1] * self.u + xy[..., 1:2] * self.v
@@ -85,6 +93,14 @@ class PlanarMorph:
     def frames(self, ts):
         ts = np.asarray(ts, dtype=np.float64).ravel()
         xy = np.asarray(self.morph2d.frames(ts))
+        if self.triangles is not None:
+            a, b, c = (xy[:, self.triangles[:, i]] for i in range(3))
+            area2 = ((b[..., 0] - a[..., 0]) * (c[..., 1] - a[..., 1])
+                     - (b[..., 1] - a[..., 1]) * (c[..., 0] - a[..., 0]))
+            bad = np.count_nonzero(~(area2 > 0), axis=1)
+            for t, k in zip(ts, bad):
+                if k:
+                    self.flipped[float(t)] = int(k)
         return self.lift(xy, ts)
 
 
@@ -147,11 +163,15 @@ compatible triangulation) animated as rigidly as possible, with UV maps of both 
         pb, cb, sel_b = read_curve_outline(tgt_obj, self.space)
         diag = float(np.linalg.norm(np.ptp(np.vstack([pa, pb]), axis=0)))
         tol = PLANARITY_TOLERANCE * max(diag, 1e-12)
-        origin, u, v, n, dev_a = plane_frame(pa)
+        origin, u, v, n, dev_a, width_a = plane_frame(pa)
+        _, _, _, nb, dev_b, width_b = plane_frame(pb)
+        for ob, width in ((src_obj, width_a), (tgt_obj, width_b)):
+            if width < 1e-9:
+                raise MorphError(f"Curve '{ob.name}' encloses no area (its points lie on a line or "
+                                 "coincide)")
         if dev_a > tol:
             raise MorphError(f"Curve '{src_obj.name}' is not planar (points up to {dev_a:.4g} off "
                              "its plane); flatten it, e.g. scale by 0 along its normal")
-        _, _, _, nb, dev_b = plane_frame(pb)
         if dev_b > tol:
             raise MorphError(f"Curve '{tgt_obj.name}' is not planar (points up to {dev_b:.4g} off "
                              "its plane); flatten it, e.g. scale by 0 along its normal")
@@ -209,7 +229,7 @@ compatible triangulation) animated as rigidly as possible, with UV maps of both 
                 morph2d = core.ARAPInterpolator(sp, tp, job.triangles, symmetric=job.method == 'ARAP_SYMMETRIC')
             except ValueError as exc:
                 raise MorphError(f"Cannot morph the triangulation: {exc}") from exc
-        morph = PlanarMorph(morph2d, *job.plane, job.offset)
+        morph = PlanarMorph(morph2d, *job.plane, job.offset, triangles=job.triangles)
         base = morph.lift(sp[None], [0.0])[0]
         inv = job.to_local
         job.base = base if inv is None else base @ inv[:3, :3].T + inv[:3, 3]
@@ -217,6 +237,13 @@ compatible triangulation) animated as rigidly as possible, with UV maps of both 
         job.info = {"precompute": time.perf_counter() - t0}
         MorphOperatorBase.compute_frames(job, morph, lambda f, s=None: progress(0.5 + 0.5 * f, s),
                                          is_cancelled)
+        job.flipped = dict(morph.flipped)
+        if morph.flipped:
+            worst_t = max(morph.flipped, key=morph.flipped.get)
+            hint = "" if job.method == 'LINEAR' else "; try a larger Max Edge or a lower curve resolution"
+            job.messages.append(('WARNING', f"{len(morph.flipped)} of {len(job.ts)} baked shapes have flipped "
+                                            f"or degenerate triangles (up to {morph.flipped[worst_t]} at "
+                                            f"t = {worst_t:.3f}){hint}"))
 
     def finish(self, context, job) -> str:
         src_obj = bpy.data.objects.get(job.src_name)
@@ -239,6 +266,7 @@ compatible triangulation) animated as rigidly as possible, with UV maps of both 
             "source": job.src_name, "target": job.tgt_name, "method": job.method,
             "t_min": self.t_min, "t_max": self.t_max, "frame_start": job.fs, "frame_end": job.fe,
             "space": job.space, "boundary_vertices": job.n_boundary,
+            "flipped_shapes": len(getattr(job, "flipped", {})),
         }
         what = self.bake_into(new_obj, job)
         make_active(context, new_obj)

@@ -123,3 +123,38 @@ def test_curve_errors(bpy, case, match):
     with pytest.raises(RuntimeError, match=match):
         bpy.ops.arap_morph.morph_curves(source="A", target="B", frame_start=1, frame_end=3, **kw)
     assert snapshot(bpy) == before
+
+
+def test_flipped_triangles_are_reported(bpy, capfd):
+    """Linear blending of an L into itself turned by 180° collapses it halfway: the operator says so
+    (and records it) instead of silently baking inverted triangles; ARAP turns it rigidly."""
+    ell = np.array([[0, 0], [3, 0], [3, 1], [1, 1], [1, 3], [0, 3]], float) - 1.0
+    bezier_outline(bpy, "L", ell, kind='POLY')
+    bezier_outline(bpy, "Turned", -ell, kind='POLY', location=(5, 0, 0))
+    for name in ("L", "Turned"):  # anchor: corner 0 <-> corner 0 (the turned copy)
+        for i, p in enumerate(bpy.data.objects[name].data.splines[0].points):
+            p.select = i == 0
+    kw = dict(source="L", target="Turned", use_anchors=True, frame_start=1, frame_end=5, max_edge=0.3)
+    assert bpy.ops.arap_morph.morph_curves(method='LINEAR', **kw) == {'FINISHED'}
+    out = capfd.readouterr()
+    assert "baked shapes have flipped or degenerate triangles" in out.out + out.err
+    assert bpy.data.objects["L_ARAP_Turned"]["arap_morph"]["flipped_shapes"] >= 1
+    assert bpy.ops.arap_morph.morph_curves(method='ARAP', **kw) == {'FINISHED'}
+    out = capfd.readouterr()
+    assert "flipped" not in out.out + out.err
+    assert bpy.context.view_layer.objects.active["arap_morph"]["flipped_shapes"] == 0
+
+
+def test_curve_with_nan_or_no_area(bpy):
+    a = bezier_outline(bpy, "A", blob())
+    bezier_outline(bpy, "B", star(), location=(3, 0, 0))
+    a.data.splines[0].bezier_points[0].co = (float("nan"), 0.0, 0.0)
+    for src, match in (("A", "Curve 'A' has non-finite control point coordinates"),
+                       ("Line", "Curve 'Line' encloses no area")):
+        if src == "Line":
+            bezier_outline(bpy, "Line", [[0, 0], [1, 0], [2, 0], [3, 0]], kind='POLY')
+        before = snapshot(bpy)
+        with pytest.raises(RuntimeError, match=match) as info:
+            bpy.ops.arap_morph.morph_curves(source=src, target="B", frame_start=1, frame_end=3)
+        assert "Traceback" not in str(info.value)
+        assert snapshot(bpy) == before
