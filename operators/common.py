@@ -146,6 +146,9 @@ def frame_range(op, context):
     fe = op.frame_end if props.is_property_set("frame_end") else context.scene.frame_end
     if fe <= fs:
         raise MorphError(f"Frame End ({fe}) must be after Frame Start ({fs})")
+    # show the range really used in the redo panel (the properties are SKIP_SAVE, so the next run
+    # still starts from the scene range)
+    op.frame_start, op.frame_end = int(fs), int(fe)
     return int(fs), int(fe)
 
 

@@ -135,6 +135,7 @@ baking the animation on a new object"""
                     "(default: the add-on preference)",
         items=MODE_ITEMS,
         default='VOLUME',
+        options={'SKIP_SAVE'},  # unset = the preference, also on the next run
     )
     use_evaluated: BoolProperty(
         name="Evaluated Mesh",

@@ -13,6 +13,7 @@ bar shows progress, and Esc cancels (the result is discarded; the scene is untou
 from __future__ import annotations
 
 import os
+import sys
 import threading
 import time
 import traceback
@@ -52,6 +53,69 @@ class Job(SimpleNamespace):
         self.messages = []         # (level, text) reported at the end
         self.done = False
         self.info = {}
+        self.written_files = []    # files to remove when the result is dropped
+        self.lock = threading.Lock()
+
+
+#: .pc2 files this add-on wrote in this session (normalised absolute paths). Such a file may be
+#: written again once no Mesh Cache modifier uses it any more (e.g. after Undo or from the redo
+#: panel); any other existing file is never overwritten.
+_WRITTEN_CACHES: set[str] = set()
+
+
+def _norm(path: str) -> str:
+    return os.path.normcase(os.path.realpath(os.path.abspath(path)))
+
+
+def referenced_caches() -> set[str]:
+    """Normalised paths of the files that Mesh Cache modifiers in this .blend play."""
+    out = set()
+    for ob in bpy.data.objects:
+        for mod in ob.modifiers:
+            if mod.type == 'MESH_CACHE' and mod.filepath:
+                out.add(_norm(bpy.path.abspath(mod.filepath, library=ob.library)))
+    return out
+
+
+def cache_file_is_free(path: str, referenced=None) -> bool:
+    """True when writing ``path`` destroys nothing: it does not exist, or this session wrote it
+    and nothing in the .blend plays it any more."""
+    if not os.path.lexists(path):
+        return True
+    key = _norm(path)
+    if key not in _WRITTEN_CACHES:
+        return False
+    return key not in (referenced_caches() if referenced is None else referenced)
+
+
+def free_cache_path(folder: str, stem: str) -> str:
+    """``folder/stem.pc2``, or ``stem_001.pc2``, ``stem_002.pc2``... when that file is taken."""
+    referenced = referenced_caches()
+    path = os.path.join(folder, f"{stem}.pc2")
+    i = 1
+    while not cache_file_is_free(path, referenced):
+        path = os.path.join(folder, f"{stem}_{i:03d}.pc2")
+        i += 1
+    return path
+
+
+def discard_written_files(job) -> None:
+    """Remove the files a run wrote (its result is dropped: failure or cancel)."""
+    for path in getattr(job, "written_files", ()):
+        try:
+            os.remove(path)
+        except OSError:
+            pass
+        _WRITTEN_CACHES.discard(_norm(path))
+    job.written_files = []
+
+
+def unexpected_error_message(exc: BaseException) -> str:
+    """The report for an exception that is not a MorphError (the traceback goes to the console)."""
+    if isinstance(exc, MemoryError):
+        return "ARAP Morph ran out of memory; try Surface mode, a larger Tet Edge Length or fewer frames"
+    text = str(exc).strip().splitlines()[0] if str(exc).strip() else ""
+    return f"ARAP Morph failed: {type(exc).__name__}{': ' + text if text else ''} (details in the console)"
 
 
 def unique_object_name(base: str) -> str:
@@ -102,6 +166,14 @@ def morph_properties_draw(op, layout, *, mesh=True):
     col.prop(op, "t_max")
 
 
+def cancel_job(job: Job) -> None:
+    """Ask the worker to stop; the files of a run that already ended are removed at once."""
+    with job.lock:
+        job.cancelled = True
+        if job.done:
+            discard_written_files(job)
+
+
 def start_worker(job: Job, compute) -> threading.Thread:
     """Run ``compute(job, progress, is_cancelled)`` in a daemon thread.
 
@@ -126,7 +198,10 @@ def start_worker(job: Job, compute) -> threading.Thread:
             if not isinstance(exc, (MorphError, MorphCancelled)):
                 job.traceback = traceback.format_exc()
         finally:
-            job.done = True
+            with job.lock:
+                job.done = True
+                if job.cancelled:  # cancelled while the last step ran: drop what it wrote
+                    discard_written_files(job)
 
     thread = threading.Thread(target=worker, name="arap_morph", daemon=True)
     thread.start()
@@ -156,11 +231,13 @@ class MorphOperatorBase:
         name="Frame Start",
         description="Frame where the new object shows the source (t = T Min); default: scene start",
         default=1,
+        options={'SKIP_SAVE'},
     )
     frame_end: IntProperty(
         name="Frame End",
         description="Frame where the new object shows the target (t = T Max); default: scene end",
         default=250,
+        options={'SKIP_SAVE'},
     )
     method: EnumProperty(
         name="Method",
@@ -198,9 +275,16 @@ class MorphOperatorBase:
     )
     cache_path: StringProperty(
         name="Cache File",
-        description="Point cache file to write (empty = next to the .blend, or the cache folder)",
+        description=("Point cache file to write (empty = a new file next to the .blend, or in the "
+                     "cache folder; an existing file is never overwritten)"),
         default="",
         subtype='FILE_PATH',
+        options={'SKIP_SAVE'},
+    )
+    overwrite_cache: BoolProperty(
+        name="Overwrite Cache File",
+        description="Replace the Cache File when it already exists (off: report an error instead)",
+        default=False,
         options={'SKIP_SAVE'},
     )
     use_precompute_cache: BoolProperty(
@@ -233,11 +317,16 @@ class MorphOperatorBase:
         else:
             job.ts, job.frames = cache_times(self, fs, fe)
             if self.cache_path:
-                job.cache_file = bpy.path.abspath(self.cache_path)
+                job.cache_file = os.path.abspath(bpy.path.abspath(self.cache_path))
                 job.cache_note = ""
+                if os.path.isdir(job.cache_file):
+                    raise MorphError(f"Cache File '{job.cache_file}' is a folder; give a .pc2 file name")
+                if not self.overwrite_cache and not cache_file_is_free(job.cache_file):
+                    raise MorphError(f"Cache File '{job.cache_file}' already exists; choose another name "
+                                     "or enable Overwrite Cache File")
             else:
                 folder, next_to_blend = cache_directory(context)
-                job.cache_file = os.path.join(folder, f"{safe_name(job.new_name)}.pc2")
+                job.cache_file = free_cache_path(folder, safe_name(job.new_name))
                 job.cache_note = "" if next_to_blend else \
                     " (the .blend is unsaved, so it went to the cache folder; save and re-bake to keep it next to the .blend)"
 
@@ -252,9 +341,15 @@ class MorphOperatorBase:
             job.coords = local(np.concatenate(list(evaluate_blocks(morph, job.ts, progress, is_cancelled))))
         else:
             from ..core import cache_formats
-            bake.write_point_cache(job.cache_file,
-                                   (local(b) for b in evaluate_blocks(morph, job.ts, progress, is_cancelled)),
-                                   job.n_vertices, job.fs, cache_formats=cache_formats)
+            try:
+                bake.write_point_cache(job.cache_file,
+                                       (local(b) for b in evaluate_blocks(morph, job.ts, progress, is_cancelled)),
+                                       job.n_vertices, job.fs, cache_formats=cache_formats)
+            except OSError as exc:
+                reason = exc.strerror or str(exc)
+                raise MorphError(f"Cannot write the point cache '{job.cache_file}': {reason}") from exc
+            job.written_files = [job.cache_file]
+            _WRITTEN_CACHES.add(_norm(job.cache_file))
 
     @staticmethod
     def bake_into(new_obj, job: Job, progress=None) -> str:
@@ -283,6 +378,26 @@ class MorphOperatorBase:
             raise
         return what
 
+    def _fail(self, job, exc) -> set:
+        """Report a failure or cancel of the run; its files are removed, the scene is untouched."""
+        if job is not None:
+            discard_written_files(job)
+        if isinstance(exc, MorphCancelled):
+            self.report({'WARNING'}, "Morph cancelled; nothing was changed")
+            return {'CANCELLED'}
+        if job is not None:
+            for level, text in job.messages:
+                if level == 'WARNING':
+                    self.report({level}, text)
+        if isinstance(exc, MorphError):
+            self.report({'ERROR'}, str(exc))
+        else:
+            tb = getattr(job, "traceback", None) if job is not None and exc is getattr(job, "error", None) \
+                else None
+            print(tb or "".join(traceback.format_exception(exc)), file=sys.stderr)
+            self.report({'ERROR'}, unexpected_error_message(exc))
+        return {'CANCELLED'}
+
     def execute(self, context):
         progress = Progress(context, self.bl_label)
         job = None
@@ -291,16 +406,8 @@ class MorphOperatorBase:
             job.t0 = time.perf_counter()
             self.compute(job, progress.scaled(0.0, 0.85), lambda: False)
             what = self._finish_safely(context, job)
-        except MorphCancelled:
-            self.report({'WARNING'}, "Morph cancelled; nothing was changed")
-            return {'CANCELLED'}
-        except MorphError as exc:
-            if job is not None:
-                for level, text in job.messages:
-                    if level == 'WARNING':
-                        self.report({level}, text)
-            self.report({'ERROR'}, str(exc))
-            return {'CANCELLED'}
+        except Exception as exc:  # never a traceback for the user: a report and CANCELLED
+            return self._fail(job, exc)
         finally:
             progress.end()
         self._report_done(job, what, job.new_obj)
@@ -311,9 +418,8 @@ class MorphOperatorBase:
             return self.execute(context)
         try:
             job = self.prepare(context)
-        except MorphError as exc:
-            self.report({'ERROR'}, str(exc))
-            return {'CANCELLED'}
+        except Exception as exc:
+            return self._fail(None, exc)
         job.t0 = time.perf_counter()
         self._job = job
         self._progress = Progress(context, self.bl_label)
@@ -336,7 +442,7 @@ class MorphOperatorBase:
     def modal(self, context, event):
         job = self._job
         if event.type == 'ESC' and event.value == 'PRESS':
-            job.cancelled = True  # the worker stops at its next progress step; its result is dropped
+            cancel_job(job)  # the worker stops at its next progress step; its result is dropped
             self._stop(context)
             self.report({'WARNING'}, "Morph cancelled; nothing was changed")
             return {'CANCELLED'}
@@ -347,23 +453,15 @@ class MorphOperatorBase:
             return {'RUNNING_MODAL'}
         self._stop(context)
         if job.error is not None:
-            if isinstance(job.error, MorphCancelled):
-                self.report({'WARNING'}, "Morph cancelled; nothing was changed")
-            elif isinstance(job.error, MorphError):
-                self.report({'ERROR'}, str(job.error))
-            else:
-                print(getattr(job, "traceback", ""))
-                self.report({'ERROR'}, f"ARAP Morph failed: {job.error!r} (see the console)")
-            return {'CANCELLED'}
+            return self._fail(job, job.error)
         try:
             what = self._finish_safely(context, job)
-        except MorphError as exc:
-            self.report({'ERROR'}, str(exc))
-            return {'CANCELLED'}
+        except Exception as exc:
+            return self._fail(job, exc)
         self._report_done(job, what, job.new_obj)
         return {'FINISHED'}
 
     def cancel(self, context):
         if getattr(self, "_job", None) is not None:
-            self._job.cancelled = True
+            cancel_job(self._job)
         self._stop(context)
