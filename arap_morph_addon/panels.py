@@ -13,9 +13,10 @@ def _pair(context):
     return active, selected, others
 
 
-def selection_status(context, kind):
+def selection_status(context, kind, space='WORLD'):
     """Cheap check (no mesh reading) of whether the selection qualifies for one operator.
 
+    ``space``: the Space setting; a negative scale only matters in World space (as in the operators).
     Returns (ok, source, target, message)."""
     active, selected, others = _pair(context)
     what = "meshes" if kind == 'MESH' else "curves"
@@ -27,7 +28,7 @@ def selection_status(context, kind):
     for ob, role in ((src, "Source"), (tgt, "Target")):
         if ob.type != kind:
             return False, src, tgt, f"{role} '{ob.name}' is not a {what[:-1]}"
-        if np.linalg.det(np.array(ob.matrix_world)[:3, :3]) < 0:
+        if space == 'WORLD' and np.linalg.det(np.array(ob.matrix_world)[:3, :3]) < 0:
             return False, src, tgt, f"{role} '{ob.name}' has a negative scale"
     if kind == 'MESH':
         a, b = src.data, tgt.data
@@ -88,7 +89,7 @@ class ARAP_MORPH_PT_main(bpy.types.Panel):
                   icon='OBJECT_DATA' if active else 'QUESTION')
         box.label(text=f"Target: {others[0].name}" if len(others) == 1 else
                   f"Target: ({len(others)} other selected)", icon='OBJECT_DATA' if len(others) == 1 else 'QUESTION')
-        ok, _, _, msg = selection_status(context, kind)
+        ok, _, _, msg = selection_status(context, kind, s.space)
         box.label(text=msg, icon='CHECKMARK' if ok else 'ERROR')
 
         col = layout.column()

@@ -103,9 +103,8 @@ def add_mesh_cache_modifier(obj, filepath: str, frame_start: float):
     mod.up_axis = 'POS_Z'
     mod.flip_axis = (False, False, False)
     mod.factor = 1.0
-    if len(obj.modifiers) > 1:
-        with bpy.context.temp_override(object=obj, active_object=obj):
-            bpy.ops.object.modifier_move_to_index(modifier=mod.name, index=0)
+    if len(obj.modifiers) > 1:  # no operator: works for objects outside the view layer, too
+        obj.modifiers.move(len(obj.modifiers) - 1, 0)
     return mod
 
 

@@ -75,10 +75,16 @@ def test_shape_keys_match_core_morph(bpy):
     for frame in (1, 3, 6, 11):
         t = (frame - 1) / 10
         np.testing.assert_allclose(evaluated_coords(bpy, new, frame), ref(t), atol=2e-5)
-    # between keys the blend is linear between neighbouring exact keys
-    bpy.context.scene.frame_set(3, subframe=0.5)
-    got = evaluated_coords(bpy, new, bpy.context.scene.frame_current)
-    assert np.all(np.isfinite(got))
+    # between keys (a subframe) the blend is linear between the neighbouring exact keys
+    bpy.context.scene.frame_set(3, subframe=0.25)
+    dg = bpy.context.evaluated_depsgraph_get()
+    ob = new.evaluated_get(dg)
+    me = ob.to_mesh()
+    try:
+        got = coords(me)
+    finally:
+        ob.to_mesh_clear()
+    np.testing.assert_allclose(got, 0.75 * ref(0.2) + 0.25 * ref(0.3), atol=2e-5)
 
 
 def _fcurves(id_data):
@@ -318,3 +324,69 @@ def test_panel_draw_shows_selection_and_passes_settings(bpy, blender):
     assert ("operator", "arap_morph.morph_meshes") in log and ("operator", "arap_morph.morph_curves") in log
     assert ("set", "arap_morph.morph_meshes", "output", 'POINT_CACHE') in log
     assert not any(e[:3] == ("set", "arap_morph.morph_meshes", "mode") for e in log)  # DEFAULT → prefs
+
+
+def test_fewer_inbetweens_than_frames_blend_between_keys(bpy):
+    """4 keys over frames 1..11 sit at frames 1, 4.33, 7.67, 11: every frame in between shows the
+    linear blend of its two neighbouring keys, each key being the core morph at its own t."""
+    src, tgt = bent_pair(bpy)
+    res = bpy.ops.arap_morph.morph_meshes(source=src.name, target=tgt.name, mode='SURFACE', frame_start=1,
+                                          frame_end=11, inbetweens=4)
+    assert res == {'FINISHED'}
+    new = bpy.data.objects["Tube_ARAP_TubeBent"]
+    keys = new.data.shape_keys.key_blocks
+    assert [k.name for k in keys] == ["Basis", "ARAP 000 t=0.000", "ARAP 001 t=0.333", "ARAP 002 t=0.667",
+                                      "ARAP 003 t=1.000"]
+    fc = {f.data_path: f for f in _fcurves(new.data.shape_keys)}[f'key_blocks["{keys[2].name}"].value']
+    np.testing.assert_allclose(sorted(kp.co[0] for kp in fc.keyframe_points), [1.0, 1 + 10 / 3, 1 + 20 / 3],
+                               atol=1e-4)
+    ref = reference(src, tgt)
+    key_frames = 1 + 10 * np.arange(4) / 3
+    for frame in range(1, 12):
+        i = min(int(np.searchsorted(key_frames, frame, side="right")) - 1, 2)
+        a = (frame - key_frames[i]) / (key_frames[i + 1] - key_frames[i])
+        want = (1 - a) * ref(i / 3) + a * ref((i + 1) / 3)
+        got = evaluated_coords(bpy, new, frame)
+        np.testing.assert_allclose(got, want, atol=2e-5, err_msg=f"frame {frame}")
+    # the check can fail: between keys the blend is not the morph itself (the bend is not linear)
+    assert np.abs(evaluated_coords(bpy, new, 3) - ref(0.2)).max() > 1e-3
+
+
+def test_mesh_cache_goes_first_on_an_object_outside_the_view_layer(bpy):
+    """The Mesh Cache modifier is moved to the top of the stack without an operator (which needs a
+    context), also for a source in an excluded collection; the source keeps its own stack."""
+    src, tgt = bent_pair(bpy)
+    src.modifiers.new("Sub", 'SUBSURF')
+    hidden = bpy.data.collections.new("Hidden")
+    bpy.context.scene.collection.children.link(hidden)
+    hidden.objects.link(src)
+    bpy.context.scene.collection.objects.unlink(src)
+    bpy.context.view_layer.layer_collection.children["Hidden"].exclude = True
+    res = bpy.ops.arap_morph.morph_meshes(source=src.name, target=tgt.name, mode='SURFACE',
+                                          output='POINT_CACHE', frame_start=1, frame_end=3)
+    assert res == {'FINISHED'}
+    new = bpy.data.objects["Tube_ARAP_TubeBent"]
+    assert [m.type for m in new.modifiers] == ['MESH_CACHE', 'SUBSURF']
+    assert [m.type for m in src.modifiers] == ['SUBSURF']
+
+
+def test_panel_negative_scale_only_matters_in_world_space(bpy, blender):
+    """The panel's readiness check agrees with the operator: in Local space transforms are ignored."""
+    import sys
+    panels = sys.modules[blender.module.__name__ + ".arap_morph_addon.panels"]
+    a, b = bent_pair(bpy)
+    b.scale = (1, -1, 1)
+    bpy.context.view_layer.update()
+    with bpy.context.temp_override(active_object=a, selected_objects=[a, b]):
+        ok, _, _, msg = panels.selection_status(bpy.context, 'MESH', 'WORLD')
+        assert not ok and "negative scale" in msg
+        ok, _, _, msg = panels.selection_status(bpy.context, 'MESH', 'LOCAL')
+        assert ok, msg
+    assert bpy.ops.arap_morph.morph_meshes(source=a.name, target=b.name, mode='SURFACE', space='LOCAL',
+                                           frame_start=1, frame_end=3) == {'FINISHED'}
+    bpy.context.scene.arap_morph.space = 'LOCAL'
+    log = []
+    panel = type("P", (), {"layout": _Layout(bpy, log)})()
+    with bpy.context.temp_override(active_object=a, selected_objects=[a, b]):
+        bpy.types.ARAP_MORPH_PT_main.draw(panel, bpy.context)
+    assert any(e[0] == "label" and e[1].startswith("Ready") for e in log)
