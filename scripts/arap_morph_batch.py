@@ -72,6 +72,8 @@ def parse_args(argv):
     for f in (args.obj or []) + ([args.blend] if args.blend else []):
         if not os.path.isfile(f):
             p.error(f"no such file: {f}")
+    if args.inbetweens < 0 or args.inbetweens == 1:
+        p.error(f"--inbetweens: need 0 (one key per frame) or at least 2, got {args.inbetweens}")
     if args.frames[1] <= args.frames[0]:
         p.error(f"--frames: END ({args.frames[1]}) must be after START ({args.frames[0]})")
     return args
@@ -128,7 +130,19 @@ def main(argv=None) -> int:
         import bpy
     except ImportError:
         fail("needs Blender (blender -b --python ...) or the bpy module (pip install bpy)", 2)
+    try:
+        return run(bpy, args)
+    except Exception as exc:  # under `blender -b` an uncaught traceback would still exit with 0
+        msg = str(exc).strip()
+        if msg.startswith("Error: "):
+            msg = msg[len("Error: "):]
+        msg = msg.splitlines()[0] if msg else ""
+        if not isinstance(exc, RuntimeError):  # a bpy error says what it is; others get their type
+            msg = f"{type(exc).__name__}: {msg}" if msg else type(exc).__name__
+        fail(msg, 1)
 
+
+def run(bpy, args) -> int:
     t0 = time.perf_counter()
     if args.blend:
         bpy.ops.wm.open_mainfile(filepath=os.path.abspath(args.blend))
@@ -162,7 +176,7 @@ def main(argv=None) -> int:
               inbetweens=args.inbetweens)
     if args.pc2:
         os.makedirs(os.path.dirname(os.path.abspath(args.pc2)), exist_ok=True)
-        kw.update(output='POINT_CACHE', cache_path=os.path.abspath(args.pc2))
+        kw.update(output='POINT_CACHE', cache_path=os.path.abspath(args.pc2), overwrite_cache=True)
     else:
         kw.update(output='SHAPE_KEYS')
     if args.curves:

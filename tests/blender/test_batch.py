@@ -113,3 +113,26 @@ def test_batch_curves_from_blend(blender, bpy, tmp_path):
     assert len(new.data.shape_keys.key_blocks) == 7 and len(new.data.uv_layers) == 2
     res = run(blender, "--blend", scene_file, "--objects", "Blob", "Nope", "--pc2", "x.pc2", cwd=tmp_path)
     assert res.returncode == 2 and "has no object named 'Nope'" in res.stderr
+
+
+def test_batch_unexpected_failure_is_a_message_and_exit_code(blender, obj_pair):
+    """Under `blender -b` an uncaught traceback would end with exit code 0: every failure must be
+    one line on stderr and a non-zero exit code."""
+    bad = obj_pair / "broken.blend"
+    bad.write_bytes(b"BLENDER-v500 this is not a real .blend file")
+    res = run(blender, "--blend", bad, "--objects", "A", "B", "--pc2", "x.pc2", cwd=obj_pair)
+    assert res.returncode == 1, res.stderr
+    assert "Traceback" not in res.stderr
+    assert res.stderr.strip().splitlines()[-1].startswith("arap_morph_batch: error: ")
+    res = run(blender, "--obj", "rest.obj", "twist.obj", "--pc2", "x.pc2", "--inbetweens", "-3", cwd=obj_pair)
+    assert res.returncode == 2 and "--inbetweens" in res.stderr
+
+
+def test_batch_replaces_its_own_pc2_output(blender, obj_pair):
+    """An explicit --pc2 output is replaced on a re-run (like --output-blend), atomically."""
+    out = obj_pair / "again.pc2"
+    out.write_bytes(b"old")
+    res = run(blender, "--obj", "rest.obj", "twist.obj", "--pc2", out, "--frames", 1, 3, "--mode", "surface",
+              "--method", "linear", cwd=obj_pair)
+    assert res.returncode == 0, res.stderr
+    assert out.read_bytes()[:12] == b"POINTCACHE2\0"
