@@ -241,6 +241,9 @@ def main(argv=None):
     args = ap.parse_args(argv)
     out = pathlib.Path(args.out).resolve()
     out.mkdir(parents=True, exist_ok=True)
+    # a re-run replaces what the demo wrote before (the extension never overwrites a .pc2 itself)
+    for old in [*out.glob("*.pc2"), *out.glob("*.png"), out / "arap_morph_demo.blend"]:
+        old.unlink(missing_ok=True)
     quick = args.quick
     samples = args.samples or (4 if quick else 24)
     width = args.width or (480 if quick else 1600)
