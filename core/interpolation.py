@@ -37,17 +37,15 @@ __all__ = ["ARAPInterpolator"]
 
 _ROTATIONS = ("polar", "svd", "linear")
 _WEIGHTINGS = ("area", "uniform")
-_J = np.array([[0.0, -1.0], [1.0, 0.0]])
 
 
 class _MapInterpolation:
     """A_f(t) for all simplices of one direction (source -> target), as rows of M(t).
 
-    polar (eq. 5): R(t) is written as sum_k alpha_k(t) B_k with per-simplex scalars
-    alpha_k and constant bases B_k -- 2D: R_{t gamma} = cos(t gamma) I + sin(t gamma) J;
-    3D (Rodrigues): exp(t r) = I + sin(t theta) K + (1 - cos(t theta)) K^2 -- so
-    A(t) = sum_k alpha_k(t) ((1 - t) B_k + t B_k S) costs a few fused
-    multiply-adds per simplex and frame.
+    polar (eq. 5): 2D in closed form from the angle gamma and S; 3D (Rodrigues)
+    exp(t r) = I + sin(t theta) K + (1 - cos(t theta)) K^2 = sum_k alpha_k(t) B_k with
+    per-simplex scalars alpha_k, so A(t) = sum_k alpha_k(t) ((1 - t) B_k + t B_k S)
+    costs one batched product per frame.
     svd (eq. 4): A(t) = R_{t alpha} ((1 - t) I + t D) R_{t beta}.
     """
 
@@ -57,25 +55,23 @@ class _MapInterpolation:
         m, d = len(a), self.dim
         if rotation == "polar":
             r, s = polar_decomposition(a)
-            if d == 2:
-                self.angle = consistent_branches(rotation_angle_2d(r), adjacency)
-                extra = (np.ascontiguousarray(np.broadcast_to(_J.T, (m, 2, 2))),)  # J^T
-            else:
-                self.rotvec = consistent_branches(rotation_vector(r), adjacency)
-                self.angle, k, k2 = rodrigues_terms(self.rotvec)
-                extra = (-k, k2)  # K^T = -K, (K^2)^T = K^2
-            # M(t) holds A_f(t)^T = sum_k alpha_k(t) ((1 - t) B_k^T + t S B_k^T), B_0 = I:
-            # store the 2K transposed terms per simplex, (m, 2K, d*d), so a frame is one
-            # batched product
-            nb = 1 + len(extra)
-            terms = np.empty((m, 2 * nb, d * d))
-            terms[:, 0] = np.eye(d).ravel()
-            terms[:, nb] = s.reshape(m, d * d)
-            for j, bt in enumerate(extra, start=1):
-                terms[:, j] = bt.reshape(m, d * d)
-                terms[:, nb + j] = (s @ bt).reshape(m, d * d)
-            self._terms = terms
             self.stretch = s
+            if d == 2:  # closed form per frame: the angle and the 3 entries of S
+                self.angle = consistent_branches(rotation_angle_2d(r), adjacency)
+                self._s2 = (s[:, 0, 0].copy(), s[:, 0, 1].copy(), s[:, 1, 1].copy())
+                return
+            self.rotvec = consistent_branches(rotation_vector(r), adjacency)
+            self.angle, k, k2 = rodrigues_terms(self.rotvec)
+            # M(t) holds A_f(t)^T = sum_k alpha_k(t) ((1 - t) B_k^T + t S B_k^T) with
+            # B = (I, K, K^2), K^T = -K, (K^2)^T = K^2: store the 2K transposed terms per
+            # simplex, (m, 2K, 9), so a frame is one batched product
+            terms = np.empty((m, 6, 9))
+            terms[:, 0] = np.eye(3).ravel()
+            terms[:, 3] = s.reshape(m, 9)
+            for j, bt in enumerate((-k, k2), start=1):
+                terms[:, j] = bt.reshape(m, 9)
+                terms[:, 3 + j] = (s @ bt).reshape(m, 9)
+            self._terms = terms
         else:  # svd
             u, sig, vt = proper_svd(a)
             self.sigma = sig
@@ -87,9 +83,8 @@ class _MapInterpolation:
                 self.beta = rotation_vector(vt)
 
     def _coefficients(self, t):
+        """alpha_k(t) of R(t) = I + sin(t theta) K + (1 - cos(t theta)) K^2, shape (3, m)."""
         ang = t * self.angle
-        if self.dim == 2:
-            return np.stack([np.cos(ang), np.sin(ang)])
         return np.stack([np.ones_like(ang), np.sin(ang), 1.0 - np.cos(ang)])
 
     def maps(self, t):
@@ -98,6 +93,17 @@ class _MapInterpolation:
 
     def maps_transposed(self, t):
         """A_f(t)^T, shape (m, d, d) -- the rows of M(t)."""
+        if self.rotation == "polar" and self.dim == 2:
+            ang = t * self.angle
+            c, sn = np.cos(ang), np.sin(ang)
+            s00, s01, s11 = self._s2
+            t00, t01, t11 = (1.0 - t) + t * s00, t * s01, (1.0 - t) + t * s11  # (1 - t) I + t S
+            out = np.empty((len(ang), 2, 2))  # A = R_{t gamma} T, stored transposed
+            out[:, 0, 0] = c * t00 - sn * t01
+            out[:, 0, 1] = sn * t00 + c * t01
+            out[:, 1, 0] = c * t01 - sn * t11
+            out[:, 1, 1] = sn * t01 + c * t11
+            return out
         if self.rotation == "polar":
             c = self._coefficients(t)  # (K, m)
             w = np.concatenate([(1.0 - t) * c, t * c]).T  # (m, 2K)
@@ -256,20 +262,31 @@ class ARAPInterpolator:
     def _setup_gauge(self, h):
         n = len(self.source)
         ncomp, labels = connected_components(h, directed=False)
-        # pinned vertex per component: the anchor in its component, else the first vertex
-        first = np.full(ncomp, n)
-        np.minimum.at(first, labels, np.arange(n))
+        # pinned vertex per component: the anchor in its component, else its last vertex, so
+        # that for one component the free unknowns are the prefix 0..n-2 (slices, no gathers)
+        last = np.full(ncomp, -1)
+        np.maximum.at(last, labels, np.arange(n))
         if isinstance(self.anchor, int):
-            first[labels[self.anchor]] = self.anchor
-        self._labels, self._ncomp, self._pinned = labels, ncomp, first
-        self._free = np.ones(n, bool)
-        self._free[first] = False
-        self._free_idx = np.flatnonzero(self._free)
+            last[labels[self.anchor]] = self.anchor
+        self._labels, self._ncomp, self._pinned = labels, ncomp, last
+        free = np.ones(n, bool)
+        free[last] = False
+        self._free_idx = np.flatnonzero(free)
+        if np.array_equal(self._free_idx, np.arange(len(self._free_idx))):
+            self._free_idx = slice(0, len(self._free_idx))
         m0 = self._fwd_energy.masses
         self._ends = (self._centroids(self.source, m0), self._centroids(self.target, m0))
 
+    def _expand(self, x_free):
+        """Full (n, d) solution from the free unknowns, pinned vertices at 0."""
+        x = np.zeros((len(self.source), x_free.shape[1]))
+        x[self._free_idx] = x_free
+        return x
+
     def _centroids(self, x, masses):
         """Mass-weighted centroid of every connected component, (ncomp, d)."""
+        if self._ncomp == 1:
+            return (masses @ x)[None] / masses.sum()
         tot = np.bincount(self._labels, masses, minlength=self._ncomp)
         return np.stack(
             [np.bincount(self._labels, masses * x[:, j], minlength=self._ncomp) for j in range(x.shape[1])],
@@ -277,18 +294,17 @@ class ARAPInterpolator:
         ) / tot[:, None]
 
     def _apply_gauge(self, x, t, masses, ends=None):
-        """Translate each component of a solution (pinned vertex at 0) to its place at t.
+        """Translate each component of a solution (pinned vertex at 0) to its place at t, in place.
 
         ends: precomputed centroids (source, target) for these masses.
         """
         c_p, c_q = ends if ends is not None else (self._centroids(self.source, masses), self._centroids(self.target, masses))
-        want = (1.0 - t) * c_p + t * c_q
-        shift = want - self._centroids(x, masses)
+        shift = (1.0 - t) * c_p + t * c_q - self._centroids(x, masses)
         if isinstance(self.anchor, int):
-            comp = self._labels[self.anchor]
             a = self.anchor
-            shift[comp] = (1.0 - t) * self.source[a] + t * self.target[a] - x[a]
-        return x + shift[self._labels]
+            shift[self._labels[a]] = (1.0 - t) * self.source[a] + t * self.target[a] - x[a]
+        x += shift[0] if self._ncomp == 1 else shift[self._labels]
+        return x
 
     # ---------------------------------------------------------------- solving
     def _rhs_forward(self, t):
@@ -298,10 +314,7 @@ class ARAPInterpolator:
         lam = float(np.clip(t, 0.0, 1.0))
         h = (1.0 - lam) * self._fwd_energy.h + lam * self._bwd_energy.h
         b = (1.0 - lam) * self._rhs_forward(t) + lam * self._bwd_energy.rhs(self._bwd.maps_transposed(1.0 - t))
-        x = np.zeros_like(self.source)
-        x[self._free_idx] = SPDFactor(h[self._free_idx][:, self._free_idx], backend=self.solver).solve(
-            b[self._free_idx]
-        )
+        x = self._expand(SPDFactor(h[self._free_idx][:, self._free_idx], backend=self.solver).solve(b[self._free_idx]))
         masses = (1.0 - lam) * self._fwd_energy.masses + lam * self._bwd_energy.masses
         return self._apply_gauge(x, t, masses)
 
@@ -314,8 +327,7 @@ class ARAPInterpolator:
             return (1.0 - t) * self.source + t * self.target
         if self.symmetric:
             return self._solve_symmetric(t)
-        x = np.zeros_like(self.source)
-        x[self._free_idx] = self._factor.solve(self._rhs_forward(t)[self._free_idx])
+        x = self._expand(self._factor.solve(self._rhs_forward(t)[self._free_idx]))
         return self._apply_gauge(x, t, self._fwd_energy.masses, self._ends)
 
     def frames(self, ts):
@@ -338,8 +350,7 @@ class ARAPInterpolator:
             b = np.concatenate([self._rhs_forward(t)[self._free_idx] for t in chunk], axis=1)
             sol = self._factor.solve(b)
             for i, t in enumerate(chunk):
-                x = np.zeros((n, d))
-                x[self._free_idx] = sol[:, i * d : (i + 1) * d]
+                x = self._expand(sol[:, i * d : (i + 1) * d])
                 out[start + i] = self._apply_gauge(x, t, self._fwd_energy.masses, self._ends)
         return out
 
