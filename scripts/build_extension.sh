@@ -1,6 +1,7 @@
 #!/usr/bin/env bash
 # Build the ARAP Morph extension packages, one per platform, with scipy and pytetwild bundled as
-# wheels (Blender ships numpy but not scipy).
+# wheels (Blender ships numpy but not scipy), and cholespy when the platform has a wheel (an
+# optional speed-up of the sparse solves; without it the core uses SciPy's SuperLU).
 #
 #   bash scripts/build_extension.sh            # all platforms -> dist/arap_morph-<ver>-<platform>.zip
 #   PLATFORMS="linux-x64" bash scripts/build_extension.sh
@@ -16,6 +17,7 @@ ROOT=$(pwd)
 PY=${PYTHON:-.venv/bin/python}
 SCIPY_VERSION=${SCIPY_VERSION:-1.17.1}
 PYTETWILD_VERSION=${PYTETWILD_VERSION:-0.4.2}
+CHOLESPY_VERSION=${CHOLESPY_VERSION:-2.2.0}
 PLATFORMS=${PLATFORMS:-"linux-x64 windows-x64 macos-arm64"}
 OUT=${OUT:-dist}
 
@@ -73,6 +75,11 @@ for plat in $PLATFORMS; do
       SURFACE_ONLY="$SURFACE_ONLY $plat"
     fi
   fi
+  if ! ls "wheels/$plat"/cholespy-"$CHOLESPY_VERSION"-*.whl >/dev/null 2>&1; then
+    echo "fetching cholespy $CHOLESPY_VERSION for $plat"
+    fetch "$plat" "cholespy==$CHOLESPY_VERSION" 2>/dev/null \
+      || echo "note: no cholespy $CHOLESPY_VERSION wheel for $plat: that package uses SciPy's SuperLU"
+  fi
   BUILT_PLATFORMS+=("$plat")
 done
 
@@ -85,6 +92,7 @@ git ls-files -z --cached --others --exclude-standard -- __init__.py blender_mani
 for plat in "${BUILT_PLATFORMS[@]}"; do
   cp wheels/"$plat"/scipy-"$SCIPY_VERSION"-*.whl "$STAGE/wheels/" 2>/dev/null || true
   cp wheels/"$plat"/pytetwild-"$PYTETWILD_VERSION"-*.whl "$STAGE/wheels/" 2>/dev/null || true
+  cp wheels/"$plat"/cholespy-"$CHOLESPY_VERSION"-*.whl "$STAGE/wheels/" 2>/dev/null || true
 done
 "$PY" - "$STAGE" "${BUILT_PLATFORMS[@]}" <<'EOF'
 import os, sys
