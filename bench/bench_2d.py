@@ -54,8 +54,10 @@ def load_mpeg7(name, full=False):
 
 
 def synthetic(n, seed):
+    """A smooth five-armed blob with n vertices, roughly uniform in angle with 20% jitter; seed 0
+    and 1 differ in arm amplitude, phase and aspect ratio."""
     rng = np.random.default_rng(seed)
-    t = np.sort(rng.uniform(0, 2 * np.pi, n))
+    t = (np.arange(n) + rng.uniform(-0.2, 0.2, n)) * (2 * np.pi / n)
     arms = 5
     r = 1.0 + (0.35 + 0.1 * seed) * np.cos(arms * t + 0.3 * seed) + 0.1 * np.cos(2 * t + seed)
     return np.column_stack([r * np.cos(t), (1.0 + 0.2 * seed) * r * np.sin(t)])

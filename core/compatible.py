@@ -26,7 +26,7 @@ from dataclasses import dataclass, field
 import numpy as np
 
 from .contours import find_self_intersection, match_contours, signed_area
-from .overlay import overlay_triangulations
+from .overlay import _crossings, overlay_triangulations
 from .triangulate import (constrained_delaunay, ear_clipping, edge_adjacency, lawson_flip,
                           signed_areas, triangle_angles)
 
@@ -90,16 +90,18 @@ def _angles3(v, a, b):
 
 def check_compatible(ct_or_src, target=None, triangles=None, n_boundary=None):
     """Raise ``AssertionError`` unless the triangulation is valid in both shapes: every triangle
-    positive, triangle areas summing to the polygon area, boundary edges exactly the polygon
+    positive (area above 1e-12 * diagonal^2, the threshold of ARAPInterpolator), triangle areas summing to the polygon area, boundary edges exactly the polygon
     edges.  Returns the minimum angle in degrees."""
     if target is None:
         ct = ct_or_src
         S, Tg, T, nb = ct.source_points, ct.target_points, ct.triangles, ct.n_boundary
     else:
         S, Tg, T, nb = ct_or_src, target, triangles, n_boundary
+    diag2 = float(np.sum(np.ptp(np.vstack([S, Tg]), axis=0) ** 2))
     for P in (S, Tg):
         ar = signed_areas(P, T)
-        assert ar.min() > 0, "a triangle is flipped or degenerate"
+        # same degeneracy threshold as ARAPInterpolator (1e-12 * diagonal^2)
+        assert ar.min() > 1e-12 * diag2, "a triangle is flipped or degenerate"
         A = signed_area(P[:nb])
         assert abs(ar.sum() - A) <= 1e-9 * abs(A), "triangle areas do not sum to the polygon area"
     nt, _ = edge_adjacency(T)
@@ -219,23 +221,32 @@ def common_diagonals(a, b, tri_a, tri_b, min_chord_angle=20.0):
         lim = np.radians(min_chord_angle)
         ga = ga[(_chord_angle(a, ga) >= lim) & (_chord_angle(b, ga) >= lim)]
         gb = gb[(_chord_angle(a, gb) >= lim) & (_chord_angle(b, gb) >= lim)]
-    # A chords never cross each other, nor B chords; resolve A/B conflicts greedily, preferring
-    # the chord that crosses fewer chords of the other set
+    # A chords never cross each other, nor B chords; resolve A/B conflicts greedily: repeatedly
+    # drop the chord with the most remaining conflicts (lazy max-heap over conflict degrees)
     if len(ga) and len(gb):
-        X = _interleave(ga, gb)
-        keep_a = np.ones(len(ga), dtype=bool)
-        keep_b = np.ones(len(gb), dtype=bool)
-        while True:
-            Xa = X & keep_a[:, None] & keep_b[None, :]
-            ca_n = Xa.sum(1)
-            cb_n = Xa.sum(0)
-            if ca_n.max(initial=0) == 0:
-                break
-            if ca_n.max() >= cb_n.max():
-                keep_a[np.argmax(ca_n)] = False
-            else:
-                keep_b[np.argmax(cb_n)] = False
-        ga, gb = ga[keep_a], gb[keep_b]
+        import heapq
+        ia, ib = _crossings(ga, gb)
+        na_ = len(ga)
+        nbrs = [[] for _ in range(na_ + len(gb))]
+        for x, y in zip(ia.tolist(), (ib + na_).tolist()):
+            nbrs[x].append(y)
+            nbrs[y].append(x)
+        deg = [len(v) for v in nbrs]
+        alive = [True] * len(nbrs)
+        heap = [(-d, k) for k, d in enumerate(deg) if d > 0]
+        heapq.heapify(heap)
+        while heap:
+            d, k = heapq.heappop(heap)
+            if not alive[k] or -d != deg[k] or deg[k] == 0:
+                continue
+            alive[k] = False
+            for w in nbrs[k]:
+                if alive[w]:
+                    deg[w] -= 1
+                    if deg[w] > 0:
+                        heapq.heappush(heap, (-deg[w], w))
+        alive = np.asarray(alive)
+        ga, gb = ga[alive[:na_]], gb[alive[na_:]]
     return np.concatenate([both, ga, gb]).astype(np.int64)
 
 
@@ -358,7 +369,7 @@ def _ring_quality(pos, A, B, valid, lim):
     return np.where(bad, -np.inf, -cmax)
 
 
-def _smooth_vertices(P, T, movable, rng, sweeps=8, tol=1e-5, other=None):
+def _smooth_vertices(P, T, movable, rng, sweeps=6, tol=1e-4, other=None, laplace=False):
     """Move interior vertices of ONE mesh to raise the minimum angle of their incident triangles
     (never creating a non-positive triangle; paper §3.1 "moving interior vertices", after Freitag
     et al.).  Candidates per vertex: ring centroid, mean of the equilateral apexes over the ring
@@ -367,11 +378,22 @@ def _smooth_vertices(P, T, movable, rng, sweeps=8, tol=1e-5, other=None):
     independent sets (no two share a triangle), all candidates of a set evaluated at once."""
     P = P.copy()
     classes = _colour_classes(len(P), T, movable, rng)
-    rings = [(_rings(T, c)) for c in classes if len(c)]
-    classes = [c for c in classes if len(c)]
-    steps = np.array([1.0, 0.5, 0.2])[:, None, None]
+    # bucket every independent set by vertex degree so the padded ring arrays stay small
+    deg = np.bincount(T.ravel(), minlength=len(P))
+    buckets = []
+    for c in classes:
+        if len(c) == 0:
+            continue
+        dc = deg[c]
+        for lo, hi in ((0, 7), (7, 1 << 30)):
+            sub = c[(dc > lo) & (dc <= hi)]
+            if len(sub):
+                buckets.append(sub)
+    classes = buckets
+    rings = [_rings(T, c) for c in classes]
+    steps = np.array([1.0, 0.5, 0.2, 0.05])[:, None, None]
     scale = float(np.max(np.ptp(P, axis=0)))
-    lim = 1e-12 * scale * scale
+    lim = 1e-10 * scale * scale
     for _ in range(sweeps):
         moved = 0.0
         for cls, (RA, RB, valid) in zip(classes, rings):
@@ -381,6 +403,18 @@ def _smooth_vertices(P, T, movable, rng, sweeps=8, tol=1e-5, other=None):
             w = valid[..., None]
             cnt = valid.sum(1)[:, None]
             cen = (A * w).sum(1) / cnt
+            if laplace:
+                # untangling pre-pass: towards the ring centroid whenever the ring stays valid
+                cand = v + np.array([1.0, 0.5, 0.25])[:, None, None] * (cen - v)
+                q = _ring_quality(cand, A, B, valid, lim)
+                ok = np.isfinite(q)
+                first = np.argmax(ok, axis=0)
+                acc = ok.any(axis=0)
+                if acc.any():
+                    newp = cand[first[acc], np.nonzero(acc)[0]]
+                    moved = max(moved, float(np.abs(newp - v[acc]).max()) / scale)
+                    P[cls[acc]] = newp
+                continue
             e = B - A
             apex = 0.5 * (A + B) + (np.sqrt(3) / 2) * np.stack([-e[..., 1], e[..., 0]], -1)
             ideal = (apex * w).sum(1) / cnt
@@ -462,6 +496,8 @@ def _flip_pass(S, G, T, max_rounds=50, tol=1e-6):
     minimum angle of the two triangles (over both meshes).  Returns (T, number of flips)."""
     T = T.copy()
     total = 0
+    eps_s = 1e-10 * float(np.max(np.ptp(S, axis=0))) ** 2
+    eps_g = 1e-10 * float(np.max(np.ptp(G, axis=0))) ** 2
     for _ in range(max_rounds):
         t0, t1, a, b, c, d = _edge_table(T)
         if len(t0) == 0:
@@ -473,6 +509,8 @@ def _flip_pass(S, G, T, max_rounds=50, tol=1e-6):
         new = np.minimum.reduce([_min_angles(S, n0), _min_angles(S, n1),
                                  _min_angles(G, n0), _min_angles(G, n1)])
         cand = new > old + tol
+        cand &= np.minimum(signed_areas(S, n0), signed_areas(S, n1)) > eps_s
+        cand &= np.minimum(signed_areas(G, n0), signed_areas(G, n1)) > eps_g
         if not cand.any():
             break
         ci = np.nonzero(cand)[0]
@@ -484,12 +522,15 @@ def _flip_pass(S, G, T, max_rounds=50, tol=1e-6):
     return T, total
 
 
-def smooth_compatible(S, G, T, n_boundary, *, max_iter=10, seed=0):
+def smooth_compatible(S, G, T, n_boundary, *, max_iter=6, seed=0, laplace=0):
     """Compatible mesh smoothing (§3.1): vertex moves in each shape and simultaneous flips, "applied
     in turn until no valid flips are necessary".  Returns (S, G, T)."""
     rng = np.random.default_rng(seed)
     movable = np.zeros(len(S), dtype=bool)
     movable[n_boundary:] = True
+    if laplace and movable.any():
+        S = _smooth_vertices(S, T, movable, rng, sweeps=laplace, laplace=True)
+        G = _smooth_vertices(G, T, movable, rng, sweeps=laplace, laplace=True)
     for _ in range(max_iter):
         if movable.any():
             S = _smooth_vertices(S, T, movable, rng, other=G)
@@ -510,8 +551,26 @@ def _near(T, verts, nv, rings=2):
     return mark
 
 
+class _Sizing:
+    """Graded edge-length bound of one shape: near the boundary the local boundary spacing h_b
+    (mean length of the two boundary edges at the nearest boundary vertex) times ``gamma``,
+    growing by ``alpha`` per unit distance from the boundary, capped by ``max_edge``."""
+
+    def __init__(self, P, n_boundary, max_edge, gamma=2.0, alpha=0.5):
+        from scipy.spatial import cKDTree
+        B = P[:n_boundary]
+        el = np.linalg.norm(np.roll(B, -1, axis=0) - B, axis=1)
+        self.hb = 0.5 * (el + np.roll(el, 1))
+        self.tree = cKDTree(B)
+        self.max_edge, self.gamma, self.alpha = max_edge, gamma, alpha
+
+    def __call__(self, X):
+        d, k = self.tree.query(X)
+        return np.minimum(self.max_edge, self.gamma * self.hb[k] + self.alpha * d)
+
+
 def split_long_edges(S, G, T, n_boundary, max_edge_s, max_edge_g, *, smooth=True,
-                     min_angle=None, max_rounds=80, max_vertices=None, seed=0):
+                     min_angle=None, max_rounds=80, max_vertices=None, seed=0, graded=False):
     """Split interior edges at their midpoints in both meshes at once (paper §3.1, Fig. 8 third
     row): every edge longer than the bound (``max_edge_s`` in the source, ``max_edge_g`` in the
     target) and, if ``min_angle`` (degrees) is given, the longest interior edge of every triangle
@@ -521,13 +580,20 @@ def split_long_edges(S, G, T, n_boundary, max_edge_s, max_edge_g, *, smooth=True
     rng = np.random.default_rng(seed)
     rounds = 0
     lim = None if min_angle is None else np.radians(min_angle)
+    if graded:
+        size_s = _Sizing(S, n_boundary, max_edge_s)
+        size_g = _Sizing(G, n_boundary, max_edge_g)
     while rounds < max_rounds:
         rounds += 1
         t0, t1, a, b, c, d = _edge_table(T)
         if len(t0) == 0:
             break
-        ls = np.linalg.norm(S[a] - S[b], axis=1) / max_edge_s
-        lg = np.linalg.norm(G[a] - G[b], axis=1) / max_edge_g
+        if graded:
+            ls = np.linalg.norm(S[a] - S[b], axis=1) / size_s(0.5 * (S[a] + S[b]))
+            lg = np.linalg.norm(G[a] - G[b], axis=1) / size_g(0.5 * (G[a] + G[b]))
+        else:
+            ls = np.linalg.norm(S[a] - S[b], axis=1) / max_edge_s
+            lg = np.linalg.norm(G[a] - G[b], axis=1) / max_edge_g
         r = np.maximum(ls, lg)
         want = r > 1.0
         if lim is not None:
@@ -535,8 +601,13 @@ def split_long_edges(S, G, T, n_boundary, max_edge_s, max_edge_g, *, smooth=True
             bad = np.nonzero(qa < lim)[0]
             if len(bad):
                 eid = _edge_ids(T, t0, t1, a, b)
-                rr = np.where(eid[bad] >= 0, r[np.maximum(eid[bad], 0)], -1.0)
-                kk = np.argmax(rr, axis=1)
+                # longest edge of each bad triangle (lengths relative to the bounds); skip the
+                # triangle if that is a boundary edge (splitting another edge does not help)
+                Tb = T[bad]
+                Pn = np.roll(Tb, -1, axis=1)
+                le = np.maximum(np.linalg.norm(S[Tb] - S[Pn], axis=2) / max_edge_s,
+                                np.linalg.norm(G[Tb] - G[Pn], axis=2) / max_edge_g)
+                kk = np.argmax(le, axis=1)
                 pick = eid[bad, kk]
                 want[pick[pick >= 0]] = True
         cand = np.nonzero(want)[0]
@@ -705,8 +776,10 @@ def _prepare_matched(a, b, names):
 
 
 def compatible_triangulation(a, b, *, max_edge=None, smooth=True, method="delaunay",
-                             share_diagonals=False, min_angle=None, max_vertices=None,
-                             collapse=False, names=("source", "target"), seed=0):
+                             share_diagonals=True, min_angle=None, max_vertices=None,
+                             collapse=False, quality_rounds=20, graded=True,
+                             names=("source", "target"),
+                             seed=0):
     """Compatible triangulations of two MATCHED polygons (paper §3.1).
 
     Parameters
@@ -727,16 +800,21 @@ def compatible_triangulation(a, b, *, max_edge=None, smooth=True, method="delaun
     method : "delaunay" | "ear"
         Initial triangulation (Fig. 7).
     min_angle : float or None
-        Quality target (degrees) of the splitting stage: the longest interior edge of a triangle
-        with a smaller angle in either shape is split too (None: length criterion only).
+        Quality target (degrees) of an extra splitting stage after the length splits: the
+        longest edge of a triangle with a smaller angle in either shape is split (if interior),
+        up to ``quality_rounds`` rounds, each followed by smoothing; the stage is kept only if it
+        raises the overall minimum angle.  None: length criterion only.
     max_vertices : int, optional
         Cap on the vertex count during splitting (default max(30 n, 3000)).
     collapse : bool
         After smoothing, merge interior vertices of bad triangles into a neighbour when that is
         valid in both shapes and raises the minimum angle (:func:`collapse_bad_vertices`).
     share_diagonals : bool
-        Use chords valid in both polygons as common constraints of both initial triangulations
-        (fewer Steiner points; see :func:`common_diagonals`).
+        Default True: chords of either Delaunay triangulation that are diagonals of both
+        polygons (and not at a sliver angle to the boundary) become common constraints of both
+        initial triangulations, so the overlay does not cut them (far fewer Steiner points, see
+        :func:`common_diagonals`).  False = the paper's plain scheme (independent constrained
+        Delaunay triangulations).
 
     Returns
     -------
@@ -785,12 +863,35 @@ def compatible_triangulation(a, b, *, max_edge=None, smooth=True, method="delaun
         if max_vertices is None:
             max_vertices = max(30 * n, 3000)
         S, G, T = split_long_edges(S, G, T, n, float(max_edge), float(max_edge) * ratio,
-                                   smooth=smooth, min_angle=min_angle if smooth else None,
-                                   max_vertices=max_vertices, seed=seed)
+                                   smooth=smooth, max_vertices=max_vertices, seed=seed,
+                                   graded=graded)
         if smooth:
             if collapse:
                 S, G, T = collapse_bad_vertices(S, G, T, n)
             S, G, T = smooth_compatible(S, G, T, n, seed=seed + 1)
+        stats["min_angle_length_split"] = float(np.degrees(min(_min_angles(S, T).min(),
+                                                               _min_angles(G, T).min())))
+        if smooth and min_angle:
+            # quality phase: split the longest edge of triangles below min_angle; kept only if
+            # it raises the overall minimum angle
+            S2, G2, T2 = split_long_edges(S, G, T, n, float(max_edge), float(max_edge) * ratio,
+                                          smooth=True, min_angle=min_angle,
+                                          max_vertices=max_vertices, seed=seed + 2,
+                                          max_rounds=quality_rounds)
+            S2, G2, T2 = smooth_compatible(S2, G2, T2, n, seed=seed + 3)
+            q_new = min(_min_angles(S2, T2).min(), _min_angles(G2, T2).min())
+            if np.degrees(q_new) > stats["min_angle_length_split"]:
+                S, G, T = S2, G2, T2
+                stats["quality_split"] = True
+            else:
+                stats["quality_split"] = False
+    diag2 = float(np.sum(np.ptp(np.vstack([S, G]), axis=0) ** 2))
+    amin = min(signed_areas(S, T).min(), signed_areas(G, T).min()) / diag2
+    if amin <= 1e-11:
+        # near-degenerate overlay slivers that smoothing could not open: merge them away
+        S, G, T = collapse_bad_vertices(S, G, T, n, angle=1.0, max_passes=5)
+        amin = min(signed_areas(S, T).min(), signed_areas(G, T).min()) / diag2
+    stats["min_area_relative"] = float(amin)
     t4 = time.perf_counter()
     stats["time_split"] = t4 - t3
     stats["max_edge"] = float(max_edge) if max_edge else float("inf")

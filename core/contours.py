@@ -563,13 +563,14 @@ def match_contours(a, b, *, anchors=None, count=None, names=("source", "target")
                 break
             K = len(pu)
             add = np.zeros(len(full[0]), dtype=bool)
-            for i in hit:
+            fu = full[0]
+            for i in hit:   # add the original pair nearest the middle of each crossing segment
                 lo_u = pu[i]
                 hi_u = pu[i + 1] if i + 1 < K else pu[0] + La
-                add |= (full[0] > lo_u) & (full[0] < hi_u)
-                if i + 1 >= K:
-                    add |= full[0] < pu[0]
-            add &= ~np.isin(full[0], pu)
+                fu_i = np.where(fu < pu[0], fu + La, fu) if i + 1 >= K else fu
+                inside = np.nonzero((fu_i > lo_u) & (fu_i < hi_u) & ~np.isin(fu, pu))[0]
+                if len(inside):
+                    add[inside[np.argmin(np.abs(fu_i[inside] - 0.5 * (lo_u + hi_u)))]] = True
             if not add.any():
                 break
             pu = np.concatenate([pu, full[0][add]])

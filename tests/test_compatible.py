@@ -6,8 +6,8 @@ import numpy as np
 import pytest
 
 from core import ARAPInterpolator, count_flipped
-from core.compatible import (check_compatible, compatible_triangulation,
-                             compatible_triangulation_from_contours)
+from core.compatible import (_valid_diagonals, check_compatible, common_diagonals,
+                             compatible_triangulation, compatible_triangulation_from_contours)
 from core.contours import match_contours, resample_polygon, signed_area, turning_angles
 from core.overlay import _chords, overlay_triangulations
 from core.triangulate import constrained_delaunay, ear_clipping, edge_adjacency
@@ -124,6 +124,35 @@ def test_ear_start_valid_and_more_steiner_than_delaunay():
     assert dl.n_steiner < ear.n_steiner
 
 
+def test_plain_paper_scheme_valid():
+    """share_diagonals=False, graded=False: independent CDTs overlaid, uniform length bound."""
+    a = np.loadtxt(BUNDLED / "elephant-16_points.txt")
+    b = np.loadtxt(BUNDLED / "elephant-19_points.txt")
+    ct = compatible_triangulation_from_contours(a, b, share_diagonals=False, graded=False)
+    check_compatible(ct)
+    assert "shared_diagonals" not in ct.stats
+    _assert_morph_ok(ct)
+
+
+def test_common_diagonals_are_valid_in_both_and_reduce_steiner():
+    a = np.loadtxt(BUNDLED / "horse-1_points.txt")
+    b = np.loadtxt(BUNDLED / "horse-17_points.txt")
+    a2, b2 = match_contours(a, b)
+    ta, tb = constrained_delaunay(a2), constrained_delaunay(b2)
+    ch = common_diagonals(a2, b2, ta, tb)
+    assert len(ch) > 0
+    assert _valid_diagonals(a2, ch).all() and _valid_diagonals(b2, ch).all()
+    # no two shared chords cross
+    p, q = ch[:, 0][:, None], ch[:, 1][:, None]
+    r, s = ch[:, 0][None, :], ch[:, 1][None, :]
+    assert not (((p < r) & (r < q) & (q < s)) | ((r < p) & (p < s) & (s < q))).any()
+    kw = dict(smooth=False, max_edge=float("inf"))
+    shared = compatible_triangulation(a2, b2, share_diagonals=True, **kw)
+    plain = compatible_triangulation(a2, b2, share_diagonals=False, **kw)
+    check_compatible(shared)
+    assert shared.n_steiner < plain.n_steiner
+
+
 def test_overlay_steiner_points_are_chord_crossings():
     t = np.linspace(0, 2 * np.pi, 20, endpoint=False)
     a = np.column_stack([np.cos(t), np.sin(t)])
@@ -235,19 +264,8 @@ def test_pairs_list_is_current(shared_data):
     assert _pairs_txt(shared_data) == ALL_PAIRS
 
 
-# Known miss (see the report): the ARAP morph of the 2D-Shape-Structure horse-7 -> deer-14
-# result flips one triangle at t = 0.6-0.7, in the concave corner of the folded foreleg that
-# becomes a straight leg (a joint rotating by more than 120 degrees at the mesh resolution used).
-SS_XFAIL = {("horse-7", "deer-14"): "1 flipped triangle at t=0.6-0.7 in the folded foreleg"}
-
-
-def _maybe_xfail(pairs, known):
-    return [pytest.param(p, marks=pytest.mark.xfail(reason=known[p], strict=False))
-            if p in known else p for p in pairs]
-
-
-@pytest.mark.parametrize("pair", _maybe_xfail([p for p in ALL_PAIRS if p not in BUNDLED_PAIRS],
-                                              SS_XFAIL), ids=lambda p: f"{p[0]}->{p[1]}")
+@pytest.mark.parametrize("pair", [p for p in ALL_PAIRS if p not in BUNDLED_PAIRS],
+                         ids=lambda p: f"{p[0]}->{p[1]}")
 def test_shared_shape_structure_pairs(shared_data, pair):
     d = shared_data / "2d" / "shape_structure_2d" / "polygons"
     _run_real(np.load(d / f"{pair[0]}_points.npy"), np.load(d / f"{pair[1]}_points.npy"))
