@@ -22,7 +22,7 @@ sys.path.insert(0, str(ROOT))
 from core.compatible import compatible_triangulation  # noqa: E402
 from core.contours import match_contours  # noqa: E402
 from core.overlay import overlay_triangulations  # noqa: E402
-from core.triangulate import ear_clipping, min_angle  # noqa: E402
+from core.triangulate import constrained_delaunay, ear_clipping, min_angle  # noqa: E402
 
 SHARED = ROOT.parent / "shared" / "data" / "2d"
 BUNDLED = ROOT / "tests" / "data" / "2d" / "shape_structure_2d"
@@ -84,7 +84,12 @@ def run_case(label, a, b, *, count=None, morph=True, real=True, ear=True, **kw):
         "tris": len(ct.triangles), "steiner_ov": s["steiner_overlay"], "steiner": ct.n_steiner,
         "ang_cdt": s["min_angle_initial"], "ang_ov": s["min_angle_overlay"],
         "ang_smooth": s["min_angle_smoothed"], "ang_final": s["min_angle_final"],
+        "min_area_rel": s.get("min_area_relative"),
     }
+    # Fig. 7: plain independent CDTs (the paper's scheme) and ear clipping, overlay only
+    ov = overlay_triangulations(a2, b2, constrained_delaunay(a2), constrained_delaunay(b2))
+    row["cdt_steiner_ov"] = ov.n_steiner
+    row["cdt_ang_ov"] = min(min_angle(ov.points_a, ov.triangles), min_angle(ov.points_b, ov.triangles))
     if ear:
         t1 = time.perf_counter()
         ov = overlay_triangulations(a2, b2, ear_clipping(a2), ear_clipping(b2))
@@ -103,6 +108,8 @@ def run_case(label, a, b, *, count=None, morph=True, real=True, ear=True, **kw):
         flags.append("steiner>5n")
     if row["flips"]:
         flags.append("morph flips")
+    if row["min_area_rel"] is not None and row["min_area_rel"] <= 1e-12:
+        flags.append("degenerate (engine rejects)")
     row["flags"] = ",".join(flags)
     return row
 
@@ -111,7 +118,7 @@ COLS = [("case", "{}"), ("N/M", "{}"), ("n", "{}"), ("t_match", "{:.2f}"), ("t_t
         ("t_overlay", "{:.2f}"), ("t_smooth+split", "{:.2f}"), ("t_total", "{:.2f}"),
         ("tris", "{}"), ("steiner_ov", "{}"), ("steiner", "{}"), ("ang_cdt", "{:.2f}"),
         ("ang_ov", "{:.3f}"), ("ang_smooth", "{:.2f}"), ("ang_final", "{:.2f}"),
-        ("ear_steiner_ov", "{}"), ("ear_ang_ov", "{:.3f}"), ("flips", "{}"), ("flags", "{}")]
+        ("cdt_steiner_ov", "{}"), ("cdt_ang_ov", "{:.3f}"), ("ear_steiner_ov", "{}"), ("ear_ang_ov", "{:.3f}"), ("flips", "{}"), ("flags", "{}")]
 
 
 def print_header():
@@ -150,11 +157,8 @@ def main(argv=None):
         sizes = [100, 1000] + ([] if args.no_large else [5000])
         for n in sizes:
             a, b = synthetic(n, 0), synthetic(n, 1)
-            kw = {}
-            if n >= 5000:
-                kw = dict(max_edge=float("inf"))
-            print_row(run_case(f"synthetic {n}" + (" (no split)" if kw else ""), a, b,
-                               morph=morph and n <= 1000, real=False, ear=n <= 1000, **kw))
+            print_row(run_case(f"synthetic {n}", a, b, morph=morph and n <= 1000, real=False,
+                               ear=n <= 1000))
 
 
 if __name__ == "__main__":

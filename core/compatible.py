@@ -5,15 +5,17 @@ Pipeline (:func:`compatible_triangulation`):
 
 1. initial triangulation of each polygon, constrained Delaunay by default ("we apply Delaunay
    triangulations as the initial triangulation"), ear clipping for the Fig. 7 comparison;
-   optionally with common diagonals (chords valid in both polygons) shared, which removes their
-   crossings from the overlay;
+   by default with common diagonals (chords of the two CDTs valid in both polygons) used as
+   constraints in both, which removes their crossings from the overlay (an addition in the
+   spirit of "similar regions in the shapes will result in similar triangulations");
 2. overlay on the unit circle (Aronov-Seidel-Souvaine), see :mod:`core.overlay`;
 3. compatible mesh smoothing: "1. Moving interior vertices ... 2. Flipping interior edges
    simultaneously in both triangulations ... Given that an edge flip is legal in both
    triangulations, it is performed if the operation increases the overall minimum angle.  The
    above two operations are applied in turn until no valid flips are necessary";
 4. edge splitting: "split long edges to avoid long skinny triangles ... After each edge split, the
-   triangulations are smoothed" (Fig. 8, third row), done here in batches of independent edges.
+   triangulations are smoothed" (Fig. 8, third row), done here in batches of independent edges,
+   with a bound graded from the boundary spacing by default.
 
 Every operation keeps every triangle positively oriented in both shapes and only moves interior
 vertices, so the boundary (vertices 0..n-1, in order) and the polygon areas are preserved exactly.
@@ -793,7 +795,13 @@ def compatible_triangulation(a, b, *, max_edge=None, smooth=True, method="delaun
     max_edge : float, optional
         Interior edges longer than ``max_edge`` (source units; the target bound is scaled by
         sqrt(area_target / area_source)) are split.  Default ``0.1 * sqrt(area_source)``;
-        ``float('inf')`` or 0 disables splitting.
+        ``float('inf')`` or 0 disables splitting.  Boundary edges are never split (the
+        boundary stays exactly the input polygon).
+    graded : bool
+        Default True: the bound is also graded from the boundary,
+        ``min(max_edge, 2 * h_b + 0.5 * d)`` with h_b the local boundary edge length at the
+        nearest boundary vertex and d the distance to it (in each shape), so fans onto short
+        boundary edges get refined.  False: the uniform bound of Fig. 8.
     smooth : bool
         Compatible mesh smoothing (vertex moves + simultaneous flips) after the overlay and after
         every split batch.
@@ -819,6 +827,12 @@ def compatible_triangulation(a, b, *, max_edge=None, smooth=True, method="delaun
     Returns
     -------
     CompatibleTriangulation
+        ``stats`` holds ``time_triangulate``, ``time_overlay``, ``time_smooth``, ``time_split``,
+        ``time_total`` (s), ``steiner_overlay``, ``triangles_overlay``, ``shared_diagonals``,
+        ``min_angle_initial`` (the two initial triangulations), ``min_angle_overlay``,
+        ``min_angle_smoothed`` (before splitting), ``min_angle_final`` (degrees) and
+        ``min_area_relative`` (smallest triangle area / bounding-box diagonal^2 of both shapes;
+        ARAPInterpolator rejects <= 1e-12).
     """
     t_start = time.perf_counter()
     a, b, rev = _prepare_matched(a, b, names)

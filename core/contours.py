@@ -544,6 +544,27 @@ def match_contours(a, b, *, anchors=None, count=None, names=("source", "target")
             pv[k], sB[k] = pv[k + 1], sB[k + 1]
         keep[k + 1] = False
     pu, pv, sA, sB = pu[keep], pv[keep], sA[keep], sB[keep]
+    # minimum spacing: an entry closer than 5% of the median edge to the previous one (in either
+    # outline) is dropped - tiny boundary edges would force tiny triangles that the ARAP engine
+    # treats as degenerate.  Entries matching two original vertices are preferred.
+    gap_a, gap_b = tol_a / 6.0, tol_b / 6.0
+    keep = np.ones(len(pu), dtype=bool)
+    last = 0
+    for k in range(1, len(pu)):
+        if pu[k] - pu[last] < gap_a or pv[k] - pv[last] < gap_b:
+            both_k = sA[k] >= 0 and sB[k] >= 0
+            both_l = sA[last] >= 0 and sB[last] >= 0
+            if both_k and not both_l and last != 0:
+                keep[last] = False
+                last = k
+            else:
+                keep[k] = False
+        else:
+            last = k
+    if pu[0] + La - pu[last] < gap_a or pv[0] + Lb - pv[last] < gap_b:
+        if last != 0:
+            keep[last] = False
+    pu, pv, sA, sB = pu[keep], pv[keep], sA[keep], sB[keep]
     ok = np.concatenate([[True], (np.diff(pu) > 0) & (np.diff(pv) > 0)])
     pu, pv, sA, sB = pu[ok], pv[ok], sA[ok], sB[ok]
 
