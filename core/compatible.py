@@ -23,6 +23,7 @@ vertices, so the boundary (vertices 0..n-1, in order) and the polygon areas are 
 from __future__ import annotations
 
 import time
+import warnings
 from dataclasses import dataclass, field
 
 import numpy as np
@@ -526,7 +527,10 @@ def _flip_pass(S, G, T, max_rounds=50, tol=1e-6):
 
 def smooth_compatible(S, G, T, n_boundary, *, max_iter=6, seed=0, laplace=0):
     """Compatible mesh smoothing (§3.1): vertex moves in each shape and simultaneous flips, "applied
-    in turn until no valid flips are necessary".  Returns (S, G, T)."""
+    in turn until no valid flips are necessary" (at most ``max_iter`` rounds).  Every accepted
+    move/flip raises the local minimum angle, so the minimum angle never decreases.
+    ``laplace`` > 0 first runs that many sweeps of plain validity-preserving centroid moves (not
+    monotone in the angle; off by default).  Returns (S, G, T)."""
     rng = np.random.default_rng(seed)
     movable = np.zeros(len(S), dtype=bool)
     movable[n_boundary:] = True
@@ -652,20 +656,35 @@ def _edge_ids(T, t0, t1, a, b):
     return eid
 
 
-def collapse_bad_vertices(S, G, T, n_boundary, *, angle=15.0, max_passes=3):
+def collapse_bad_vertices(S, G, T, n_boundary, *, angle=15.0, max_passes=3, min_area=None):
     """Compatible edge collapses (an addition to the paper's smoothing): an interior vertex v of a
     triangle with an angle below ``angle`` (degrees, either mesh) is merged into a neighbour u
     when every remaining triangle stays positive in BOTH meshes, the link condition holds, and the
     minimum angle around v (over both meshes) increases.  Removes the clusters of near-coincident
     Steiner points the overlay creates where chords of the two triangulations are almost parallel.
+    With ``min_area`` (relative to the squared bounding-box diagonal of both shapes) the
+    criterion is the triangle area instead: triangles below it are bad, and a collapse must raise
+    the smallest area around v.
     Returns (S, G, T) with the collapsed vertices removed (boundary vertices keep indices 0..n-1)."""
     lim = np.radians(angle)
     scale = max(float(np.max(np.ptp(S, axis=0))), 1e-300)
     scale_g = max(float(np.max(np.ptp(G, axis=0))), 1e-300)
     eps_s, eps_g = 1e-12 * scale * scale, 1e-12 * scale_g * scale_g
     T = T.copy()
+    if min_area is not None:
+        diag2 = float(np.sum(np.ptp(np.vstack([S, G]), axis=0) ** 2))
+
+        def quality(R):   # per-triangle relative area (smaller of the two shapes)
+            return np.minimum(signed_areas(S, R), signed_areas(G, R)) / diag2
+        lim = min_area
+        gain = 1e-18
+    else:
+        gain = 1e-9
+
+        def quality(R):
+            return np.minimum(_min_angles(S, R), _min_angles(G, R))
     for _ in range(max_passes):
-        q = np.minimum(_min_angles(S, T), _min_angles(G, T))
+        q = quality(T)
         bad = np.nonzero(q < lim)[0]
         if len(bad) == 0:
             break
@@ -690,7 +709,7 @@ def collapse_bad_vertices(S, G, T, n_boundary, *, angle=15.0, max_passes=3):
                 continue
             tv = [t for t in inc[v] if alive_t[t]]
             Tv = T[tv]
-            old = min(_min_angles(S, Tv).min(), _min_angles(G, Tv).min())
+            old = quality(Tv).min()
             if old >= lim:
                 continue
             nbrs = set(Tv.ravel().tolist()) - {v}
@@ -710,9 +729,9 @@ def collapse_bad_vertices(S, G, T, n_boundary, *, angle=15.0, max_passes=3):
                 R[R == v] = u
                 if (signed_areas(S, R).min() <= eps_s) or (signed_areas(G, R).min() <= eps_g):
                     continue
-                new = min(_min_angles(S, R).min(), _min_angles(G, R).min())
+                new = quality(R).min()
                 # the triangles of u outside v's star are unchanged
-                if new > old + 1e-9 and (best is None or new > best[0]):
+                if new > old + gain and (best is None or new > best[0]):
                     best = (new, u, shared, rest, R)
             if best is None:
                 continue
@@ -903,9 +922,13 @@ def compatible_triangulation(a, b, *, max_edge=None, smooth=True, method="delaun
     amin = min(signed_areas(S, T).min(), signed_areas(G, T).min()) / diag2
     if amin <= 1e-11:
         # near-degenerate overlay slivers that smoothing could not open: merge them away
-        S, G, T = collapse_bad_vertices(S, G, T, n, angle=1.0, max_passes=5)
+        S, G, T = collapse_bad_vertices(S, G, T, n, max_passes=5, min_area=1e-10)
         amin = min(signed_areas(S, T).min(), signed_areas(G, T).min()) / diag2
     stats["min_area_relative"] = float(amin)
+    if amin <= 1e-12:
+        warnings.warn(f"compatible_triangulation: smallest triangle area is {amin:.2e} of the "
+                      f"squared diagonal (ARAPInterpolator rejects <= 1e-12); resample the "
+                      f"outlines to fewer vertices (match_contours(count=...))", RuntimeWarning)
     t4 = time.perf_counter()
     stats["time_split"] = t4 - t3
     stats["max_edge"] = float(max_edge) if max_edge else float("inf")
