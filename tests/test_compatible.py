@@ -276,3 +276,13 @@ def test_shared_mpeg7_pairs(shared_data, pair):
     d = shared_data / "2d" / "mpeg7_ce_shape1" / "contours"
     # traced pixel contours (256 points), resampled on the matched boundary to 150 vertices
     _run_real(np.load(d / f"{pair[0]}_n256.npy"), np.load(d / f"{pair[1]}_n256.npy"), count=150)
+
+
+def test_clockwise_matched_input_is_reversed_consistently():
+    t = np.linspace(0, 2 * np.pi, 30, endpoint=False)
+    a = np.column_stack([np.cos(t), np.sin(t)])[::-1]            # clockwise
+    b = np.column_stack([1.5 * np.cos(t), 0.7 * np.sin(t) + 0.2 * np.cos(2 * t)])[::-1]
+    ct = compatible_triangulation(a, b, max_edge=float("inf"))
+    assert ct.stats["reversed"] is True
+    assert np.allclose(ct.source_points[:30], a[::-1]) and np.allclose(ct.target_points[:30], b[::-1])
+    check_compatible(ct)
