@@ -206,29 +206,39 @@ def morph_3d_pair(bpy, step, key, label, src, tgt, mode, output, frame_end, out,
 
 
 def setup_main_scene(bpy, frame_end, centres):
+    """Frame range, camera, sun, a studio world and a colour for the baked morph objects."""
+    import mathutils
+
+    import demo_scene
+
     scene = bpy.context.scene
     scene.frame_start, scene.frame_end = 1, frame_end
     scene.render.fps = 24
+    scene.render.resolution_x, scene.render.resolution_y = 1920, 1080
     xs = [c[0] for c in centres]
     mid = np.array([(min(xs) + max(xs)) / 2, 0.0, 0.0])
     cam = bpy.data.cameras.new("Demo camera")
-    cam.lens = 35
+    cam.lens = 30
     cam_ob = bpy.data.objects.new("Demo camera", cam)
-    cam_ob.location = mid + [0.0, -22.0, 16.0]
-    direction = mid - np.array(cam_ob.location)
-    # aim at the middle of the row
-    import mathutils
-
+    cam_ob.location = mid + [0.0, -21.0, 13.0]
+    direction = mid - np.array(cam_ob.location)  # aim at the middle of the row
     cam_ob.rotation_euler = mathutils.Vector(direction.tolist()).to_track_quat("-Z", "Y").to_euler()
     scene.collection.objects.link(cam_ob)
     scene.camera = cam_ob
     sun = bpy.data.lights.new("Demo sun", "SUN")
-    sun.energy = 3.0
+    sun.energy = 4.0
     sun_ob = bpy.data.objects.new("Demo sun", sun)
     sun_ob.rotation_euler = (0.7, 0.2, 0.4)
     scene.collection.objects.link(sun_ob)
+    scene.world = demo_scene.studio_world(bpy, "Demo world", light=0.4)
+    mat = demo_scene.material(bpy, "ARAP morph", demo_scene.ROW_COLOURS["ARAP"])
+    for ob in scene.objects:
+        if "arap_morph" in ob and not ob.data.materials:
+            ob.data.materials.append(mat)
     scene.render.engine = "CYCLES"
     scene.cycles.device = "CPU"
+    scene.cycles.samples = 32
+    scene.view_settings.view_transform = "Standard"
 
 
 # ------------------------------------------------------------------------------ main
