@@ -138,9 +138,9 @@ class _Energy:
         self.ktw = sp.csr_matrix((vals.ravel(), (cols.ravel(), rows.ravel())), shape=(n, m * d))
         # H = K^T W K assembled from the element matrices w_f G_f G_f^T, (m, d+1, d+1)
         local = np.einsum("mij,mkj->mik", vals, grad)
-        r = np.repeat(simplices, d + 1, axis=1).ravel()
-        c = np.tile(simplices, (1, d + 1)).ravel()
-        self.h = sp.csc_matrix((local.ravel(), (r, c)), shape=(n, n))
+        hr = np.repeat(simplices, d + 1, axis=1).ravel()
+        hc = np.tile(simplices, (1, d + 1)).ravel()
+        self.h = sp.csc_matrix((local.ravel(), (hr, hc)), shape=(n, n))
         # lumped vertex masses for the centroid gauge
         self.masses = np.bincount(simplices.ravel(), np.repeat(self.volumes, d + 1), minlength=n) / (d + 1)
 
