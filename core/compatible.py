@@ -397,9 +397,34 @@ def _smooth_vertices(P, T, movable, rng, sweeps=6, tol=1e-4, other=None, laplace
     steps = np.array([1.0, 0.5, 0.2, 0.05])[:, None, None]
     scale = float(np.max(np.ptp(P, axis=0)))
     lim = 1e-10 * scale * scale
+    # active: vertices whose ring changed since their last evaluation (exact: an unchanged ring
+    # gives the same candidates and the same rejection); updated as soon as a set moves
+    from scipy.sparse import coo_matrix
+    eu = np.concatenate([T[:, 0], T[:, 1], T[:, 2]])
+    ev = np.concatenate([T[:, 1], T[:, 2], T[:, 0]])
+    adj = coo_matrix((np.ones(len(eu)), (eu, ev)), shape=(len(P), len(P))).tocsr()
+    adj = adj + adj.T
+    nxt_active = np.ones(len(P), dtype=bool)
+
+    def touch(vs):
+        x = np.zeros(len(P))
+        x[vs] = 1.0
+        hit = (adj @ x) > 0
+        hit[vs] = True
+        active[hit] = True
+        nxt_active[hit] = True
+
     for _ in range(sweeps):
         moved = 0.0
+        active = nxt_active
+        nxt_active = np.zeros(len(P), dtype=bool)
         for cls, (RA, RB, valid) in zip(classes, rings):
+            # only vertices whose ring changed since their last evaluation
+            sel = active[cls]
+            if not sel.any():
+                continue
+            if not sel.all():
+                cls, RA, RB, valid = cls[sel], RA[sel], RB[sel], valid[sel]
             A, B = P[RA], P[RB]                                   # (c, D, 2)
             v = P[cls]
             q0 = _ring_quality(v, A, B, valid, lim)
@@ -417,6 +442,7 @@ def _smooth_vertices(P, T, movable, rng, sweeps=6, tol=1e-4, other=None, laplace
                     newp = cand[first[acc], np.nonzero(acc)[0]]
                     moved = max(moved, float(np.abs(newp - v[acc]).max()) / scale)
                     P[cls[acc]] = newp
+                    touch(cls[acc])
                 continue
             e = B - A
             apex = 0.5 * (A + B) + (np.sqrt(3) / 2) * np.stack([-e[..., 1], e[..., 0]], -1)
@@ -452,6 +478,7 @@ def _smooth_vertices(P, T, movable, rng, sweeps=6, tol=1e-4, other=None, laplace
             if acc.any():
                 P[cls[acc]] = cand[k[acc], np.nonzero(acc)[0]]
                 moved = max(moved, float((qb[acc] - q0[acc]).max()))
+                touch(cls[acc])
         if moved < tol:
             break
     return P
@@ -796,11 +823,49 @@ def _prepare_matched(a, b, names):
     return a, b, flipped
 
 
+def _initial_overlay(a, b, n, stats, *, method, share_diagonals, smooth, collapse, seed, t0):
+    """Initial triangulations, overlay and first smoothing of :func:`compatible_triangulation`."""
+    if share_diagonals:
+        ta0 = constrained_delaunay(a) if method == "delaunay" else ear_clipping(a)
+        tb0 = constrained_delaunay(b) if method == "delaunay" else ear_clipping(b)
+        common = common_diagonals(a, b, ta0, tb0)
+        ta = _triangulate_with_chords(a, common, method)
+        tb = _triangulate_with_chords(b, common, method)
+        stats["shared_diagonals"] = len(common)
+    else:
+        ta = constrained_delaunay(a) if method == "delaunay" else ear_clipping(a)
+        tb = constrained_delaunay(b) if method == "delaunay" else ear_clipping(b)
+    t1 = time.perf_counter()
+    ov = overlay_triangulations(a, b, ta, tb)
+    S, G, T = ov.points_a, ov.points_b, ov.triangles
+    t2 = time.perf_counter()
+    stats["time_triangulate"] = t1 - t0
+    stats["time_overlay"] = t2 - t1
+    stats["steiner_overlay"] = ov.n_steiner
+    stats["triangles_overlay"] = len(T)
+    stats["min_angle_initial"] = float(np.degrees(min(_min_angles(a, ta).min(), _min_angles(b, tb).min())))
+    stats["min_angle_overlay"] = float(np.degrees(min(_min_angles(S, T).min(), _min_angles(G, T).min())))
+    if smooth:
+        S, G, T = smooth_compatible(S, G, T, n, seed=seed)
+        if collapse:
+            S, G, T = collapse_bad_vertices(S, G, T, n)
+            S, G, T = smooth_compatible(S, G, T, n, seed=seed)
+    stats["steiner_smoothed"] = len(S) - n
+    stats["min_angle_smoothed"] = float(np.degrees(min(_min_angles(S, T).min(), _min_angles(G, T).min())))
+    t3 = time.perf_counter()
+    stats["time_smooth"] = t3 - t2
+    return S, G, T, t3
+
+
+_DENSE_N = 300      # boundary vertex count above which the interior is built from a coarse boundary
+_DENSE_VERTS = 8    # vertex cap relative to the boundary count for dense outlines
+
+
 def compatible_triangulation(a, b, *, max_edge=None, smooth=True, method="delaunay",
                              share_diagonals=True, min_angle=None, max_vertices=None,
                              collapse=False, quality_rounds=20, graded=True,
                              names=("source", "target"),
-                             seed=0):
+                             seed=0, coarsen=None):
     """Compatible triangulations of two MATCHED polygons (paper §3.1).
 
     Parameters
@@ -860,41 +925,39 @@ def compatible_triangulation(a, b, *, max_edge=None, smooth=True, method="delaun
     t0 = time.perf_counter()
     if method not in ("delaunay", "ear"):
         raise ValueError(f"unknown method {method!r}")
-    if share_diagonals:
-        ta0 = constrained_delaunay(a) if method == "delaunay" else ear_clipping(a)
-        tb0 = constrained_delaunay(b) if method == "delaunay" else ear_clipping(b)
-        common = common_diagonals(a, b, ta0, tb0)
-        ta = _triangulate_with_chords(a, common, method)
-        tb = _triangulate_with_chords(b, common, method)
-        stats["shared_diagonals"] = len(common)
-    else:
-        ta = constrained_delaunay(a) if method == "delaunay" else ear_clipping(a)
-        tb = constrained_delaunay(b) if method == "delaunay" else ear_clipping(b)
-    t1 = time.perf_counter()
-    ov = overlay_triangulations(a, b, ta, tb)
-    S, G, T = ov.points_a, ov.points_b, ov.triangles
-    t2 = time.perf_counter()
-    stats["time_triangulate"] = t1 - t0
-    stats["time_overlay"] = t2 - t1
-    stats["steiner_overlay"] = ov.n_steiner
-    stats["triangles_overlay"] = len(T)
-    stats["min_angle_initial"] = float(np.degrees(min(_min_angles(a, ta).min(), _min_angles(b, tb).min())))
-    stats["min_angle_overlay"] = float(np.degrees(min(_min_angles(S, T).min(), _min_angles(G, T).min())))
-    if smooth:
-        S, G, T = smooth_compatible(S, G, T, n, seed=seed)
-        if collapse:
-            S, G, T = collapse_bad_vertices(S, G, T, n)
-            S, G, T = smooth_compatible(S, G, T, n, seed=seed)
-    stats["steiner_smoothed"] = len(S) - n
-    stats["min_angle_smoothed"] = float(np.degrees(min(_min_angles(S, T).min(), _min_angles(G, T).min())))
-    t3 = time.perf_counter()
-    stats["time_smooth"] = t3 - t2
     if max_edge is None:
         max_edge = 0.1 * np.sqrt(abs(signed_area(a)))
+    if coarsen is None:
+        coarsen = n > _DENSE_N
+    dense = None
+    if coarsen:
+        dense = _dense_triangulation(
+            a, b, max_edge=max_edge, smooth=smooth, seed=seed,
+            kwargs=dict(method=method, share_diagonals=share_diagonals, min_angle=min_angle,
+                        collapse=collapse, quality_rounds=quality_rounds, graded=graded))
+    if dense is not None:
+        S, G, T, info = dense
+        cs = info["coarse_stats"]
+        stats["coarse_boundary"] = info["coarse_boundary"]
+        for key in ("shared_diagonals", "steiner_overlay", "triangles_overlay",
+                    "min_angle_initial", "min_angle_overlay"):
+            if key in cs:
+                stats[key] = cs[key]
+        t3 = time.perf_counter()
+        stats["time_triangulate"] = cs["time_triangulate"]
+        stats["time_overlay"] = cs["time_overlay"]
+        stats["time_smooth"] = t3 - t0 - cs["time_triangulate"] - cs["time_overlay"]
+        stats["steiner_smoothed"] = len(S) - n
+        stats["min_angle_smoothed"] = float(np.degrees(min(_min_angles(S, T).min(),
+                                                           _min_angles(G, T).min())))
+    else:
+        S, G, T, t3 = _initial_overlay(a, b, n, stats, method=method,
+                                       share_diagonals=share_diagonals, smooth=smooth,
+                                       collapse=collapse, seed=seed, t0=t0)
     if max_edge and np.isfinite(max_edge):
         ratio = np.sqrt(abs(signed_area(b)) / abs(signed_area(a)))
         if max_vertices is None:
-            max_vertices = max(30 * n, 3000)
+            max_vertices = max(30 * n, 3000) if dense is None else _DENSE_VERTS * n
         S, G, T = split_long_edges(S, G, T, n, float(max_edge), float(max_edge) * ratio,
                                    smooth=smooth, max_vertices=max_vertices, seed=seed,
                                    graded=graded)
@@ -949,3 +1012,121 @@ def compatible_triangulation_from_contours(a, b, *, anchors=None, count=None, **
     ct.stats["time_match"] = t1 - t0
     ct.stats["time_total"] += t1 - t0
     return ct
+
+
+# --------------------------------------------------------------------------- dense outlines
+def _coarse_indices(a, b, target=100, max_dev=0.05, max_span=64):
+    """Subsequence K of the boundary indices (K[0] = 0) for the interior of a densely sampled
+    outline: greedily, each coarse edge K[j] -> K[j+1] is at most perimeter/target long in both
+    shapes, and the fine chain between its ends stays within ``max_dev`` times its length of the
+    chord and projects monotonically onto it (in both shapes), so that the chain can be fanned
+    from the interior apex of the coarse boundary triangle."""
+    n = len(a)
+    lims = []
+    for p in (a, b):
+        seg = np.linalg.norm(np.roll(p, -1, axis=0) - p, axis=1)
+        lims.append(seg.sum() / target)
+    K = [0]
+    i = 0
+    while i < n:
+        best = i + 1
+        for j in range(i + 2, min(i + max_span, n) + 1):
+            ok = True
+            idx = np.arange(i, j + 1) % n
+            for p, L in zip((a, b), lims):
+                c = p[idx]
+                d = c[-1] - c[0]
+                ln = float(np.hypot(d[0], d[1]))
+                if ln > L or ln <= 0.0:
+                    ok = False
+                    break
+                u = d / ln
+                rel = c - c[0]
+                s = rel @ u
+                h = rel[:, 0] * u[1] - rel[:, 1] * u[0]
+                if np.abs(h).max() > max_dev * ln or np.any(np.diff(s) <= 1e-9 * ln):
+                    ok = False
+                    break
+            if not ok:
+                break
+            best = j
+        if best >= n:
+            break
+        K.append(best)
+        i = best
+    return np.asarray(K, dtype=np.int64)
+
+
+def _refine_coarse(a, b, K, cS, cG, cT):
+    """Insert the fine boundary chains into a compatible triangulation of the coarse polygons
+    a[K], b[K]: the boundary triangle of every coarse edge becomes a fan from its apex onto the
+    chain.  Returns (S, G, T, bad) with bad the coarse edges whose fan is not positive in both
+    shapes (then S, G, T are None)."""
+    n, m = len(a), len(K)
+    k = len(cS) - m
+    remap = np.concatenate([K, n + np.arange(k)])
+    S = np.vstack([a, cS[m:]])
+    G = np.vstack([b, cG[m:]])
+    T = remap[cT]
+    # boundary triangle of each coarse edge: directed edge K[j] -> K[j+1]
+    nxt = np.roll(K, -1)
+    pos = {int(v): j for j, v in enumerate(K)}
+    owner = np.full(m, -1)
+    apex = np.full(m, -1)
+    for r in range(3):
+        u, v, w = T[:, r], T[:, (r + 1) % 3], T[:, (r + 2) % 3]
+        ju = np.array([pos.get(int(x), -1) for x in u])
+        hit = (ju >= 0) & (v == nxt[np.maximum(ju, 0)]) & (u < n) & (v < n)
+        owner[ju[hit]] = np.nonzero(hit)[0]
+        apex[ju[hit]] = w[hit]
+    if np.any(owner < 0):
+        return None, None, None, np.nonzero(owner < 0)[0]
+    diag2 = float(np.sum(np.ptp(np.vstack([S, G]), axis=0) ** 2))
+    keep = np.ones(len(T), dtype=bool)
+    new = []
+    bad = []
+    for j in range(m):
+        i0, i1 = int(K[j]), int(nxt[j]) if j + 1 < m else n
+        if i1 - i0 == 1:
+            continue
+        chain = np.arange(i0, i1 + 1) % n
+        F = np.column_stack([chain[:-1], chain[1:], np.full(len(chain) - 1, apex[j])])
+        if min(signed_areas(S, F).min(), signed_areas(G, F).min()) <= 1e-10 * diag2:
+            bad.append(j)
+            continue
+        keep[owner[j]] = False
+        new.append(F)
+    if bad:
+        return None, None, None, np.asarray(bad)
+    T = np.vstack([T[keep]] + new)
+    return S, G, T, np.zeros(0, dtype=np.int64)
+
+
+def _dense_triangulation(a, b, *, max_edge, smooth, seed, kwargs, target=100):
+    """Compatible triangulation of densely sampled matched outlines: the interior is built from a
+    coarse subsequence of the boundary (far fewer overlay crossings), the fine boundary chains are
+    fanned in, then edges are split against a graded size field (bounded below) with compatible
+    smoothing.  Returns (S, G, T, info) or None when the coarse route fails."""
+    n = len(a)
+    K = _coarse_indices(a, b, target=target)
+    for _attempt in range(4):
+        if len(K) < 4 or find_self_intersection(a[K]) is not None or \
+                find_self_intersection(b[K]) is not None:
+            return None
+        try:
+            with warnings.catch_warnings():
+                warnings.simplefilter("ignore", RuntimeWarning)
+                cc = compatible_triangulation(a[K], b[K], max_edge=max_edge, smooth=smooth,
+                                              seed=seed, coarsen=False, **kwargs)
+        except ValueError:
+            return None
+        S, G, T, bad = _refine_coarse(a, b, K, cc.source_points, cc.target_points, cc.triangles)
+        if S is not None:
+            return S, G, T, {"coarse_boundary": len(K), "coarse_stats": cc.stats}
+        # subdivide the failing coarse edges at their chain midpoints and retry
+        nxt = np.append(K[1:], n)
+        add = [(K[j] + nxt[j]) // 2 for j in bad if nxt[j] - K[j] > 1]
+        if not add:
+            return None
+        K = np.unique(np.concatenate([K, add])).astype(np.int64)
+    return None

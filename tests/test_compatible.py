@@ -286,3 +286,57 @@ def test_clockwise_matched_input_is_reversed_consistently():
     assert ct.stats["reversed"] is True
     assert np.allclose(ct.source_points[:30], a[::-1]) and np.allclose(ct.target_points[:30], b[::-1])
     check_compatible(ct)
+
+
+# --------------------------------------------------------------------------- dense outlines
+def _blob(n, rx=1.0, ry=0.7):
+    a = 2 * np.pi * np.arange(n) / n
+    return np.column_stack([rx * np.cos(a), ry * np.sin(a)])
+
+
+def _star(n, k=5, ro=1.2, ri=0.5):
+    a = np.pi / 2 + 2 * np.pi * np.arange(n) / n
+    r = ri + (ro - ri) * (0.5 + 0.5 * np.cos(k * (a - np.pi / 2)))
+    return np.column_stack([r * np.cos(a), r * np.sin(a)])
+
+
+def _arms(n, seed):
+    """bench_2d's synthetic contour: five-armed blob, 20% angular jitter."""
+    rng = np.random.default_rng(seed)
+    t = (np.arange(n) + rng.uniform(-0.2, 0.2, n)) * (2 * np.pi / n)
+    r = 1.0 + (0.35 + 0.1 * seed) * np.cos(5 * t + 0.3 * seed) + 0.1 * np.cos(2 * t + seed)
+    return np.column_stack([r * np.cos(t), (1.0 + 0.2 * seed) * r * np.sin(t)])
+
+
+@pytest.mark.parametrize("case", ["blob_star_700", "arms_900"])
+def test_dense_outlines(case):
+    """Densely sampled smooth outlines (Blender curves at a high resolution_u): the interior is
+    built from a coarse boundary, the result stays valid, flip-free, of bounded size and quality,
+    and its boundary is exactly the matched polygon."""
+    if case == "blob_star_700":
+        a, b = _blob(700), _star(700)
+    else:
+        a, b = _arms(900, 0), _arms(900, 1)
+    a2, b2 = match_contours(a, b)
+    ct = compatible_triangulation(a2, b2)
+    _assert_result_shape(ct)
+    n = ct.n_boundary
+    assert n == len(a2)
+    assert np.array_equal(ct.source_points[:n], a2) and np.array_equal(ct.target_points[:n], b2)
+    assert ct.stats["coarse_boundary"] < n / 3          # the coarse route was taken
+    ang = check_compatible(ct)
+    assert ang >= 10.0
+    assert ct.stats["min_area_relative"] > 1e-10
+    assert len(ct.source_points) <= 8 * n                # proportionate refinement
+    assert ct.n_steiner <= 5 * n
+    _assert_morph_ok(ct)
+
+
+def test_dense_coarsening_can_be_disabled_and_fans_are_valid_without_splitting():
+    a2, b2 = match_contours(_blob(400), _star(400, ro=1.0, ri=0.7))
+    ct = compatible_triangulation(a2, b2, max_edge=float("inf"))
+    assert "coarse_boundary" in ct.stats
+    check_compatible(ct)
+    ct2 = compatible_triangulation(a2[::3], b2[::3], coarsen=False)
+    assert "coarse_boundary" not in ct2.stats
+    check_compatible(ct2)
