@@ -3,8 +3,9 @@
 Runs the real extension in the bpy module (built, installed into a temporary
 BLENDER_USER_RESOURCES, enabled) on three sample pairs:
 
-* 2D: two outlines from the 2D Shape Structure dataset (MIT), as curve objects,
-  morphed with Object > Animation > ARAP Morph Curves;
+* 2D: two outlines from the 2D Shape Structure dataset (MIT), elephant trunk down ->
+  trunk up, the target also rearing up on its hind legs, as curve objects, morphed
+  with Object > Animation > Morph Curves (ARAP);
 * 3D: the paper's bent "cigar" (Fig. 14), a Blender UV sphere stretched along x and
   bent with a Simple Deform modifier, morphed through its tetrahedralised interior;
 * 3D: the cragl cylinder (MIT), straight -> bent at two joints, baked to a point cache.
@@ -36,6 +37,7 @@ TS_EXTRA = (-0.5, 0.0, 1.0, 1.5)
 POLYGONS = ROOT / "tests" / "data" / "2d" / "shape_structure_2d"
 CYLINDER = ROOT / "tests" / "data" / "3d" / "cragl_cylinder"
 PAIR_2D = ("elephant-16", "elephant-19")  # trunk hanging -> trunk raised and curled
+REAR_2D = -75.0  # degrees: the target elephant also rears up on its hind legs (a circus trick)
 
 
 class Progress:
@@ -278,12 +280,14 @@ def main(argv=None):
     # ---- 2D pair ------------------------------------------------------------------
     step(f"2D: {PAIR_2D[0]} -> {PAIR_2D[1]}: correspondence and compatible triangulation")
     a, b = (load_polygon(n) * 6.0 for n in PAIR_2D)
+    g = np.deg2rad(REAR_2D)
+    b = (b - b.mean(0)) @ np.array([[np.cos(g), np.sin(g)], [-np.sin(g), np.cos(g)]]) + b.mean(0)
     t0 = time.perf_counter()
     ct = compatible_triangulation_from_contours(a, b)
     arap2 = ARAPInterpolator(ct.source_points, ct.target_points, ct.triangles)
     pre = time.perf_counter() - t0
     lin2 = ARAPInterpolator(ct.source_points, ct.target_points, ct.triangles, rotation="linear")
-    row = stats(f"2D {PAIR_2D[0]}->{PAIR_2D[1]}", arap2, lin2, ct.triangles, arap2)
+    row = stats(f"2D {PAIR_2D[0]}->{PAIR_2D[1]} rearing", arap2, lin2, ct.triangles, arap2)
     row["precompute_s"] = pre
     rows.append(row)
     step("2D: baking shape keys with Morph Curves")
