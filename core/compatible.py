@@ -332,9 +332,8 @@ def _colour_classes(nv, T, movable, rng):
     return classes
 
 
-def _rings(T, verts):
-    """Padded ring edges (a, b) of triangles (v, a, b) around each vertex in ``verts``."""
-    m = len(T)
+def _ring_table(T):
+    """Triangle corners sorted by vertex: (a, b, start, deg) for :func:`_rings`."""
     vv = T.ravel()
     aa = np.roll(T, -1, axis=1).ravel()
     bb = np.roll(T, -2, axis=1).ravel()
@@ -343,6 +342,12 @@ def _rings(T, verts):
     nv = int(T.max()) + 1
     start = np.searchsorted(vs, np.arange(nv))
     deg = np.bincount(vv, minlength=nv)
+    return as_, bs, start, deg
+
+
+def _rings(T, verts, table=None):
+    """Padded ring edges (a, b) of triangles (v, a, b) around each vertex in ``verts``."""
+    as_, bs, start, deg = _ring_table(T) if table is None else table
     D = int(deg[verts].max()) if len(verts) else 0
     k = np.arange(D)[None, :]
     valid = k < deg[verts][:, None]
@@ -372,13 +377,18 @@ def _ring_quality(pos, A, B, valid, lim):
     return np.where(bad, -np.inf, -cmax)
 
 
-def _smooth_vertices(P, T, movable, rng, sweeps=6, tol=1e-4, other=None, laplace=False):
+def _smooth_vertices(P, T, movable, rng, sweeps=6, tol=1e-4, other=None, laplace=False,
+                     active=None, return_active=False):
     """Move interior vertices of ONE mesh to raise the minimum angle of their incident triangles
     (never creating a non-positive triangle; paper §3.1 "moving interior vertices", after Freitag
     et al.).  Candidates per vertex: ring centroid, mean of the equilateral apexes over the ring
     edges, and a numerical ascent step on the local minimum angle, each at several step lengths;
     the best is accepted if it raises the local minimum angle.  Vertices are processed in
-    independent sets (no two share a triangle), all candidates of a set evaluated at once."""
+    independent sets (no two share a triangle), all candidates of a set evaluated at once.
+    Only vertices whose ring (or, with ``other``, whose ring in the other shape) changed since
+    their last evaluation are re-evaluated: ``active`` (bool mask) seeds that set (default all);
+    ``return_active`` also returns the vertices still to be re-evaluated plus those moved."""
+    P_in = P
     P = P.copy()
     classes = _colour_classes(len(P), T, movable, rng)
     # bucket every independent set by vertex degree so the padded ring arrays stay small
@@ -393,7 +403,8 @@ def _smooth_vertices(P, T, movable, rng, sweeps=6, tol=1e-4, other=None, laplace
             if len(sub):
                 buckets.append(sub)
     classes = buckets
-    rings = [_rings(T, c) for c in classes]
+    table = _ring_table(T)
+    rings = [_rings(T, c, table) for c in classes]
     steps = np.array([1.0, 0.5, 0.2, 0.05])[:, None, None]
     scale = float(np.max(np.ptp(P, axis=0)))
     lim = 1e-10 * scale * scale
@@ -404,7 +415,7 @@ def _smooth_vertices(P, T, movable, rng, sweeps=6, tol=1e-4, other=None, laplace
     ev = np.concatenate([T[:, 1], T[:, 2], T[:, 0]])
     adj = coo_matrix((np.ones(len(eu)), (eu, ev)), shape=(len(P), len(P))).tocsr()
     adj = adj + adj.T
-    nxt_active = np.ones(len(P), dtype=bool)
+    nxt_active = np.ones(len(P), dtype=bool) if active is None else active.copy()
 
     def touch(vs):
         x = np.zeros(len(P))
@@ -481,6 +492,8 @@ def _smooth_vertices(P, T, movable, rng, sweeps=6, tol=1e-4, other=None, laplace
                 touch(cls[acc])
         if moved < tol:
             break
+    if return_active:
+        return P, nxt_active | np.any(P != P_in, axis=1)
     return P
 
 
@@ -564,13 +577,32 @@ def smooth_compatible(S, G, T, n_boundary, *, max_iter=6, seed=0, laplace=0):
     if laplace and movable.any():
         S = _smooth_vertices(S, T, movable, rng, sweeps=laplace, laplace=True)
         G = _smooth_vertices(G, T, movable, rng, sweeps=laplace, laplace=True)
+    act_s = act_g = None
+    nv = len(S)
     for _ in range(max_iter):
         if movable.any():
-            S = _smooth_vertices(S, T, movable, rng, other=G)
-            G = _smooth_vertices(G, T, movable, rng, other=S)
+            # exact incremental re-evaluation: a vertex is revisited only if its ring changed
+            # (moves, flips) in either shape since it was last evaluated, or it was still active
+            S0 = S
+            S, left_s = _smooth_vertices(S, T, movable, rng, other=G, active=act_s,
+                                         return_active=True)
+            mv = np.nonzero(np.any(S != S0, axis=1))[0]
+            if act_g is not None:
+                act_g = act_g | _near(T, mv, nv, rings=1)
+            G0 = G
+            G, left_g = _smooth_vertices(G, T, movable, rng, other=S, active=act_g,
+                                         return_active=True)
+            mv_g = np.nonzero(np.any(G != G0, axis=1))[0]
+        T0 = T
         T, nf = _flip_pass(S, G, T)
         if nf == 0:
             break
+        if movable.any():
+            changed = np.nonzero(np.any(T != T0, axis=1))[0]
+            chg = _near(T, np.unique(T0[changed]), nv, rings=1) | \
+                _near(T, np.unique(T[changed]), nv, rings=1)
+            act_s = left_s | chg | _near(T, mv_g, nv, rings=1)
+            act_g = left_g | chg
     return S, G, T
 
 
@@ -1017,10 +1049,11 @@ def compatible_triangulation_from_contours(a, b, *, anchors=None, count=None, **
 # --------------------------------------------------------------------------- dense outlines
 def _coarse_indices(a, b, target=100, max_dev=0.05, max_span=64):
     """Subsequence K of the boundary indices (K[0] = 0) for the interior of a densely sampled
-    outline: greedily, each coarse edge K[j] -> K[j+1] is at most perimeter/target long in both
-    shapes, and the fine chain between its ends stays within ``max_dev`` times its length of the
-    chord and projects monotonically onto it (in both shapes), so that the chain can be fanned
-    from the interior apex of the coarse boundary triangle."""
+    outline: greedily, each coarse edge K[j] -> K[j+1] is the longest (up to ``max_span``
+    vertices) that is at most perimeter/target long in both shapes and whose fine chain stays
+    within a band of ``max_dev`` times its length around the chord (in both shapes), so that the
+    chain can be fanned (or ear clipped) from the interior apex of the coarse boundary triangle.
+    Chains need not be monotone along the chord (pixel staircases)."""
     n = len(a)
     lims = []
     for p in (a, b):
@@ -1032,29 +1065,74 @@ def _coarse_indices(a, b, target=100, max_dev=0.05, max_span=64):
         best = i + 1
         for j in range(i + 2, min(i + max_span, n) + 1):
             ok = True
+            too_long = False
             idx = np.arange(i, j + 1) % n
             for p, L in zip((a, b), lims):
                 c = p[idx]
                 d = c[-1] - c[0]
                 ln = float(np.hypot(d[0], d[1]))
-                if ln > L or ln <= 0.0:
+                if ln > L:
+                    too_long = True
+                    break
+                if ln <= 0.0:
                     ok = False
                     break
                 u = d / ln
                 rel = c - c[0]
                 s = rel @ u
                 h = rel[:, 0] * u[1] - rel[:, 1] * u[0]
-                if np.abs(h).max() > max_dev * ln or np.any(np.diff(s) <= 1e-9 * ln):
+                if np.abs(h).max() > max_dev * ln or s.min() < -max_dev * ln or \
+                        s.max() > (1 + max_dev) * ln:
                     ok = False
                     break
-            if not ok:
+            if too_long:
                 break
-            best = j
+            if ok:
+                best = j
         if best >= n:
             break
         K.append(best)
         i = best
     return np.asarray(K, dtype=np.int64)
+
+
+def _compatible_ears(S, G, poly, eps):
+    """Triangulation of the small polygon ``poly`` (vertex ids, counter-clockwise in both shapes)
+    without Steiner points, valid in both shapes: greedy ear clipping, best minimum angle (over
+    both shapes) first.  None if it gets stuck."""
+    idx = list(int(v) for v in poly)
+    tris = []
+    while len(idx) > 3:
+        r = len(idx)
+        I = np.asarray(idx)
+        p, q = np.roll(I, 1), np.roll(I, -1)
+        ok = np.ones(r, dtype=bool)
+        qual = np.full(r, np.inf)
+        for P in (S, G):
+            A, B, C = P[p], P[I], P[q]
+            ar = 0.5 * ((B[:, 0] - A[:, 0]) * (C[:, 1] - A[:, 1]) - (B[:, 1] - A[:, 1]) * (C[:, 0] - A[:, 0]))
+            ok &= ar > eps
+            # no other polygon vertex inside or on the ear
+            X = P[I]
+            def side(U, V):
+                return ((V[:, None, 0] - U[:, None, 0]) * (X[None, :, 1] - U[:, None, 1])
+                        - (V[:, None, 1] - U[:, None, 1]) * (X[None, :, 0] - U[:, None, 0]))
+            inside = (side(A, B) >= -eps) & (side(B, C) >= -eps) & (side(C, A) >= -eps)
+            own = (I[None, :] == p[:, None]) | (I[None, :] == I[:, None]) | (I[None, :] == q[:, None])
+            ok &= ~(inside & ~own).any(axis=1)
+            qual = np.minimum(qual, _min_angles(P, np.column_stack([p, I, q])))
+            if r == 4:   # the last triangle (the other three vertices) must be positive too
+                R = np.column_stack([q, np.roll(I, -2), p])
+                ok &= signed_areas(P, R) > eps
+        if not ok.any():
+            return None
+        k = int(np.argmax(np.where(ok, qual, -1.0)))
+        tris.append((int(p[k]), int(I[k]), int(q[k])))
+        del idx[k]
+    F = np.asarray(tris + [tuple(idx)], dtype=np.int64)
+    if min(signed_areas(S, F).min(), signed_areas(G, F).min()) <= eps:
+        return None
+    return F
 
 
 def _refine_coarse(a, b, K, cS, cG, cT):
@@ -1092,13 +1170,39 @@ def _refine_coarse(a, b, K, cS, cG, cT):
         chain = np.arange(i0, i1 + 1) % n
         F = np.column_stack([chain[:-1], chain[1:], np.full(len(chain) - 1, apex[j])])
         if min(signed_areas(S, F).min(), signed_areas(G, F).min()) <= 1e-10 * diag2:
-            bad.append(j)
-            continue
+            # not star-shaped from the apex (e.g. a pixel staircase): clip compatible ears of
+            # the polygon chain + apex instead
+            F = _compatible_ears(S, G, np.append(chain, apex[j]), 1e-10 * diag2)
+            if F is None:
+                bad.append(j)
+                continue
         keep[owner[j]] = False
         new.append(F)
     if bad:
         return None, None, None, np.asarray(bad)
     T = np.vstack([T[keep]] + new)
+    # all triangles positive is not enough when a chain reaches past its apex: the mesh would
+    # wrap twice somewhere; the angle sum at every vertex must be 2 pi (interior) or the polygon
+    # angle (boundary) in both shapes
+    wrong = np.zeros(len(S), dtype=bool)
+    for P in (S, G):
+        ang = np.zeros(len(S))
+        np.add.at(ang, T.ravel(), triangle_angles(P, T).ravel())
+        want = np.full(len(S), 2 * np.pi)
+        u = P[(np.arange(n) - 1) % n] - P[:n]
+        w = P[(np.arange(n) + 1) % n] - P[:n]
+        want[:n] = np.mod(np.arctan2(w[:, 0] * u[:, 1] - w[:, 1] * u[:, 0], (u * w).sum(1)),
+                          2 * np.pi)
+        wrong |= np.abs(ang - want) > 1e-6
+    if wrong.any():
+        # coarse edges whose new triangles touch a wrongly wound vertex
+        tri_edge = np.concatenate([np.full(len(F), j) for j, F in zip(
+            [j for j in range(m) if (int(nxt[j]) if j + 1 < m else n) - int(K[j]) > 1], new)])
+        hit = wrong[np.vstack(new)].any(axis=1)
+        bad = np.unique(tri_edge[hit])
+        if len(bad) == 0:
+            bad = np.arange(m)
+        return None, None, None, bad
     return S, G, T, np.zeros(0, dtype=np.int64)
 
 
@@ -1109,9 +1213,22 @@ def _dense_triangulation(a, b, *, max_edge, smooth, seed, kwargs, target=100):
     smoothing.  Returns (S, G, T, info) or None when the coarse route fails."""
     n = len(a)
     K = _coarse_indices(a, b, target=target)
-    for _attempt in range(4):
-        if len(K) < 4 or find_self_intersection(a[K]) is not None or \
-                find_self_intersection(b[K]) is not None:
+    for _attempt in range(6):
+        for _ in range(200):
+            # the coarse polygons must be simple: subdivide crossing coarse edges
+            hit = find_self_intersection(a[K])
+            if hit is None:
+                hit = find_self_intersection(b[K])
+            if hit is None:
+                break
+            nxt = np.append(K[1:], n)
+            add = [(K[j] + nxt[j]) // 2 for j in hit if nxt[j] - K[j] > 1]
+            if not add:
+                return None
+            K = np.unique(np.concatenate([K, add])).astype(np.int64)
+        else:
+            return None
+        if len(K) < 4 or len(K) > n // 2:
             return None
         try:
             with warnings.catch_warnings():
