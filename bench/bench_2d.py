@@ -84,7 +84,7 @@ def run_case(label, a, b, *, count=None, morph=True, real=True, ear=True, **kw):
         "tris": len(ct.triangles), "steiner_ov": s["steiner_overlay"], "steiner": ct.n_steiner,
         "ang_cdt": s["min_angle_initial"], "ang_ov": s["min_angle_overlay"],
         "ang_smooth": s["min_angle_smoothed"], "ang_final": s["min_angle_final"],
-        "min_area_rel": s.get("min_area_relative"),
+        "min_area_rel": s.get("min_area_relative"), "coarse": s.get("coarse_boundary"),
     }
     # Fig. 7: plain independent CDTs (the paper's scheme) and ear clipping, overlay only
     ov = overlay_triangulations(a2, b2, constrained_delaunay(a2), constrained_delaunay(b2))
@@ -114,11 +114,11 @@ def run_case(label, a, b, *, count=None, morph=True, real=True, ear=True, **kw):
     return row
 
 
-COLS = [("case", "{}"), ("N/M", "{}"), ("n", "{}"), ("t_match", "{:.2f}"), ("t_tri", "{:.2f}"),
+COLS = [("case", "{}"), ("N/M", "{}"), ("n", "{}"), ("coarse", "{}"), ("t_match", "{:.2f}"), ("t_tri", "{:.2f}"),
         ("t_overlay", "{:.2f}"), ("t_smooth+split", "{:.2f}"), ("t_total", "{:.2f}"),
         ("tris", "{}"), ("steiner_ov", "{}"), ("steiner", "{}"), ("ang_cdt", "{:.2f}"),
         ("ang_ov", "{:.3f}"), ("ang_smooth", "{:.2f}"), ("ang_final", "{:.2f}"),
-        ("cdt_steiner_ov", "{}"), ("cdt_ang_ov", "{:.3f}"), ("ear_steiner_ov", "{}"), ("ear_ang_ov", "{:.3f}"), ("flips", "{}"), ("flags", "{}")]
+        ("cdt_steiner_ov", "{}"), ("cdt_ang_ov", "{:.3f}"), ("ear_steiner_ov", "{}"), ("ear_ang_ov", "{:.3f}"), ("flips", "{}"), ("min_area_rel", "{:.1e}"), ("flags", "{}")]
 
 
 def print_header():
