@@ -9,7 +9,7 @@ import numpy as np
 import pytest
 from scipy.spatial.transform import Rotation
 
-from core import ARAPInterpolator, MorphReport, TetMesh, VolumeMorph, read_obj, tetrahedralize, write_obj
+from core import ARAPInterpolator, MorphReport, TetMesh, VolumeMorph, flipped_simplices, read_obj, tetrahedralize, write_obj
 from core.tetra import tet_volumes
 
 from datapaths import TEST_DATA
@@ -324,8 +324,15 @@ def test_horse_poses(horse, mode, pose):
     assert np.abs(m(1.0) - T).max() <= 1e-9 * d
     assert any("19 boundary edges" in w for w in m.report.warnings)  # the slit in a hoof
     allowed = 0 if mode == "volume" else int(SURFACE_INVERTED_FRACTION * m.tets.shape[0])
+    # fTetWild's tet mesh differs from run to run, and where the pose folds a few target tets come
+    # out inverted (reported); such a tet must pass through zero volume before t = 1. What the morph
+    # itself must not do is invert any other tet.
+    target_inverted = set(m.tet_morph.flipped_input.tolist())
+    assert len(target_inverted) <= 0.001 * m.tets.shape[0], (pose, len(target_inverted))
+    v_src = tet_volumes(m.tet_source, m.tets)
     for t in (0.25, 0.5, 0.75):
-        assert m.inverted_tets(t) <= allowed, (mode, pose, t, m.inverted_tets(t))
+        new = set(flipped_simplices(m.tet_morph(t), m.tets, v_src).tolist()) - target_inverted
+        assert len(new) <= allowed, (mode, pose, t, len(new))
     v0 = tet_volumes(m.tet_source, m.tets).sum()
     vol_arap = tet_volumes(m.tet_morph(0.5), m.tets).sum() / v0
     vol_lin = tet_volumes(0.5 * (m.tet_source + m.tet_target), m.tets).sum() / v0
