@@ -130,36 +130,35 @@ def ear_clipping(poly):
         return not inside.any()
 
     tris = []
+
+    def clip(v):
+        """Cut the ear at v; returns its previous neighbour."""
+        a, b = prv[v], nxt[v]
+        tris.append((a, v, b))
+        alive[v] = False
+        nxt[a], prv[b] = b, a
+        nonconvex[a] = cross(a) <= eps
+        nonconvex[b] = cross(b) <= eps
+        return a, b
+
     remaining = n
     i = 0
     misses = 0
     while remaining > 3:
         if is_ear(i):
-            a, b = prv[i], nxt[i]
-            tris.append((a, i, b))
-            alive[i] = False
-            nxt[a], prv[b] = b, a
-            remaining -= 1
-            nonconvex[a] = cross(a) <= eps
-            nonconvex[b] = cross(b) <= eps
-            misses = 0
+            a, b = clip(i)
             i = a if not nonconvex[a] else b
+            misses = 0
+            remaining -= 1
         else:
             i = nxt[i]
             misses += 1
             if misses > remaining:
                 # numerical trouble: clip the most convex remaining vertex anyway
                 idx = np.nonzero(alive)[0]
-                best = max(idx, key=cross)
-                a, b = prv[best], nxt[best]
-                tris.append((a, best, b))
-                alive[best] = False
-                nxt[a], prv[b] = b, a
-                remaining -= 1
-                nonconvex[a] = cross(a) <= eps
-                nonconvex[b] = cross(b) <= eps
+                i, _ = clip(max(idx, key=cross))
                 misses = 0
-                i = a
+                remaining -= 1
     i = int(np.nonzero(alive)[0][0])
     tris.append((prv[i], i, nxt[i]))
     return np.asarray(tris, dtype=np.int64)
