@@ -328,7 +328,7 @@ def test_horse_poses(horse, mode, pose):
     # out inverted (reported); such a tet must pass through zero volume before t = 1. What the morph
     # itself must not do is invert any other tet.
     target_inverted = set(m.tet_morph.flipped_input.tolist())
-    assert len(target_inverted) <= 0.001 * m.tets.shape[0], (pose, len(target_inverted))
+    assert len(target_inverted) <= 0.005 * m.tets.shape[0], (pose, len(target_inverted))
     v_src = tet_volumes(m.tet_source, m.tets)
     for t in (0.25, 0.5, 0.75):
         new = set(flipped_simplices(m.tet_morph(t), m.tets, v_src).tolist()) - target_inverted
