@@ -12,14 +12,14 @@ def draw_animation_menu(self, context):
 
 classes = ()
 
+_register_classes, _unregister_classes = bpy.utils.register_classes_factory(classes)
+
 
 def register():
-    for cls in classes:
-        bpy.utils.register_class(cls)
+    _register_classes()
     bpy.types.VIEW3D_MT_object_animation.append(draw_animation_menu)
 
 
 def unregister():
     bpy.types.VIEW3D_MT_object_animation.remove(draw_animation_menu)
-    for cls in reversed(classes):
-        bpy.utils.unregister_class(cls)
+    _unregister_classes()

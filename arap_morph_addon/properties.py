@@ -40,14 +40,14 @@ class ARAP_MORPH_PG_settings(bpy.types.PropertyGroup):
 
 classes = (ARAP_MORPH_PG_settings,)
 
+_register_classes, _unregister_classes = bpy.utils.register_classes_factory(classes)
+
 
 def register():
-    for cls in classes:
-        bpy.utils.register_class(cls)
+    _register_classes()
     bpy.types.Scene.arap_morph = PointerProperty(type=ARAP_MORPH_PG_settings)
 
 
 def unregister():
     del bpy.types.Scene.arap_morph
-    for cls in reversed(classes):
-        bpy.utils.unregister_class(cls)
+    _unregister_classes()

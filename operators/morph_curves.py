@@ -275,12 +275,4 @@ compatible triangulation) animated as rigidly as possible, with UV maps of both 
 
 classes = (ARAP_MORPH_OT_morph_curves,)
 
-
-def register():
-    for cls in classes:
-        bpy.utils.register_class(cls)
-
-
-def unregister():
-    for cls in reversed(classes):
-        bpy.utils.unregister_class(cls)
+register, unregister = bpy.utils.register_classes_factory(classes)

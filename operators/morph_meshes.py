@@ -236,12 +236,4 @@ baking the animation on a new object"""
 
 classes = (ARAP_MORPH_OT_morph_meshes,)
 
-
-def register():
-    for cls in classes:
-        bpy.utils.register_class(cls)
-
-
-def unregister():
-    for cls in reversed(classes):
-        bpy.utils.unregister_class(cls)
+register, unregister = bpy.utils.register_classes_factory(classes)
