@@ -19,10 +19,10 @@ import numpy as np
 ROOT = pathlib.Path(__file__).resolve().parents[1]
 sys.path.insert(0, str(ROOT))
 
-from core.compatible import compatible_triangulation  # noqa: E402
-from core.contours import match_contours  # noqa: E402
-from core.overlay import overlay_triangulations  # noqa: E402
-from core.triangulate import constrained_delaunay, ear_clipping, min_angle  # noqa: E402
+from core.planar.compatible import compatible_triangulation  # noqa: E402
+from core.planar.contours import match_contours  # noqa: E402
+from core.planar.overlay import overlay_triangulations  # noqa: E402
+from core.planar.triangulate import constrained_delaunay, ear_clipping, min_angle  # noqa: E402
 
 SHARED = ROOT.parent / "shared" / "data" / "2d"
 BUNDLED = ROOT / "tests" / "data" / "2d" / "shape_structure_2d"

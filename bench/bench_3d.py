@@ -42,7 +42,7 @@ def run_case(name: str, mode: str, edge_length, envelope, frames: int) -> dict:
     import numpy as np
 
     from core import VolumeMorph, read_obj
-    from core.tetra import tet_volumes
+    from core.volume.tetra import tet_volumes
 
     src, tgt = CASES[name]
     S, F = read_obj(src)

@@ -27,7 +27,7 @@ QUICK = {"tri 10k": ("tri", (200, 50), None, None), "tet 5k": ("tet", (40, 12, 1
 def build(kind, size):
     import numpy as np
 
-    from core.primitives import bend, tetra_box, triangle_grid, twist
+    from core.engine.primitives import bend, tetra_box, triangle_grid, twist
 
     if kind == "tri":
         nx, ny = size
@@ -81,7 +81,7 @@ def main():
         kind, size = json.loads(args.case)
         print(json.dumps(run_case(kind, tuple(size), args.solver)))
         return
-    from core.linear_solve import available_backends
+    from core.engine.linear_solve import available_backends
 
     cases = QUICK if args.quick else CASES
     print(f"ARAP Morph core benchmark -- {time.strftime('%Y-%m-%d')}, {platform.machine()}, "

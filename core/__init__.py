@@ -1,34 +1,71 @@
 """ARAP Morph core: as-rigid-as-possible shape interpolation (Alexa, Cohen-Or, Levin 2000).
 
 Pure numpy/scipy; no Blender import anywhere in this package, so it is usable and
-testable outside Blender. The public API is re-exported here.
+testable outside Blender. Four subpackages:
+
+- ``engine``: the interpolation itself (paper §2), for triangles and tetrahedra;
+- ``planar``: compatible triangulations of two outlines (paper §3.1);
+- ``volume``: tetrahedral meshes for closed surfaces (paper §3.2);
+- ``io``: OBJ meshes and PC2 point caches.
+
+The public API is re-exported here, so ``from core import ARAPInterpolator`` works.
 """
-# --- engine (paper §2) ---
-from .interpolation import ARAPInterpolator  # noqa: F401
-from .quality import (  # noqa: F401
-    signed_volumes,
-    flipped_simplices,
+from .engine import (
+    ARAPInterpolator,
     count_flipped,
+    flipped_simplices,
     rigidity_error,
+    signed_volumes,
     volume_ratio,
 )
-
-# --- 2D pipeline (paper §3.1) ---
-from .contours import clean_polygon, find_self_intersection, match_contours, resample_polygon  # noqa: F401
-from .triangulate import constrained_delaunay, ear_clipping, triangle_angles  # noqa: F401
-from .overlay import overlay_triangulations  # noqa: F401
-from .compatible import (  # noqa: F401
+from .io import PC2Writer, read_obj, read_pc2, write_obj, write_pc2
+from .planar import (
     CompatibleTriangulation,
     check_compatible,
+    clean_polygon,
     compatible_triangulation,
     compatible_triangulation_from_contours,
+    constrained_delaunay,
+    ear_clipping,
+    find_self_intersection,
+    match_contours,
+    overlay_triangulations,
+    resample_polygon,
+    triangle_angles,
 )
+from .volume import MorphReport, TetMesh, VolumeMorph, tetrahedralize
 
-# --- 3D pipeline (paper §3.2) ---
-from .volume_morph import VolumeMorph  # noqa: F401
-from .tetra import TetMesh, tetrahedralize  # noqa: F401
-from .mesh_checks import MorphReport  # noqa: F401
-from .obj_io import read_obj, write_obj  # noqa: F401
+#: Version of the numerics. Precompute caches are keyed on it, so a cache written by
+#: another version of the engine or the pipelines is never reused.
+__version__ = "0.2.0"
 
-# --- point-cache files (Blender extension, issue 5) ---
-from .cache_formats import PC2Writer, read_pc2, write_pc2  # noqa: F401,E402
+__all__ = [
+    "ARAPInterpolator",
+    "CompatibleTriangulation",
+    "MorphReport",
+    "PC2Writer",
+    "TetMesh",
+    "VolumeMorph",
+    "__version__",
+    "check_compatible",
+    "clean_polygon",
+    "compatible_triangulation",
+    "compatible_triangulation_from_contours",
+    "constrained_delaunay",
+    "count_flipped",
+    "ear_clipping",
+    "find_self_intersection",
+    "flipped_simplices",
+    "match_contours",
+    "overlay_triangulations",
+    "read_obj",
+    "read_pc2",
+    "resample_polygon",
+    "rigidity_error",
+    "signed_volumes",
+    "tetrahedralize",
+    "triangle_angles",
+    "volume_ratio",
+    "write_obj",
+    "write_pc2",
+]

@@ -53,7 +53,7 @@ def volume_mode_status():
     global _VOLUME_MODE
     if _VOLUME_MODE is None:
         try:
-            from ..core.tetwild_import import load_ftetwild
+            from ..core.volume.tetwild_import import load_ftetwild
             load_ftetwild()
             _VOLUME_MODE = (True, "")
         except Exception as exc:  # ImportError, OSError (wrong macOS version), missing scipy

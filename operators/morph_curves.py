@@ -66,9 +66,9 @@ def _pipeline_2d(core):
     ct = getattr(core, "compatible_triangulation", None)
     try:
         if mc is None:
-            from ..core.contours import match_contours as mc
+            from ..core.planar.contours import match_contours as mc
         if ct is None:
-            from ..core.compatible import compatible_triangulation as ct
+            from ..core.planar.compatible import compatible_triangulation as ct
     except ImportError as exc:
         raise MorphError(f"The 2D pipeline is not available in this build ({exc})") from exc
     return mc, ct

@@ -340,7 +340,7 @@ class MorphOperatorBase:
         if job.output == 'SHAPE_KEYS':
             job.coords = local(np.concatenate(list(evaluate_blocks(morph, job.ts, progress, is_cancelled))))
         else:
-            from ..core import cache_formats
+            from ..core.io import cache_formats
             try:
                 bake.write_point_cache(job.cache_file,
                                        (local(b) for b in evaluate_blocks(morph, job.ts, progress, is_cancelled)),

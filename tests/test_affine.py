@@ -2,7 +2,7 @@
 import numpy as np
 import pytest
 
-from core.affine import affine_maps, batched_det, batched_inv, polar_decomposition, proper_svd
+from core.engine.affine import affine_maps, batched_det, batched_inv, polar_decomposition, proper_svd
 
 rng = np.random.default_rng(7)
 

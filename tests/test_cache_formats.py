@@ -1,10 +1,10 @@
-"""PC2 writer/reader (core/cache_formats.py): byte layout, round trip, streaming, errors."""
+"""PC2 writer/reader (core/io/cache_formats.py): byte layout, round trip, streaming, errors."""
 import struct
 
 import numpy as np
 import pytest
 
-from core.cache_formats import PC2Writer, read_pc2, read_pc2_header, write_pc2
+from core.io.cache_formats import PC2Writer, read_pc2, read_pc2_header, write_pc2
 
 
 def test_header_layout_is_little_endian_32_bytes(tmp_path):

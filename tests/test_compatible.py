@@ -6,11 +6,11 @@ import numpy as np
 import pytest
 
 from core import ARAPInterpolator, count_flipped
-from core.compatible import (_valid_diagonals, check_compatible, common_diagonals,
+from core.planar.compatible import (_valid_diagonals, check_compatible, common_diagonals,
                              compatible_triangulation, compatible_triangulation_from_contours)
-from core.contours import match_contours, resample_polygon, signed_area, turning_angles
-from core.overlay import _chords, overlay_triangulations
-from core.triangulate import constrained_delaunay, ear_clipping, edge_adjacency
+from core.planar.contours import match_contours, resample_polygon, signed_area, turning_angles
+from core.planar.overlay import _chords, overlay_triangulations
+from core.planar.triangulate import constrained_delaunay, ear_clipping, edge_adjacency
 
 BUNDLED = pathlib.Path(__file__).parent / "data" / "2d" / "shape_structure_2d"
 BUNDLED_PAIRS = [("horse-1", "horse-17"), ("elephant-16", "elephant-19"), ("stef-04", "stef-08")]

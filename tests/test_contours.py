@@ -4,7 +4,7 @@ import time
 import numpy as np
 import pytest
 
-from core.contours import (clean_polygon, find_self_intersection, match_contours,
+from core.planar.contours import (clean_polygon, find_self_intersection, match_contours,
                            resample_polygon, signed_area, turning_angles)
 
 

@@ -1,13 +1,13 @@
-"""Barycentric embedding (core.embedding) and volumetric ARAP deformation (core.volume_deform).
+"""Barycentric embedding (core.volume.embedding) and volumetric ARAP deformation (core.volume.volume_deform).
 
 Uses Delaunay tetrahedralisations of grids, so no fTetWild run is needed.
 """
 import numpy as np
 from scipy.spatial.transform import Rotation
 
-from core.embedding import embed_points
-from core.tetra import clean_tets, tet_volumes
-from core.volume_deform import arap_deform, gradient_operator, polar_rotations
+from core.volume.embedding import embed_points
+from core.volume.tetra import clean_tets, tet_volumes
+from core.volume.volume_deform import arap_deform, gradient_operator, polar_rotations
 
 
 def grid_tets(nx=5, ny=3, nz=3, size=(4.0, 1.0, 1.0)):

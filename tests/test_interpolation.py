@@ -5,8 +5,8 @@ from scipy.spatial.distance import pdist
 from scipy.spatial.transform import Rotation
 
 from core import ARAPInterpolator, count_flipped, signed_volumes
-from core.affine import rotation_2d
-from core.primitives import bend, tetra_box, triangle_grid, twist
+from core.engine.affine import rotation_2d
+from core.engine.primitives import bend, tetra_box, triangle_grid, twist
 
 
 def _diag(*xs):

@@ -3,8 +3,8 @@ import numpy as np
 import pytest
 
 from core import ARAPInterpolator
-from core.linear_solve import SPDFactor, available_backends
-from core.primitives import bend, tetra_box
+from core.engine.linear_solve import SPDFactor, available_backends
+from core.engine.primitives import bend, tetra_box
 from datapaths import ROOT
 
 
@@ -43,7 +43,7 @@ def test_no_binding_leak_warnings_when_factors_outlive_the_script():
     import subprocess
     import sys
 
-    code = ("from core import ARAPInterpolator; from core.primitives import triangle_grid; "
+    code = ("from core import ARAPInterpolator; from core.engine.primitives import triangle_grid; "
             "p, t = triangle_grid(5, 5); KEEP = ARAPInterpolator(p, p * 2, t)")
     res = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True, cwd=ROOT)
     assert res.returncode == 0, res.stderr

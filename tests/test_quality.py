@@ -3,7 +3,7 @@ import numpy as np
 from scipy.spatial.transform import Rotation
 
 from core import count_flipped, flipped_simplices, rigidity_error, signed_volumes, volume_ratio
-from core.primitives import tetra_box, triangle_grid
+from core.engine.primitives import tetra_box, triangle_grid
 
 
 def test_signed_volumes_sum_to_the_box():

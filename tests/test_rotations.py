@@ -2,9 +2,9 @@
 import numpy as np
 from scipy.spatial.transform import Rotation
 
-from core.primitives import triangle_grid
-from core.rotations import consistent_branches, rotation_from_vector, rotation_vector
-from core.topology import simplex_adjacency
+from core.engine.primitives import triangle_grid
+from core.engine.rotations import consistent_branches, rotation_from_vector, rotation_vector
+from core.engine.topology import simplex_adjacency
 
 rng = np.random.default_rng(3)
 

@@ -1,4 +1,4 @@
-"""fTetWild shim (core.tetwild_import) and tetrahedralisation (core.tetra)."""
+"""fTetWild shim (core.volume.tetwild_import) and tetrahedralisation (core.volume.tetra)."""
 import os
 import subprocess
 import sys
@@ -6,7 +6,7 @@ import sys
 import numpy as np
 import pytest
 
-from core.tetra import (
+from core.volume.tetra import (
     TetMesh,
     clean_tets,
     load_tetmesh,
@@ -15,7 +15,7 @@ from core.tetra import (
     tet_volumes,
     tetrahedralize,
 )
-from core.tetwild_import import find_wrapper_file, load_ftetwild
+from core.volume.tetwild_import import find_wrapper_file, load_ftetwild
 
 CUBE_V = np.array([[x, y, z] for x in (0.0, 1.0) for y in (0.0, 1.0) for z in (0.0, 1.0)])
 CUBE_F = np.array(
@@ -35,7 +35,7 @@ def cube_tets():
 def test_shim_loads_wrapper_without_pyvista():
     code = (
         "import sys; sys.path.insert(0, %r)\n"
-        "from core.tetwild_import import load_ftetwild\n"
+        "from core.volume.tetwild_import import load_ftetwild\n"
         "m = load_ftetwild()\n"
         "assert hasattr(m, 'tetrahedralize_mesh')\n"
         "assert 'pyvista' not in sys.modules, 'pyvista was imported'\n"

@@ -3,7 +3,7 @@ import numpy as np
 import pytest
 
 from core import ARAPInterpolator
-from core.primitives import tetra_box, triangle_grid
+from core.engine.primitives import tetra_box, triangle_grid
 
 P2, T2 = triangle_grid(4, 3)
 P3, T3 = tetra_box(3, 3, 3)

@@ -10,7 +10,7 @@ import pytest
 from scipy.spatial.transform import Rotation
 
 from core import ARAPInterpolator, MorphReport, TetMesh, VolumeMorph, flipped_simplices, read_obj, tetrahedralize, write_obj
-from core.tetra import tet_volumes
+from core.volume.tetra import tet_volumes
 
 from datapaths import TEST_DATA
 
@@ -374,7 +374,7 @@ def test_horse_gallop_in_betweens(mode):
 
 # ---------------------------------------------------------------------------- self-intersections
 def test_self_intersections_exact_cases():
-    from core.mesh_checks import self_intersections
+    from core.volume.mesh_checks import self_intersections
 
     V = np.array([[0, 0, 0], [2, 0, 0], [0, 2, 0],  # triangle in z = 0
                   [0.5, 0.5, -1], [0.5, 0.5, 1], [1.5, 1.5, 0.5],  # pierces it
@@ -385,7 +385,7 @@ def test_self_intersections_exact_cases():
 
 
 def test_self_intersections_match_brute_force(cylinder):
-    from core.mesh_checks import _edges_pierce, self_intersections
+    from core.volume.mesh_checks import _edges_pierce, self_intersections
 
     S, F, poses = cylinder
     # fold the tube onto itself so that it intersects

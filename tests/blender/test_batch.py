@@ -42,7 +42,7 @@ def run(blender, *args, cwd):
 
 
 def test_batch_obj_to_blend_and_pc2(blender, bpy, obj_pair):
-    from core.cache_formats import read_pc2
+    from core.io.cache_formats import read_pc2
     d = obj_pair
     res = run(blender, "--obj", "rest.obj", "twist.obj", "--output-blend", "out/morph.blend", "--pc2",
               "out/morph.pc2", "--frames", 1, 12, "--mode", "surface", cwd=d)

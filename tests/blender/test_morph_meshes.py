@@ -111,7 +111,7 @@ def test_inbetweens_extrapolation_and_local_space(bpy):
 
 
 def test_point_cache_unsaved_file_goes_to_cache_folder(bpy, blender):
-    from core.cache_formats import read_pc2
+    from core.io.cache_formats import read_pc2
     src, tgt = bent_pair(bpy)
     src.location = (0.0, 1.0, 0.5)  # world space: the result lives in the source's local frame
     bpy.context.view_layer.update()
@@ -238,7 +238,7 @@ def test_worker_thread_computes_and_cancels(bpy, blender, tmp_path):
     """The UI path runs compute() in a worker thread (modal timer); check it, and that a cancel
     leaves no file behind."""
     import sys
-    from core.cache_formats import read_pc2
+    from core.io.cache_formats import read_pc2
     runner = sys.modules[blender.module.__name__ + ".operators.runner"]
     mm = sys.modules[blender.module.__name__ + ".operators.morph_meshes"]
     v, f = tube()

@@ -1,0 +1,16 @@
+"""The interpolation engine (paper §2): per-simplex affine maps, their polar decomposition,
+consistent rotations, and the factor-once least-squares solve for vertex positions."""
+from .interpolation import ARAPInterpolator
+from .linear_solve import SPDFactor, available_backends
+from .quality import count_flipped, flipped_simplices, rigidity_error, signed_volumes, volume_ratio
+
+__all__ = [
+    "ARAPInterpolator",
+    "SPDFactor",
+    "available_backends",
+    "count_flipped",
+    "flipped_simplices",
+    "rigidity_error",
+    "signed_volumes",
+    "volume_ratio",
+]
