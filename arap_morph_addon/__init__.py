@@ -1,6 +1,6 @@
 # SPDX-License-Identifier: GPL-3.0-or-later
 """User interface of ARAP Morph: preferences, scene settings, sidebar panel and menus."""
-from . import preferences, properties, panels, menus
+from . import menus, panels, preferences, properties
 
 _modules = (preferences, properties, panels, menus)
 

@@ -3,7 +3,7 @@ smoothing/splitting, for the real pairs of ../shared/data/2d/PAIRS.txt and synth
 
     .venv/bin/python bench/bench_2d.py [--quick] [--no-large] [--no-morph]
 
-Prints a markdown table.  Targets (issue 3): each real pair <= 5 s end to end, 1000-vertex
+Prints a markdown table.  Targets: each real pair <= 5 s end to end, 1000-vertex
 contours <= 15 s, minimum angle after smoothing >= 10 deg on every real pair, Steiner points
 <= 5x the boundary vertex count.  Target misses are flagged with '!'.
 """
@@ -118,7 +118,8 @@ COLS = [("case", "{}"), ("N/M", "{}"), ("n", "{}"), ("coarse", "{}"), ("t_match"
         ("t_overlay", "{:.2f}"), ("t_smooth+split", "{:.2f}"), ("t_total", "{:.2f}"),
         ("tris", "{}"), ("steiner_ov", "{}"), ("steiner", "{}"), ("ang_cdt", "{:.2f}"),
         ("ang_ov", "{:.3f}"), ("ang_smooth", "{:.2f}"), ("ang_final", "{:.2f}"),
-        ("cdt_steiner_ov", "{}"), ("cdt_ang_ov", "{:.3f}"), ("ear_steiner_ov", "{}"), ("ear_ang_ov", "{:.3f}"), ("flips", "{}"), ("min_area_rel", "{:.1e}"), ("flags", "{}")]
+        ("cdt_steiner_ov", "{}"), ("cdt_ang_ov", "{:.3f}"), ("ear_steiner_ov", "{}"), ("ear_ang_ov", "{:.3f}"),
+        ("flips", "{}"), ("min_area_rel", "{:.1e}"), ("flags", "{}")]
 
 
 def print_header():

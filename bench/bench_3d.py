@@ -1,4 +1,4 @@
-"""Benchmark of the 3D pipeline (issue 4): horse and elephant, volume and surface mode.
+"""Benchmark of the 3D pipeline: horse and elephant, volume and surface mode.
 
 Prints a table: tetrahedralisation, embedding, target deformation, factorisation, total
 precompute, per-frame time and peak memory (max RSS of a fresh process per case, so the C++
@@ -8,7 +8,7 @@ fTetWild allocations are included).  Needs ../shared/data (Sumner & Popović mes
     .venv/bin/python bench/bench_3d.py --cases horse:volume elephant:surface
     .venv/bin/python bench/bench_3d.py --edge-length 0.06 --envelope 3e-3
 
-Targets (issue 4): horse volume precompute <= 60 s and <= 20 ms/frame; elephant volume <= 3 min
+Targets: horse volume precompute <= 60 s and <= 20 ms/frame; elephant volume <= 3 min
 and <= 40 ms/frame; surface mode <= 5 s precompute and <= 40 ms/frame for the elephant.
 """
 from __future__ import annotations

@@ -1,4 +1,4 @@
-"""Benchmark of the core engine (issue 2): setup, per-frame time and peak memory.
+"""Benchmark of the core engine: setup, per-frame time and peak memory.
 
 Prints a table. Each case runs in its own subprocess so that its peak memory
 (ru_maxrss) is its own. Usage:  .venv/bin/python bench/bench_core.py [--quick]

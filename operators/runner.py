@@ -328,7 +328,8 @@ class MorphOperatorBase:
                 folder, next_to_blend = cache_directory(context)
                 job.cache_file = free_cache_path(folder, safe_name(job.new_name))
                 job.cache_note = "" if next_to_blend else \
-                    " (the .blend is unsaved, so it went to the cache folder; save and re-bake to keep it next to the .blend)"
+                    (" (the .blend is unsaved, so it went to the cache folder;"
+                     " save and re-bake to keep it next to the .blend)")
 
     @staticmethod
     def compute_frames(job: Job, morph, progress, is_cancelled) -> None:

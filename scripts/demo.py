@@ -17,7 +17,6 @@ t = 0, 0.25, 0.5, 0.75, 1; the 2D pair extrapolated to t = -0.5 and 1.5 as in
 Fig. 13). Prints a table per pair.
 """
 import argparse
-import os
 import pathlib
 import sys
 import tempfile
@@ -209,9 +208,8 @@ def morph_3d_pair(bpy, step, key, label, src, tgt, mode, output, frame_end, out,
 
 def setup_main_scene(bpy, frame_end, centres):
     """Frame range, camera, sun, a studio world and a colour for the baked morph objects."""
-    import mathutils
-
     import demo_scene
+    import mathutils
 
     scene = bpy.context.scene
     scene.frame_start, scene.frame_end = 1, frame_end
@@ -274,7 +272,7 @@ def main(argv=None):
     bpy.context.preferences.filepaths.save_version = 0  # no .blend1 backups in the output
     blend = out / "arap_morph_demo.blend"
     bpy.ops.wm.save_as_mainfile(filepath=str(blend))  # so that // paths (point cache) land in out/
-    rows, scene_rows = [], []
+    rows = []
     centres = [(-9.0, 0.0, 0.0), (0.0, 0.0, 0.0), (9.0, 0.0, 0.0)]
 
     # ---- 2D pair ------------------------------------------------------------------

@@ -1,6 +1,5 @@
 """Shared test fixtures: paths to the bundled and the shared (optional) data."""
 import pytest
-
 from datapaths import ROOT, SHARED, SHARED_DATA, TEST_DATA  # noqa: F401
 
 

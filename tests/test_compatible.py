@@ -6,8 +6,13 @@ import numpy as np
 import pytest
 
 from core import ARAPInterpolator, count_flipped
-from core.planar.compatible import (_valid_diagonals, check_compatible, common_diagonals,
-                             compatible_triangulation, compatible_triangulation_from_contours)
+from core.planar.compatible import (
+    _valid_diagonals,
+    check_compatible,
+    common_diagonals,
+    compatible_triangulation,
+    compatible_triangulation_from_contours,
+)
 from core.planar.contours import match_contours, resample_polygon, signed_area, turning_angles
 from core.planar.overlay import _chords, overlay_triangulations
 from core.planar.triangulate import constrained_delaunay, ear_clipping, edge_adjacency

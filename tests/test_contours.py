@@ -4,8 +4,14 @@ import time
 import numpy as np
 import pytest
 
-from core.planar.contours import (clean_polygon, find_self_intersection, match_contours,
-                           resample_polygon, signed_area, turning_angles)
+from core.planar.contours import (
+    clean_polygon,
+    find_self_intersection,
+    match_contours,
+    resample_polygon,
+    signed_area,
+    turning_angles,
+)
 
 
 def _star(n=60, arms=5, seed=None, r0=1.0, r1=0.45, phase=0.0):

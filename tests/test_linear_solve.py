@@ -1,11 +1,11 @@
 """The factor-once solver: both backends give the same solutions."""
 import numpy as np
 import pytest
+from datapaths import ROOT
 
 from core import ARAPInterpolator
 from core.engine.linear_solve import SPDFactor, available_backends
 from core.engine.primitives import bend, tetra_box
-from datapaths import ROOT
 
 
 def test_superlu_is_always_available():

@@ -6,7 +6,6 @@ import subprocess
 import sys
 
 import pytest
-
 from datapaths import ROOT
 
 pytestmark = pytest.mark.skipif(importlib.util.find_spec("bpy") is None, reason="the bpy module is not installed")

@@ -5,8 +5,16 @@ import numpy as np
 import pytest
 
 from core.planar.contours import clean_polygon, signed_area
-from core.planar.triangulate import (_incircle, constrained_delaunay, ear_clipping, edge_adjacency,
-                              lawson_flip, min_angle, signed_areas, triangle_angles)
+from core.planar.triangulate import (
+    _incircle,
+    constrained_delaunay,
+    ear_clipping,
+    edge_adjacency,
+    lawson_flip,
+    min_angle,
+    signed_areas,
+    triangle_angles,
+)
 
 DATA = pathlib.Path(__file__).parent / "data" / "2d" / "shape_structure_2d"
 

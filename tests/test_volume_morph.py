@@ -7,12 +7,20 @@ varies between runs, so no exact counts are asserted.
 """
 import numpy as np
 import pytest
+from datapaths import TEST_DATA
 from scipy.spatial.transform import Rotation
 
-from core import ARAPInterpolator, MorphReport, TetMesh, VolumeMorph, flipped_simplices, read_obj, tetrahedralize, write_obj
+from core import (
+    ARAPInterpolator,
+    MorphReport,
+    TetMesh,
+    VolumeMorph,
+    flipped_simplices,
+    read_obj,
+    tetrahedralize,
+    write_obj,
+)
 from core.volume.tetra import tet_volumes
-
-from datapaths import TEST_DATA
 
 CYL = TEST_DATA / "3d" / "cragl_cylinder"
 EL = 0.08  # coarse tets for the tests
@@ -94,7 +102,8 @@ TET_F = np.array([[0, 2, 1], [0, 1, 3], [0, 3, 2], [1, 2, 3]])
         (dict(faces=TET_F + 0.5), r"integer vertex indices"),
         (dict(source=TET_V[:, :2], target=TET_V[:, :2]), r"shape \(n, 3\)"),
         (dict(target_faces=TET_F[:3]), r"source has 4 faces, target has 3"),
-        (dict(target_faces=TET_F[[0, 1, 3, 2]]), r"first differing face is 2: source \[0, 3, 2\] vs target \[1, 2, 3\]"),
+        (dict(target_faces=TET_F[[0, 1, 3, 2]]),
+         r"first differing face is 2: source \[0, 3, 2\] vs target \[1, 2, 3\]"),
         (dict(mode="bogus"), r"mode must be one of"),
         (dict(apex="bogus"), r"apex must be 'edge' or 'area'"),
         (dict(source=np.zeros((4, 3)), target=np.zeros((4, 3))), r"degenerate: all vertices coincide"),

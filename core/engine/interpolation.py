@@ -298,7 +298,9 @@ class ARAPInterpolator:
 
         ends: precomputed centroids (source, target) for these masses.
         """
-        c_p, c_q = ends if ends is not None else (self._centroids(self.source, masses), self._centroids(self.target, masses))
+        if ends is None:
+            ends = (self._centroids(self.source, masses), self._centroids(self.target, masses))
+        c_p, c_q = ends
         shift = (1.0 - t) * c_p + t * c_q - self._centroids(x, masses)
         if isinstance(self.anchor, int):
             a = self.anchor

@@ -39,7 +39,9 @@ def tetra_box(nx, ny, nz, size=(1.0, 1.0, 1.0)):
     pts = np.stack([c.ravel() for c in g], axis=1)
     idx = np.arange(nx * ny * nz).reshape(nx, ny, nz)
     corners = np.stack(
-        [idx[(k & 1) : nx - 1 + (k & 1), (k >> 1 & 1) : ny - 1 + (k >> 1 & 1), (k >> 2 & 1) : nz - 1 + (k >> 2 & 1)].ravel()
+        [idx[(k & 1) : nx - 1 + (k & 1),
+             (k >> 1 & 1) : ny - 1 + (k >> 1 & 1),
+             (k >> 2 & 1) : nz - 1 + (k >> 2 & 1)].ravel()
          for k in range(8)],
         axis=1,
     )

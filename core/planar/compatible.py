@@ -30,8 +30,7 @@ import numpy as np
 
 from .contours import find_self_intersection, match_contours, signed_area
 from .overlay import _crossings, overlay_triangulations
-from .triangulate import (constrained_delaunay, ear_clipping, edge_adjacency, lawson_flip,
-                          signed_areas, triangle_angles)
+from .triangulate import constrained_delaunay, ear_clipping, edge_adjacency, lawson_flip, signed_areas, triangle_angles
 
 __all__ = [
     "CompatibleTriangulation",
@@ -93,8 +92,8 @@ def _angles3(v, a, b):
 
 def check_compatible(ct_or_src, target=None, triangles=None, n_boundary=None):
     """Raise ``AssertionError`` unless the triangulation is valid in both shapes: every triangle
-    positive (area above 1e-12 * diagonal^2, the threshold of ARAPInterpolator), triangle areas summing to the polygon area, boundary edges exactly the polygon
-    edges.  Returns the minimum angle in degrees."""
+    positive (area above 1e-12 * diagonal^2, the threshold of ARAPInterpolator), triangle areas
+    summing to the polygon area, boundary edges exactly the polygon edges.  Returns the minimum angle in degrees."""
     if target is None:
         ct = ct_or_src
         S, Tg, T, nb = ct.source_points, ct.target_points, ct.triangles, ct.n_boundary
@@ -1104,30 +1103,30 @@ def _compatible_ears(S, G, poly, eps):
     tris = []
     while len(idx) > 3:
         r = len(idx)
-        I = np.asarray(idx)
-        p, q = np.roll(I, 1), np.roll(I, -1)
+        ring = np.asarray(idx)
+        p, q = np.roll(ring, 1), np.roll(ring, -1)
         ok = np.ones(r, dtype=bool)
         qual = np.full(r, np.inf)
         for P in (S, G):
-            A, B, C = P[p], P[I], P[q]
+            A, B, C = P[p], P[ring], P[q]
             ar = 0.5 * ((B[:, 0] - A[:, 0]) * (C[:, 1] - A[:, 1]) - (B[:, 1] - A[:, 1]) * (C[:, 0] - A[:, 0]))
             ok &= ar > eps
             # no other polygon vertex inside or on the ear
-            X = P[I]
+            X = P[ring]
             def side(U, V):
                 return ((V[:, None, 0] - U[:, None, 0]) * (X[None, :, 1] - U[:, None, 1])
                         - (V[:, None, 1] - U[:, None, 1]) * (X[None, :, 0] - U[:, None, 0]))
             inside = (side(A, B) >= -eps) & (side(B, C) >= -eps) & (side(C, A) >= -eps)
-            own = (I[None, :] == p[:, None]) | (I[None, :] == I[:, None]) | (I[None, :] == q[:, None])
+            own = (ring[None, :] == p[:, None]) | (ring[None, :] == ring[:, None]) | (ring[None, :] == q[:, None])
             ok &= ~(inside & ~own).any(axis=1)
-            qual = np.minimum(qual, _min_angles(P, np.column_stack([p, I, q])))
+            qual = np.minimum(qual, _min_angles(P, np.column_stack([p, ring, q])))
             if r == 4:   # the last triangle (the other three vertices) must be positive too
-                R = np.column_stack([q, np.roll(I, -2), p])
+                R = np.column_stack([q, np.roll(ring, -2), p])
                 ok &= signed_areas(P, R) > eps
         if not ok.any():
             return None
         k = int(np.argmax(np.where(ok, qual, -1.0)))
-        tris.append((int(p[k]), int(I[k]), int(q[k])))
+        tris.append((int(p[k]), int(ring[k]), int(q[k])))
         del idx[k]
     F = np.asarray(tris + [tuple(idx)], dtype=np.int64)
     if min(signed_areas(S, F).min(), signed_areas(G, F).min()) <= eps:

@@ -32,8 +32,8 @@ import numpy as np
 import scipy.sparse as sp
 from scipy.sparse.csgraph import connected_components
 
-from .embedding import Embedding, embed_points
 from ..engine.interpolation import ARAPInterpolator
+from .embedding import Embedding, embed_points
 from .mesh_checks import MorphReport, mesh_warnings, validate_pair
 from .surface_tets import surface_tet_mesh
 from .tetra import TetMesh, clean_tets, load_tetmesh, tet_volumes, tetrahedralize

@@ -14,7 +14,6 @@ import subprocess
 import sys
 import types
 
-import numpy as np
 import pytest
 
 ROOT = pathlib.Path(__file__).resolve().parents[2]

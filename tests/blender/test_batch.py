@@ -6,7 +6,6 @@ import sys
 
 import numpy as np
 import pytest
-
 from bhelpers import ROOT, evaluated_coords, tube
 
 core = pytest.importorskip("core")
@@ -105,7 +104,8 @@ def test_batch_curves_from_blend(blender, bpy, tmp_path):
     scene_file = tmp_path / "curves.blend"
     bpy.ops.wm.save_as_mainfile(filepath=str(scene_file))
     bpy.ops.wm.read_homefile(use_empty=True)
-    res = run(blender, "--blend", scene_file, "--objects", "Blob", "Star", "--curves", "--frames", 1, 6, "--max-edge", 0.3,
+    res = run(blender, "--blend", scene_file, "--objects", "Blob", "Star", "--curves",
+              "--frames", 1, 6, "--max-edge", 0.3,
               "--output-blend", tmp_path / "morphed.blend", cwd=tmp_path)
     assert res.returncode == 0, res.stderr
     bpy.ops.wm.open_mainfile(filepath=str(tmp_path / "morphed.blend"))

@@ -1,7 +1,6 @@
 """Every bad input gives a specific ERROR report, CANCELLED, and leaves the scene unchanged."""
 import numpy as np
 import pytest
-
 from bhelpers import mesh_object, select, snapshot, tube
 
 
@@ -65,7 +64,7 @@ def test_empty_meshes(bpy, pair):
     e2 = bpy.data.objects.new("Empty2", bpy.data.meshes.new("EmptyMesh2"))
     bpy.context.scene.collection.objects.link(e2)
     run_fails(bpy, bpy.ops.arap_morph.morph_meshes, "Mesh 'Empty' is empty", source="Empty", target="Empty2")
-    pts = mesh_object(bpy, "Points", np.zeros((34, 3)) + np.arange(34)[:, None], [])
+    mesh_object(bpy, "Points", np.zeros((34, 3)) + np.arange(34)[:, None], [])
     run_fails(bpy, bpy.ops.arap_morph.morph_meshes, "Mesh 'Points' has no faces", source="Points", target="A")
 
 

@@ -2,9 +2,17 @@
 valid triangles at every baked frame."""
 import numpy as np
 import pytest
-
-from bhelpers import (bezier_outline, blob, coords, evaluated_coords, polygon_area, signed_areas_xy, snapshot,
-                      star, triangles)
+from bhelpers import (
+    bezier_outline,
+    blob,
+    coords,
+    evaluated_coords,
+    polygon_area,
+    signed_areas_xy,
+    snapshot,
+    star,
+    triangles,
+)
 
 core = pytest.importorskip("core")
 

@@ -3,7 +3,6 @@ import math
 
 import numpy as np
 import pytest
-
 from bhelpers import coords, data_dir, evaluated_coords, mesh_object, select, snapshot, triangles, tube, world_coords
 
 core = pytest.importorskip("core")
@@ -238,6 +237,7 @@ def test_worker_thread_computes_and_cancels(bpy, blender, tmp_path):
     """The UI path runs compute() in a worker thread (modal timer); check it, and that a cancel
     leaves no file behind."""
     import sys
+
     from core.io.cache_formats import read_pc2
     runner = sys.modules[blender.module.__name__ + ".operators.runner"]
     mm = sys.modules[blender.module.__name__ + ".operators.morph_meshes"]

@@ -8,7 +8,6 @@ import textwrap
 import zipfile
 
 import pytest
-
 from bhelpers import ROOT
 
 WHEELS = ROOT / "wheels" / "linux-x64"

@@ -4,9 +4,7 @@ import os
 import sys
 import types
 
-import numpy as np
 import pytest
-
 from bhelpers import mesh_object, snapshot, tube
 
 
