@@ -1,74 +1,17 @@
 # SPDX-License-Identifier: GPL-3.0-or-later
 """Sidebar panel: 3D View ▸ N ▸ ARAP Morph."""
 import bpy
-import numpy as np
 
-from ..operators.common import ADDON_ID, volume_mode_available
-
-
-def _pair(context):
-    active = context.active_object
-    selected = list(context.selected_objects) if hasattr(context, "selected_objects") else []
-    others = [o for o in selected if o != active]
-    return active, selected, others
+from ..operators.common import get_prefs, volume_mode_available
+from ..operators.selection import check_pair, selected_and_active
+from ..operators.settings import CURVE_SETTINGS, MESH_SETTINGS, copy_settings
 
 
-def selection_status(context, kind, space='WORLD'):
-    """Cheap check (no mesh reading) of whether the selection qualifies for one operator.
-
-    ``space``: the Space setting; a negative scale only matters in World space (as in the operators).
-    Returns (ok, source, target, message)."""
-    active, selected, others = _pair(context)
-    what = "meshes" if kind == 'MESH' else "curves"
-    if active is None or active not in selected:
-        return False, None, None, f"Select two {what}; the active one is the source"
-    if len(others) != 1:
-        return False, active, None, f"Select exactly two {what} ({len(selected)} selected)"
-    src, tgt = active, others[0]
-    for ob, role in ((src, "Source"), (tgt, "Target")):
-        if ob.type != kind:
-            return False, src, tgt, f"{role} '{ob.name}' is not a {what[:-1]}"
-        if space == 'WORLD' and np.linalg.det(np.array(ob.matrix_world)[:3, :3]) < 0:
-            return False, src, tgt, f"{role} '{ob.name}' has a negative scale"
-    if kind == 'MESH':
-        a, b = src.data, tgt.data
-        if len(a.vertices) == 0 or len(a.polygons) == 0:
-            return False, src, tgt, f"Source '{src.name}' has no faces"
-        if len(a.vertices) != len(b.vertices):
-            return False, src, tgt, f"Vertex counts differ: {len(a.vertices)} vs {len(b.vertices)}"
-        if len(a.polygons) != len(b.polygons):
-            return False, src, tgt, f"Face counts differ: {len(a.polygons)} vs {len(b.polygons)}"
-        return True, src, tgt, f"Ready: {len(a.vertices)} vertices, {len(a.polygons)} faces each"
-    for ob, role in ((src, "Source"), (tgt, "Target")):
-        splines = ob.data.splines
-        if len(splines) != 1:
-            return False, src, tgt, f"{role} '{ob.name}' needs exactly one spline ({len(splines)})"
-        if not splines[0].use_cyclic_u:
-            return False, src, tgt, f"{role} '{ob.name}' is open (Alt+C closes it)"
-        if splines[0].type not in {'BEZIER', 'POLY'}:
-            return False, src, tgt, f"{role} '{ob.name}' is {splines[0].type}; use Bézier or Poly"
-    return True, src, tgt, "Ready: two closed outlines"
-
-
-def _fill(op, s, scene, *, mesh):
-    op.method = s.method
-    op.output = s.output
-    op.t_min = s.t_min
-    op.t_max = s.t_max
-    op.space = s.space
-    op.inbetweens = s.inbetweens
-    if s.use_scene_range:
-        op.frame_start, op.frame_end = scene.frame_start, scene.frame_end
-    else:
-        op.frame_start, op.frame_end = s.frame_start, s.frame_end
-    if mesh:
-        if s.mode != 'DEFAULT':  # otherwise the operator takes the preferences' default mode
-            op.mode = s.mode
-        op.use_evaluated = s.use_evaluated
-        op.tet_detail = s.tet_detail
-    else:
-        op.use_anchors = s.use_anchors
-        op.max_edge = s.max_edge
+def selection_status(context, kind, space='WORLD', evaluated=False):
+    """Whether the selection qualifies for the operator of ``kind`` ('MESH' or 'CURVE'), by the
+    operators' own checker. Returns (ok, source, target, message)."""
+    check = check_pair(context, kind, space=space, evaluated=evaluated)
+    return check.ok, check.source, check.target, check.message
 
 
 class ARAP_MORPH_PT_main(bpy.types.Panel):
@@ -81,7 +24,8 @@ class ARAP_MORPH_PT_main(bpy.types.Panel):
     def draw(self, context):
         layout = self.layout
         s = context.scene.arap_morph
-        active, selected, others = _pair(context)
+        selected, active = selected_and_active(context)
+        others = [o for o in selected if o != active]
         kind = 'CURVE' if active is not None and active.type == 'CURVE' else 'MESH'
 
         box = layout.box()
@@ -89,7 +33,7 @@ class ARAP_MORPH_PT_main(bpy.types.Panel):
                   icon='OBJECT_DATA' if active else 'QUESTION')
         box.label(text=f"Target: {others[0].name}" if len(others) == 1 else
                   f"Target: ({len(others)} other selected)", icon='OBJECT_DATA' if len(others) == 1 else 'QUESTION')
-        ok, _, _, msg = selection_status(context, kind, s.space)
+        ok, _, _, msg = selection_status(context, kind, s.space, evaluated=s.use_evaluated)
         box.label(text=msg, icon='CHECKMARK' if ok else 'ERROR')
 
         col = layout.column()
@@ -98,8 +42,8 @@ class ARAP_MORPH_PT_main(bpy.types.Panel):
         col.prop(s, "method")
         if kind == 'MESH':
             col.prop(s, "mode")
-            prefs = context.preferences.addons.get(ADDON_ID)
-            mode = s.mode if s.mode != 'DEFAULT' or prefs is None else prefs.preferences.default_mode
+            prefs = get_prefs(context)
+            mode = s.mode if s.mode != 'DEFAULT' or prefs is None else prefs.default_mode
             if mode == 'VOLUME' and not volume_mode_available():
                 col.label(text="No pytetwild here: Surface mode will be used", icon='INFO')
             if mode == 'VOLUME':
@@ -108,6 +52,7 @@ class ARAP_MORPH_PT_main(bpy.types.Panel):
         else:
             col.prop(s, "use_anchors")
             col.prop(s, "max_edge")
+            col.prop(s, "smooth")
         col.prop(s, "space")
         col.separator()
         col.prop(s, "output")
@@ -122,14 +67,13 @@ class ARAP_MORPH_PT_main(bpy.types.Panel):
         sub.prop(s, "t_min")
         sub.prop(s, "t_max")
 
-        row = layout.row()
-        row.scale_y = 1.4
-        row.enabled = ok and kind == 'MESH'
-        _fill(row.operator("arap_morph.morph_meshes", icon='MOD_SIMPLEDEFORM'), s, context.scene, mesh=True)
-        row = layout.row()
-        row.scale_y = 1.4
-        row.enabled = ok and kind == 'CURVE'
-        _fill(row.operator("arap_morph.morph_curves", icon='CURVE_BEZCIRCLE'), s, context.scene, mesh=False)
+        for idname, icon, names, enabled in (
+                ("arap_morph.morph_meshes", 'MOD_SIMPLEDEFORM', MESH_SETTINGS, ok and kind == 'MESH'),
+                ("arap_morph.morph_curves", 'CURVE_BEZCIRCLE', CURVE_SETTINGS, ok and kind == 'CURVE')):
+            row = layout.row()
+            row.scale_y = 1.4
+            row.enabled = enabled
+            copy_settings(s, row.operator(idname, icon=icon), names, use_scene_range=s.use_scene_range)
 
 
 classes = (ARAP_MORPH_PT_main,)

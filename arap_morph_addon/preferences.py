@@ -3,7 +3,8 @@
 import bpy
 from bpy.props import EnumProperty, StringProperty
 
-from ..operators.common import ADDON_ID, MODE_ITEMS, volume_mode_available
+from ..operators.common import ADDON_ID, volume_mode_available
+from ..operators.settings import MODE_ITEMS
 
 
 class ARAP_MORPH_AP_preferences(bpy.types.AddonPreferences):

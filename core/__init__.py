@@ -18,9 +18,12 @@ from .engine import (
     signed_volumes,
     volume_ratio,
 )
+from .engine.linear_blend import LinearBlend
 from .io import PC2Writer, read_obj, read_pc2, write_obj, write_pc2
 from .planar import (
     CompatibleTriangulation,
+    PlanarMorph,
+    PlaneFrame,
     check_compatible,
     clean_polygon,
     compatible_triangulation,
@@ -30,6 +33,7 @@ from .planar import (
     find_self_intersection,
     match_contours,
     overlay_triangulations,
+    plane_frame,
     resample_polygon,
     triangle_angles,
 )
@@ -42,8 +46,11 @@ __version__ = "0.2.0"
 __all__ = [
     "ARAPInterpolator",
     "CompatibleTriangulation",
+    "LinearBlend",
     "MorphReport",
     "PC2Writer",
+    "PlanarMorph",
+    "PlaneFrame",
     "TetMesh",
     "VolumeMorph",
     "__version__",
@@ -58,6 +65,7 @@ __all__ = [
     "flipped_simplices",
     "match_contours",
     "overlay_triangulations",
+    "plane_frame",
     "read_obj",
     "read_pc2",
     "resample_polygon",

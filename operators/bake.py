@@ -8,7 +8,7 @@ import os
 import bpy
 import numpy as np
 
-from .common import MorphCancelled
+from .errors import MorphCancelled
 from .mesh_io import set_coords
 
 SHAPE_KEY_PREFIX = "ARAP"

@@ -1,43 +1,19 @@
 # SPDX-License-Identifier: GPL-3.0-or-later
-"""Shared pieces of the ARAP Morph operators: property items, selection, errors, caches, progress."""
+"""Shared pieces of the ARAP Morph operators: preferences, frame times, files, progress, the new object."""
 from __future__ import annotations
 
 import hashlib
 import os
 import tempfile
+from typing import Callable
 
 import bpy
 import numpy as np
 
-METHOD_ITEMS = (
-    ('ARAP', "As-Rigid-As-Possible", "Closed-form ARAP vertex paths (paper §2.2)"),
-    ('ARAP_SYMMETRIC', "ARAP Symmetric", "Symmetric variant (paper §2.3): P→Q at t equals Q→P at 1−t"),
-    ('LINEAR', "Linear", "Plain linear vertex blending, for comparison"),
-)
-MODE_ITEMS = (
-    ('VOLUME', "Volume", "Morph the tetrahedralised interior (paper §3.2); needs pytetwild"),
-    ('SURFACE', "Surface", "Fast surface-only mode: one tetrahedron per triangle, no tetrahedralisation"),
-)
-OUTPUT_ITEMS = (
-    ('SHAPE_KEYS', "Shape Keys", "In-between shape keys with keyframed values over the frame range"),
-    ('POINT_CACHE', "Point Cache", "A .pc2 file next to the .blend, played by a Mesh Cache modifier "
-                                   "(long animations, big meshes)"),
-)
-SPACE_ITEMS = (
-    ('WORLD', "World", "Morph the objects where they are in the scene (object transforms applied)"),
-    ('LOCAL', "Local", "Morph the objects' local coordinates (transforms ignored)"),
-)
+from .errors import MorphError
 
 #: The extension's top package ("bl_ext.<repo>.arap_morph" when installed).
 ADDON_ID = __package__.rpartition(".")[0]
-
-
-class MorphError(Exception):
-    """A user-facing problem: the operator reports the message and cancels."""
-
-
-class MorphCancelled(Exception):
-    """The user cancelled a long step."""
 
 
 def get_prefs(context):
@@ -74,65 +50,6 @@ def import_core():
         raise MorphError(f"ARAP Morph cannot load its numerics ({exc}); install the platform build "
                          "of the extension, which bundles scipy") from exc
     return core
-
-
-# --------------------------------------------------------------------------------------------
-# Selection
-# --------------------------------------------------------------------------------------------
-
-def _selected_and_active(context):
-    active = getattr(context, "active_object", None)
-    if active is None and context.view_layer is not None:
-        active = context.view_layer.objects.active
-    selected = getattr(context, "selected_objects", None)
-    if selected is None:
-        selected = [o for o in context.view_layer.objects if o.select_get()]
-    return list(selected), active
-
-
-def resolve_pair(context, source_name: str, target_name: str, kinds: tuple[str, ...], what: str):
-    """Find the (source, target) objects from names or, when empty, from the selection.
-
-    ``kinds``: accepted ``Object.type`` values; ``what``: "mesh" / "curve" for messages.
-    The active object is the source, the other selected object the target.
-    """
-    def by_name(name, role):
-        obj = bpy.data.objects.get(name)
-        if obj is None:
-            raise MorphError(f"No object named '{name}' (the {role})")
-        return obj
-
-    src = by_name(source_name, "source") if source_name else None
-    tgt = by_name(target_name, "target") if target_name else None
-    if src is None or tgt is None:
-        selected, active = _selected_and_active(context)
-        if src is None:
-            if active is None or active not in selected:
-                raise MorphError(f"Select two {what} objects: the target first, then the source "
-                                 f"(active), or give both names")
-            src = active
-        if tgt is None:
-            others = [o for o in selected if o != src]
-            if len(others) != 1:
-                raise MorphError(f"Select exactly two {what} objects (the active one is the source); "
-                                 f"{len(selected)} selected")
-            tgt = others[0]
-    if src == tgt:
-        raise MorphError(f"Source and target are the same object '{src.name}'")
-    for obj, role in ((src, "source"), (tgt, "target")):
-        if obj.type not in kinds:
-            raise MorphError(f"The {role} '{obj.name}' is a {obj.type.lower()} object, not a {what}")
-    return src, tgt
-
-
-def check_scale(obj, role: str) -> None:
-    m = np.array(obj.matrix_world, dtype=np.float64)[:3, :3]
-    det = float(np.linalg.det(m))
-    if det < 0:
-        raise MorphError(f"The {role} '{obj.name}' has an unapplied negative scale (mirrored); "
-                         "apply the scale first (Ctrl+A ▸ Scale)")
-    if abs(det) < 1e-12:
-        raise MorphError(f"The {role} '{obj.name}' has a zero scale")
 
 
 # --------------------------------------------------------------------------------------------
@@ -213,47 +130,36 @@ def pair_key(*parts) -> str:
 # Progress
 # --------------------------------------------------------------------------------------------
 
+ProgressCallback = Callable[[float, str], None]
+
+
 class Progress:
-    """window_manager.progress_* plus status text; ``progress(fraction, text)`` is the core callback."""
+    """``window_manager.progress_*`` plus status text, called as ``progress(fraction, message)``."""
 
     def __init__(self, context, title: str):
         self.wm = context.window_manager
-        self.workspace = getattr(context, "workspace", None)
+        self.workspace = context.workspace
         self.title = title
         self.wm.progress_begin(0, 1000)
-        self._last_text = None
+        self._last_message = None
 
-    def __call__(self, fraction=None, text=None, *args, **kwargs):
-        if isinstance(fraction, str) and text is None:
-            fraction, text = None, fraction
-        if fraction is not None:
-            try:
-                self.wm.progress_update(int(1000 * min(max(float(fraction), 0.0), 1.0)))
-            except (TypeError, ValueError):
-                pass
-        if text and text != self._last_text and self.workspace is not None:
-            self._last_text = text
-            try:
-                self.workspace.status_text_set(f"ARAP Morph: {self.title}: {text}")
-            except (AttributeError, RuntimeError):
-                pass
+    def __call__(self, fraction: float, message: str) -> None:
+        self.wm.progress_update(int(1000 * min(max(float(fraction), 0.0), 1.0)))
+        if message and message != self._last_message and self.workspace is not None:
+            self._last_message = message
+            self.workspace.status_text_set(f"ARAP Morph: {self.title}: {message}")
 
-    def scaled(self, start: float, span: float):
-        """A callback for core code: any of (fraction), (text), (fraction, text), (text, fraction),
-        mapped into [start, start + span] of the whole operation."""
-        def callback(*args, **kwargs):
-            frac = next((a for a in args if isinstance(a, (int, float)) and not isinstance(a, bool)), None)
-            text = next((a for a in args if isinstance(a, str)), kwargs.get("message"))
-            self(None if frac is None else start + span * float(frac), text)
-        return callback
-
-    def end(self):
+    def end(self) -> None:
         self.wm.progress_end()
         if self.workspace is not None:
-            try:
-                self.workspace.status_text_set(None)
-            except (AttributeError, RuntimeError):
-                pass
+            self.workspace.status_text_set(None)
+
+
+def scaled(progress: ProgressCallback, start: float, span: float) -> ProgressCallback:
+    """``progress`` for a sub-step: its fractions 0..1 map to ``start .. start + span``."""
+    def callback(fraction: float, message: str) -> None:
+        progress(start + span * float(fraction), message)
+    return callback
 
 
 # --------------------------------------------------------------------------------------------

@@ -7,7 +7,8 @@ from dataclasses import dataclass
 import bpy
 import numpy as np
 
-from .common import MorphError
+from .errors import MorphError
+from .selection import check_counts, check_curve
 
 
 @dataclass
@@ -76,17 +77,7 @@ def read_mesh_object(obj, depsgraph, *, evaluated: bool, space: str) -> MeshData
 
 def check_same_topology(a: MeshData, b: MeshData) -> None:
     """Raise MorphError saying exactly how two meshes' connectivity differs."""
-    for d in (a, b):
-        if len(d.co) == 0:
-            raise MorphError(f"Mesh '{d.name}' is empty (no vertices)")
-        if len(d.triangles) == 0:
-            raise MorphError(f"Mesh '{d.name}' has no faces (only {len(d.co)} loose vertices/edges)")
-    if len(a.co) != len(b.co):
-        raise MorphError(f"Topology differs: source '{a.name}' has {len(a.co)} vertices, "
-                         f"target '{b.name}' has {len(b.co)}")
-    if len(a.poly_sizes) != len(b.poly_sizes):
-        raise MorphError(f"Topology differs: source '{a.name}' has {len(a.poly_sizes)} faces, "
-                         f"target '{b.name}' has {len(b.poly_sizes)}")
+    check_counts((a.name, len(a.co), len(a.poly_sizes)), (b.name, len(b.co), len(b.poly_sizes)))
     if not np.array_equal(a.poly_sizes, b.poly_sizes):
         i = int(np.flatnonzero(a.poly_sizes != b.poly_sizes)[0])
         raise MorphError(f"Topology differs: face {i} has {a.poly_sizes[i]} corners in '{a.name}' "
@@ -200,21 +191,14 @@ def read_curve_outline(obj, space: str):
     Returns (points (k, 3) in the requested space, control_index (k,), selected control indices).
     Raises MorphError for open, multiple or unsupported splines.
     """
+    check_curve(obj)
     curve = obj.data
-    splines = list(curve.splines)
-    if not splines:
-        raise MorphError(f"Curve '{obj.name}' has no splines")
-    if len(splines) != 1:
-        raise MorphError(f"Curve '{obj.name}' has {len(splines)} splines; it needs exactly one closed "
-                         "outline (holes are not supported)")
-    sp = splines[0]
-    if not sp.use_cyclic_u:
-        raise MorphError(f"Curve '{obj.name}' is open; close it first (Curve ▸ Toggle Cyclic, Alt+C)")
+    sp = curve.splines[0]
     if sp.type == 'BEZIER':
         res = max(int(sp.resolution_u or curve.resolution_u or 12), 1)
         pts, ctrl = _bezier_samples(sp, res)
         selected = np.flatnonzero(bezier_selected(sp))
-    elif sp.type == 'POLY':
+    else:  # 'POLY' (check_curve allows no other type)
         n = len(sp.points)
         co4 = np.empty(4 * n, dtype=np.float32)
         sp.points.foreach_get("co", co4)
@@ -223,9 +207,6 @@ def read_curve_outline(obj, space: str):
         sel = np.zeros(n, dtype=bool)
         sp.points.foreach_get("select", sel)
         selected = np.flatnonzero(sel)
-    else:
-        raise MorphError(f"Curve '{obj.name}' is a {sp.type} spline; use Bézier or Poly "
-                         "(Curve ▸ Set Spline Type)")
     if len(pts) < 3:
         raise MorphError(f"Curve '{obj.name}' has fewer than 3 points")
     if not np.all(np.isfinite(pts)):

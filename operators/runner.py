@@ -1,14 +1,16 @@
 # SPDX-License-Identifier: GPL-3.0-or-later
-"""The common skeleton of the morph operators: shared properties, and a three-step run
+"""The common skeleton of the morph operators: a three-step run with typed hand-overs
 
-1. ``prepare(context) -> Job`` (main thread): resolve and validate the objects, read them into numpy;
-2. ``compute(job, progress, is_cancelled)`` (no bpy: may run in a worker thread): the expensive
-   precompute, the frames, and for point caches the .pc2 file itself;
+1. ``prepare(context) -> work`` (main thread): resolve and check the objects, read them into numpy.
+   The work (:class:`MeshWork`, :class:`CurveWork`) is plain data: no bpy object in it.
+2. ``compute(job, progress, is_cancelled) -> result`` (no bpy: may run in a worker thread): the
+   expensive precompute, the frames, and for point caches the .pc2 file itself (:class:`BakeResult`).
 3. ``finish(context, job) -> str`` (main thread): the new object and the baked animation.
 
 ``execute`` runs the three steps in a row (scripts, ``blender -b``, the redo panel). ``invoke`` from
 the UI runs step 2 in a worker thread with a modal timer, so the interface keeps drawing, the status
-bar shows progress, and Esc cancels (the result is discarded; the scene is untouched).
+bar shows progress, and Esc cancels (the result is discarded; the scene is untouched). A
+:class:`Job` is what the two threads share: the work, the progress, and the outcome.
 """
 from __future__ import annotations
 
@@ -17,44 +19,104 @@ import sys
 import threading
 import time
 import traceback
-from types import SimpleNamespace
+from dataclasses import dataclass, field
+from typing import Callable
 
 import bpy
 import numpy as np
-from bpy.props import BoolProperty, EnumProperty, FloatProperty, IntProperty, StringProperty
+from bpy.props import BoolProperty, StringProperty
 
 from . import bake
 from .common import (
-    METHOD_ITEMS,
-    OUTPUT_ITEMS,
-    SPACE_ITEMS,
-    MorphCancelled,
-    MorphError,
     Progress,
+    ProgressCallback,
     cache_directory,
     cache_times,
     key_times,
     remove_object,
     safe_name,
+    scaled,
 )
+from .errors import MorphCancelled, MorphError
+from .settings import MorphSettings
 
 FRAME_BLOCK = 32
+#: Share of the progress bar for compute(); finish() (writing keys into Blender) takes the rest.
+COMPUTE_SHARE = 0.85
 
 
-class Job(SimpleNamespace):
-    """Everything one morph run needs and produces; plain data only (thread-safe)."""
+@dataclass
+class OutputPlan:
+    """When and where the frames go, decided in prepare()."""
 
-    def __init__(self, **kw):
-        super().__init__(**kw)
-        self.cancelled = False
-        self.fraction = 0.0
-        self.text = ""
-        self.error = None          # MorphError / exception from the worker
-        self.messages = []         # (level, text) reported at the end
-        self.done = False
-        self.info = {}
-        self.written_files = []    # files to remove when the result is dropped
-        self.lock = threading.Lock()
+    output: str                          # 'SHAPE_KEYS' or 'POINT_CACHE'
+    frame_start: int
+    frame_end: int
+    ts: np.ndarray                       # (k,) morph parameters of the baked frames
+    frames: np.ndarray                   # (k,) their frame numbers (floats for in-between keys)
+    new_name: str                        # name of the new object
+    to_local: np.ndarray | None = None   # (4, 4) world -> the new object's local frame, or None
+    cache_file: str | None = None        # the .pc2 to write (point cache)
+    cache_note: str = ""                 # said after the path in the report
+
+
+@dataclass
+class Work:
+    """What prepare() hands to compute(): names and numbers only."""
+
+    source_name: str
+    target_name: str
+    method: str
+    space: str
+    plan: OutputPlan
+    messages: list[tuple[str, str]] = field(default_factory=list)  # (level, text) from prepare()
+
+
+@dataclass
+class PrecomputeInfo:
+    seconds: float = 0.0
+    cached: bool = False        # reused from the memory or the file cache
+    cache_file: str | None = None
+
+
+@dataclass
+class BakeResult:
+    """What compute() returns."""
+
+    n_vertices: int
+    coords: np.ndarray | None            # (k, n, 3) local coordinates (shape keys), None for a point cache
+    precompute: PrecomputeInfo
+    messages: list[tuple[str, str]] = field(default_factory=list)
+
+
+@dataclass
+class Job:
+    """One run, shared by the main thread and the worker.
+
+    The worker reads ``work`` and ``cancelled`` and writes ``fraction``/``text``, ``result``,
+    ``error`` and ``written_files`` (each file as soon as it exists, so that a failed or cancelled
+    run can remove it); ``done`` is set last."""
+
+    work: Work | None = None
+    fraction: float = 0.0
+    text: str = ""
+    cancelled: bool = False
+    done: bool = False
+    result: BakeResult | None = None
+    error: BaseException | None = None
+    traceback: str = ""
+    written_files: list[str] = field(default_factory=list)
+    t0: float = field(default_factory=time.perf_counter)
+    lock: threading.Lock = field(default_factory=threading.Lock, repr=False)
+
+    @property
+    def messages(self) -> list[tuple[str, str]]:
+        """(level, text) to report: from prepare(), then from compute()."""
+        out = list(self.work.messages) if self.work is not None else []
+        return out + (self.result.messages if self.result is not None else [])
+
+
+Compute = Callable[[Job, ProgressCallback, Callable[[], bool]], BakeResult]
 
 
 #: .pc2 files this add-on wrote in this session (normalised absolute paths). Such a file may be
@@ -99,9 +161,9 @@ def free_cache_path(folder: str, stem: str) -> str:
     return path
 
 
-def discard_written_files(job) -> None:
+def discard_written_files(job: Job) -> None:
     """Remove the files a run wrote (its result is dropped: failure or cancel)."""
-    for path in getattr(job, "written_files", ()):
+    for path in job.written_files:
         try:
             os.remove(path)
         except OSError:
@@ -127,18 +189,41 @@ def unique_object_name(base: str) -> str:
     return f"{base}.{i:03d}"
 
 
-def evaluate_blocks(morph, ts, progress=None, is_cancelled=None):
+def evaluate_blocks(morph, ts, progress: ProgressCallback, is_cancelled: Callable[[], bool]):
     """Yield (b, n, 3) blocks of morph frames for the t values ``ts`` (progress 0 → 1)."""
     k = len(ts)
     for i in range(0, k, FRAME_BLOCK):
-        if is_cancelled is not None and is_cancelled():
+        if is_cancelled():
             raise MorphCancelled()
         block = np.asarray(morph.frames(ts[i:i + FRAME_BLOCK]), dtype=np.float64)
         if not np.all(np.isfinite(block)):
             raise MorphError("The morph produced non-finite coordinates (degenerate input?)")
-        if progress is not None:
-            progress(min(i + FRAME_BLOCK, k) / k, f"frames {min(i + FRAME_BLOCK, k)}/{k}")
+        done = min(i + FRAME_BLOCK, k)
+        progress(done / k, f"frames {done}/{k}")
         yield block
+
+
+def compute_frames(job: Job, morph, n_vertices: int, progress: ProgressCallback,
+                   is_cancelled: Callable[[], bool]) -> np.ndarray | None:
+    """Evaluate the morph at the plan's t values, in the new object's local frame: returned as a
+    (k, n, 3) array for shape keys, or streamed into the plan's .pc2 (returns None)."""
+    plan = job.work.plan
+    inv = plan.to_local
+
+    def local(c):
+        return c if inv is None else c @ inv[:3, :3].T + inv[:3, 3]
+    blocks = (local(b) for b in evaluate_blocks(morph, plan.ts, progress, is_cancelled))
+    if plan.output == 'SHAPE_KEYS':
+        return np.concatenate(list(blocks))
+    from ..core.io import cache_formats
+    try:
+        bake.write_point_cache(plan.cache_file, blocks, n_vertices, plan.frame_start, cache_formats=cache_formats)
+    except OSError as exc:
+        reason = exc.strerror or str(exc)
+        raise MorphError(f"Cannot write the point cache '{plan.cache_file}': {reason}") from exc
+    job.written_files.append(plan.cache_file)
+    _WRITTEN_CACHES.add(_norm(plan.cache_file))
+    return None
 
 
 def morph_properties_draw(op, layout, *, mesh=True):
@@ -174,17 +259,16 @@ def cancel_job(job: Job) -> None:
             discard_written_files(job)
 
 
-def start_worker(job: Job, compute) -> threading.Thread:
-    """Run ``compute(job, progress, is_cancelled)`` in a daemon thread.
+def start_worker(job: Job, compute: Compute) -> threading.Thread:
+    """Run ``job.result = compute(job, progress, is_cancelled)`` in a daemon thread.
 
     Progress goes into ``job.fraction`` / ``job.text`` (read by the modal timer; no bpy here).
     Setting ``job.cancelled`` stops the work at its next progress step with MorphCancelled.
     ``job.done`` is set at the end, ``job.error`` holds what went wrong."""
-    def progress(fraction=None, text=None):
-        if fraction is not None:
-            job.fraction = 0.85 * float(fraction)
-        if text:
-            job.text = text
+    def progress(fraction: float, message: str) -> None:
+        job.fraction = COMPUTE_SHARE * float(fraction)
+        if message:
+            job.text = message
         if job.cancelled:
             raise MorphCancelled()
 
@@ -192,7 +276,7 @@ def start_worker(job: Job, compute) -> threading.Thread:
         try:
             if job.cancelled:
                 raise MorphCancelled()
-            compute(job, progress, lambda: job.cancelled)
+            job.result = compute(job, progress, lambda: job.cancelled)
         except BaseException as exc:  # reported by the modal handler
             job.error = exc
             if not isinstance(exc, (MorphError, MorphCancelled)):
@@ -208,7 +292,7 @@ def start_worker(job: Job, compute) -> threading.Thread:
     return thread
 
 
-class MorphOperatorBase:
+class MorphOperatorBase(MorphSettings):
     """Properties (stable names for scripts) and the prepare/compute/finish run."""
 
     source: StringProperty(
@@ -220,58 +304,6 @@ class MorphOperatorBase:
         name="Target",
         description="Target object name (empty = the other selected object)",
         default="",
-    )
-    output: EnumProperty(
-        name="Output",
-        description="How the animation is stored on the new object",
-        items=OUTPUT_ITEMS,
-        default='SHAPE_KEYS',
-    )
-    frame_start: IntProperty(
-        name="Frame Start",
-        description="Frame where the new object shows the source (t = T Min); default: scene start",
-        default=1,
-        options={'SKIP_SAVE'},
-    )
-    frame_end: IntProperty(
-        name="Frame End",
-        description="Frame where the new object shows the target (t = T Max); default: scene end",
-        default=250,
-        options={'SKIP_SAVE'},
-    )
-    method: EnumProperty(
-        name="Method",
-        description="Interpolation method",
-        items=METHOD_ITEMS,
-        default='ARAP',
-    )
-    inbetweens: IntProperty(
-        name="In-betweens",
-        description=("Number of in-between shape keys spread evenly over the frame range, "
-                     "endpoints included (0 = one exact key per frame)"),
-        default=0,
-        min=0,
-        soft_max=500,
-    )
-    t_min: FloatProperty(
-        name="T Min",
-        description="Morph parameter at Frame Start (0 = source; negative extrapolates, e.g. -0.5)",
-        default=0.0,
-        soft_min=-1.0,
-        soft_max=2.0,
-    )
-    t_max: FloatProperty(
-        name="T Max",
-        description="Morph parameter at Frame End (1 = target; above 1 extrapolates, e.g. 1.5)",
-        default=1.0,
-        soft_min=-1.0,
-        soft_max=2.0,
-    )
-    space: EnumProperty(
-        name="Space",
-        description="Coordinate space in which the two shapes are compared",
-        items=SPACE_ITEMS,
-        default='WORLD',
     )
     cache_path: StringProperty(
         name="Cache File",
@@ -295,91 +327,75 @@ class MorphOperatorBase:
     )
 
     # -- to implement ------------------------------------------------------------------------
-    def prepare(self, context) -> Job:
+    def prepare(self, context) -> Work:
         raise NotImplementedError
 
     @staticmethod
-    def compute(job: Job, progress, is_cancelled) -> None:
+    def compute(job: Job, progress: ProgressCallback, is_cancelled: Callable[[], bool]) -> BakeResult:
         raise NotImplementedError
 
     def finish(self, context, job: Job) -> str:
+        """Create the new object (register it with :meth:`adopt` first thing) and bake into it."""
         raise NotImplementedError
 
-    # -- shared pieces for prepare / compute / finish ------------------------------------------
-    def prepare_output(self, context, job: Job, fs: int, fe: int, base_name: str) -> None:
+    # -- shared pieces for prepare / finish ----------------------------------------------------
+    def output_plan(self, context, fs: int, fe: int, base_name: str, to_local) -> OutputPlan:
         """Frame times, object name and (point cache) file path of the run."""
-        job.output = self.output
-        job.fs, job.fe = fs, fe
-        job.new_name = unique_object_name(base_name)
+        new_name = unique_object_name(base_name)
         if self.output == 'SHAPE_KEYS':
-            job.ts, job.frames = key_times(self, fs, fe)
-            job.cache_file = None
+            ts, frames = key_times(self, fs, fe)
+            return OutputPlan('SHAPE_KEYS', fs, fe, ts, frames, new_name, to_local)
+        ts, frames = cache_times(self, fs, fe)
+        if self.cache_path:
+            cache_file = os.path.abspath(bpy.path.abspath(self.cache_path))
+            note = ""
+            if os.path.isdir(cache_file):
+                raise MorphError(f"Cache File '{cache_file}' is a folder; give a .pc2 file name")
+            if not self.overwrite_cache and not cache_file_is_free(cache_file):
+                raise MorphError(f"Cache File '{cache_file}' already exists; choose another name "
+                                 "or enable Overwrite Cache File")
         else:
-            job.ts, job.frames = cache_times(self, fs, fe)
-            if self.cache_path:
-                job.cache_file = os.path.abspath(bpy.path.abspath(self.cache_path))
-                job.cache_note = ""
-                if os.path.isdir(job.cache_file):
-                    raise MorphError(f"Cache File '{job.cache_file}' is a folder; give a .pc2 file name")
-                if not self.overwrite_cache and not cache_file_is_free(job.cache_file):
-                    raise MorphError(f"Cache File '{job.cache_file}' already exists; choose another name "
-                                     "or enable Overwrite Cache File")
-            else:
-                folder, next_to_blend = cache_directory(context)
-                job.cache_file = free_cache_path(folder, safe_name(job.new_name))
-                job.cache_note = "" if next_to_blend else \
-                    (" (the .blend is unsaved, so it went to the cache folder;"
-                     " save and re-bake to keep it next to the .blend)")
+            folder, next_to_blend = cache_directory(context)
+            cache_file = free_cache_path(folder, safe_name(new_name))
+            note = "" if next_to_blend else \
+                (" (the .blend is unsaved, so it went to the cache folder;"
+                 " save and re-bake to keep it next to the .blend)")
+        return OutputPlan('POINT_CACHE', fs, fe, ts, frames, new_name, to_local, cache_file, note)
 
     @staticmethod
-    def compute_frames(job: Job, morph, progress, is_cancelled) -> None:
-        """Evaluate the morph at the job's t values: into job.coords, or straight into the .pc2."""
-        inv = job.to_local
+    def bake_into(new_obj, job: Job) -> str:
+        plan = job.work.plan
+        if plan.output == 'SHAPE_KEYS':
+            bake.bake_shape_keys(new_obj, job.result.coords, plan.ts, plan.frames)
+            return f"{len(plan.ts)} shape keys over frames {plan.frame_start}–{plan.frame_end}"
+        bake.add_mesh_cache_modifier(new_obj, plan.cache_file, plan.frame_start)
+        return f"point cache of {len(plan.ts)} frames written to {plan.cache_file}{plan.cache_note}"
 
-        def local(c):
-            return c if inv is None else c @ inv[:3, :3].T + inv[:3, 3]
-        if job.output == 'SHAPE_KEYS':
-            job.coords = local(np.concatenate(list(evaluate_blocks(morph, job.ts, progress, is_cancelled))))
-        else:
-            from ..core.io import cache_formats
-            try:
-                bake.write_point_cache(job.cache_file,
-                                       (local(b) for b in evaluate_blocks(morph, job.ts, progress, is_cancelled)),
-                                       job.n_vertices, job.fs, cache_formats=cache_formats)
-            except OSError as exc:
-                reason = exc.strerror or str(exc)
-                raise MorphError(f"Cannot write the point cache '{job.cache_file}': {reason}") from exc
-            job.written_files = [job.cache_file]
-            _WRITTEN_CACHES.add(_norm(job.cache_file))
-
-    @staticmethod
-    def bake_into(new_obj, job: Job, progress=None) -> str:
-        if job.output == 'SHAPE_KEYS':
-            bake.bake_shape_keys(new_obj, job.coords, job.ts, job.frames, progress=progress)
-            return f"{len(job.ts)} shape keys over frames {job.fs}–{job.fe}"
-        bake.add_mesh_cache_modifier(new_obj, job.cache_file, job.fs)
-        return f"point cache of {len(job.ts)} frames written to {job.cache_file}{job.cache_note}"
+    def adopt(self, new_obj) -> None:
+        """The object finish() creates: removed again when finish() fails."""
+        self._new_obj = new_obj
 
     # -- running -----------------------------------------------------------------------------
-    def _report_done(self, job, what, new_obj):
+    def _report_done(self, job: Job, what: str) -> None:
         for level, text in job.messages:
             self.report({level}, text)
-        cached = " (precompute reused from cache)" if job.info.get("cached") else ""
-        self.report({'INFO'}, f"'{new_obj.name}': {what}; precompute {job.info.get('precompute', 0.0):.2f} s"
+        pre = job.result.precompute
+        cached = " (precompute reused from cache)" if pre.cached else ""
+        self.report({'INFO'}, f"'{self._new_obj.name}': {what}; precompute {pre.seconds:.2f} s"
                               f"{cached}, total {time.perf_counter() - job.t0:.2f} s")
 
-    def _finish_safely(self, context, job):
+    def _finish_safely(self, context, job: Job) -> str:
         """finish() with rollback: on failure the new object is removed."""
-        job.new_obj = None
+        self._new_obj = None
         try:
-            what = self.finish(context, job)
+            return self.finish(context, job)
         except BaseException:
-            if getattr(job, "new_obj", None) is not None:
-                remove_object(job.new_obj)
+            if self._new_obj is not None:
+                remove_object(self._new_obj)
+                self._new_obj = None
             raise
-        return what
 
-    def _fail(self, job, exc) -> set:
+    def _fail(self, job: Job | None, exc: BaseException) -> set:
         """Report a failure or cancel of the run; its files are removed, the scene is untouched."""
         if job is not None:
             discard_written_files(job)
@@ -393,9 +409,8 @@ class MorphOperatorBase:
         if isinstance(exc, MorphError):
             self.report({'ERROR'}, str(exc))
         else:
-            tb = getattr(job, "traceback", None) if job is not None and exc is getattr(job, "error", None) \
-                else None
-            print(tb or "".join(traceback.format_exception(exc)), file=sys.stderr)
+            from_worker = job is not None and exc is job.error and job.traceback
+            print(job.traceback if from_worker else "".join(traceback.format_exception(exc)), file=sys.stderr)
             self.report({'ERROR'}, unexpected_error_message(exc))
         return {'CANCELLED'}
 
@@ -403,28 +418,25 @@ class MorphOperatorBase:
         progress = Progress(context, self.bl_label)
         job = None
         try:
-            job = self.prepare(context)
-            job.t0 = time.perf_counter()
-            self.compute(job, progress.scaled(0.0, 0.85), lambda: False)
+            job = Job(work=self.prepare(context))
+            job.result = self.compute(job, scaled(progress, 0.0, COMPUTE_SHARE), lambda: False)
             what = self._finish_safely(context, job)
         except Exception as exc:  # never a traceback for the user: a report and CANCELLED
             return self._fail(job, exc)
         finally:
             progress.end()
-        self._report_done(job, what, job.new_obj)
+        self._report_done(job, what)
         return {'FINISHED'}
 
     def invoke(self, context, event):
         if bpy.app.background or context.window is None:
             return self.execute(context)
         try:
-            job = self.prepare(context)
+            job = Job(work=self.prepare(context))
         except Exception as exc:
             return self._fail(None, exc)
-        job.t0 = time.perf_counter()
         self._job = job
         self._progress = Progress(context, self.bl_label)
-
         self._thread = start_worker(job, self.compute)
         wm = context.window_manager
         self._timer = wm.event_timer_add(0.1, window=context.window)
@@ -433,7 +445,7 @@ class MorphOperatorBase:
 
     def _stop(self, context):
         wm = context.window_manager
-        if getattr(self, "_timer", None) is not None:
+        if getattr(self, "_timer", None) is not None:  # set by invoke() only
             wm.event_timer_remove(self._timer)
             self._timer = None
         if getattr(self, "_progress", None) is not None:
@@ -459,10 +471,10 @@ class MorphOperatorBase:
             what = self._finish_safely(context, job)
         except Exception as exc:
             return self._fail(job, exc)
-        self._report_done(job, what, job.new_obj)
+        self._report_done(job, what)
         return {'FINISHED'}
 
     def cancel(self, context):
-        if getattr(self, "_job", None) is not None:
+        if getattr(self, "_job", None) is not None:  # set by invoke() only
             cancel_job(self._job)
         self._stop(context)

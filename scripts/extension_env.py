@@ -1,14 +1,16 @@
 """Run the real ARAP Morph extension in the bpy module: build the zip, install it into an
 isolated BLENDER_USER_RESOURCES, enable it.
 
-Used by the demo (scripts/demo.py). bpy may be imported only after
-BLENDER_USER_RESOURCES is set, so call start_blender() before anything imports bpy.
+Used by the demo (scripts/demo.py) and the headless-Blender tests (tests/blender/conftest.py).
+bpy may be imported only after BLENDER_USER_RESOURCES is set, so call start_blender() before
+anything imports bpy.
 """
 import importlib.util
 import os
 import pathlib
 import subprocess
 import sys
+from dataclasses import dataclass
 
 ROOT = pathlib.Path(__file__).resolve().parents[1]
 REPO = "user_default"
@@ -42,23 +44,41 @@ def build_extension(out_dir):
     return zips[0]
 
 
-def start_blender(user_resources):
-    """Import bpy with the built extension installed in user_resources and enabled; returns bpy."""
+@dataclass
+class Installed:
+    """The running bpy with the extension enabled, and where it came from."""
+
+    bpy: object
+    zip: pathlib.Path          # the built extension
+    repo_dir: pathlib.Path     # the extensions repository it was installed into
+    module: str                # its add-on module name
+
+
+def install_extension(user_resources, build_dir=None) -> Installed:
+    """Build the extension, import bpy with BLENDER_USER_RESOURCES = user_resources, install the
+    zip into the user extensions repository there and enable it."""
     if "bpy" in sys.modules:
         raise RuntimeError("bpy was imported before BLENDER_USER_RESOURCES could be set")
     user_resources = pathlib.Path(user_resources)
     user_resources.mkdir(parents=True, exist_ok=True)
     os.environ["BLENDER_USER_RESOURCES"] = str(user_resources)
-    zip_path = build_extension(user_resources / "build")
+    zip_path = build_extension(build_dir or user_resources / "build")
     import bpy
 
-    repo_dir = bpy.utils.user_resource("EXTENSIONS", path=REPO, create=True)
+    repo_dir = pathlib.Path(bpy.utils.user_resource("EXTENSIONS", path=REPO, create=True))
+    if not repo_dir.resolve().is_relative_to(user_resources.resolve()):
+        raise RuntimeError(f"the extensions repository {repo_dir} is outside {user_resources}")
     res = subprocess.run(
-        [sys.executable, str(extension_cli()), "install-files", "--local-dir", repo_dir, str(zip_path)],
+        [sys.executable, str(extension_cli()), "install-files", "--local-dir", str(repo_dir), str(zip_path)],
         capture_output=True, text=True,
     )
     if res.returncode != 0:
         raise RuntimeError(f"installing the extension failed:\n{res.stdout}\n{res.stderr}")
     if bpy.ops.preferences.addon_enable(module=MODULE) != {"FINISHED"}:
         raise RuntimeError(f"enabling {MODULE} failed")
-    return bpy
+    return Installed(bpy=bpy, zip=zip_path, repo_dir=repo_dir, module=MODULE)
+
+
+def start_blender(user_resources):
+    """Import bpy with the built extension installed in user_resources and enabled; returns bpy."""
+    return install_extension(user_resources).bpy

@@ -8,10 +8,13 @@ from .compatible import (
 )
 from .contours import clean_polygon, find_self_intersection, match_contours, resample_polygon
 from .overlay import overlay_triangulations
+from .planar_morph import PlanarMorph, PlaneFrame, plane_frame
 from .triangulate import constrained_delaunay, ear_clipping, triangle_angles
 
 __all__ = [
     "CompatibleTriangulation",
+    "PlanarMorph",
+    "PlaneFrame",
     "check_compatible",
     "clean_polygon",
     "compatible_triangulation",
@@ -21,6 +24,7 @@ __all__ = [
     "find_self_intersection",
     "match_contours",
     "overlay_triangulations",
+    "plane_frame",
     "resample_polygon",
     "triangle_angles",
 ]

@@ -11,14 +11,6 @@ def run_fails(bpy, op, match, **kw):
     assert snapshot(bpy) == before
 
 
-@pytest.fixture
-def pair(bpy):
-    v, f = tube(rings=4, segments=8)
-    a = mesh_object(bpy, "A", v, f)
-    b = mesh_object(bpy, "B", v * [1.0, 1.0, 1.3], f, location=(2, 0, 0))
-    return a, b
-
-
 def test_wrong_selection(bpy, pair):
     a, b = pair
     op = bpy.ops.arap_morph.morph_meshes

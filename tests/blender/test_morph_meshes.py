@@ -246,15 +246,15 @@ def test_worker_thread_computes_and_cancels(bpy, blender, tmp_path):
     w = v * [1.0, 1.0, 1.5]
 
     def job(name):
-        return runner.Job(kind="mesh", src_name="A", tgt_name="B", method='ARAP', mode='SURFACE', use_cache=False,
-                          evaluated=False, space='LOCAL', source_co=v, target_co=w, faces=tris,
-                          n_vertices=len(v), edge_length=None, cache_path=str(tmp_path / "p_{key}.npz"),
-                          to_local=None, output='POINT_CACHE', fs=1, fe=10, ts=np.linspace(0, 1, 10),
-                          frames=np.arange(1, 11), cache_file=str(tmp_path / name), cache_note="")
+        plan = runner.OutputPlan(output='POINT_CACHE', frame_start=1, frame_end=10, ts=np.linspace(0, 1, 10),
+                                 frames=np.arange(1, 11), new_name="A_ARAP_B", cache_file=str(tmp_path / name))
+        return runner.Job(work=mm.MeshWork(source_name="A", target_name="B", method='ARAP', space='LOCAL',
+                                           plan=plan, mode='SURFACE', use_cache=False, source_co=v, target_co=w,
+                                           faces=tris, cache_path=str(tmp_path / "p_{key}.npz")))
     ok = job("ok.pc2")
     runner.start_worker(ok, mm.ARAP_MORPH_OT_morph_meshes.compute).join(120)
-    assert ok.done and ok.error is None, getattr(ok, "traceback", ok.error)
-    assert read_pc2(ok.cache_file).frame_count == 10 and 0 < ok.fraction <= 0.85
+    assert ok.done and ok.error is None, ok.traceback
+    assert read_pc2(ok.work.plan.cache_file).frame_count == 10 and 0 < ok.fraction <= 0.85
     stop = job("stop.pc2")
     stop.cancelled = True
     runner.start_worker(stop, mm.ARAP_MORPH_OT_morph_meshes.compute).join(120)

@@ -5,15 +5,7 @@ import sys
 import types
 
 import pytest
-from bhelpers import mesh_object, snapshot, tube
-
-
-@pytest.fixture
-def pair(bpy):
-    v, f = tube(rings=4, segments=8)
-    a = mesh_object(bpy, "A", v, f)
-    b = mesh_object(bpy, "B", v * [1.0, 1.0, 1.3], f, location=(2, 0, 0))
-    return a, b
+from bhelpers import snapshot
 
 
 def _module(blender, name):
