@@ -7,14 +7,15 @@ import pytest
 
 from core import ARAPInterpolator, count_flipped
 from core.planar.compatible import (
-    _valid_diagonals,
     check_compatible,
-    common_diagonals,
     compatible_triangulation,
     compatible_triangulation_from_contours,
 )
 from core.planar.contours import match_contours, resample_polygon, signed_area, turning_angles
-from core.planar.overlay import _chords, overlay_triangulations
+from core.planar.diagonals import common_diagonals
+from core.planar.diagonals import valid_diagonals as _valid_diagonals
+from core.planar.overlay import interior_chords as _chords
+from core.planar.overlay import overlay_triangulations
 from core.planar.triangulate import constrained_delaunay, ear_clipping, edge_adjacency
 
 BUNDLED = pathlib.Path(__file__).parent / "data" / "2d" / "shape_structure_2d"

@@ -1,17 +1,28 @@
 """The planar pipeline (paper §3.1): contour correspondence and compatible triangulations
-of two simple polygons, so that the engine can morph the triangles."""
+of two simple polygons, so that the engine can morph the triangles.
+
+Modules, in pipeline order: ``contours`` (validation, :class:`Outline`, ``match_contours``) with
+``alignment`` (its dynamic programming); ``triangulate`` (ear clipping, constrained Delaunay);
+``diagonals`` (chords shared by both polygons); ``overlay`` (the common refinement on the circle);
+``smoothing`` and ``refinement`` (compatible smoothing, splits, collapses); ``dense`` (densely
+sampled outlines); ``compatible`` (the entry point and :class:`CompatibleOptions`);
+``compatible_mesh`` (the result record and its validity check).
+"""
 from .compatible import (
+    CompatibleOptions,
     CompatibleTriangulation,
     check_compatible,
     compatible_triangulation,
     compatible_triangulation_from_contours,
 )
-from .contours import clean_polygon, find_self_intersection, match_contours, resample_polygon
+from .contours import Outline, clean_polygon, find_self_intersection, match_contours, resample_polygon
 from .overlay import overlay_triangulations
 from .triangulate import constrained_delaunay, ear_clipping, triangle_angles
 
 __all__ = [
+    "CompatibleOptions",
     "CompatibleTriangulation",
+    "Outline",
     "check_compatible",
     "clean_polygon",
     "compatible_triangulation",

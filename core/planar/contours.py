@@ -11,16 +11,22 @@ the remaining vertices are matched automatically".  This module provides exactly
 * :func:`find_self_intersection` - vectorised O(n^2) segment test in bounded-memory blocks.
 * :func:`resample_polygon` - uniform arc-length resampling.
 * :func:`match_contours` - cyclic start offset and monotone alignment by dynamic programming over
-  multi-scale turning-angle features and normalised arc length (coarse-to-fine), optional manual
-  anchors; returns two polygons with the same vertex count, vertex i <-> vertex i.
+  multi-scale turning-angle features and normalised arc length (coarse-to-fine, see
+  :mod:`.alignment`), optional manual anchors; returns two polygons with the same vertex count,
+  vertex i <-> vertex i.
 
 Pure numpy; no Blender import.
 """
 from __future__ import annotations
 
+from dataclasses import dataclass
+
 import numpy as np
 
+from .alignment import ARC_WEIGHT, POS_WEIGHT, SCALES, WEIGHTS, dtw_batch, dtw_path, feature_cost, features
+
 __all__ = [
+    "Outline",
     "clean_polygon",
     "find_self_intersection",
     "signed_area",
@@ -179,7 +185,7 @@ def clean_polygon(points, name="polygon", *, return_index=False):
     return q
 
 
-# --------------------------------------------------------------------------- resampling / features
+# --------------------------------------------------------------------------- outlines
 def _arclength(p):
     """Cumulative arc length at each vertex (starting at 0) and the total perimeter."""
     seg = np.linalg.norm(np.roll(p, -1, axis=0) - p, axis=1)
@@ -195,6 +201,48 @@ def _eval_at(p, s, L, u):
     x = np.interp(u, sc, pc[:, 0])
     y = np.interp(u, sc, pc[:, 1])
     return np.column_stack([x, y])
+
+
+@dataclass(frozen=True)
+class Outline:
+    """A cleaned closed outline (counter-clockwise) parametrised by arc length.
+
+    ``points`` (n, 2); ``arc`` (n,) the arc length at each vertex (``arc[0] = 0``); ``length`` the
+    perimeter; ``index`` the input index of each vertex and ``inverse`` the vertex of each input
+    point (see :func:`clean_polygon`)."""
+    points: np.ndarray
+    arc: np.ndarray
+    length: float
+    index: np.ndarray
+    inverse: np.ndarray
+
+    @classmethod
+    def from_points(cls, points, name):
+        p, index, inverse = clean_polygon(points, name, return_index=True)
+        arc, length = _arclength(p)
+        return cls(p, arc, length, index, inverse)
+
+    def __len__(self):
+        return len(self.points)
+
+    def at(self, u):
+        """Points at arc-length parameters ``u`` (any real, wraps around)."""
+        return _eval_at(self.points, self.arc, self.length, u)
+
+    def unrolled(self, i):
+        """Arc-length parameter of vertex indices ``i`` that may exceed n (i = n is vertex 0 one
+        turn later)."""
+        i = np.asarray(i)
+        return self.arc[i % len(self)] + self.length * (i // len(self))
+
+    def frame(self):
+        """Centroid and scale (sqrt of area) used to compare positions of two outlines."""
+        x, y = self.points[:, 0], self.points[:, 1]
+        xn, yn = np.roll(x, -1), np.roll(y, -1)
+        cr = x * yn - xn * y
+        A = 0.5 * cr.sum()
+        c = np.array([((x + xn) * cr).sum(), ((y + yn) * cr).sum()]) / (6.0 * A)
+        return c, np.sqrt(abs(A))
 
 
 def resample_polygon(points, count):
@@ -215,157 +263,46 @@ def turning_angles(p):
     return np.arctan2(cr, dt)
 
 
-_SCALES = (0.008, 0.02, 0.05, 0.12)   # chord half-windows as fractions of the perimeter
-_WEIGHTS = (0.5, 1.0, 1.0, 1.0)
-
-
-def _features(p, s, L, at=None, scales=None):
-    """Multi-scale turning angle at arc-length positions ``at`` (default: the vertices).
-
-    For each scale h the angle between the chords (x(u-h), x(u)) and (x(u), x(u+h)); this is a
-    noise-robust curvature measure (pixel staircases average out at the coarser scales)."""
-    if at is None:
-        at = s
-    x = _eval_at(p, s, L, at)
-    f = []
-    for h in (_SCALES if scales is None else scales):
-        a = _eval_at(p, s, L, at - h * L)
-        b = _eval_at(p, s, L, at + h * L)
-        d1, d2 = x - a, b - x
-        cr = d1[:, 0] * d2[:, 1] - d1[:, 1] * d2[:, 0]
-        f.append(np.arctan2(cr, (d1 * d2).sum(1)))
-    return np.stack(f, axis=1)
-
-
-def _feature_cost(fa, fb, weights=None):
-    """(len(fa), len(fb)) weighted L1 feature distance."""
-    c = np.zeros((len(fa), len(fb)))
-    for k, w in enumerate(_WEIGHTS if weights is None else weights):
-        c += w * np.abs(fa[:, k][:, None] - fb[:, k][None, :])
-    return c
-
-
-# --------------------------------------------------------------------------- dynamic programming
-_ARC_WEIGHT = 3.0     # cost per unit of normalised arc-length mismatch
-_STEP_PENALTY = 0.05  # extra cost of a non-diagonal step
-_POS_WEIGHT = 1.0     # cost per unit of distance between normalised positions (the shapes are
-                      # morphed in place, so corresponding points should be spatially coherent)
-
-
-def _frame(p):
-    """Centroid and scale (sqrt of area) used to compare positions of two outlines."""
-    x, y = p[:, 0], p[:, 1]
-    xn, yn = np.roll(x, -1), np.roll(y, -1)
-    cr = x * yn - xn * y
-    A = 0.5 * cr.sum()
-    c = np.array([((x + xn) * cr).sum(), ((y + yn) * cr).sum()]) / (6.0 * A)
-    return c, np.sqrt(abs(A))
-
-
 def _nrm(x, frame):
     return (x - frame[0]) / frame[1]
 
 
-def _dtw_batch(C):
-    """Dynamic time warping with fixed ends for a batch of cost grids ``C`` (B, N+1, M+1).
+@dataclass
+class _Pairs:
+    """Matched parameter pairs along the two outlines: arc-length parameters ``u`` (on A, unrolled,
+    increasing) and ``v`` (on B), and the vertex each pair sits on in A (``ia``) and B (``ib``),
+    -1 where the pair is a point inserted on an edge."""
+    u: np.ndarray
+    v: np.ndarray
+    ia: np.ndarray
+    ib: np.ndarray
 
-    Path from (0, 0) to (N, M) with steps (1,0), (0,1), (1,1); vectorised over the batch and along
-    anti-diagonals.  Returns the total costs (B,)."""
-    B, N1, M1 = C.shape
-    INF = np.inf
-    prev2 = np.full((B, N1), INF)
-    prev1 = np.full((B, N1), INF)
-    prev1[:, 0] = C[:, 0, 0]
-    for k in range(1, N1 + M1 - 1):
-        i0, i1 = max(0, k - M1 + 1), min(N1 - 1, k)
-        ii = np.arange(i0, i1 + 1)
-        jj = k - ii
-        cur = np.full((B, N1), INF)
-        best = np.full((B, len(ii)), INF)
-        m = ii >= 1
-        # from (i-1, j-1): anti-diagonal k-2, row i-1
-        best[:, m] = prev2[:, ii[m] - 1]
-        # from (i-1, j): anti-diagonal k-1, row i-1
-        best[:, m] = np.minimum(best[:, m], prev1[:, ii[m] - 1] + _STEP_PENALTY)
-        # from (i, j-1): anti-diagonal k-1, row i
-        mj = jj >= 1
-        best[:, mj] = np.minimum(best[:, mj], prev1[:, ii[mj]] + _STEP_PENALTY)
-        cur[:, ii] = best + C[:, ii, jj]
-        prev2, prev1 = prev1, cur
-    return prev1[:, N1 - 1]
+    def take(self, sel):
+        return _Pairs(self.u[sel], self.v[sel], self.ia[sel], self.ib[sel])
+
+    def __len__(self):
+        return len(self.u)
 
 
-def _dtw_path(fa, fb, sa, sb, xa=None, xb=None):
-    """Monotone alignment of feature sequences ``fa`` (N+1 rows) and ``fb`` (M+1 rows) with fixed
-    ends; ``sa``, ``sb`` are the normalised arc-length positions in [0, 1].
-
-    The cost grid is evaluated one anti-diagonal at a time (memory O(N*M) int8 back-pointers only).
-    Returns the list of (i, j) cells on the optimal path."""
-    N1, M1 = len(fa), len(fb)
-    INF = np.inf
-    bp = np.zeros((N1, M1), dtype=np.int8)
-    prev2 = np.full(N1, INF)
-    prev1 = np.full(N1, INF)
-    prev1[0] = 0.0
-    w = np.asarray(_WEIGHTS)
-    for k in range(1, N1 + M1 - 1):
-        i0, i1 = max(0, k - M1 + 1), min(N1 - 1, k)
-        ii = np.arange(i0, i1 + 1)
-        jj = k - ii
-        c = (np.abs(fa[ii] - fb[jj]) @ w) + _ARC_WEIGHT * np.abs(sa[ii] - sb[jj])
-        if xa is not None:
-            c = c + _POS_WEIGHT * np.hypot(*(xa[ii] - xb[jj]).T)
-        cand = np.full((3, len(ii)), INF)
-        m = ii >= 1
-        cand[0, m] = prev2[ii[m] - 1]
-        cand[1, m] = prev1[ii[m] - 1] + _STEP_PENALTY
-        mj = jj >= 1
-        cand[2, mj] = prev1[ii[mj]] + _STEP_PENALTY
-        arg = np.argmin(cand, axis=0)
-        cur = np.full(N1, INF)
-        cur[ii] = cand[arg, np.arange(len(ii))] + c
-        bp[ii, jj] = arg
-        prev2, prev1 = prev1, cur
-    # backtrack
-    i, j = N1 - 1, M1 - 1
-    path = [(i, j)]
-    while i > 0 or j > 0:
-        a = bp[i, j]
-        if i == 0:
-            j -= 1
-        elif j == 0:
-            i -= 1
-        elif a == 0:
-            i, j = i - 1, j - 1
-        elif a == 1:
-            i -= 1
-        else:
-            j -= 1
-        path.append((i, j))
-    return path[::-1]
-
-
-def _align_interval(pa, sa_all, La, ia0, ia1, pb, sb_all, Lb, jb0, jb1, frames=None):
-    """Align the boundary arc a[ia0..ia1] with b[jb0..jb1] (indices may exceed n: unrolled).
+# --------------------------------------------------------------------------- matching stages
+def _align_interval(A, B, ia0, ia1, jb0, jb1, frames=None):
+    """Align the boundary arc A[ia0..ia1] with B[jb0..jb1] (indices may exceed n: unrolled).
 
     Returns the list of vertex-to-vertex matches (i, j) (unrolled indices) strictly increasing in
     both, including both end pairs."""
-    na, nb = len(pa), len(pb)
     ia = np.arange(ia0, ia1 + 1)
     jb = np.arange(jb0, jb1 + 1)
-    ua = sa_all[ia % na] + La * (ia // na)
-    ub = sb_all[jb % nb] + Lb * (jb // nb)
-    fa = _features(pa, sa_all, La, ua)
-    fb = _features(pb, sb_all, Lb, ub)
-    ta = (ua - ua[0]) / max(ua[-1] - ua[0], 1e-300)
-    tb = (ub - ub[0]) / max(ub[-1] - ub[0], 1e-300)
     if len(ia) == 2 or len(jb) == 2:
         return [(ia0, jb0), (ia1, jb1)]
+    ua, ub = A.unrolled(ia), B.unrolled(jb)
+    fa, fb = features(A, ua), features(B, ub)
+    ta = (ua - ua[0]) / max(ua[-1] - ua[0], 1e-300)
+    tb = (ub - ub[0]) / max(ub[-1] - ub[0], 1e-300)
     xa = xb = None
     if frames is not None:
-        xa = _nrm(_eval_at(pa, sa_all, La, ua), frames[0])
-        xb = _nrm(_eval_at(pb, sb_all, Lb, ub), frames[1])
-    path = _dtw_path(fa, fb, ta, tb, xa, xb)
+        xa = _nrm(A.at(ua), frames[0])
+        xb = _nrm(B.at(ub), frames[1])
+    path = dtw_path(fa, fb, ta, tb, xa, xb)
     # vertex-to-vertex matches: cells entered by a diagonal step, plus both ends
     out = [(ia0, jb0)]
     for (i_prev, j_prev), (i, j) in zip(path[:-1], path[1:]):
@@ -375,37 +312,265 @@ def _align_interval(pa, sa_all, La, ia0, ia1, pb, sb_all, Lb, jb0, jb1, frames=N
     return out
 
 
-def _coarse_offset(pa, pb, K=128, frames=None):
-    """Best cyclic start for b given a's vertex 0: returns the arc-length parameter on b matched
-    to a's vertex 0, searched over all K offsets of uniform K-point resamplings (batched DTW).
-    Only feature scales wider than the sample spacing are used (no aliasing of sub-sample
-    shifts)."""
-    sa, La = _arclength(pa)
-    sb, Lb = _arclength(pb)
-    sc = [h for h in _SCALES if h >= 2.0 / K]
-    wt = [w for h, w in zip(_SCALES, _WEIGHTS) if h >= 2.0 / K]
-    ua = np.arange(K + 1) * (La / K)
-    fa = _features(pa, sa, La, ua, scales=sc)
+def _coarse_offset(A, B, i0, K=128, frames=None):
+    """Best cyclic start on B for A's vertex ``i0``: the arc-length parameter on B matched to it,
+    searched over all K offsets of uniform K-point resamplings (batched DTW), and the DTW costs
+    of all offsets.  Only feature scales wider than the sample spacing are used (no aliasing of
+    sub-sample shifts)."""
+    sc = [h for h in SCALES if h >= 2.0 / K]
+    wt = [w for h, w in zip(SCALES, WEIGHTS) if h >= 2.0 / K]
+    ua = A.arc[i0] + np.arange(K + 1) * (A.length / K)
+    fa = features(A, ua, scales=sc)
     grid = np.arange(K + 1) / K
-    arc = _ARC_WEIGHT * np.abs(grid[:, None] - grid[None, :])
-    ub0 = np.arange(K) * (Lb / K)
-    fb0 = _features(pb, sb, Lb, ub0, scales=sc)
-    F = _feature_cost(fa, fb0, weights=wt)  # (K+1, K)
+    arc = ARC_WEIGHT * np.abs(grid[:, None] - grid[None, :])
+    ub0 = np.arange(K) * (B.length / K)
+    fb0 = features(B, ub0, scales=sc)
+    F = feature_cost(fa, fb0, weights=wt)  # (K+1, K)
     if frames is not None:
-        xa = _nrm(_eval_at(pa, sa, La, ua), frames[0])
-        xb = _nrm(_eval_at(pb, sb, Lb, ub0), frames[1])
-        F = F + _POS_WEIGHT * np.hypot(xa[:, None, 0] - xb[None, :, 0], xa[:, None, 1] - xb[None, :, 1])
+        xa = _nrm(A.at(ua), frames[0])
+        xb = _nrm(B.at(ub0), frames[1])
+        F = F + POS_WEIGHT * np.hypot(xa[:, None, 0] - xb[None, :, 0], xa[:, None, 1] - xb[None, :, 1])
     offs = np.arange(K)
     jidx = (np.arange(K + 1)[None, :] + offs[:, None]) % K  # (K, K+1)
     C = F[:, jidx].transpose(1, 0, 2) + arc[None]
-    cost = _dtw_batch(C)
+    cost = dtw_batch(C)
     o = int(np.argmin(cost))
-    return o * (Lb / K), cost
+    return o * (B.length / K), cost
 
 
-def _salient_vertex(p, s, L):
-    f = _features(p, s, L)
+def _salient_vertex(A):
+    f = features(A, A.arc)
     return int(np.argmax(f[:, 1:].sum(1)))
+
+
+def _anchor_starts(A, B, anchors):
+    """Start pairs (unrolled vertex indices, increasing) from manual anchors into the input."""
+    anc = np.asarray(anchors, dtype=int).reshape(-1, 2)
+    if np.any(anc[:, 0] < 0) or np.any(anc[:, 0] >= len(A.inverse)) or \
+            np.any(anc[:, 1] < 0) or np.any(anc[:, 1] >= len(B.inverse)):
+        raise ValueError("anchors: index out of range")
+    ai = A.inverse[anc[:, 0]]
+    bj = B.inverse[anc[:, 1]]
+    order = np.argsort(ai, kind="stable")
+    ai, bj = ai[order], bj[order]
+    if len(np.unique(ai)) != len(ai) or len(np.unique(bj)) != len(bj):
+        raise ValueError("anchors: an outline vertex is used by two anchors")
+    # b indices must be cyclically increasing
+    rel = np.mod(bj - bj[0], len(B))
+    if np.any(np.diff(rel) <= 0):
+        raise ValueError("anchors: the anchor pairs are not in the same cyclic order on both "
+                         "outlines")
+    return [(int(ai[k]), int(bj[0] + rel[k])) for k in range(len(ai))]
+
+
+def _automatic_start(A, B, frames):
+    """One start pair: A's salient vertex and the most similar B vertex near its coarse match.
+    Also returns the best coarse DTW cost (the quality of the whole alignment)."""
+    i0 = _salient_vertex(A)
+    u_b, costs = _coarse_offset(A, B, i0, frames=frames)
+    # refine: among b vertices within +-1.5/128 perimeter of u_b, the most similar feature
+    Lb = B.length
+    fa0 = features(A, A.arc[i0:i0 + 1])
+    dist = np.abs(((B.arc - u_b + Lb / 2) % Lb) - Lb / 2)
+    near = np.nonzero(dist <= 1.5 * Lb / 128)[0]
+    if len(near) == 0:
+        near = np.array([int(np.argmin(dist))])
+    fbn = features(B, B.arc[near])
+    cst = feature_cost(fa0, fbn)[0] + ARC_WEIGHT * dist[near] / Lb
+    if frames is not None:
+        cst = cst + POS_WEIGHT * np.hypot(*(_nrm(B.points[near], frames[1]) -
+                                            _nrm(A.points[i0], frames[0])).T)
+    j0 = int(near[np.argmin(cst)])
+    return [(i0, j0)], float(costs.min())
+
+
+def _vertex_matches(A, B, starts, frames):
+    """Vertex-to-vertex matches (unrolled, strictly increasing) of a fine alignment between
+    consecutive start pairs, closed by the first start one turn later."""
+    na, nb = len(A), len(B)
+    matches = []
+    for k in range(len(starts)):
+        i_s, j_s = starts[k]
+        if k + 1 < len(starts):
+            i_e, j_e = starts[k + 1]
+        else:
+            i_e, j_e = starts[0][0] + na, starts[0][1] + nb
+        if j_e <= j_s:
+            j_e += nb
+        matches.extend(_align_interval(A, B, i_s, i_e, j_s, j_e, frames=frames)[:-1])
+    i_base, j_base = starts[0]
+    mi = np.array([m[0] for m in matches] + [i_base + na], dtype=int)
+    mj = np.array([m[1] for m in matches] + [j_base + nb], dtype=int)
+    return mi, mj
+
+
+def _union_pairs(A, B, mi, mj):
+    """Every vertex of both outlines as a parameter pair: a vertex of one outline is matched to
+    the point of the other given by arc-length interpolation between the vertex matches."""
+    na, nb = len(A), len(B)
+    Ua, Ub = A.unrolled(mi), B.unrolled(mj)
+    ia_all = np.arange(mi[0], mi[0] + na)
+    jb_all = np.arange(mj[0], mj[0] + nb)
+    ua_all, ub_all = A.unrolled(ia_all), B.unrolled(jb_all)
+    a_to_b = np.interp(ua_all, Ua, Ub)
+    b_to_a = np.interp(ub_all, Ub, Ua)
+    match_of_a = np.full(na, -1)
+    match_of_a[mi[:-1] % na] = mj[:-1] % nb
+    matched_b = np.zeros(nb, dtype=bool)
+    matched_b[mj[:-1] % nb] = True
+    only_b = ~matched_b[jb_all % nb]
+    pairs = _Pairs(u=np.concatenate([ua_all, b_to_a[only_b]]),
+                   v=np.concatenate([a_to_b, ub_all[only_b]]),
+                   ia=np.concatenate([ia_all % na, np.full(int(only_b.sum()), -1)]),
+                   ib=np.concatenate([match_of_a[ia_all % na], jb_all[only_b] % nb]))
+    return pairs.take(np.lexsort((pairs.v, pairs.u)))
+
+
+def _median_edge(p):
+    return float(np.median(np.linalg.norm(np.roll(p, -1, 0) - p, axis=1)))
+
+
+def _merge_close(A, B, pairs):
+    """Merge an A-only and a B-only neighbour that nearly coincide (avoids tiny boundary edges)."""
+    u, v, sA, sB = pairs.u.copy(), pairs.v.copy(), pairs.ia.copy(), pairs.ib.copy()
+    tol_a = 0.3 * _median_edge(A.points)
+    tol_b = 0.3 * _median_edge(B.points)
+    close = (np.diff(u) < tol_a) & (np.diff(v) < tol_b)
+    comp = ((sB[:-1] < 0) & (sA[1:] < 0)) | ((sA[:-1] < 0) & (sB[1:] < 0))
+    cand = np.nonzero(close & comp)[0]
+    keep = np.ones(len(u), dtype=bool)
+    last = -2
+    for k in cand:          # non-overlapping merges of entry k and k+1
+        if k == last + 1:
+            continue
+        last = k
+        if sA[k] < 0:
+            u[k], sA[k] = u[k + 1], sA[k + 1]
+        if sB[k] < 0:
+            v[k], sB[k] = v[k + 1], sB[k + 1]
+        keep[k + 1] = False
+    return _Pairs(u, v, sA, sB).take(keep)
+
+
+def _enforce_spacing(A, B, pairs):
+    """Minimum spacing: an entry closer than 5% of the median edge to the previous one (in either
+    outline) is dropped - tiny boundary edges would force tiny triangles that the ARAP engine
+    treats as degenerate.  Entries matching two original vertices are preferred."""
+    u, v, sA, sB = pairs.u, pairs.v, pairs.ia, pairs.ib
+    gap_a = 0.05 * _median_edge(A.points)
+    gap_b = 0.05 * _median_edge(B.points)
+    keep = np.ones(len(u), dtype=bool)
+    last = 0
+    for k in range(1, len(u)):
+        if u[k] - u[last] < gap_a or v[k] - v[last] < gap_b:
+            both_k = sA[k] >= 0 and sB[k] >= 0
+            both_l = sA[last] >= 0 and sB[last] >= 0
+            if both_k and not both_l and last != 0:
+                keep[last] = False
+                last = k
+            else:
+                keep[k] = False
+        else:
+            last = k
+    if u[0] + A.length - u[last] < gap_a or v[0] + B.length - v[last] < gap_b:
+        if last != 0:
+            keep[last] = False
+    pairs = pairs.take(keep)
+    return pairs.take(np.concatenate([[True], (np.diff(pairs.u) > 0) & (np.diff(pairs.v) > 0)]))
+
+
+def _points(A, B, pairs):
+    """Coordinates of the matched pairs; exact original coordinates where available."""
+    a2 = A.at(pairs.u)
+    b2 = B.at(pairs.v)
+    a2[pairs.ia >= 0] = A.points[pairs.ia[pairs.ia >= 0]]
+    b2[pairs.ib >= 0] = B.points[pairs.ib[pairs.ib >= 0]]
+    return a2, b2
+
+
+def _resample_common(A, B, pairs, count, anchors_a=None, corner_deg=35.0):
+    """Resample the matched boundary (monotone parameter pairs) to ``count`` pairs: uniform in the
+    mean normalised arc length, with samples snapped onto sharp corners (turning angle above
+    ``corner_deg`` in either outline) and anchors, sharpest first."""
+    pu, pv, sA, sB = pairs.u, pairs.v, pairs.ia, pairs.ib
+    ta = (pu - pu[0]) / A.length
+    tb = (pv - pv[0]) / B.length
+    tm = 0.5 * (ta + tb)  # strictly increasing in [0, 1)
+    tm_c = np.concatenate([tm, [1.0]])
+    pu_c = np.concatenate([pu, [pu[0] + A.length]])
+    pv_c = np.concatenate([pv, [pv[0] + B.length]])
+    samples = np.arange(count) / count
+    # corners / anchors as mandatory parameters
+    turn_a = np.abs(turning_angles(A.points))
+    turn_b = np.abs(turning_angles(B.points))
+    sharp = np.zeros(len(pu))
+    ma = sA >= 0
+    sharp[ma] = np.maximum(sharp[ma], turn_a[sA[ma]])
+    mb = sB >= 0
+    sharp[mb] = np.maximum(sharp[mb], turn_b[sB[mb]])
+    mand = np.nonzero(sharp > np.radians(corner_deg))[0]
+    prio = sharp[mand]
+    if anchors_a is not None:
+        anc = np.nonzero(np.isin(sA, np.asarray(anchors_a) % len(A)))[0]
+        mand = np.concatenate([anc, mand])
+        prio = np.concatenate([np.full(len(anc), np.inf), prio])
+    used = np.zeros(count, dtype=bool)
+    snapped = {}
+    for k in mand[np.argsort(-prio, kind="stable")]:
+        s = int(np.round(tm[k] * count)) % count
+        if used[s]:
+            continue
+        used[s] = True
+        snapped[s] = k
+    t = samples.copy()
+    for s, k in snapped.items():
+        t[s] = tm[k]
+    # keep strictly increasing (snapping moves a sample by at most half a spacing)
+    t[0] = min(t[0], 0.5 / count) if 0 not in snapped else t[0]
+    t = np.maximum.accumulate(t)
+    U = np.interp(t, tm_c, pu_c)
+    V = np.interp(t, tm_c, pv_c)
+    nA = np.full(count, -1)
+    nB = np.full(count, -1)
+    for s, k in snapped.items():
+        U[s], V[s] = pu[k], pv[k]
+        nA[s], nB[s] = sA[k], sB[k]
+    out = _Pairs(U, V, nA, nB)
+    return out.take(np.concatenate([[True], (np.diff(U) > 0) & (np.diff(V) > 0)]))
+
+
+def _restore_gaps(A, B, pairs, full):
+    """Resampling may cut across a narrow gap: put the original pairs of ``full`` back into
+    the segments that cross, until both matched outlines are simple."""
+    for _ in range(50):
+        a2, b2 = _points(A, B, pairs)
+        hit = find_self_intersection(a2) or find_self_intersection(b2)
+        if hit is None:
+            break
+        pu, K, fu = pairs.u, len(pairs), full.u
+        add = np.zeros(len(full), dtype=bool)
+        for i in hit:   # add the original pair nearest the middle of each crossing segment
+            lo_u = pu[i]
+            hi_u = pu[i + 1] if i + 1 < K else pu[0] + A.length
+            fu_i = np.where(fu < pu[0], fu + A.length, fu) if i + 1 >= K else fu
+            inside = np.nonzero((fu_i > lo_u) & (fu_i < hi_u) & ~np.isin(fu, pu))[0]
+            if len(inside):
+                add[inside[np.argmin(np.abs(fu_i[inside] - 0.5 * (lo_u + hi_u)))]] = True
+        if not add.any():
+            break
+        more = full.take(add)
+        pairs = _Pairs(np.concatenate([pairs.u, more.u]), np.concatenate([pairs.v, more.v]),
+                       np.concatenate([pairs.ia, more.ia]), np.concatenate([pairs.ib, more.ib]))
+        pairs = pairs.take(np.argsort(pairs.u, kind="stable"))
+        ok = np.ones(len(pairs), dtype=bool)
+        last = 0
+        for k in range(1, len(pairs)):   # keep both parameters strictly increasing
+            if pairs.u[k] - pairs.u[last] > 1e-9 * A.length and pairs.v[k] - pairs.v[last] > 1e-9 * B.length:
+                last = k
+            else:
+                ok[k] = False
+        pairs = pairs.take(ok)
+    return pairs
 
 
 def match_contours(a, b, *, anchors=None, count=None, names=("source", "target"),
@@ -441,242 +606,35 @@ def match_contours(a, b, *, anchors=None, count=None, names=("source", "target")
     ``b2``.  With ``return_info=True`` a third value, a dict with ``index_a`` / ``index_b``
     (original index of each output vertex or -1 if inserted), is returned.
 
-    Method: coarse-to-fine dynamic programming.  Coarse: both outlines resampled to 128 points,
-    all 128 cyclic offsets evaluated at once by a batched DTW over multi-scale turning angles and
-    normalised arc length.  Fine: the start pair is moved to a salient (sharpest) vertex of ``a``
-    and refined locally, then one full-resolution DTW (vectorised along anti-diagonals) aligns the
-    two vertex sequences; between vertex-to-vertex matches the remaining vertices are distributed
-    proportionally to arc length.
+    Method: coarse-to-fine dynamic programming (:mod:`.alignment`).  Coarse: both outlines
+    resampled to 128 points, all 128 cyclic offsets evaluated at once by a batched DTW over
+    multi-scale turning angles and normalised arc length.  Fine: the start pair is moved to a
+    salient (sharpest) vertex of ``a`` and refined locally, then one full-resolution DTW
+    (vectorised along anti-diagonals) aligns the two vertex sequences; between vertex-to-vertex
+    matches the remaining vertices are distributed proportionally to arc length.
     """
-    pa, ida, inva = clean_polygon(a, names[0], return_index=True)
-    pb, idb, invb = clean_polygon(b, names[1], return_index=True)
-    na, nb = len(pa), len(pb)
-    sa, La = _arclength(pa)
-    sb, Lb = _arclength(pb)
-    frames = (_frame(pa), _frame(pb)) if use_position else None
-
+    A = Outline.from_points(a, names[0])
+    B = Outline.from_points(b, names[1])
+    frames = (A.frame(), B.frame()) if use_position else None
     if anchors is not None and len(anchors) > 0:
-        anc = np.asarray(anchors, dtype=int).reshape(-1, 2)
-        if np.any(anc[:, 0] < 0) or np.any(anc[:, 0] >= len(inva)) or \
-                np.any(anc[:, 1] < 0) or np.any(anc[:, 1] >= len(invb)):
-            raise ValueError("anchors: index out of range")
-        ai = inva[anc[:, 0]]
-        bj = invb[anc[:, 1]]
-        order = np.argsort(ai, kind="stable")
-        ai, bj = ai[order], bj[order]
-        if len(np.unique(ai)) != len(ai) or len(np.unique(bj)) != len(bj):
-            raise ValueError("anchors: an outline vertex is used by two anchors")
-        # b indices must be cyclically increasing
-        rel = np.mod(bj - bj[0], nb)
-        if np.any(np.diff(rel) <= 0):
-            raise ValueError("anchors: the anchor pairs are not in the same cyclic order on both "
-                             "outlines")
-        starts = [(int(ai[k]), int(bj[0] + rel[k])) for k in range(len(ai))]
+        starts = _anchor_starts(A, B, anchors)
     else:
-        # coarse offset from a's salient vertex
-        i0 = _salient_vertex(pa, sa, La)
-        pa_r = np.roll(pa, -i0, axis=0)
-        u_b, _ = _coarse_offset(pa_r, pb, frames=frames)
-        # refine: among b vertices within +-1.5/128 perimeter of u_b, the most similar feature
-        fa0 = _features(pa, sa, La, sa[i0:i0 + 1])
-        dist = np.abs(((sb - u_b + Lb / 2) % Lb) - Lb / 2)
-        near = np.nonzero(dist <= 1.5 * Lb / 128)[0]
-        if len(near) == 0:
-            near = np.array([int(np.argmin(dist))])
-        fbn = _features(pb, sb, Lb, sb[near])
-        cst = _feature_cost(fa0, fbn)[0] + _ARC_WEIGHT * dist[near] / Lb
-        if frames is not None:
-            cst = cst + _POS_WEIGHT * np.hypot(*(_nrm(pb[near], frames[1]) -
-                                                 _nrm(pa[i0], frames[0])).T)
-        j0 = int(near[np.argmin(cst)])
-        starts = [(i0, j0)]
-
-    # fine alignment between consecutive start pairs (unrolled indices)
-    matches = []
-    for k in range(len(starts)):
-        i_s, j_s = starts[k]
-        if k + 1 < len(starts):
-            i_e, j_e = starts[k + 1]
-        else:
-            i_e, j_e = starts[0][0] + na, starts[0][1] + nb
-        if j_e <= j_s:
-            j_e += nb
-        seg = _align_interval(pa, sa, La, i_s, i_e, pb, sb, Lb, j_s, j_e, frames=frames)
-        matches.extend(seg[:-1])
-    # matches: strictly increasing unrolled (i, j); build the parameter pairs of the union
-    i_base, j_base = starts[0]
-    mi = np.array([m[0] for m in matches] + [i_base + na], dtype=int)
-    mj = np.array([m[1] for m in matches] + [j_base + nb], dtype=int)
-    Ua = sa[mi % na] + La * (mi // na)
-    Ub = sb[mj % nb] + Lb * (mj // nb)
-    ia_all = np.arange(i_base, i_base + na)
-    jb_all = np.arange(j_base, j_base + nb)
-    ua_all = sa[ia_all % na] + La * (ia_all // na)
-    ub_all = sb[jb_all % nb] + Lb * (jb_all // nb)
-    a_to_b = np.interp(ua_all, Ua, Ub)
-    b_to_a = np.interp(ub_all, Ub, Ua)
-    match_of_a = np.full(na, -1)
-    match_of_a[mi[:-1] % na] = mj[:-1] % nb
-    matched_b = np.zeros(nb, dtype=bool)
-    matched_b[mj[:-1] % nb] = True
-    only_b = ~matched_b[jb_all % nb]
-    pu = np.concatenate([ua_all, b_to_a[only_b]])
-    pv = np.concatenate([a_to_b, ub_all[only_b]])
-    sA = np.concatenate([ia_all % na, np.full(int(only_b.sum()), -1)])
-    sB = np.concatenate([match_of_a[ia_all % na], jb_all[only_b] % nb])
-    order = np.lexsort((pv, pu))
-    pu, pv, sA, sB = pu[order], pv[order], sA[order], sB[order]
-    # merge an a-only and a b-only neighbour that nearly coincide (avoids tiny boundary edges)
-    tol_a = 0.3 * np.median(np.linalg.norm(np.roll(pa, -1, 0) - pa, axis=1))
-    tol_b = 0.3 * np.median(np.linalg.norm(np.roll(pb, -1, 0) - pb, axis=1))
-    close = (np.diff(pu) < tol_a) & (np.diff(pv) < tol_b)
-    comp = ((sB[:-1] < 0) & (sA[1:] < 0)) | ((sA[:-1] < 0) & (sB[1:] < 0))
-    cand = np.nonzero(close & comp)[0]
-    keep = np.ones(len(pu), dtype=bool)
-    last = -2
-    for k in cand:          # non-overlapping merges of entry k and k+1
-        if k == last + 1:
-            continue
-        last = k
-        if sA[k] < 0:
-            pu[k], sA[k] = pu[k + 1], sA[k + 1]
-        if sB[k] < 0:
-            pv[k], sB[k] = pv[k + 1], sB[k + 1]
-        keep[k + 1] = False
-    pu, pv, sA, sB = pu[keep], pv[keep], sA[keep], sB[keep]
-    # minimum spacing: an entry closer than 5% of the median edge to the previous one (in either
-    # outline) is dropped - tiny boundary edges would force tiny triangles that the ARAP engine
-    # treats as degenerate.  Entries matching two original vertices are preferred.
-    gap_a, gap_b = tol_a / 6.0, tol_b / 6.0
-    keep = np.ones(len(pu), dtype=bool)
-    last = 0
-    for k in range(1, len(pu)):
-        if pu[k] - pu[last] < gap_a or pv[k] - pv[last] < gap_b:
-            both_k = sA[k] >= 0 and sB[k] >= 0
-            both_l = sA[last] >= 0 and sB[last] >= 0
-            if both_k and not both_l and last != 0:
-                keep[last] = False
-                last = k
-            else:
-                keep[k] = False
-        else:
-            last = k
-    if pu[0] + La - pu[last] < gap_a or pv[0] + Lb - pv[last] < gap_b:
-        if last != 0:
-            keep[last] = False
-    pu, pv, sA, sB = pu[keep], pv[keep], sA[keep], sB[keep]
-    ok = np.concatenate([[True], (np.diff(pu) > 0) & (np.diff(pv) > 0)])
-    pu, pv, sA, sB = pu[ok], pv[ok], sA[ok], sB[ok]
-
+        starts, _ = _automatic_start(A, B, frames)
+    mi, mj = _vertex_matches(A, B, starts, frames)
+    pairs = _enforce_spacing(A, B, _merge_close(A, B, _union_pairs(A, B, mi, mj)))
     if count is not None:
         count = int(count)
         if count < 3:
             raise ValueError("count must be at least 3")
-        full = (pu, pv, sA, sB)
-        pu, pv, sA, sB = _resample_common(pa, sa, La, pb, sb, Lb, pu, pv, sA, sB, count,
-                                          anchors_a=None if anchors is None else
-                                          [s[0] for s in starts])
-        # resampling may cut across a narrow gap: put original vertices back there
-        for _ in range(50):
-            a2, b2 = _points(pa, sa, La, pb, sb, Lb, pu, pv, sA, sB)
-            hit = find_self_intersection(a2) or find_self_intersection(b2)
-            if hit is None:
-                break
-            K = len(pu)
-            add = np.zeros(len(full[0]), dtype=bool)
-            fu = full[0]
-            for i in hit:   # add the original pair nearest the middle of each crossing segment
-                lo_u = pu[i]
-                hi_u = pu[i + 1] if i + 1 < K else pu[0] + La
-                fu_i = np.where(fu < pu[0], fu + La, fu) if i + 1 >= K else fu
-                inside = np.nonzero((fu_i > lo_u) & (fu_i < hi_u) & ~np.isin(fu, pu))[0]
-                if len(inside):
-                    add[inside[np.argmin(np.abs(fu_i[inside] - 0.5 * (lo_u + hi_u)))]] = True
-            if not add.any():
-                break
-            pu = np.concatenate([pu, full[0][add]])
-            pv = np.concatenate([pv, full[1][add]])
-            sA = np.concatenate([sA, full[2][add]])
-            sB = np.concatenate([sB, full[3][add]])
-            o = np.argsort(pu, kind="stable")
-            pu, pv, sA, sB = pu[o], pv[o], sA[o], sB[o]
-            ok = np.ones(len(pu), dtype=bool)
-            last = 0
-            for k in range(1, len(pu)):   # keep both parameters strictly increasing
-                if pu[k] - pu[last] > 1e-9 * La and pv[k] - pv[last] > 1e-9 * Lb:
-                    last = k
-                else:
-                    ok[k] = False
-            pu, pv, sA, sB = pu[ok], pv[ok], sA[ok], sB[ok]
-    a2, b2 = _points(pa, sa, La, pb, sb, Lb, pu, pv, sA, sB)
+        full = pairs
+        pairs = _resample_common(A, B, pairs, count,
+                                 anchors_a=None if anchors is None else [s[0] for s in starts])
+        pairs = _restore_gaps(A, B, pairs, full)
+    a2, b2 = _points(A, B, pairs)
     if return_info:
         info = {
-            "index_a": np.where(sA >= 0, ida[np.maximum(sA, 0)], -1),
-            "index_b": np.where(sB >= 0, idb[np.maximum(sB, 0)], -1),
+            "index_a": np.where(pairs.ia >= 0, A.index[np.maximum(pairs.ia, 0)], -1),
+            "index_b": np.where(pairs.ib >= 0, B.index[np.maximum(pairs.ib, 0)], -1),
         }
         return a2, b2, info
     return a2, b2
-
-
-def _points(pa, sa, La, pb, sb, Lb, pu, pv, sA, sB):
-    """Coordinates of the matched pairs; exact original coordinates where available."""
-    a2 = _eval_at(pa, sa, La, pu)
-    b2 = _eval_at(pb, sb, Lb, pv)
-    a2[sA >= 0] = pa[sA[sA >= 0]]
-    b2[sB >= 0] = pb[sB[sB >= 0]]
-    return a2, b2
-
-
-def _resample_common(pa, sa, La, pb, sb, Lb, pu, pv, sA, sB, count, anchors_a=None,
-                     corner_deg=35.0):
-    """Resample the matched boundary (monotone parameter pairs pu <-> pv) to ``count`` pairs:
-    uniform in the mean normalised arc length, with samples snapped onto sharp corners (turning
-    angle above ``corner_deg`` in either outline) and anchors, sharpest first."""
-    u0 = pu[0]
-    ta = (pu - u0) / La
-    tb = (pv - pv[0]) / Lb
-    tm = 0.5 * (ta + tb)  # strictly increasing in [0, 1)
-    tm_c = np.concatenate([tm, [1.0]])
-    pu_c = np.concatenate([pu, [pu[0] + La]])
-    pv_c = np.concatenate([pv, [pv[0] + Lb]])
-    samples = np.arange(count) / count
-    # corners / anchors as mandatory parameters
-    turn_a = np.abs(turning_angles(pa))
-    turn_b = np.abs(turning_angles(pb))
-    sharp = np.zeros(len(pu))
-    ma = sA >= 0
-    sharp[ma] = np.maximum(sharp[ma], turn_a[sA[ma]])
-    mb = sB >= 0
-    sharp[mb] = np.maximum(sharp[mb], turn_b[sB[mb]])
-    mand = np.nonzero(sharp > np.radians(corner_deg))[0]
-    prio = sharp[mand]
-    if anchors_a is not None:
-        anc = np.nonzero(np.isin(sA, np.asarray(anchors_a) % len(pa)))[0]
-        mand = np.concatenate([anc, mand])
-        prio = np.concatenate([np.full(len(anc), np.inf), prio])
-    used = np.zeros(count, dtype=bool)
-    snapped = {}
-    for k in mand[np.argsort(-prio, kind="stable")]:
-        pos = tm[k] * count
-        s = int(np.round(pos)) % count
-        if used[s]:
-            continue
-        used[s] = True
-        snapped[s] = k
-    t = samples.copy()
-    for s, k in snapped.items():
-        t[s] = tm[k]
-    # keep strictly increasing (snapping moves a sample by at most half a spacing)
-    t[0] = min(t[0], 0.5 / count) if 0 not in snapped else t[0]
-    t = np.maximum.accumulate(t)
-    U = np.interp(t, tm_c, pu_c)
-    V = np.interp(t, tm_c, pv_c)
-    nA = np.full(count, -1)
-    nB = np.full(count, -1)
-    for s, k in snapped.items():
-        U[s], V[s] = pu[k], pv[k]
-        nA[s], nB[s] = sA[k], sB[k]
-    if 0 in snapped:
-        pass
-    ok = np.concatenate([[True], (np.diff(U) > 0) & (np.diff(V) > 0)])
-    return U[ok], V[ok], nA[ok], nB[ok]

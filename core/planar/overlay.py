@@ -20,7 +20,7 @@ from dataclasses import dataclass
 
 import numpy as np
 
-__all__ = ["Overlay", "circle_embedding", "overlay_triangulations"]
+__all__ = ["Overlay", "chord_crossings", "circle_embedding", "interior_chords", "overlay_triangulations"]
 
 
 @dataclass
@@ -50,7 +50,7 @@ def circle_embedding(a, b):
     return np.column_stack([np.cos(th), np.sin(th)])
 
 
-def _chords(tris, n):
+def interior_chords(tris, n):
     """Unique interior edges (p < q) of a triangulation whose vertices are the n boundary vertices."""
     t = np.asarray(tris, dtype=np.int64)
     e = np.concatenate([t[:, [0, 1]], t[:, [1, 2]], t[:, [2, 0]]])
@@ -60,7 +60,7 @@ def _chords(tris, n):
     return e[~bnd]
 
 
-def _crossings(ca, cb, block=2048):
+def chord_crossings(ca, cb, block=2048):
     """All pairs (ia, ib) of chords of A and B whose endpoints interleave (vectorised blocks)."""
     out_a, out_b = [], []
     r, s = cb[:, 0][None, :], cb[:, 1][None, :]
@@ -88,24 +88,24 @@ def overlay_triangulations(a, b, tri_a, tri_b, circle=None):
     if len(b) != n:
         raise ValueError("overlay_triangulations: polygons must have the same vertex count")
     C = circle_embedding(a, b) if circle is None else np.asarray(circle, dtype=float)
-    ea = _chords(tri_a, n)
-    eb = _chords(tri_b, n)
+    ea = interior_chords(tri_a, n)
+    eb = interior_chords(tri_b, n)
     # shared chords are kept once (as A chords); they cannot be crossed by anything
     key_a = ea[:, 0] * n + ea[:, 1]
     key_b = eb[:, 0] * n + eb[:, 1]
     eb = eb[~np.isin(key_b, key_a)]
-    ia, ib = _crossings(ea, eb)
+    ia, ib = chord_crossings(ea, eb)
     nx = len(ia)
-    # crossing parameters in the circle: P + t (Q - P) = R + u (S - R)
-    P, Q = C[ea[ia, 0]], C[ea[ia, 1]]
-    R, S = C[eb[ib, 0]], C[eb[ib, 1]]
-    d1, d2, w = Q - P, S - R, R - P
+    # crossing parameters in the circle: c0 + t (c1 - c0) = e0 + u (e1 - e0)
+    c0, c1 = C[ea[ia, 0]], C[ea[ia, 1]]
+    e0, e1 = C[eb[ib, 0]], C[eb[ib, 1]]
+    d1, d2, w = c1 - c0, e1 - e0, e0 - c0
     den = d1[:, 0] * d2[:, 1] - d1[:, 1] * d2[:, 0]
     t = (w[:, 0] * d2[:, 1] - w[:, 1] * d2[:, 0]) / den
     u = (w[:, 0] * d1[:, 1] - w[:, 1] * d1[:, 0]) / den
     t = np.clip(t, 1e-12, 1 - 1e-12)
     u = np.clip(u, 1e-12, 1 - 1e-12)
-    X = P + t[:, None] * d1
+    X = c0 + t[:, None] * d1
     xid = n + np.arange(nx)
 
     # ---- planar graph: boundary edges + chords split at their crossings
