@@ -16,10 +16,11 @@ class MeshData:
     """A mesh read into numpy: coordinates (in the requested space), triangles and polygons."""
 
     name: str
-    co: np.ndarray            # (n, 3) float64
+    co: np.ndarray            # (n, 3) float64, in the requested space
     triangles: np.ndarray     # (m, 3) int64, Blender's loop triangulation
     poly_sizes: np.ndarray    # (p,) int64
     corner_verts: np.ndarray  # (sum(poly_sizes),) int64
+    local_co: np.ndarray | None = None  # (n, 3) the object's local coordinates
 
 
 def matrix_np(matrix) -> np.ndarray:
@@ -70,6 +71,7 @@ def read_mesh_object(obj, depsgraph, *, evaluated: bool, space: str) -> MeshData
             ob_eval.to_mesh_clear()
     else:
         data = _read_mesh(obj.data, obj.name)
+    data.local_co = data.co
     if space == 'WORLD':
         data.co = transform_points(data.co, obj.matrix_world)
     return data
@@ -95,13 +97,16 @@ def check_same_topology(a: MeshData, b: MeshData) -> None:
             raise MorphError(f"Mesh '{d.name}' has non-finite vertex coordinates")
 
 
-def new_mesh_object_from(context, src, *, evaluated: bool, depsgraph, name: str):
-    """A new object that is a copy of ``src`` with its own mesh data (same materials).
+def new_mesh_object_from(src, *, name: str, base_co: np.ndarray, keep_modifiers: list[str] | None,
+                         from_evaluated: bool, depsgraph):
+    """A new object, a copy of ``src`` (parent, transform, materials) with its own mesh, whose
+    vertices are ``base_co`` (local coordinates); not yet linked.
 
-    With ``evaluated`` the mesh is the evaluated one and the copy carries no modifiers; without it,
-    the base mesh is copied and the modifiers are kept. Shape keys of the source are dropped.
+    The mesh is a copy of the base mesh, or with ``from_evaluated`` of the evaluated mesh (when the
+    morph ran on a mesh of another topology). Only the modifiers named in ``keep_modifiers`` stay
+    (None: all of them). Shape keys and animation of the source are not copied.
     """
-    if evaluated:
+    if from_evaluated:
         mesh = bpy.data.meshes.new_from_object(src.evaluated_get(depsgraph), preserve_all_data_layers=True,
                                                depsgraph=depsgraph)
     else:
@@ -112,11 +117,14 @@ def new_mesh_object_from(context, src, *, evaluated: bool, depsgraph, name: str)
     obj.name = name
     if obj.animation_data is not None:
         obj.animation_data_clear()
-    if evaluated:
-        obj.modifiers.clear()
-    # keep the source's object-level material slots (obj.copy() did); drop copied shape keys
+    if keep_modifiers is not None:
+        for mod in [m for m in obj.modifiers if m.name not in keep_modifiers]:
+            obj.modifiers.remove(mod)
     if mesh.shape_keys is not None:
         obj.shape_key_clear()
+    if len(mesh.vertices) == len(base_co):
+        set_coords(mesh.vertices, base_co)
+        mesh.update()
     return obj
 
 

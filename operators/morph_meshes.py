@@ -27,6 +27,7 @@ from .mesh_io import check_same_topology, matrix_np, new_mesh_object_from, read_
 from .runner import BakeResult, Job, MorphOperatorBase, PrecomputeInfo, Work, compute_frames, morph_properties_draw
 from .selection import check_pair
 from .settings import MeshSettings
+from .viewport_shapes import cages_shown, modifier_label, plan_shown_pair, shown_depsgraph
 
 #: In-memory cache of precomputed morphs (key -> morph); the .npz files survive restarts.
 _MEMORY_CACHE: "OrderedDict[str, object]" = OrderedDict()
@@ -45,6 +46,9 @@ class MeshWork(Work):
     faces: np.ndarray | None = None      # (m, 3) triangles
     edge_length: float | None = None     # tet edge length relative to the diagonal (None = automatic)
     cache_path: str = ""                 # precompute .npz path template with "{key}"
+    base_co: np.ndarray | None = None    # (n, 3) the morphed source mesh in its local frame (the result's basis)
+    keep_modifiers: list[str] | None = None  # source modifiers the result keeps (None: all)
+    result_from_evaluated: bool = False  # the result's mesh is the evaluated source (other topology)
 
 
 def _memory_get(key):
@@ -149,9 +153,22 @@ baking the animation on a new object"""
             messages.append(('WARNING', "pytetwild (fTetWild) is not available on this platform: "
                                         "using Surface mode"))
             mode = 'SURFACE'
-        depsgraph = context.evaluated_depsgraph_get()
-        a = read_mesh_object(src_obj, depsgraph, evaluated=self.use_evaluated, space=self.space)
-        b = read_mesh_object(tgt_obj, depsgraph, evaluated=self.use_evaluated, space=self.space)
+        if self.use_evaluated:
+            shown = plan_shown_pair(src_obj, tgt_obj, context.evaluated_depsgraph_get())
+            with cages_shown(shown, src_obj, tgt_obj):
+                depsgraph = shown_depsgraph(context)
+                a = read_mesh_object(src_obj, depsgraph, evaluated=True, space=self.space)
+                b = read_mesh_object(tgt_obj, depsgraph, evaluated=True, space=self.space)
+            if shown.on_cage:
+                shown_depsgraph(context)  # the tails are back on: show them again
+                labels = ", ".join(modifier_label(src_obj.modifiers[n]) for n in shown.keep_modifiers)
+                messages.append(('INFO', f"The morph ran on the cages; the result keeps the source's {labels}"))
+            keep, from_evaluated = shown.keep_modifiers, not shown.result_is_base_topology
+        else:
+            depsgraph = context.evaluated_depsgraph_get()
+            a = read_mesh_object(src_obj, depsgraph, evaluated=False, space=self.space)
+            b = read_mesh_object(tgt_obj, depsgraph, evaluated=False, space=self.space)
+            keep, from_evaluated = None, False
         check_same_topology(a, b)
         to_local = np.linalg.inv(matrix_np(src_obj.matrix_world)) if self.space == 'WORLD' else None
         plan = self.output_plan(context, fs, fe, f"{src_obj.name}_ARAP_{tgt_obj.name}", to_local)
@@ -162,7 +179,8 @@ baking the animation on a new object"""
             use_cache=self.use_precompute_cache, source_co=a.co, target_co=b.co, faces=a.triangles,
             # VolumeMorph takes the edge length relative to the bounding-box diagonal, like the UI
             edge_length=self.tet_detail if (mode == 'VOLUME' and self.tet_detail > 0) else None,
-            cache_path=precompute_cache_path(context, src_obj.name, tgt_obj.name, "{key}"))
+            cache_path=precompute_cache_path(context, src_obj.name, tgt_obj.name, "{key}"),
+            base_co=a.local_co, keep_modifiers=keep, result_from_evaluated=from_evaluated)
 
     @staticmethod
     def compute(job: Job, progress, is_cancelled) -> BakeResult:
@@ -191,8 +209,9 @@ baking the animation on a new object"""
         if src_obj is None:
             raise MorphError(f"The source '{work.source_name}' was removed during the morph")
         depsgraph = context.evaluated_depsgraph_get()
-        new_obj = new_mesh_object_from(context, src_obj, evaluated=work.evaluated, depsgraph=depsgraph,
-                                       name=work.plan.new_name)
+        new_obj = new_mesh_object_from(src_obj, name=work.plan.new_name, base_co=work.base_co,
+                                       keep_modifiers=work.keep_modifiers, from_evaluated=work.result_from_evaluated,
+                                       depsgraph=depsgraph)
         self.adopt(new_obj)
         if len(new_obj.data.vertices) != job.result.n_vertices:
             raise MorphError("The source mesh changed during the morph (vertex count differs)")

@@ -16,6 +16,7 @@ import bpy
 import numpy as np
 
 from .errors import MorphError
+from .viewport_shapes import check_shown_topology, shown_counts
 
 WHAT = {'MESH': "mesh", 'CURVE': "curve"}
 
@@ -60,8 +61,8 @@ def check_pair(context, kind: str, *, space: str = 'WORLD', source_name: str = "
     """Find the (source, target) pair of ``kind`` ('MESH' or 'CURVE') and check what can be checked
     cheaply. Empty names: the active object is the source, the other selected object the target.
 
-    ``space``: a negative scale only matters in World space; ``evaluated``: count the evaluated
-    meshes' vertices and faces (modifiers applied) instead of the base meshes'."""
+    ``space``: a negative scale only matters in World space; ``evaluated``: count the meshes the
+    viewport shows (see viewport_shapes) instead of the base meshes."""
     check = PairCheck()
     try:
         _find_pair(check, context, kind, source_name, target_name)
@@ -112,11 +113,14 @@ def _check_objects(src, tgt, kind: str, space: str, context, evaluated: bool) ->
         check_curve(src)
         check_curve(tgt)
         return "Ready: two closed outlines"
-    depsgraph = context.evaluated_depsgraph_get() if evaluated else None
-    a = _mesh_of(src, depsgraph)
-    b = _mesh_of(tgt, depsgraph)
-    check_counts((src.name, len(a.vertices), len(a.polygons)), (tgt.name, len(b.vertices), len(b.polygons)))
-    return f"Ready: {len(a.vertices)} vertices, {len(a.polygons)} faces each"
+    if evaluated:
+        check_shown_topology(context, src, tgt)
+        (nva, nfa), (nvb, nfb) = shown_counts(context, src, tgt)
+    else:
+        (nva, nfa), (nvb, nfb) = (len(src.data.vertices), len(src.data.polygons)), \
+            (len(tgt.data.vertices), len(tgt.data.polygons))
+    check_counts((src.name, nva, nfa), (tgt.name, nvb, nfb))
+    return f"Ready: {nva} vertices, {nfa} faces each"
 
 
 def check_counts(source: tuple[str, int, int], target: tuple[str, int, int]) -> None:
@@ -131,10 +135,6 @@ def check_counts(source: tuple[str, int, int], target: tuple[str, int, int]) -> 
         raise MorphError(f"Topology differs: source '{a}' has {nva} vertices, target '{b}' has {nvb}")
     if nfa != nfb:
         raise MorphError(f"Topology differs: source '{a}' has {nfa} faces, target '{b}' has {nfb}")
-
-
-def _mesh_of(obj, depsgraph):
-    return obj.data if depsgraph is None else obj.evaluated_get(depsgraph).data
 
 
 def check_scale(obj, role: str) -> None:

@@ -104,10 +104,12 @@ class MeshSettings:
         options={'SKIP_SAVE'},  # Default (the preference) again on the next run
     )
     use_evaluated: BoolProperty(
-        name="Evaluated Mesh",
-        description="Use the meshes with modifiers applied (off: the base meshes, modifiers kept on "
-                    "the result)",
-        default=False,
+        name="Viewport Shapes",
+        description="Morph what the viewport shows: shape keys, deforming modifiers and armature poses "
+                    "included (the result does not apply them again; a Subdivision Surface on both is kept "
+                    "and the morph runs on the cages). Off: the base meshes, the source's modifiers kept "
+                    "on the result",
+        default=True,
     )
     tet_detail: FloatProperty(
         name="Tet Edge Length",
