@@ -2,6 +2,7 @@
 """Sidebar panel: 3D View ▸ N ▸ ARAP Morph."""
 import bpy
 
+from ..operators.bake import T_PATH, T_PROPERTY
 from ..operators.common import get_prefs, volume_mode_available
 from ..operators.selection import check_pair, selected_and_active
 from ..operators.settings import CURVE_SETTINGS, MESH_SETTINGS, copy_settings
@@ -14,6 +15,16 @@ def selection_status(context, kind, space='WORLD', evaluated=False):
     return check.ok, check.source, check.target, check.message
 
 
+def draw_morph_control(layout, obj) -> None:
+    """The Morph control t of a result object, to scrub the morph live (it is keyed over the frame
+    range: edit its F-curve to ease, hold or retime)."""
+    if obj is None or T_PROPERTY not in obj:
+        return
+    box = layout.box()
+    box.label(text=f"Morph: {obj.name}", icon='SHAPEKEY_DATA')
+    box.prop(obj, T_PATH, text="t", slider=True)
+
+
 class ARAP_MORPH_PT_main(bpy.types.Panel):
     bl_label = "ARAP Morph"
     bl_idname = "ARAP_MORPH_PT_main"
@@ -24,6 +35,7 @@ class ARAP_MORPH_PT_main(bpy.types.Panel):
     def draw(self, context):
         layout = self.layout
         s = context.scene.arap_morph
+        draw_morph_control(layout, context.active_object)
         selected, active = selected_and_active(context)
         others = [o for o in selected if o != active]
         kind = 'CURVE' if active is not None and active.type == 'CURVE' else 'MESH'
@@ -63,6 +75,8 @@ class ARAP_MORPH_PT_main(bpy.types.Panel):
         sub.prop(s, "frame_end")
         if s.output == 'SHAPE_KEYS':
             col.prop(s, "inbetweens")
+            if s.inbetweens == 0:
+                col.prop(s, "max_deviation")
         sub = col.column(align=True)
         sub.prop(s, "t_min")
         sub.prop(s, "t_max")

@@ -18,7 +18,7 @@ from .engine import (
     signed_volumes,
     volume_ratio,
 )
-from .engine.linear_blend import LinearBlend
+from .engine.linear_blend import InBetweens, LinearBlend, even_inbetweens, measure_midpoints, place_inbetweens
 from .io import PC2Writer, read_obj, read_pc2, write_obj, write_pc2
 from .planar import (
     CompatibleTriangulation,
@@ -46,6 +46,7 @@ __version__ = "0.2.0"
 __all__ = [
     "ARAPInterpolator",
     "CompatibleTriangulation",
+    "InBetweens",
     "LinearBlend",
     "MorphReport",
     "PC2Writer",
@@ -61,10 +62,13 @@ __all__ = [
     "constrained_delaunay",
     "count_flipped",
     "ear_clipping",
+    "even_inbetweens",
     "find_self_intersection",
     "flipped_simplices",
     "match_contours",
+    "measure_midpoints",
     "overlay_triangulations",
+    "place_inbetweens",
     "plane_frame",
     "read_obj",
     "read_pc2",

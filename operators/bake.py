@@ -1,6 +1,6 @@
 # SPDX-License-Identifier: GPL-3.0-or-later
-"""Write a morph into Blender: in-between shape keys with keyframes, or a PC2 point cache played by
-a Mesh Cache modifier."""
+"""Write a morph into Blender: in-between shape keys, or a PC2 point cache played by a Mesh Cache
+modifier; both driven by one animatable Morph control t on the new object."""
 from __future__ import annotations
 
 import os
@@ -28,14 +28,71 @@ def _fcurves_of(id_data):
     return list(channelbag.fcurves) if channelbag is not None else []
 
 
-def bake_shape_keys(obj, coords: np.ndarray, ts: np.ndarray, frames: np.ndarray, progress=None,
-                    is_cancelled=None):
-    """Add one shape key per in-between (relative to the basis = the object's mesh) and keyframe
-    their values so that at frame ``frames[i]`` only key i is fully on, blending linearly between
-    neighbours.
+#: The one animatable Morph control of a result: an object custom property, t = 0 the source,
+#: t = 1 the target. Everything baked follows it through drivers.
+T_PROPERTY = "arap_morph_t"
+T_PATH = f'["{T_PROPERTY}"]'
 
-    ``coords``: (k, n, 3) local coordinates; ``ts``: (k,) morph parameters (for the key names);
-    ``frames``: (k,) increasing frame numbers (need not be integers).
+
+def _number(x: float) -> str:
+    return repr(float(x))
+
+
+def add_morph_control(obj, t_min: float, t_max: float, frame_start: float, frame_end: float):
+    """The Morph control t on ``obj``, keyed linearly from t_min at ``frame_start`` to t_max at
+    ``frame_end`` (held before and after). Returns its F-curve: the one curve to ease, hold or retime."""
+    obj[T_PROPERTY] = float(t_min)
+    obj.id_properties_ui(T_PROPERTY).update(
+        description="ARAP morph parameter: 0 = source, 1 = target (the baked range is "
+                    f"{t_min:g} to {t_max:g})", soft_min=min(0.0, t_min), soft_max=max(1.0, t_max),
+        precision=3, step=1)
+    obj.keyframe_insert(T_PATH, frame=float(frame_start))
+    obj[T_PROPERTY] = float(t_max)
+    obj.keyframe_insert(T_PATH, frame=float(frame_end))
+    obj[T_PROPERTY] = float(t_min)
+    fcurve = next(fc for fc in _fcurves_of(obj) if fc.data_path == T_PATH)
+    for kp in fcurve.keyframe_points:
+        kp.interpolation = 'LINEAR'
+    fcurve.extrapolation = 'CONSTANT'
+    fcurve.update()
+    return fcurve
+
+
+def drive(id_data, path: str, control, expression: str):
+    """A driver on ``id_data.path`` computing ``expression`` of the variable t (the Morph control
+    of the object ``control``). The expressions used here are simple (``is_simple_expression``),
+    so they run without Python: with auto-run disabled and on render farms."""
+    fcurve = id_data.driver_add(path)
+    for mod in list(fcurve.modifiers):  # a generator modifier is added by default
+        fcurve.modifiers.remove(mod)
+    driver = fcurve.driver
+    driver.type = 'SCRIPTED'
+    var = driver.variables.new()
+    var.name = "t"
+    var.type = 'SINGLE_PROP'
+    var.targets[0].id_type = 'OBJECT'
+    var.targets[0].id = control
+    var.targets[0].data_path = T_PATH
+    driver.expression = expression
+    return driver
+
+
+def hat_expression(ts, i: int) -> str:
+    """Weight of in-between i at t: 1 at ts[i], falling linearly to 0 at its neighbours, so that
+    neighbouring weights sum to 1 (the blend is piecewise linear in t); the end keys hold outside
+    the baked range."""
+    rise = f"(t - {_number(ts[i - 1])}) * {_number(1.0 / (ts[i] - ts[i - 1]))}" if i > 0 else None
+    fall = f"({_number(ts[i + 1])} - t) * {_number(1.0 / (ts[i + 1] - ts[i]))}" if i < len(ts) - 1 else None
+    if rise and fall:
+        return f"max(0.0, min({rise}, {fall}))"
+    return f"min(1.0, max(0.0, {rise or fall}))"
+
+
+def bake_shape_keys(obj, coords: np.ndarray, ts: np.ndarray, progress=None):
+    """One shape key per in-between (relative to the basis = the object's mesh), each driven by the
+    Morph control: key i is fully on at t = ts[i] and blends linearly into its neighbours.
+
+    ``coords``: (k, n, 3) local coordinates; ``ts``: (k,) increasing morph parameters.
     """
     k = len(coords)
     obj.shape_key_add(name="Basis", from_mix=False)
@@ -50,30 +107,19 @@ def bake_shape_keys(obj, coords: np.ndarray, ts: np.ndarray, frames: np.ndarray,
         keys.append(kb)
         if progress is not None and i % 8 == 0:
             progress(0.5 * (i + 1) / k, "writing shape keys")
-        if is_cancelled is not None and is_cancelled():
-            raise MorphCancelled()
     shape_keys = obj.data.shape_keys
     shape_keys.use_relative = True
     for i, kb in enumerate(keys):
-        path = kb.path_from_id("value")
-        points = []
-        if i > 0:
-            points.append((frames[i - 1], 0.0))
-        points.append((frames[i], 1.0))
-        if i < k - 1:
-            points.append((frames[i + 1], 0.0))
-        for frame, value in points:
-            kb.value = value
-            shape_keys.keyframe_insert(path, frame=float(frame))
-        kb.value = 0.0
-        if progress is not None and i % 8 == 0:
-            progress(0.5 + 0.5 * (i + 1) / k, "keyframing")
-    for fc in _fcurves_of(shape_keys):
-        for kp in fc.keyframe_points:
-            kp.interpolation = 'LINEAR'
-        fc.extrapolation = 'CONSTANT'
-        fc.update()
+        drive(kb, "value", obj, hat_expression(ts, i))
     return keys
+
+
+def mesh_cache_factor_expression(n_frames: int, t_min: float, t_max: float) -> str:
+    """Mesh Cache factor of t for a cache of ``n_frames`` samples evenly spread over [t_min, t_max]:
+    the modifier plays sample factor x n_frames (clamped to the last), so sample j = (n_frames - 1)
+    (t - t_min) / (t_max - t_min) needs the factor j / n_frames."""
+    scale = (n_frames - 1) / (n_frames * (t_max - t_min))
+    return f"min(1.0, max(0.0, (t - {_number(t_min)}) * {_number(scale)}))"
 
 
 def blender_path(path: str) -> str:
@@ -86,23 +132,23 @@ def blender_path(path: str) -> str:
     return path
 
 
-def add_mesh_cache_modifier(obj, filepath: str, frame_start: float):
-    """A Mesh Cache modifier that plays a PC2 file whose first sample is at ``frame_start``.
+def add_mesh_cache_modifier(obj, filepath: str, n_frames: int, t_min: float, t_max: float):
+    """A Mesh Cache modifier that plays a PC2 file of ``n_frames`` samples (t evenly from t_min to
+    t_max) in factor mode, its factor driven by the Morph control t.
 
     The modifier goes first in the stack (it needs the original vertex count)."""
     mod = obj.modifiers.new(name=CACHE_MODIFIER_NAME, type='MESH_CACHE')
     mod.cache_format = 'PC2'
     mod.filepath = blender_path(filepath)
-    mod.play_mode = 'SCENE'
-    mod.time_mode = 'FRAME'
-    mod.frame_start = float(frame_start)
-    mod.frame_scale = 1.0
+    mod.play_mode = 'CUSTOM'
+    mod.time_mode = 'FACTOR'
     mod.deform_mode = 'OVERWRITE'
     mod.interpolation = 'LINEAR'
     mod.forward_axis = 'POS_Y'
     mod.up_axis = 'POS_Z'
     mod.flip_axis = (False, False, False)
     mod.factor = 1.0
+    drive(mod, "eval_factor", obj, mesh_cache_factor_expression(n_frames, t_min, t_max))
     if len(obj.modifiers) > 1:  # no operator: works for objects outside the view layer, too
         obj.modifiers.move(len(obj.modifiers) - 1, 0)
     return mod

@@ -69,22 +69,14 @@ def frame_range(op, context):
     return int(fs), int(fe)
 
 
-def key_times(op, fs: int, fe: int):
-    """The t values and the frame numbers (floats) of the in-between shapes."""
-    count = op.inbetweens if op.inbetweens > 0 else fe - fs + 1
-    if count < 2:
-        raise MorphError("Need at least 2 in-between shapes")
-    s = np.linspace(0.0, 1.0, count)
-    ts = op.t_min + (op.t_max - op.t_min) * s
-    frames = fs + (fe - fs) * s
-    return ts, frames
+def check_t_range(t_min: float, t_max: float) -> None:
+    if not (np.isfinite(t_min) and np.isfinite(t_max)) or t_max <= t_min:
+        raise MorphError(f"T Max ({t_max:g}) must be above T Min ({t_min:g})")
 
 
-def cache_times(op, fs: int, fe: int):
-    """One t per integer frame of the range (point cache)."""
-    frames = np.arange(fs, fe + 1, dtype=np.float64)
-    ts = op.t_min + (op.t_max - op.t_min) * (frames - fs) / (fe - fs)
-    return ts, frames
+def check_inbetweens(count: int) -> None:
+    if count == 1:
+        raise MorphError("In-betweens: need 0 (automatic) or at least 2 shapes (the two ends)")
 
 
 # --------------------------------------------------------------------------------------------
@@ -187,9 +179,13 @@ def make_active(context, obj):
 
 
 def remove_object(obj):
-    """Delete an object and its mesh (used to roll back a failed bake)."""
+    """Delete an object, its mesh and the actions only they used (rolls back a failed bake)."""
     data = obj.data
+    owners = [obj] + ([data.shape_keys] if isinstance(data, bpy.types.Mesh) and data.shape_keys else [])
+    actions = [o.animation_data.action for o in owners if o.animation_data and o.animation_data.action]
     bpy.data.objects.remove(obj, do_unlink=True)
-    if data is not None and data.users == 0:
-        if isinstance(data, bpy.types.Mesh):
-            bpy.data.meshes.remove(data)
+    if data is not None and data.users == 0 and isinstance(data, bpy.types.Mesh):
+        bpy.data.meshes.remove(data)
+    for action in actions:
+        if action.users == 0:
+            bpy.data.actions.remove(action)

@@ -12,7 +12,16 @@ import numpy as np
 from .common import frame_range, import_core, link_like, make_active, scaled
 from .errors import MorphCancelled, MorphError
 from .mesh_io import add_uv_map, matrix_np, new_mesh_object, read_curve_outline
-from .runner import BakeResult, Job, MorphOperatorBase, PrecomputeInfo, Work, compute_frames, morph_properties_draw
+from .runner import (
+    BakeResult,
+    Job,
+    MorphOperatorBase,
+    PrecomputeInfo,
+    Work,
+    compute_output,
+    morph_properties_draw,
+    playback_message,
+)
 from .selection import check_pair
 from .settings import CurveSettings
 
@@ -151,15 +160,17 @@ compatible triangulation) animated as rigidly as possible, with UV maps of both 
         inv = work.plan.to_local
         base = base if inv is None else base @ inv[:3, :3].T + inv[:3, 3]
         info = PrecomputeInfo(seconds=time.perf_counter() - t0)
-        coords = compute_frames(job, morph, len(sp), scaled(progress, 0.5, 0.5), is_cancelled)
-        messages = []
+        diagonal = float(np.linalg.norm(np.ptp(sp, axis=0)))
+        playback = compute_output(job, morph, len(sp), diagonal, scaled(progress, 0.5, 0.5), is_cancelled)
+        messages = [playback_message(work.plan, playback)]
         if morph.flipped:
             worst_t = max(morph.flipped, key=morph.flipped.get)
             hint = "" if work.method == 'LINEAR' else "; try a larger Max Edge or a lower curve resolution"
-            messages.append(('WARNING', f"{len(morph.flipped)} of {len(work.plan.ts)} baked shapes have flipped "
-                                        f"or degenerate triangles (up to {morph.flipped[worst_t]} at "
-                                        f"t = {worst_t:.3f}){hint}"))
-        return CurveResult(n_vertices=len(sp), coords=coords, precompute=info, messages=messages,
+            messages.append(('WARNING', f"{len(morph.flipped)} of the {morph.evaluated} shapes evaluated along the "
+                                        f"path (baked and checked) have flipped or degenerate triangles (up to "
+                                        f"{morph.flipped[worst_t]} at t = {worst_t:.3f}){hint}"))
+        return CurveResult(n_vertices=len(sp), ts=playback.ts, coords=playback.coords, deviation=playback.deviation,
+                           measured=playback.measured, precompute=info, messages=messages,
                            triangles=triangles, source_points=sp, target_points=tp, base=base,
                            n_boundary=int(len(a3)), flipped=dict(morph.flipped))
 

@@ -24,7 +24,16 @@ from .common import (
 )
 from .errors import MorphError
 from .mesh_io import check_same_topology, matrix_np, new_mesh_object_from, read_mesh_object
-from .runner import BakeResult, Job, MorphOperatorBase, PrecomputeInfo, Work, compute_frames, morph_properties_draw
+from .runner import (
+    BakeResult,
+    Job,
+    MorphOperatorBase,
+    PrecomputeInfo,
+    Work,
+    compute_output,
+    morph_properties_draw,
+    playback_message,
+)
 from .selection import check_pair
 from .settings import MeshSettings
 from .viewport_shapes import cages_shown, modifier_label, plan_shown_pair, shown_depsgraph
@@ -200,8 +209,11 @@ baking the animation on a new object"""
                 hint = "; try a larger Tet Edge Length" if work.mode == 'VOLUME' else ""
                 messages.append(('WARNING', f"{report.inverted_target_tets} target tetrahedra are inverted{hint}"))
         n = len(work.source_co)
-        coords = compute_frames(job, morph, n, scaled(progress, 0.42, 0.58), is_cancelled)
-        return BakeResult(n_vertices=n, coords=coords, precompute=info, messages=messages)
+        diagonal = float(np.linalg.norm(np.ptp(work.source_co, axis=0)))
+        playback = compute_output(job, morph, n, diagonal, scaled(progress, 0.42, 0.58), is_cancelled)
+        messages.append(playback_message(work.plan, playback))
+        return BakeResult(n_vertices=n, ts=playback.ts, coords=playback.coords, deviation=playback.deviation,
+                          measured=playback.measured, precompute=info, messages=messages)
 
     def finish(self, context, job: Job) -> str:
         work: MeshWork = job.work
@@ -222,6 +234,7 @@ baking the animation on a new object"""
             "t_min": self.t_min, "t_max": self.t_max, "frame_start": plan.frame_start,
             "frame_end": plan.frame_end, "space": work.space, "evaluated": work.evaluated,
             "cached": pre.cached, "cache_file": pre.cache_file or "",
+            "inbetweens": len(job.result.ts), "max_deviation": job.result.deviation,
         }
         what = self.bake_into(new_obj, job)
         make_active(context, new_obj)

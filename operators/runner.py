@@ -31,8 +31,9 @@ from .common import (
     Progress,
     ProgressCallback,
     cache_directory,
-    cache_times,
-    key_times,
+    check_inbetweens,
+    check_t_range,
+    import_core,
     remove_object,
     safe_name,
     scaled,
@@ -47,17 +48,24 @@ COMPUTE_SHARE = 0.85
 
 @dataclass
 class OutputPlan:
-    """When and where the frames go, decided in prepare()."""
+    """What to bake and where, decided in prepare()."""
 
     output: str                          # 'SHAPE_KEYS' or 'POINT_CACHE'
-    frame_start: int
-    frame_end: int
-    ts: np.ndarray                       # (k,) morph parameters of the baked frames
-    frames: np.ndarray                   # (k,) their frame numbers (floats for in-between keys)
+    frame_start: int                     # the Morph control t is keyed t_min here ...
+    frame_end: int                       # ... and t_max here
+    t_min: float
+    t_max: float
     new_name: str                        # name of the new object
     to_local: np.ndarray | None = None   # (4, 4) world -> the new object's local frame, or None
-    cache_file: str | None = None        # the .pc2 to write (point cache)
+    inbetweens: int = 0                  # shape keys: 0 = automatic placement, else that many, evenly
+    tolerance: float = 1e-3              # automatic placement: max deviation / bounding-box diagonal
+    cache_file: str | None = None        # point cache: the .pc2 to write, one sample per frame
     cache_note: str = ""                 # said after the path in the report
+
+    @property
+    def cache_ts(self) -> np.ndarray:
+        """The point cache's samples: t evenly over the range, one per frame."""
+        return np.linspace(self.t_min, self.t_max, self.frame_end - self.frame_start + 1)
 
 
 @dataclass
@@ -84,7 +92,10 @@ class BakeResult:
     """What compute() returns."""
 
     n_vertices: int
+    ts: np.ndarray                       # (k,) t of the baked shapes (in-betweens or cache samples)
     coords: np.ndarray | None            # (k, n, 3) local coordinates (shape keys), None for a point cache
+    deviation: float                     # measured max distance of the played-back blend from the exact
+    measured: int                        # path / diagonal, and at how many t values it was measured
     precompute: PrecomputeInfo
     messages: list[tuple[str, str]] = field(default_factory=list)
 
@@ -203,27 +214,73 @@ def evaluate_blocks(morph, ts, progress: ProgressCallback, is_cancelled: Callabl
         yield block
 
 
-def compute_frames(job: Job, morph, n_vertices: int, progress: ProgressCallback,
-                   is_cancelled: Callable[[], bool]) -> np.ndarray | None:
-    """Evaluate the morph at the plan's t values, in the new object's local frame: returned as a
-    (k, n, 3) array for shape keys, or streamed into the plan's .pc2 (returns None)."""
+#: Automatic in-betweens: candidates evaluated on this many evenly spaced t values, and at most
+#: this many shapes (each is a full copy of the mesh in the .blend).
+AUTO_SAMPLES = 33
+MAX_AUTO_INBETWEENS = 48
+
+
+@dataclass
+class Playback:
+    """The baked shapes and how closely their playback follows the exact path."""
+
+    ts: np.ndarray
+    coords: np.ndarray | None
+    deviation: float
+    measured: int
+
+
+def compute_output(job: Job, morph, n_vertices: int, diagonal: float, progress: ProgressCallback,
+                   is_cancelled: Callable[[], bool]) -> Playback:
+    """Evaluate the morph for the plan, in the new object's local frame.
+
+    Shape keys: in-betweens placed automatically within the plan's tolerance (or evenly spaced),
+    returned as a (k, n, 3) array. Point cache: one sample per frame streamed into the plan's .pc2.
+    Either way the deviation of the played-back (piecewise-linear) blend from the exact path is
+    measured."""
+    core = import_core()
     plan = job.work.plan
     inv = plan.to_local
 
     def local(c):
         return c if inv is None else c @ inv[:3, :3].T + inv[:3, 3]
-    blocks = (local(b) for b in evaluate_blocks(morph, plan.ts, progress, is_cancelled))
     if plan.output == 'SHAPE_KEYS':
-        return np.concatenate(list(blocks))
-    from ..core.io import cache_formats
+        try:
+            if plan.inbetweens == 0:
+                ib = core.place_inbetweens(morph, plan.t_min, plan.t_max, tolerance=plan.tolerance,
+                                           diagonal=diagonal, samples=AUTO_SAMPLES,
+                                           max_keys=MAX_AUTO_INBETWEENS, progress=progress)
+            else:
+                ib = core.even_inbetweens(morph, np.linspace(plan.t_min, plan.t_max, plan.inbetweens),
+                                          diagonal=diagonal, progress=progress)
+        except ValueError as exc:
+            raise MorphError(f"The morph produced unusable coordinates ({exc}; degenerate input?)") from exc
+        return Playback(ib.ts, local(np.asarray(ib.shapes, dtype=np.float64)), ib.deviation, ib.measured)
+    ts = plan.cache_ts
+    blocks = (local(b) for b in evaluate_blocks(morph, ts, scaled(progress, 0.0, 0.9), is_cancelled))
     try:
-        bake.write_point_cache(plan.cache_file, blocks, n_vertices, plan.frame_start, cache_formats=cache_formats)
+        bake.write_point_cache(plan.cache_file, blocks, n_vertices, plan.frame_start,
+                               cache_formats=core.io.cache_formats)
     except OSError as exc:
         reason = exc.strerror or str(exc)
         raise MorphError(f"Cannot write the point cache '{plan.cache_file}': {reason}") from exc
     job.written_files.append(plan.cache_file)
     _WRITTEN_CACHES.add(_norm(plan.cache_file))
-    return None
+    deviation, measured = core.measure_midpoints(morph, ts, diagonal=diagonal, max_measured=8)
+    progress(1.0, "measured the deviation")
+    return Playback(ts, None, deviation, measured)
+
+
+def playback_message(plan: OutputPlan, playback: Playback) -> tuple[str, str]:
+    """The report line on how closely the bake follows the exact path."""
+    what = (f"{len(playback.ts)} in-betweens" if plan.output == 'SHAPE_KEYS'
+            else f"{len(playback.ts)} cached frames")
+    text = (f"Played back from {what}, the morph stays within {100 * playback.deviation:.3g}% of the "
+            f"bounding-box diagonal of the exact path (measured at {playback.measured} t values between them)")
+    if plan.output == 'SHAPE_KEYS' and plan.inbetweens == 0 and playback.deviation > plan.tolerance:
+        return ('WARNING', text + f"; that is above Max Deviation ({100 * plan.tolerance:g}%) with the most "
+                                  f"in-betweens allowed ({MAX_AUTO_INBETWEENS}): use Point Cache or set In-betweens")
+    return ('INFO', text)
 
 
 def morph_properties_draw(op, layout, *, mesh=True):
@@ -246,6 +303,8 @@ def morph_properties_draw(op, layout, *, mesh=True):
     col.prop(op, "frame_end")
     if op.output == 'SHAPE_KEYS':
         col.prop(op, "inbetweens")
+        if op.inbetweens == 0:
+            col.prop(op, "max_deviation")
     col = layout.column(align=True)
     col.prop(op, "t_min")
     col.prop(op, "t_max")
@@ -340,36 +399,42 @@ class MorphOperatorBase(MorphSettings):
 
     # -- shared pieces for prepare / finish ----------------------------------------------------
     def output_plan(self, context, fs: int, fe: int, base_name: str, to_local) -> OutputPlan:
-        """Frame times, object name and (point cache) file path of the run."""
+        """Frames, t range, object name and (point cache) file path of the run."""
+        check_t_range(self.t_min, self.t_max)
         new_name = unique_object_name(base_name)
+        plan = OutputPlan(self.output, fs, fe, self.t_min, self.t_max, new_name, to_local)
         if self.output == 'SHAPE_KEYS':
-            ts, frames = key_times(self, fs, fe)
-            return OutputPlan('SHAPE_KEYS', fs, fe, ts, frames, new_name, to_local)
-        ts, frames = cache_times(self, fs, fe)
+            check_inbetweens(self.inbetweens)
+            plan.inbetweens = self.inbetweens
+            plan.tolerance = self.max_deviation / 100.0
+            return plan
         if self.cache_path:
-            cache_file = os.path.abspath(bpy.path.abspath(self.cache_path))
-            note = ""
-            if os.path.isdir(cache_file):
-                raise MorphError(f"Cache File '{cache_file}' is a folder; give a .pc2 file name")
-            if not self.overwrite_cache and not cache_file_is_free(cache_file):
-                raise MorphError(f"Cache File '{cache_file}' already exists; choose another name "
+            plan.cache_file = os.path.abspath(bpy.path.abspath(self.cache_path))
+            if os.path.isdir(plan.cache_file):
+                raise MorphError(f"Cache File '{plan.cache_file}' is a folder; give a .pc2 file name")
+            if not self.overwrite_cache and not cache_file_is_free(plan.cache_file):
+                raise MorphError(f"Cache File '{plan.cache_file}' already exists; choose another name "
                                  "or enable Overwrite Cache File")
         else:
             folder, next_to_blend = cache_directory(context)
-            cache_file = free_cache_path(folder, safe_name(new_name))
-            note = "" if next_to_blend else \
+            plan.cache_file = free_cache_path(folder, safe_name(new_name))
+            plan.cache_note = "" if next_to_blend else \
                 (" (the .blend is unsaved, so it went to the cache folder;"
                  " save and re-bake to keep it next to the .blend)")
-        return OutputPlan('POINT_CACHE', fs, fe, ts, frames, new_name, to_local, cache_file, note)
+        return plan
 
     @staticmethod
     def bake_into(new_obj, job: Job) -> str:
-        plan = job.work.plan
+        """The baked shapes, and the Morph control t that plays them, on the new object."""
+        plan, result = job.work.plan, job.result
+        bake.add_morph_control(new_obj, plan.t_min, plan.t_max, plan.frame_start, plan.frame_end)
+        t_range = f"t = {plan.t_min:g} to {plan.t_max:g} keyed over frames {plan.frame_start}–{plan.frame_end}"
         if plan.output == 'SHAPE_KEYS':
-            bake.bake_shape_keys(new_obj, job.result.coords, plan.ts, plan.frames)
-            return f"{len(plan.ts)} shape keys over frames {plan.frame_start}–{plan.frame_end}"
-        bake.add_mesh_cache_modifier(new_obj, plan.cache_file, plan.frame_start)
-        return f"point cache of {len(plan.ts)} frames written to {plan.cache_file}{plan.cache_note}"
+            bake.bake_shape_keys(new_obj, result.coords, result.ts)
+            return f"{len(result.ts)} shape keys driven by t; {t_range}"
+        bake.add_mesh_cache_modifier(new_obj, plan.cache_file, len(result.ts), plan.t_min, plan.t_max)
+        return (f"point cache of {len(result.ts)} frames written to {plan.cache_file}{plan.cache_note}, "
+                f"played by t; {t_range}")
 
     def adopt(self, new_obj) -> None:
         """The object finish() creates: removed again when finish() fails."""

@@ -22,9 +22,9 @@ MODE_ITEMS = (
 )
 DEFAULT_MODE_ITEM = ('DEFAULT', "Default", "The Default Mode of the add-on preferences")
 OUTPUT_ITEMS = (
-    ('SHAPE_KEYS', "Shape Keys", "In-between shape keys with keyframed values over the frame range"),
-    ('POINT_CACHE', "Point Cache", "A .pc2 file next to the .blend, played by a Mesh Cache modifier "
-                                   "(long animations, big meshes)"),
+    ('SHAPE_KEYS', "Shape Keys", "A few in-between shape keys, blended by the Morph control t"),
+    ('POINT_CACHE', "Point Cache", "One exact frame per frame of the range in a .pc2 file next to the "
+                                   ".blend, played by a Mesh Cache modifier driven by t"),
 )
 SPACE_ITEMS = (
     ('WORLD', "World", "Morph the objects where they are in the scene (object transforms applied)"),
@@ -35,8 +35,8 @@ SPACE_ITEMS = (
 FRAME_RANGE = ("frame_start", "frame_end")
 
 
-class MorphSettings:
-    """Settings of every morph operator."""
+class PathSettings:
+    """The morph path and how it is played back: settings of every morph operator."""
 
     method: EnumProperty(
         name="Method",
@@ -44,45 +44,61 @@ class MorphSettings:
         items=METHOD_ITEMS,
         default='ARAP',
     )
-    output: EnumProperty(
-        name="Output",
-        description="How the animation is stored on the new object",
-        items=OUTPUT_ITEMS,
-        default='SHAPE_KEYS',
-    )
     frame_start: IntProperty(
         name="Frame Start",
-        description="Frame where the new object shows the source (t = T Min); default: scene start",
+        description="Frame where the Morph control t is keyed T Min (the source); default: scene start",
         default=1,
         options={'SKIP_SAVE'},
     )
     frame_end: IntProperty(
         name="Frame End",
-        description="Frame where the new object shows the target (t = T Max); default: scene end",
+        description="Frame where the Morph control t is keyed T Max (the target); default: scene end",
         default=250,
         options={'SKIP_SAVE'},
     )
     inbetweens: IntProperty(
         name="In-betweens",
-        description=("Number of in-between shape keys spread evenly over the frame range, "
-                     "endpoints included (0 = one exact key per frame)"),
+        description=("Number of in-between shape keys spread evenly over the t range, ends included "
+                     "(0 = automatic: as few as keep the blend within Max Deviation of the exact path, "
+                     "placed where it bends most)"),
         default=0,
         min=0,
         soft_max=500,
     )
+    max_deviation: FloatProperty(
+        name="Max Deviation",
+        description=("Automatic in-betweens: how far the played-back blend may stray from the exact "
+                     "ARAP path, in percent of the bounding-box diagonal"),
+        default=0.1,
+        min=0.001,
+        soft_max=5.0,
+        precision=3,
+        subtype='PERCENTAGE',
+    )
     t_min: FloatProperty(
         name="T Min",
-        description="Morph parameter at Frame Start (0 = source; negative extrapolates, e.g. -0.5)",
+        description="Start of the baked t range, keyed at Frame Start (0 = source; negative extrapolates, e.g. -0.5)",
         default=0.0,
         soft_min=-1.0,
         soft_max=2.0,
     )
     t_max: FloatProperty(
         name="T Max",
-        description="Morph parameter at Frame End (1 = target; above 1 extrapolates, e.g. 1.5)",
+        description="End of the baked t range, keyed at Frame End (1 = target; above 1 extrapolates, e.g. 1.5)",
         default=1.0,
         soft_min=-1.0,
         soft_max=2.0,
+    )
+
+
+class MorphSettings(PathSettings):
+    """Settings of the operators that make a new object (Morph Meshes, Morph Curves)."""
+
+    output: EnumProperty(
+        name="Output",
+        description="How the animation is stored on the new object",
+        items=OUTPUT_ITEMS,
+        default='SHAPE_KEYS',
     )
     space: EnumProperty(
         name="Space",
@@ -92,8 +108,8 @@ class MorphSettings:
     )
 
 
-class MeshSettings:
-    """Settings of Morph Meshes."""
+class VolumeSettings:
+    """How two same-topology meshes are morphed (Morph Meshes, Morph Shape Keys)."""
 
     mode: EnumProperty(
         name="Mode",
@@ -103,14 +119,7 @@ class MeshSettings:
         default='DEFAULT',
         options={'SKIP_SAVE'},  # Default (the preference) again on the next run
     )
-    use_evaluated: BoolProperty(
-        name="Viewport Shapes",
-        description="Morph what the viewport shows: shape keys, deforming modifiers and armature poses "
-                    "included (the result does not apply them again; a Subdivision Surface on both is kept "
-                    "and the morph runs on the cages). Off: the base meshes, the source's modifiers kept "
-                    "on the result",
-        default=True,
-    )
+
     tet_detail: FloatProperty(
         name="Tet Edge Length",
         description="Target tetrahedron edge length relative to the bounding-box diagonal (smaller "
@@ -119,6 +128,19 @@ class MeshSettings:
         min=0.0,
         soft_max=0.2,
         precision=3,
+    )
+
+
+class MeshSettings(VolumeSettings):
+    """Settings of Morph Meshes."""
+
+    use_evaluated: BoolProperty(
+        name="Viewport Shapes",
+        description="Morph what the viewport shows: shape keys, deforming modifiers and armature poses "
+                    "included (the result does not apply them again; a Subdivision Surface on both is kept "
+                    "and the morph runs on the cages). Off: the base meshes, the source's modifiers kept "
+                    "on the result",
+        default=True,
     )
 
 
@@ -148,11 +170,16 @@ class CurveSettings:
 
 
 def setting_names(*mixins) -> tuple[str, ...]:
-    """The names of the settings the mixins declare, in declaration order."""
-    return tuple(name for mixin in mixins for name in mixin.__annotations__)
+    """The names of the settings the mixins declare (with their bases), in declaration order."""
+    names = []
+    for mixin in mixins:
+        for cls in reversed(mixin.__mro__):
+            names += [n for n in cls.__dict__.get("__annotations__", {}) if n not in names]
+    return tuple(names)
 
 
 MESH_SETTINGS = setting_names(MorphSettings, MeshSettings)
+SHAPE_KEY_SETTINGS = setting_names(PathSettings, VolumeSettings)
 CURVE_SETTINGS = setting_names(MorphSettings, CurveSettings)
 
 

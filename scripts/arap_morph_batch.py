@@ -52,7 +52,8 @@ def parse_args(argv):
     p.add_argument("--mode", choices=("volume", "surface"), default="volume",
                    help="meshes: volume (tetrahedralised interior, default) or fast surface mode")
     p.add_argument("--inbetweens", type=int, default=0,
-                   help="shape keys: number of in-between keys (default 0 = one per frame)")
+                   help="shape keys: number of in-between keys spread evenly (default 0 = automatic: placed "
+                        "where the path bends, within 0.1%% of the bounding-box diagonal)")
     p.add_argument("--t-range", nargs=2, type=float, default=(0.0, 1.0), metavar=("TMIN", "TMAX"),
                    help="morph parameter at the first and last frame (default 0 1; e.g. -0.5 1.5 "
                         "extrapolates)")
@@ -73,7 +74,7 @@ def parse_args(argv):
         if not os.path.isfile(f):
             p.error(f"no such file: {f}")
     if args.inbetweens < 0 or args.inbetweens == 1:
-        p.error(f"--inbetweens: need 0 (one key per frame) or at least 2, got {args.inbetweens}")
+        p.error(f"--inbetweens: need 0 (automatic) or at least 2, got {args.inbetweens}")
     if args.frames[1] <= args.frames[0]:
         p.error(f"--frames: END ({args.frames[1]}) must be after START ({args.frames[0]})")
     return args

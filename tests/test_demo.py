@@ -40,7 +40,8 @@ for o in sc.objects:
     sk = o.data.shape_keys
     if sk is not None:
         e["keys"] = len(sk.key_blocks)
-        e["animated"] = bool(sk.animation_data and sk.animation_data.action)
+        e["animated"] = bool(sk.animation_data and len(sk.animation_data.drivers))
+        e["t_keyed"] = bool(o.animation_data and o.animation_data.action)
     e["mesh_cache"] = [m.filepath for m in o.modifiers if m.type == "MESH_CACHE"]
     # the evaluated mesh moves between the first and the last frame
     co = []
@@ -107,7 +108,8 @@ def test_blend_opens_with_the_baked_morphs_and_pictures_are_real(demo_output):
     assert len(morphs) == 3, morphs
     keyed = [m for m in morphs.values() if m.get("animated")]
     cached = [m for m in morphs.values() if m["mesh_cache"]]
-    assert len(keyed) == 2 and all(m["keys"] == 25 for m in keyed)  # basis + one key per frame
+    # basis + a few in-betweens driven by the Morph control t, which is keyed over the frame range
+    assert len(keyed) == 2 and all(3 <= m["keys"] <= 1 + 48 and m["t_keyed"] for m in keyed)
     assert len(cached) == 1 and cached[0]["mesh_cache"][0].startswith("//")
     assert all(m["moves"] > 0.1 and not m["hidden"] for m in morphs.values())
     for path, im in info["images"].items():

@@ -2,7 +2,7 @@
 import numpy as np
 import pytest
 
-from core import LinearBlend
+from core import LinearBlend, even_inbetweens, place_inbetweens
 
 
 def test_endpoints_midpoint_and_extrapolation():
@@ -27,3 +27,65 @@ def test_planar_points_and_bad_input():
         LinearBlend(P, P[:2])
     with pytest.raises(ValueError, match="finite"):
         LinearBlend(P, np.full_like(P, np.nan))
+
+
+class Arc:
+    """A point set turning rigidly about the z axis by ``angle`` x t (a bent path)."""
+
+    def __init__(self, points, angle):
+        self.points, self.angle = points, angle
+
+    def frames(self, ts):
+        out = []
+        for t in np.asarray(ts, dtype=float):
+            c, s = np.cos(self.angle * t), np.sin(self.angle * t)
+            out.append(self.points @ np.array([[c, -s, 0], [s, c, 0], [0, 0, 1]]).T)
+        return np.array(out)
+
+
+def test_place_inbetweens_meets_the_tolerance_where_the_path_bends():
+    pts = np.array([[1.0, 0, 0], [2.0, 0, 0], [2.0, 1.0, 0.5]])
+    diag = float(np.linalg.norm(np.ptp(pts, axis=0)))
+    arc = Arc(pts, np.pi)
+    for tol in (1e-2, 1e-3):
+        ib = place_inbetweens(arc, 0.0, 1.0, tolerance=tol, diagonal=diag, samples=65, max_keys=200)
+        assert ib.ts[0] == 0.0 and ib.ts[-1] == 1.0 and np.all(np.diff(ib.ts) > 0)
+        np.testing.assert_allclose(ib.shapes, arc.frames(ib.ts))
+        assert ib.deviation <= tol and ib.measured >= 65 - len(ib.ts)
+        # the chord error of a rotation by d radians is r (1 - cos(d / 2)): so many keys are needed
+        r = np.linalg.norm(pts[:, :2], axis=1).max()
+        need = int(np.ceil(np.pi / (2 * np.arccos(1 - tol * diag / r))))
+        assert need <= len(ib.ts) - 1 <= 2 * need + 1
+    # the check can fail: two keys (the ends) are far from the path at t = 0.5
+    ends = even_inbetweens(arc, [0.0, 1.0], diagonal=diag)
+    assert ends.deviation > 0.3 and ends.measured == 1
+
+
+def test_a_straight_path_needs_only_its_ends_and_a_turn_gets_keys_where_it_turns():
+    P = np.array([[0.0, 0, 0], [1.0, 0, 0], [0.0, 1.0, 0]])
+    lin = place_inbetweens(LinearBlend(P, P + 3.0), 0.0, 1.0, tolerance=1e-6, diagonal=1.0)
+    assert list(lin.ts) == [0.0, 1.0] and lin.deviation < 1e-12
+
+    class Knee:  # straight, then turning in the second half only
+        def frames(self, ts):
+            return np.array([Arc(P, np.pi).frames([max(0.0, 2 * t - 1)])[0] for t in ts])
+    ib = place_inbetweens(Knee(), 0.0, 1.0, tolerance=1e-3, diagonal=1.0, samples=33)
+    assert np.sum(ib.ts < 0.5) <= 1 < np.sum(ib.ts > 0.5)
+
+
+def test_even_inbetweens_measure_the_midpoints():
+    pts = np.array([[1.0, 0, 0], [0.0, 1.0, 0]])
+    arc = Arc(pts, np.pi / 2)
+    ib = even_inbetweens(arc, np.linspace(0, 1, 5), diagonal=1.0)
+    # chord error of a quarter turn split in 4: 1 - cos(pi / 16)
+    np.testing.assert_allclose(ib.deviation, 1 - np.cos(np.pi / 16), rtol=1e-9)
+    assert ib.measured == 4
+
+
+def test_the_key_budget_is_kept_and_the_deviation_reported_honestly():
+    pts = np.array([[1.0, 0, 0], [0.0, 1.0, 0]])
+    arc = Arc(pts, 2 * np.pi)
+    ib = place_inbetweens(arc, 0.0, 1.0, tolerance=1e-6, diagonal=1.0, samples=9, max_keys=5)
+    assert len(ib.ts) == 5
+    chord = 1 - np.cos(2 * np.pi / 4 / 2)  # four quarter turns: error at their midpoints
+    assert ib.deviation >= 0.9 * chord

@@ -1,9 +1,15 @@
-"""Linear vertex blending, the baseline of the paper (§1, Fig. 1): v(t) = (1 − t) P + t Q.
+"""Linear blending of shapes.
 
-Same interface as :class:`core.ARAPInterpolator` and :class:`core.VolumeMorph` (``__call__(t)``
-and ``frames(ts)``), so every caller can swap the methods; works for points of any dimension.
+- :class:`LinearBlend`: linear vertex paths, the baseline of the paper (§1, Fig. 1):
+  v(t) = (1 − t) P + t Q. Same interface as :class:`core.ARAPInterpolator` and
+  :class:`core.VolumeMorph` (``__call__(t)``, ``frames(ts)``); points of any dimension.
+- :func:`place_inbetweens` / :func:`even_inbetweens`: a few exact shapes of a path (e.g. the ARAP
+  path of paper §2), whose piecewise-linear blend plays it back (Blender shape keys do exactly this),
+  and the measured deviation of that blend from the path.
 """
 from __future__ import annotations
+
+from dataclasses import dataclass
 
 import numpy as np
 
@@ -34,3 +40,144 @@ class LinearBlend:
         """Positions (k, n, d) for every t in ``ts``."""
         ts = np.asarray(ts, dtype=np.float64).reshape(-1, 1, 1)
         return (1.0 - ts) * self.source[None] + ts * self.target[None]
+
+
+# ---------------------------------------------------------------------------------------------
+# In-between shapes: a path played back as a piecewise-linear blend of a few exact shapes
+# ---------------------------------------------------------------------------------------------
+
+@dataclass
+class InBetweens:
+    """Exact shapes of a path at increasing parameters ``ts`` (ends included), and how far the
+    piecewise-linear blend between neighbouring shapes strays from the path.
+
+    ``deviation``: the largest distance of a blended vertex from the path, over the ``measured``
+    parameters (between the shapes) and all vertices, divided by ``diagonal``."""
+
+    ts: np.ndarray
+    shapes: np.ndarray
+    deviation: float
+    measured: int
+    diagonal: float
+
+
+_BLOCK = 16  # shapes evaluated per call of path.frames
+
+
+def _evaluate(path, ts, progress, start: float, span: float) -> np.ndarray:
+    """``path.frames(ts)`` in blocks, reporting progress from ``start`` to ``start + span``."""
+    ts = np.asarray(ts, dtype=np.float64)
+    out = []
+    for i in range(0, len(ts), _BLOCK):
+        block = np.asarray(path.frames(ts[i:i + _BLOCK]), dtype=np.float64)
+        if not np.all(np.isfinite(block)):
+            raise ValueError("the path has non-finite coordinates")
+        out.append(block)
+        if progress is not None:
+            done = min(i + _BLOCK, len(ts))
+            progress(start + span * done / len(ts), f"shapes {done}/{len(ts)}")
+    return np.concatenate(out)
+
+
+def blend_error(a: np.ndarray, b: np.ndarray, exact: np.ndarray, alpha: float) -> float:
+    """max over vertices of |exact − ((1 − α) a + α b)|: how far the linear blend of two shapes is
+    from the path at a parameter between them."""
+    return float(np.sqrt(np.max(np.sum((exact - ((1.0 - alpha) * a + alpha * b)) ** 2, axis=-1))))
+
+
+def place_inbetweens(path, t_min: float, t_max: float, *, tolerance: float, diagonal: float,
+                     samples: int = 33, max_keys: int = 64, progress=None) -> InBetweens:
+    """As few exact shapes as keep the piecewise-linear blend within ``tolerance x diagonal`` of the
+    path, placed where it bends most.
+
+    Greedy refinement: the path is evaluated at ``samples`` evenly spaced parameters over
+    [t_min, t_max]; starting from the two ends, the evaluated parameter where the blend is farthest
+    from the path becomes a key until every evaluated one is within the tolerance. Then the midpoint
+    of every interval between neighbouring keys is evaluated too (the blend is checked off the
+    grid) and refinement goes on, until a round of midpoints finds nothing to add or ``max_keys``
+    keys are placed. ``deviation`` is the largest error found at the evaluated non-key parameters.
+    ``progress(fraction, message)`` is called while evaluating."""
+    if not (np.isfinite(t_min) and np.isfinite(t_max) and t_max > t_min):
+        raise ValueError(f"need finite t_min < t_max, got {t_min}, {t_max}")
+    if samples < 2 or max_keys < 2:
+        raise ValueError(f"need at least 2 samples and 2 keys, got {samples} and {max_keys}")
+    ts = list(np.linspace(t_min, t_max, samples))
+    # known shapes (float32: they become shape keys; the errors are computed in float64)
+    shapes = list(_evaluate(path, ts, progress, 0.0, 0.8).astype(np.float32))
+    is_key = [False] * samples
+    is_key[0] = is_key[-1] = True
+    errors = [0.0] * samples
+    limit = tolerance * diagonal
+
+    def update(lo: int, hi: int) -> None:  # errors of the known parameters between keys lo < hi
+        for m in range(lo + 1, hi):
+            alpha = (ts[m] - ts[lo]) / (ts[hi] - ts[lo])
+            errors[m] = blend_error(shapes[lo].astype(np.float64), shapes[hi].astype(np.float64),
+                                    shapes[m].astype(np.float64), alpha)
+
+    def neighbours(m: int) -> tuple[int, int]:
+        lo = max(i for i in range(m) if is_key[i])
+        hi = min(i for i in range(m + 1, len(ts)) if is_key[i])
+        return lo, hi
+
+    update(0, samples - 1)
+    while True:
+        while max(errors) > limit and sum(is_key) < max_keys:
+            m = int(np.argmax(errors))
+            lo, hi = neighbours(m)
+            is_key[m], errors[m] = True, 0.0
+            update(lo, m)
+            update(m, hi)
+        keys = [i for i in range(len(ts)) if is_key[i]]
+        if sum(is_key) >= max_keys:
+            break
+        mids = [0.5 * (ts[a] + ts[b]) for a, b in zip(keys, keys[1:]) if not any(
+            not is_key[i] and abs(ts[i] - 0.5 * (ts[a] + ts[b])) < 1e-12 for i in range(a + 1, b))]
+        if not mids:
+            break
+        new = _evaluate(path, mids, None, 0.0, 1.0).astype(np.float32)
+        for t, shape in zip(mids, new):
+            pos = int(np.searchsorted(ts, t))
+            ts.insert(pos, t)
+            shapes.insert(pos, shape)
+            is_key.insert(pos, False)
+            errors.insert(pos, 0.0)
+        keys = [i for i in range(len(ts)) if is_key[i]]
+        for a, b in zip(keys, keys[1:]):
+            update(a, b)
+        if max(errors) <= limit:
+            break
+    keys = [i for i in range(len(ts)) if is_key[i]]
+    if progress is not None:
+        progress(1.0, f"{len(keys)} in-betweens")
+    return InBetweens(ts=np.array([ts[i] for i in keys]), shapes=np.stack([shapes[i] for i in keys]),
+                      deviation=float(max(errors) / diagonal), measured=len(ts) - len(keys), diagonal=diagonal)
+
+
+def even_inbetweens(path, ts, *, diagonal: float, max_measured: int = 32, progress=None) -> InBetweens:
+    """Exact shapes at the given parameters ``ts``; the deviation of their blend is measured at the
+    midpoints between neighbours (at most ``max_measured`` of them, spread evenly)."""
+    ts = np.asarray(ts, dtype=np.float64)
+    shapes = _evaluate(path, ts, progress, 0.0, 0.8)
+    deviation, measured = measure_midpoints(path, ts, diagonal=diagonal, max_measured=max_measured, shapes=shapes)
+    if progress is not None:
+        progress(1.0, "measured the deviation")
+    return InBetweens(ts=ts, shapes=shapes, deviation=deviation, measured=measured, diagonal=diagonal)
+
+
+def measure_midpoints(path, ts, *, diagonal: float, max_measured: int = 32, shapes=None) -> tuple[float, int]:
+    """(deviation / diagonal, number measured) of the linear blend between the path's shapes at
+    neighbouring ``ts``, at up to ``max_measured`` midpoints spread evenly. ``shapes``: the shapes
+    at ``ts`` when known (otherwise the ends of the measured intervals are evaluated too)."""
+    ts = np.asarray(ts, dtype=np.float64)
+    if len(ts) < 2:
+        return 0.0, 0
+    pick = np.unique(np.linspace(0, len(ts) - 2, min(max_measured, len(ts) - 1)).round().astype(int))
+    mids = _evaluate(path, 0.5 * (ts[pick] + ts[pick + 1]), None, 0.0, 1.0)
+    if shapes is None:
+        ends = _evaluate(path, np.concatenate([ts[pick], ts[pick + 1]]), None, 0.0, 1.0)
+        a, b = ends[:len(pick)], ends[len(pick):]
+    else:
+        a, b = shapes[pick], shapes[pick + 1]
+    worst = max(blend_error(x, y, mid, 0.5) for x, y, mid in zip(a, b, mids))
+    return float(worst / diagonal), len(pick)

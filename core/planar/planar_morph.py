@@ -68,6 +68,7 @@ class PlanarMorph:
         self.offset = float(offset)
         self.triangles = None if triangles is None else np.asarray(triangles, dtype=np.int64)
         self.flipped: dict[float, int] = {}
+        self.evaluated = 0  # shapes evaluated so far (checked for flips when triangles are given)
 
     def lift(self, xy: np.ndarray, ts) -> np.ndarray:
         """(k, n, 2) plane coordinates at times ``ts`` (k,) -> (k, n, 3) points."""
@@ -78,6 +79,7 @@ class PlanarMorph:
     def frames(self, ts) -> np.ndarray:
         ts = np.asarray(ts, dtype=np.float64).ravel()
         xy = np.asarray(self.morph2d.frames(ts))
+        self.evaluated += len(ts)
         if self.triangles is not None:
             a, b, c = (xy[:, self.triangles[:, i]] for i in range(3))
             area2 = ((b[..., 0] - a[..., 0]) * (c[..., 1] - a[..., 1])

@@ -75,7 +75,7 @@ def test_batch_shape_keys_blend(blender, bpy, obj_pair):
     bpy.ops.wm.open_mainfile(filepath=str(d / "keys.blend"))
     new = bpy.data.objects["rest_ARAP_twist_target"]
     assert len(new.data.shape_keys.key_blocks) == 6
-    assert new.data.shape_keys.animation_data.action is not None
+    assert len(new.data.shape_keys.animation_data.drivers) == 5 and new.animation_data.action is not None
 
 
 @pytest.mark.parametrize("args, code, message", [
@@ -110,7 +110,8 @@ def test_batch_curves_from_blend(blender, bpy, tmp_path):
     assert res.returncode == 0, res.stderr
     bpy.ops.wm.open_mainfile(filepath=str(tmp_path / "morphed.blend"))
     new = bpy.data.objects["Blob_ARAP_Star"]
-    assert len(new.data.shape_keys.key_blocks) == 7 and len(new.data.uv_layers) == 2
+    assert 3 <= len(new.data.shape_keys.key_blocks) <= 1 + 48 and len(new.data.uv_layers) == 2
+    assert "arap_morph_t" in new
     res = run(blender, "--blend", scene_file, "--objects", "Blob", "Nope", "--pc2", "x.pc2", cwd=tmp_path)
     assert res.returncode == 2 and "has no object named 'Nope'" in res.stderr
 

@@ -48,7 +48,7 @@ def test_bezier_outlines_to_mesh_with_uvs(bpy):
         layer.data.foreach_get("uv", uv)
         assert uv.min() >= -1e-6 and uv.max() <= 1 + 1e-6 and np.ptp(uv) > 0.99
     tris = triangles(me)
-    assert len(me.shape_keys.key_blocks) == 1 + 9
+    assert len(me.shape_keys.key_blocks) >= 3  # Basis and the in-betweens (automatic), driven by t
     m = np.array(new.matrix_world)
     frames = {}
     for frame in range(1, 10):
@@ -145,7 +145,7 @@ def test_flipped_triangles_are_reported(bpy, capfd):
     kw = dict(source="L", target="Turned", use_anchors=True, frame_start=1, frame_end=5, max_edge=0.3)
     assert bpy.ops.arap_morph.morph_curves(method='LINEAR', **kw) == {'FINISHED'}
     out = capfd.readouterr()
-    assert "baked shapes have flipped or degenerate triangles" in out.out + out.err
+    assert "have flipped or degenerate triangles" in out.out + out.err
     assert bpy.data.objects["L_ARAP_Turned"]["arap_morph"]["flipped_shapes"] >= 1
     assert bpy.ops.arap_morph.morph_curves(method='ARAP', **kw) == {'FINISHED'}
     out = capfd.readouterr()

@@ -51,7 +51,7 @@ def test_shape_keys_match_core_morph(bpy):
     select(bpy, [src, tgt], src)
     with bpy.context.temp_override(active_object=src, selected_objects=[src, tgt]):
         res = bpy.ops.arap_morph.morph_meshes(output='SHAPE_KEYS', mode='SURFACE', frame_start=1,
-                                              frame_end=11)
+                                              frame_end=11, inbetweens=11)
     assert res == {'FINISHED'}
     new = bpy.context.view_layer.objects.active
     assert new not in (src, tgt) and new.name.startswith("Tube_ARAP_TubeBent")
@@ -63,13 +63,9 @@ def test_shape_keys_match_core_morph(bpy):
     keys = new.data.shape_keys.key_blocks
     assert len(keys) == 1 + 11 and keys[0].name == "Basis"
     assert all(k.relative_key == keys[0] for k in keys[1:])
-    # keyframes: key i is 1 at frame 1 + i and 0 at its neighbours
-    fcurves = {fc.data_path: fc for fc in _fcurves(new.data.shape_keys)}
-    assert len(fcurves) == 11
-    fc = fcurves[f'key_blocks["{keys[5].name}"].value']
-    pts = sorted((kp.co[0], kp.co[1]) for kp in fc.keyframe_points)
-    assert pts == [(4.0, 0.0), (5.0, 1.0), (6.0, 0.0)]
-    assert all(kp.interpolation == 'LINEAR' for kp in fc.keyframe_points)
+    # key i is driven by t: fully on at t = i / 10, off at its neighbours' t
+    drivers = {d.data_path: d.driver for d in new.data.shape_keys.animation_data.drivers}
+    assert len(drivers) == 11 and all(d.is_simple_expression for d in drivers.values())
     ref = reference(src, tgt)
     for frame in (1, 3, 6, 11):
         t = (frame - 1) / 10
@@ -84,15 +80,6 @@ def test_shape_keys_match_core_morph(bpy):
     finally:
         ob.to_mesh_clear()
     np.testing.assert_allclose(got, 0.75 * ref(0.2) + 0.25 * ref(0.3), atol=2e-5)
-
-
-def _fcurves(id_data):
-    ad = id_data.animation_data
-    try:
-        from bpy_extras.anim_utils import animdata_get_channelbag_for_assigned_slot
-    except ImportError:
-        return list(ad.action.fcurves)
-    return list(animdata_get_channelbag_for_assigned_slot(ad).fcurves)
 
 
 def test_inbetweens_extrapolation_and_local_space(bpy):
@@ -246,8 +233,8 @@ def test_worker_thread_computes_and_cancels(bpy, blender, tmp_path):
     w = v * [1.0, 1.0, 1.5]
 
     def job(name):
-        plan = runner.OutputPlan(output='POINT_CACHE', frame_start=1, frame_end=10, ts=np.linspace(0, 1, 10),
-                                 frames=np.arange(1, 11), new_name="A_ARAP_B", cache_file=str(tmp_path / name))
+        plan = runner.OutputPlan(output='POINT_CACHE', frame_start=1, frame_end=10, t_min=0.0, t_max=1.0,
+                                 new_name="A_ARAP_B", cache_file=str(tmp_path / name))
         return runner.Job(work=mm.MeshWork(source_name="A", target_name="B", method='ARAP', space='LOCAL',
                                            plan=plan, mode='SURFACE', use_cache=False, source_co=v, target_co=w,
                                            faces=tris, cache_path=str(tmp_path / "p_{key}.npz")))
@@ -295,7 +282,8 @@ class _Layout:
         self.log.append(("label", text))
 
     def prop(self, data, name, **k):
-        assert name in data.bl_rna.properties, name
+        custom = name.startswith('["') and name[2:-2] in data.keys()  # an ID property by its path
+        assert custom or name in data.bl_rna.properties, name
         self.log.append(("prop", name))
 
     def operator(self, idname, **k):
@@ -327,8 +315,9 @@ def test_panel_draw_shows_selection_and_passes_settings(bpy, blender):
 
 
 def test_fewer_inbetweens_than_frames_blend_between_keys(bpy):
-    """4 keys over frames 1..11 sit at frames 1, 4.33, 7.67, 11: every frame in between shows the
-    linear blend of its two neighbouring keys, each key being the core morph at its own t."""
+    """4 keys over frames 1..11 sit at t = 0, 1/3, 2/3, 1 (frames 1, 4.33, 7.67, 11): every frame in
+    between shows the linear blend of its two neighbouring keys, each key being the core morph at its
+    own t."""
     src, tgt = bent_pair(bpy)
     res = bpy.ops.arap_morph.morph_meshes(source=src.name, target=tgt.name, mode='SURFACE', frame_start=1,
                                           frame_end=11, inbetweens=4)
@@ -337,9 +326,6 @@ def test_fewer_inbetweens_than_frames_blend_between_keys(bpy):
     keys = new.data.shape_keys.key_blocks
     assert [k.name for k in keys] == ["Basis", "ARAP 000 t=0.000", "ARAP 001 t=0.333", "ARAP 002 t=0.667",
                                       "ARAP 003 t=1.000"]
-    fc = {f.data_path: f for f in _fcurves(new.data.shape_keys)}[f'key_blocks["{keys[2].name}"].value']
-    np.testing.assert_allclose(sorted(kp.co[0] for kp in fc.keyframe_points), [1.0, 1 + 10 / 3, 1 + 20 / 3],
-                               atol=1e-4)
     ref = reference(src, tgt)
     key_frames = 1 + 10 * np.arange(4) / 3
     for frame in range(1, 12):

@@ -137,4 +137,5 @@ def test_next_run_follows_the_scene_range(bpy, pair):
     assert bpy.ops.arap_morph.morph_meshes(source="A", target="B", mode='SURFACE') == {'FINISHED'}
     new = bpy.context.view_layer.objects.active
     assert (new["arap_morph"]["frame_start"], new["arap_morph"]["frame_end"]) == (2, 5)
-    assert len(new.data.shape_keys.key_blocks) == 1 + 4
+    from test_morph_control import t_keys
+    assert t_keys(new) == [(2.0, 0.0), (5.0, 1.0)]
