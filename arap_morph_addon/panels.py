@@ -2,8 +2,9 @@
 """Sidebar panel: 3D View ▸ N ▸ ARAP Morph."""
 import bpy
 
-from ..operators.bake import T_PATH, T_PROPERTY
+from ..operators.bake import T_PATH, T_PROPERTY, control_path
 from ..operators.common import get_prefs, volume_mode_available
+from ..operators.morph_shape_keys import RECORD
 from ..operators.selection import check_pair, selected_and_active
 from ..operators.settings import CURVE_SETTINGS, MESH_SETTINGS, copy_settings
 
@@ -18,11 +19,16 @@ def selection_status(context, kind, space='WORLD', evaluated=False):
 def draw_morph_control(layout, obj) -> None:
     """The Morph control t of a result object, to scrub the morph live (it is keyed over the frame
     range: edit its F-curve to ease, hold or retime)."""
-    if obj is None or T_PROPERTY not in obj:
+    if obj is None:
+        return
+    controls = ([("t", T_PATH)] if T_PROPERTY in obj else []) + \
+        [(name, control_path(name)) for name in obj.get(RECORD, {}).keys()]
+    if not controls:
         return
     box = layout.box()
     box.label(text=f"Morph: {obj.name}", icon='SHAPEKEY_DATA')
-    box.prop(obj, T_PATH, text="t", slider=True)
+    for text, path in controls:
+        box.prop(obj, path, text=text, slider=True)
 
 
 class ARAP_MORPH_PT_main(bpy.types.Panel):

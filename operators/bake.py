@@ -15,17 +15,31 @@ SHAPE_KEY_PREFIX = "ARAP"
 CACHE_MODIFIER_NAME = "ARAP Morph Cache"
 
 
-def _fcurves_of(id_data):
-    """The F-curves of an ID's assigned action (layered actions in 4.4+, Action.fcurves before)."""
+def _fcurve_collection(id_data):
+    """The F-curves collection of an ID's assigned action (a channelbag with layered actions, 4.4+;
+    Action.fcurves before), or None without an action."""
     ad = id_data.animation_data
     if ad is None or ad.action is None:
-        return []
+        return None
     try:
         from bpy_extras.anim_utils import animdata_get_channelbag_for_assigned_slot
     except ImportError:
-        return list(ad.action.fcurves)
+        return ad.action.fcurves
     channelbag = animdata_get_channelbag_for_assigned_slot(ad)
-    return list(channelbag.fcurves) if channelbag is not None else []
+    return channelbag.fcurves if channelbag is not None else None
+
+
+def _fcurves_of(id_data) -> list:
+    fcurves = _fcurve_collection(id_data)
+    return list(fcurves) if fcurves is not None else []
+
+
+def remove_fcurves(id_data, data_path: str) -> None:
+    """Remove the F-curves of ``data_path`` from the ID's assigned action."""
+    fcurves = _fcurve_collection(id_data)
+    if fcurves is not None:
+        for fc in [fc for fc in fcurves if fc.data_path == data_path]:
+            fcurves.remove(fc)
 
 
 #: The one animatable Morph control of a result: an object custom property, t = 0 the source,
@@ -38,19 +52,27 @@ def _number(x: float) -> str:
     return repr(float(x))
 
 
-def add_morph_control(obj, t_min: float, t_max: float, frame_start: float, frame_end: float):
-    """The Morph control t on ``obj``, keyed linearly from t_min at ``frame_start`` to t_max at
-    ``frame_end`` (held before and after). Returns its F-curve: the one curve to ease, hold or retime."""
-    obj[T_PROPERTY] = float(t_min)
-    obj.id_properties_ui(T_PROPERTY).update(
+def control_path(name: str) -> str:
+    """The data path of the object custom property ``name``."""
+    return f'["{bpy.utils.escape_identifier(name)}"]'
+
+
+def add_morph_control(obj, t_min: float, t_max: float, frame_start: float, frame_end: float,
+                      name: str = T_PROPERTY):
+    """The Morph control t (the custom property ``name`` of ``obj``), keyed linearly from t_min at
+    ``frame_start`` to t_max at ``frame_end`` (held before and after). Returns its F-curve: the one
+    curve to ease, hold or retime."""
+    path = control_path(name)
+    obj[name] = float(t_min)
+    obj.id_properties_ui(name).update(
         description="ARAP morph parameter: 0 = source, 1 = target (the baked range is "
                     f"{t_min:g} to {t_max:g})", soft_min=min(0.0, t_min), soft_max=max(1.0, t_max),
         precision=3, step=1)
-    obj.keyframe_insert(T_PATH, frame=float(frame_start))
-    obj[T_PROPERTY] = float(t_max)
-    obj.keyframe_insert(T_PATH, frame=float(frame_end))
-    obj[T_PROPERTY] = float(t_min)
-    fcurve = next(fc for fc in _fcurves_of(obj) if fc.data_path == T_PATH)
+    obj.keyframe_insert(path, frame=float(frame_start))
+    obj[name] = float(t_max)
+    obj.keyframe_insert(path, frame=float(frame_end))
+    obj[name] = float(t_min)
+    fcurve = next(fc for fc in _fcurves_of(obj) if fc.data_path == path)
     for kp in fcurve.keyframe_points:
         kp.interpolation = 'LINEAR'
     fcurve.extrapolation = 'CONSTANT'
@@ -58,9 +80,9 @@ def add_morph_control(obj, t_min: float, t_max: float, frame_start: float, frame
     return fcurve
 
 
-def drive(id_data, path: str, control, expression: str):
+def drive(id_data, path: str, control, expression: str, t_path: str = T_PATH):
     """A driver on ``id_data.path`` computing ``expression`` of the variable t (the Morph control
-    of the object ``control``). The expressions used here are simple (``is_simple_expression``),
+    at ``t_path`` of the object ``control``). The expressions used here are simple (``is_simple_expression``),
     so they run without Python: with auto-run disabled and on render farms."""
     fcurve = id_data.driver_add(path)
     for mod in list(fcurve.modifiers):  # a generator modifier is added by default
@@ -72,7 +94,7 @@ def drive(id_data, path: str, control, expression: str):
     var.type = 'SINGLE_PROP'
     var.targets[0].id_type = 'OBJECT'
     var.targets[0].id = control
-    var.targets[0].data_path = T_PATH
+    var.targets[0].data_path = t_path
     driver.expression = expression
     return driver
 

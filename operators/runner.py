@@ -351,36 +351,13 @@ def start_worker(job: Job, compute: Compute) -> threading.Thread:
     return thread
 
 
-class MorphOperatorBase(MorphSettings):
-    """Properties (stable names for scripts) and the prepare/compute/finish run."""
+class MorphRunner:
+    """The prepare/compute/finish run of an operator, synchronous (execute) or with the compute step
+    in a worker thread (invoke + modal timer)."""
 
-    source: StringProperty(
-        name="Source",
-        description="Source object name (empty = the active object)",
-        default="",
-    )
-    target: StringProperty(
-        name="Target",
-        description="Target object name (empty = the other selected object)",
-        default="",
-    )
-    cache_path: StringProperty(
-        name="Cache File",
-        description=("Point cache file to write (empty = a new file next to the .blend, or in the "
-                     "cache folder; an existing file is never overwritten)"),
-        default="",
-        subtype='FILE_PATH',
-        options={'SKIP_SAVE'},
-    )
-    overwrite_cache: BoolProperty(
-        name="Overwrite Cache File",
-        description="Replace the Cache File when it already exists (off: report an error instead)",
-        default=False,
-        options={'SKIP_SAVE'},
-    )
     use_precompute_cache: BoolProperty(
         name="Reuse Precompute",
-        description="Reuse the cached tetrahedralisation/factorisation of this object pair",
+        description="Reuse the cached tetrahedralisation/factorisation of this pair of shapes",
         default=True,
         options={'SKIP_SAVE'},
     )
@@ -394,51 +371,17 @@ class MorphOperatorBase(MorphSettings):
         raise NotImplementedError
 
     def finish(self, context, job: Job) -> str:
-        """Create the new object (register it with :meth:`adopt` first thing) and bake into it."""
+        """Write the result into Blender; register how to undo each step with :meth:`on_rollback`.
+        Returns the summary for the report."""
         raise NotImplementedError
 
-    # -- shared pieces for prepare / finish ----------------------------------------------------
-    def output_plan(self, context, fs: int, fe: int, base_name: str, to_local) -> OutputPlan:
-        """Frames, t range, object name and (point cache) file path of the run."""
-        check_t_range(self.t_min, self.t_max)
-        new_name = unique_object_name(base_name)
-        plan = OutputPlan(self.output, fs, fe, self.t_min, self.t_max, new_name, to_local)
-        if self.output == 'SHAPE_KEYS':
-            check_inbetweens(self.inbetweens)
-            plan.inbetweens = self.inbetweens
-            plan.tolerance = self.max_deviation / 100.0
-            return plan
-        if self.cache_path:
-            plan.cache_file = os.path.abspath(bpy.path.abspath(self.cache_path))
-            if os.path.isdir(plan.cache_file):
-                raise MorphError(f"Cache File '{plan.cache_file}' is a folder; give a .pc2 file name")
-            if not self.overwrite_cache and not cache_file_is_free(plan.cache_file):
-                raise MorphError(f"Cache File '{plan.cache_file}' already exists; choose another name "
-                                 "or enable Overwrite Cache File")
-        else:
-            folder, next_to_blend = cache_directory(context)
-            plan.cache_file = free_cache_path(folder, safe_name(new_name))
-            plan.cache_note = "" if next_to_blend else \
-                (" (the .blend is unsaved, so it went to the cache folder;"
-                 " save and re-bake to keep it next to the .blend)")
-        return plan
+    def result_name(self) -> str:
+        """What the report names (the new or changed object)."""
+        raise NotImplementedError
 
-    @staticmethod
-    def bake_into(new_obj, job: Job) -> str:
-        """The baked shapes, and the Morph control t that plays them, on the new object."""
-        plan, result = job.work.plan, job.result
-        bake.add_morph_control(new_obj, plan.t_min, plan.t_max, plan.frame_start, plan.frame_end)
-        t_range = f"t = {plan.t_min:g} to {plan.t_max:g} keyed over frames {plan.frame_start}–{plan.frame_end}"
-        if plan.output == 'SHAPE_KEYS':
-            bake.bake_shape_keys(new_obj, result.coords, result.ts)
-            return f"{len(result.ts)} shape keys driven by t; {t_range}"
-        bake.add_mesh_cache_modifier(new_obj, plan.cache_file, len(result.ts), plan.t_min, plan.t_max)
-        return (f"point cache of {len(result.ts)} frames written to {plan.cache_file}{plan.cache_note}, "
-                f"played by t; {t_range}")
-
-    def adopt(self, new_obj) -> None:
-        """The object finish() creates: removed again when finish() fails."""
-        self._new_obj = new_obj
+    def on_rollback(self, undo: Callable[[], None]) -> None:
+        """``undo`` runs (last registered first) when finish() fails after this point."""
+        self._rollback.append(undo)
 
     # -- running -----------------------------------------------------------------------------
     def _report_done(self, job: Job, what: str) -> None:
@@ -446,19 +389,20 @@ class MorphOperatorBase(MorphSettings):
             self.report({level}, text)
         pre = job.result.precompute
         cached = " (precompute reused from cache)" if pre.cached else ""
-        self.report({'INFO'}, f"'{self._new_obj.name}': {what}; precompute {pre.seconds:.2f} s"
+        self.report({'INFO'}, f"'{self.result_name()}': {what}; precompute {pre.seconds:.2f} s"
                               f"{cached}, total {time.perf_counter() - job.t0:.2f} s")
 
     def _finish_safely(self, context, job: Job) -> str:
-        """finish() with rollback: on failure the new object is removed."""
-        self._new_obj = None
+        """finish() with rollback: on failure what it did so far is undone."""
+        self._rollback = []
         try:
             return self.finish(context, job)
         except BaseException:
-            if self._new_obj is not None:
-                remove_object(self._new_obj)
-                self._new_obj = None
+            for undo in reversed(self._rollback):
+                undo()
             raise
+        finally:
+            self._rollback = []
 
     def _fail(self, job: Job | None, exc: BaseException) -> set:
         """Report a failure or cancel of the run; its files are removed, the scene is untouched."""
@@ -543,3 +487,79 @@ class MorphOperatorBase(MorphSettings):
         if getattr(self, "_job", None) is not None:  # set by invoke() only
             cancel_job(self._job)
         self._stop(context)
+
+
+class MorphOperatorBase(MorphRunner, MorphSettings):
+    """The operators that morph two objects into a new one: their properties (stable names for
+    scripts) and the shared pieces of prepare and finish."""
+
+    source: StringProperty(
+        name="Source",
+        description="Source object name (empty = the active object)",
+        default="",
+    )
+    target: StringProperty(
+        name="Target",
+        description="Target object name (empty = the other selected object)",
+        default="",
+    )
+    cache_path: StringProperty(
+        name="Cache File",
+        description=("Point cache file to write (empty = a new file next to the .blend, or in the "
+                     "cache folder; an existing file is never overwritten)"),
+        default="",
+        subtype='FILE_PATH',
+        options={'SKIP_SAVE'},
+    )
+    overwrite_cache: BoolProperty(
+        name="Overwrite Cache File",
+        description="Replace the Cache File when it already exists (off: report an error instead)",
+        default=False,
+        options={'SKIP_SAVE'},
+    )
+    # -- shared pieces for prepare / finish ----------------------------------------------------
+    def output_plan(self, context, fs: int, fe: int, base_name: str, to_local) -> OutputPlan:
+        """Frames, t range, object name and (point cache) file path of the run."""
+        check_t_range(self.t_min, self.t_max)
+        new_name = unique_object_name(base_name)
+        plan = OutputPlan(self.output, fs, fe, self.t_min, self.t_max, new_name, to_local)
+        if self.output == 'SHAPE_KEYS':
+            check_inbetweens(self.inbetweens)
+            plan.inbetweens = self.inbetweens
+            plan.tolerance = self.max_deviation / 100.0
+            return plan
+        if self.cache_path:
+            plan.cache_file = os.path.abspath(bpy.path.abspath(self.cache_path))
+            if os.path.isdir(plan.cache_file):
+                raise MorphError(f"Cache File '{plan.cache_file}' is a folder; give a .pc2 file name")
+            if not self.overwrite_cache and not cache_file_is_free(plan.cache_file):
+                raise MorphError(f"Cache File '{plan.cache_file}' already exists; choose another name "
+                                 "or enable Overwrite Cache File")
+        else:
+            folder, next_to_blend = cache_directory(context)
+            plan.cache_file = free_cache_path(folder, safe_name(new_name))
+            plan.cache_note = "" if next_to_blend else \
+                (" (the .blend is unsaved, so it went to the cache folder;"
+                 " save and re-bake to keep it next to the .blend)")
+        return plan
+
+    @staticmethod
+    def bake_into(new_obj, job: Job) -> str:
+        """The baked shapes, and the Morph control t that plays them, on the new object."""
+        plan, result = job.work.plan, job.result
+        bake.add_morph_control(new_obj, plan.t_min, plan.t_max, plan.frame_start, plan.frame_end)
+        t_range = f"t = {plan.t_min:g} to {plan.t_max:g} keyed over frames {plan.frame_start}–{plan.frame_end}"
+        if plan.output == 'SHAPE_KEYS':
+            bake.bake_shape_keys(new_obj, result.coords, result.ts)
+            return f"{len(result.ts)} shape keys driven by t; {t_range}"
+        bake.add_mesh_cache_modifier(new_obj, plan.cache_file, len(result.ts), plan.t_min, plan.t_max)
+        return (f"point cache of {len(result.ts)} frames written to {plan.cache_file}{plan.cache_note}, "
+                f"played by t; {t_range}")
+
+    def adopt(self, new_obj) -> None:
+        """The object finish() creates: removed again when finish() fails."""
+        self._new_obj = new_obj
+        self.on_rollback(lambda: remove_object(new_obj))
+
+    def result_name(self) -> str:
+        return self._new_obj.name
