@@ -6,7 +6,7 @@ from ..operators.bake import T_PATH, T_PROPERTY, control_path
 from ..operators.common import get_prefs, volume_mode_available
 from ..operators.morph_shape_keys import RECORD
 from ..operators.selection import check_pair, selected_and_active
-from ..operators.settings import CURVE_SETTINGS, MESH_SETTINGS, copy_settings
+from ..operators.settings import CURVE_SETTINGS, MESH_SETTINGS, SHAPE_KEY_SETTINGS, copy_settings
 
 
 def selection_status(context, kind, space='WORLD', evaluated=False):
@@ -94,6 +94,15 @@ class ARAP_MORPH_PT_main(bpy.types.Panel):
             row.scale_y = 1.4
             row.enabled = enabled
             copy_settings(s, row.operator(idname, icon=icon), names, use_scene_range=s.use_scene_range)
+        keys = active.data.shape_keys if active is not None and active.type == 'MESH' else None
+        if keys is not None and len(keys.key_blocks) >= 2:
+            row = layout.row()
+            row.scale_y = 1.4
+            op = row.operator("arap_morph.morph_shape_keys", icon='SHAPEKEY_DATA')
+            copy_settings(s, op, SHAPE_KEY_SETTINGS, use_scene_range=s.use_scene_range)
+            op.object = active.name
+            layout.label(text=f"Shape keys of '{active.name}': the active key "
+                              f"'{active.active_shape_key.name}' from its reference key", icon='INFO')
 
 
 classes = (ARAP_MORPH_PT_main,)

@@ -158,3 +158,4 @@ def test_shape_keys_menu_and_panel(bpy, blender):
     with bpy.context.temp_override(active_object=ob, selected_objects=[ob]):
         bpy.types.ARAP_MORPH_PT_main.draw(panel, bpy.context)
     assert ("prop", '["ARAP Basis>Bend"]') in log
+    assert ("set", "arap_morph.morph_shape_keys", "object", "Arm") in log
