@@ -83,6 +83,9 @@ def find_keys(context, object_name: str, source_key: str, target_key: str):
                              + ", ".join(f"'{k.name}'" for k in blocks))
         return kb
     tgt = block(target_key, "target") if target_key else obj.active_shape_key
+    if not target_key and tgt == blocks[0]:
+        raise MorphError(f"The active shape key of '{obj.name}' is its reference key '{tgt.name}'; make the "
+                         "key to morph into active, or give the target key's name")
     src = block(source_key, "source") if source_key else tgt.relative_key
     if src == tgt:
         raise MorphError(f"Source and target are the same shape key '{src.name}'; pick two different keys")

@@ -119,9 +119,11 @@ def test_defaults_rerun_and_remove(bpy):
     (dict(object="Arm", target_key="Smile"), r"no shape key named 'Smile' \(the target key\); it has 'Basis', 'Bend'"),
     (dict(object="Arm", source_key="Bend", target_key="Bend"), "same shape key 'Bend'"),
     (dict(object="Plain"), "'Plain' needs at least two shape keys"),
+    (dict(object="Arm", active=0), "active shape key of 'Arm' is its reference key 'Basis'"),
 ])
 def test_errors_name_what_is_missing(bpy, kw, match):
-    keyed_tube(bpy)
+    ob, _, _ = keyed_tube(bpy)
+    ob.active_shape_key_index = kw.pop("active", 1)
     mesh_object(bpy, "Plain", *tube(rings=3, segments=6))
     before = snapshot(bpy)
     with pytest.raises(RuntimeError, match=match):
