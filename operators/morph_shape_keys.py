@@ -32,7 +32,8 @@ from .runner import (
 )
 from .settings import PathSettings, VolumeSettings
 
-RECORD = "arap_morph_shape_keys"  # object custom property: {prefix: {"control": name, "keys": [names]}}
+#: Object custom property: {prefix: {"control": name, "source": key, "keys": [names], "ts": [t of each key]}}
+RECORD = "arap_morph_shape_keys"
 
 
 def morph_prefix(source_key: str, target_key: str) -> str:
@@ -200,10 +201,11 @@ def write_inbetweens(op, obj, src, prefix: str, coords: np.ndarray, ts: np.ndarr
     property ``prefix`` of ``obj`` (keyed over the plan's frames). The in-between at t = 0 is the
     source key itself and is not written."""
     names: list[str] = []
+    key_ts: list[float] = []
 
     def remember():  # the record says what to remove (on rollback, re-run or by the user)
         obj[RECORD] = {**(obj[RECORD].to_dict() if RECORD in obj else {}),
-                       prefix: {"control": prefix, "source": src.name, "keys": list(names)}}
+                       prefix: {"control": prefix, "source": src.name, "keys": list(names), "ts": list(key_ts)}}
     remember()
     op.on_rollback(lambda: remove_shape_key_morph(obj, prefix))
     bake.add_morph_control(obj, plan.t_min, plan.t_max, plan.frame_start, plan.frame_end, name=prefix)
@@ -218,6 +220,7 @@ def write_inbetweens(op, obj, src, prefix: str, coords: np.ndarray, ts: np.ndarr
         set_coords(kb.data, coords[i])
         kb.slider_min, kb.slider_max, kb.value = 0.0, 1.0, 0.0
         names.append(kb.name)
+        key_ts.append(float(t))
         remember()
         bake.drive(kb, "value", obj, bake.hat_expression(ts, i), t_path=path)
         created.append(kb)

@@ -55,7 +55,7 @@ def test_place_inbetweens_meets_the_tolerance_where_the_path_bends():
         # the chord error of a rotation by d radians is r (1 - cos(d / 2)): so many keys are needed
         r = np.linalg.norm(pts[:, :2], axis=1).max()
         need = int(np.ceil(np.pi / (2 * np.arccos(1 - tol * diag / r))))
-        assert need <= len(ib.ts) - 1 <= 2 * need + 1
+        assert need <= len(ib.ts) - 1 <= need + 2  # error equidistribution: next to optimal
     # the check can fail: two keys (the ends) are far from the path at t = 0.5
     ends = even_inbetweens(arc, [0.0, 1.0], diagonal=diag)
     assert ends.deviation > 0.3 and ends.measured == 1

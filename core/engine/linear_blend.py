@@ -90,24 +90,82 @@ def place_inbetweens(path, t_min: float, t_max: float, *, tolerance: float, diag
     """As few exact shapes as keep the piecewise-linear blend within ``tolerance x diagonal`` of the
     path, placed where it bends most.
 
-    Greedy refinement: the path is evaluated at ``samples`` evenly spaced parameters over
-    [t_min, t_max]; starting from the two ends, the evaluated parameter where the blend is farthest
-    from the path becomes a key until every evaluated one is within the tolerance. Then the midpoint
-    of every interval between neighbouring keys is evaluated too (the blend is checked off the
-    grid) and refinement goes on, until a round of midpoints finds nothing to add or ``max_keys``
-    keys are placed. ``deviation`` is the largest error found at the evaluated non-key parameters.
+    The path is evaluated at ``samples`` evenly spaced t values; the keys are placed by error
+    equidistribution (:func:`_equidistributed`, few keys on smooth paths), or where that does not
+    meet the tolerance by greedy refinement (:func:`_greedy`, robust at kinks); the result with
+    fewer keys among those within the tolerance (else the smaller deviation) is returned.
+    ``deviation`` is the largest error found at the checked parameters, relative to ``diagonal``.
     ``progress(fraction, message)`` is called while evaluating."""
     if not (np.isfinite(t_min) and np.isfinite(t_max) and t_max > t_min):
         raise ValueError(f"need finite t_min < t_max, got {t_min}, {t_max}")
-    if samples < 2 or max_keys < 2:
-        raise ValueError(f"need at least 2 samples and 2 keys, got {samples} and {max_keys}")
-    ts = list(np.linspace(t_min, t_max, samples))
+    if samples < 3 or max_keys < 2:
+        raise ValueError(f"need at least 3 samples and 2 keys, got {samples} and {max_keys}")
+    grid = np.linspace(t_min, t_max, samples)
+    shapes = _evaluate(path, grid, progress, 0.0, 0.6)
+    limit = tolerance * diagonal
+    best = _equidistributed(path, grid, shapes, limit, max_keys)
+    if best[2] > limit:
+        if progress is not None:
+            progress(0.8, "refining the in-betweens")
+        other = _greedy(path, grid, shapes, limit, max_keys)
+        if other[2] <= limit or other[2] < best[2]:
+            best = other
+    ts, keys, worst, measured = best
+    if progress is not None:
+        progress(1.0, f"{len(ts)} in-betweens")
+    return InBetweens(ts=ts, shapes=keys, deviation=float(worst / diagonal), measured=measured, diagonal=diagonal)
+
+
+def _equidistributed(path, grid, grid_shapes, limit: float, max_keys: int, rounds: int = 4):
+    """Linear interpolation between shapes h apart in t strays up to about |x''| h² / 8 from the
+    path (x'' the second derivative in t, per vertex). |x''| is estimated from the second differences
+    of the evaluated samples (largest over the vertices), and m intervals are placed so that each
+    holds the same share of ∫ sqrt(|x''|) dt: short where the path bends, long where it runs
+    straight (error equidistribution). m starts at the estimate ∫ sqrt(|x''| / (8 limit)) dt; the
+    blend is checked against the path at the samples and at every interval's midpoint, and m grows
+    (at most ``rounds`` times) until the check passes or ``max_keys`` shapes are placed.
+    Returns (ts, shapes, worst error, number of checked parameters)."""
+    t_min, t_max = grid[0], grid[-1]
+    step = grid[1] - grid[0]
+    diff2 = grid_shapes[:-2] - 2 * grid_shapes[1:-1] + grid_shapes[2:]
+    second = np.sqrt(np.max(np.sum(diff2 ** 2, axis=-1), axis=-1))
+    bend = np.concatenate([second[:1], second, second[-1:]]) / step ** 2     # |x''| at every sample
+    cell = np.sqrt(np.maximum(0.5 * (bend[:-1] + bend[1:]), 0.0)) * step   # ∫ sqrt|x''| per cell
+    cumulative = np.concatenate([[0.0], np.cumsum(cell)])
+    m = int(np.clip(np.ceil(cumulative[-1] / np.sqrt(8.0 * limit)), 1, max_keys - 1))
+    for _ in range(rounds):
+        if cumulative[-1] > 0:
+            ts = np.interp(np.linspace(0.0, cumulative[-1], m + 1), cumulative, grid)
+        else:
+            ts = np.linspace(t_min, t_max, m + 1)
+        ts[0], ts[-1] = t_min, t_max
+        keys = _evaluate(path, ts, None, 0.0, 1.0)
+        mids = _evaluate(path, 0.5 * (ts[:-1] + ts[1:]), None, 0.0, 1.0)
+        errors = [blend_error(keys[i], keys[i + 1], mids[i], 0.5) for i in range(m)]
+        seg = np.clip(np.searchsorted(ts, grid, side="right") - 1, 0, m - 1)
+        for j, i in enumerate(seg):
+            alpha = (grid[j] - ts[i]) / (ts[i + 1] - ts[i])
+            errors.append(blend_error(keys[i], keys[i + 1], grid_shapes[j], alpha))
+        worst = max(errors)
+        if worst <= limit or m + 1 >= max_keys:
+            break
+        m = min(max_keys - 1, max(m + 1, int(np.ceil(m * np.sqrt(worst / limit)))))
+    return ts, keys, worst, m + len(grid)
+
+
+def _greedy(path, grid, grid_shapes, limit: float, max_keys: int):
+    """Greedy refinement on the evaluated samples (robust where the path has a kink): starting from
+    the two ends, the sample where the blend is farthest from the path becomes a key until every
+    sample is within ``limit``; then the midpoint of every interval between neighbouring keys is
+    evaluated too and refinement goes on, until a round of midpoints adds nothing or ``max_keys``
+    keys are placed. Returns (ts, shapes, worst error, number of checked non-key parameters)."""
+    ts = list(grid)
+    samples = len(ts)
     # known shapes (float32: they become shape keys; the errors are computed in float64)
-    shapes = list(_evaluate(path, ts, progress, 0.0, 0.8).astype(np.float32))
+    shapes = list(np.asarray(grid_shapes, dtype=np.float32))
     is_key = [False] * samples
     is_key[0] = is_key[-1] = True
     errors = [0.0] * samples
-    limit = tolerance * diagonal
 
     def update(lo: int, hi: int) -> None:  # errors of the known parameters between keys lo < hi
         for m in range(lo + 1, hi):
@@ -148,10 +206,10 @@ def place_inbetweens(path, t_min: float, t_max: float, *, tolerance: float, diag
         if max(errors) <= limit:
             break
     keys = [i for i in range(len(ts)) if is_key[i]]
-    if progress is not None:
-        progress(1.0, f"{len(keys)} in-betweens")
-    return InBetweens(ts=np.array([ts[i] for i in keys]), shapes=np.stack([shapes[i] for i in keys]),
-                      deviation=float(max(errors) / diagonal), measured=len(ts) - len(keys), diagonal=diagonal)
+    return (np.array([ts[i] for i in keys]), np.stack([shapes[i] for i in keys]).astype(np.float64),
+            float(max(errors)), len(ts) - len(keys))
+
+
 
 
 def even_inbetweens(path, ts, *, diagonal: float, max_measured: int = 32, progress=None) -> InBetweens:

@@ -35,7 +35,8 @@ def test_bezier_outlines_to_mesh_with_uvs(bpy):
     tgt = bezier_outline(bpy, "Star", star(), location=(3, 0.5, 0), handles='VECTOR', resolution=2)
     before = snapshot(bpy)
     with bpy.context.temp_override(active_object=src, selected_objects=[src, tgt]):
-        res = bpy.ops.arap_morph.morph_curves(output='SHAPE_KEYS', frame_start=1, frame_end=9, max_edge=0.25)
+        res = bpy.ops.arap_morph.morph_curves(output='SHAPE_KEYS', frame_start=1, frame_end=9, max_edge=0.25,
+                                             inbetweens=9)
     assert res == {'FINISHED'}
     assert {k: v for k, v in snapshot(bpy).items() if k in ("Blob", "Star")} == \
         {k: v for k, v in before.items() if k in ("Blob", "Star")}
@@ -48,7 +49,7 @@ def test_bezier_outlines_to_mesh_with_uvs(bpy):
         layer.data.foreach_get("uv", uv)
         assert uv.min() >= -1e-6 and uv.max() <= 1 + 1e-6 and np.ptp(uv) > 0.99
     tris = triangles(me)
-    assert len(me.shape_keys.key_blocks) >= 3  # Basis and the in-betweens (automatic), driven by t
+    assert len(me.shape_keys.key_blocks) == 1 + 9  # Basis and one in-between per frame, driven by t
     m = np.array(new.matrix_world)
     frames = {}
     for frame in range(1, 10):

@@ -69,8 +69,9 @@ def test_inbetweens_relative_to_the_source_key_driven_by_one_control(bpy):
     assert np.linalg.norm(mid - ref(0.5), axis=1).max() <= 1.5e-3 * diag
     assert np.linalg.norm(mid - 0.5 * (basis + pose), axis=1).max() > 0.02 * diag
     # at a key's own t the shape is exact
-    key = blocks[new[len(new) // 2]]
-    t = float(key.name.split("t=")[1])
+    record = ob["arap_morph_shape_keys"]["ARAP Basis>Bend"]
+    assert list(record["keys"]) == new
+    t = list(record["ts"])[len(new) // 2]
     ob.animation_data.action = None
     ob["ARAP Basis>Bend"] = t
     ob.update_tag()
