@@ -95,7 +95,7 @@ class ARAP_MORPH_PT_main(bpy.types.Panel):
             row.enabled = enabled
             copy_settings(s, row.operator(idname, icon=icon), names, use_scene_range=s.use_scene_range)
         keys = active.data.shape_keys if active is not None and active.type == 'MESH' else None
-        if keys is not None and len(keys.key_blocks) >= 2:
+        if keys is not None and len(keys.key_blocks) >= 2 and active.active_shape_key is not None:
             row = layout.row()
             row.scale_y = 1.4
             op = row.operator("arap_morph.morph_shape_keys", icon='SHAPEKEY_DATA')
