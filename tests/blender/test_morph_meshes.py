@@ -157,7 +157,7 @@ def test_cragl_cylinder_volume_mode_and_cache_reuse(bpy):
     file_v, _ = core.read_obj(folder / "cylinder.obj")
     np.testing.assert_allclose(coords(src.data), file_v, atol=1e-5)  # importer keeps vertex order
     res = bpy.ops.arap_morph.morph_meshes(source="Rest", target="Pose", mode='VOLUME', tet_detail=0.1,
-                                          frame_start=1, frame_end=9, output='SHAPE_KEYS')
+                                          frame_start=1, frame_end=9, output='SHAPE_KEYS', inbetweens=9)
     assert res == {'FINISHED'}
     new = bpy.data.objects["Rest_ARAP_Pose"]
     info = new["arap_morph"]
