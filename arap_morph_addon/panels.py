@@ -2,9 +2,11 @@
 """Sidebar panel: 3D View ▸ N ▸ ARAP Morph."""
 import bpy
 
+from ..operators.bake import T_PATH, T_PROPERTY, control_path
 from ..operators.common import get_prefs, volume_mode_available
+from ..operators.morph_shape_keys import RECORD
 from ..operators.selection import check_pair, selected_and_active
-from ..operators.settings import CURVE_SETTINGS, MESH_SETTINGS, copy_settings
+from ..operators.settings import CURVE_SETTINGS, MESH_SETTINGS, SHAPE_KEY_SETTINGS, copy_settings
 
 
 def selection_status(context, kind, space='WORLD', evaluated=False):
@@ -12,6 +14,21 @@ def selection_status(context, kind, space='WORLD', evaluated=False):
     operators' own checker. Returns (ok, source, target, message)."""
     check = check_pair(context, kind, space=space, evaluated=evaluated)
     return check.ok, check.source, check.target, check.message
+
+
+def draw_morph_control(layout, obj) -> None:
+    """The Morph control t of a result object, to scrub the morph live (it is keyed over the frame
+    range: edit its F-curve to ease, hold or retime)."""
+    if obj is None:
+        return
+    controls = ([("t", T_PATH)] if T_PROPERTY in obj else []) + \
+        [(name, control_path(name)) for name in obj.get(RECORD, {}).keys()]
+    if not controls:
+        return
+    box = layout.box()
+    box.label(text=f"Morph: {obj.name}", icon='SHAPEKEY_DATA')
+    for text, path in controls:
+        box.prop(obj, path, text=text, slider=True)
 
 
 class ARAP_MORPH_PT_main(bpy.types.Panel):
@@ -24,6 +41,7 @@ class ARAP_MORPH_PT_main(bpy.types.Panel):
     def draw(self, context):
         layout = self.layout
         s = context.scene.arap_morph
+        draw_morph_control(layout, context.active_object)
         selected, active = selected_and_active(context)
         others = [o for o in selected if o != active]
         kind = 'CURVE' if active is not None and active.type == 'CURVE' else 'MESH'
@@ -63,6 +81,8 @@ class ARAP_MORPH_PT_main(bpy.types.Panel):
         sub.prop(s, "frame_end")
         if s.output == 'SHAPE_KEYS':
             col.prop(s, "inbetweens")
+            if s.inbetweens == 0:
+                col.prop(s, "max_deviation")
         sub = col.column(align=True)
         sub.prop(s, "t_min")
         sub.prop(s, "t_max")
@@ -74,6 +94,15 @@ class ARAP_MORPH_PT_main(bpy.types.Panel):
             row.scale_y = 1.4
             row.enabled = enabled
             copy_settings(s, row.operator(idname, icon=icon), names, use_scene_range=s.use_scene_range)
+        keys = active.data.shape_keys if active is not None and active.type == 'MESH' else None
+        if keys is not None and len(keys.key_blocks) >= 2 and active.active_shape_key is not None:
+            row = layout.row()
+            row.scale_y = 1.4
+            op = row.operator("arap_morph.morph_shape_keys", icon='SHAPEKEY_DATA')
+            copy_settings(s, op, SHAPE_KEY_SETTINGS, use_scene_range=s.use_scene_range)
+            op.object = active.name
+            layout.label(text=f"Shape keys of '{active.name}': the active key "
+                              f"'{active.active_shape_key.name}' from its reference key", icon='INFO')
 
 
 classes = (ARAP_MORPH_PT_main,)

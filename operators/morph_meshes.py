@@ -24,9 +24,19 @@ from .common import (
 )
 from .errors import MorphError
 from .mesh_io import check_same_topology, matrix_np, new_mesh_object_from, read_mesh_object
-from .runner import BakeResult, Job, MorphOperatorBase, PrecomputeInfo, Work, compute_frames, morph_properties_draw
+from .runner import (
+    BakeResult,
+    Job,
+    MorphOperatorBase,
+    PrecomputeInfo,
+    Work,
+    compute_output,
+    morph_properties_draw,
+    playback_message,
+)
 from .selection import check_pair
 from .settings import MeshSettings
+from .viewport_shapes import cages_shown, modifier_label, plan_shown_pair, shown_depsgraph
 
 #: In-memory cache of precomputed morphs (key -> morph); the .npz files survive restarts.
 _MEMORY_CACHE: "OrderedDict[str, object]" = OrderedDict()
@@ -45,6 +55,9 @@ class MeshWork(Work):
     faces: np.ndarray | None = None      # (m, 3) triangles
     edge_length: float | None = None     # tet edge length relative to the diagonal (None = automatic)
     cache_path: str = ""                 # precompute .npz path template with "{key}"
+    base_co: np.ndarray | None = None    # (n, 3) the morphed source mesh in its local frame (the result's basis)
+    keep_modifiers: list[str] | None = None  # source modifiers the result keeps (None: all)
+    result_from_evaluated: bool = False  # the result's mesh is the evaluated source (other topology)
 
 
 def _memory_get(key):
@@ -149,9 +162,22 @@ baking the animation on a new object"""
             messages.append(('WARNING', "pytetwild (fTetWild) is not available on this platform: "
                                         "using Surface mode"))
             mode = 'SURFACE'
-        depsgraph = context.evaluated_depsgraph_get()
-        a = read_mesh_object(src_obj, depsgraph, evaluated=self.use_evaluated, space=self.space)
-        b = read_mesh_object(tgt_obj, depsgraph, evaluated=self.use_evaluated, space=self.space)
+        if self.use_evaluated:
+            shown = plan_shown_pair(src_obj, tgt_obj, context.evaluated_depsgraph_get())
+            with cages_shown(shown, src_obj, tgt_obj):
+                depsgraph = shown_depsgraph(context)
+                a = read_mesh_object(src_obj, depsgraph, evaluated=True, space=self.space)
+                b = read_mesh_object(tgt_obj, depsgraph, evaluated=True, space=self.space)
+            if shown.on_cage:
+                shown_depsgraph(context)  # the tails are back on: show them again
+                labels = ", ".join(modifier_label(src_obj.modifiers[n]) for n in shown.keep_modifiers)
+                messages.append(('INFO', f"The morph ran on the cages; the result keeps the source's {labels}"))
+            keep, from_evaluated = shown.keep_modifiers, not shown.result_is_base_topology
+        else:
+            depsgraph = context.evaluated_depsgraph_get()
+            a = read_mesh_object(src_obj, depsgraph, evaluated=False, space=self.space)
+            b = read_mesh_object(tgt_obj, depsgraph, evaluated=False, space=self.space)
+            keep, from_evaluated = None, False
         check_same_topology(a, b)
         to_local = np.linalg.inv(matrix_np(src_obj.matrix_world)) if self.space == 'WORLD' else None
         plan = self.output_plan(context, fs, fe, f"{src_obj.name}_ARAP_{tgt_obj.name}", to_local)
@@ -162,7 +188,8 @@ baking the animation on a new object"""
             use_cache=self.use_precompute_cache, source_co=a.co, target_co=b.co, faces=a.triangles,
             # VolumeMorph takes the edge length relative to the bounding-box diagonal, like the UI
             edge_length=self.tet_detail if (mode == 'VOLUME' and self.tet_detail > 0) else None,
-            cache_path=precompute_cache_path(context, src_obj.name, tgt_obj.name, "{key}"))
+            cache_path=precompute_cache_path(context, src_obj.name, tgt_obj.name, "{key}"),
+            base_co=a.local_co, keep_modifiers=keep, result_from_evaluated=from_evaluated)
 
     @staticmethod
     def compute(job: Job, progress, is_cancelled) -> BakeResult:
@@ -182,8 +209,11 @@ baking the animation on a new object"""
                 hint = "; try a larger Tet Edge Length" if work.mode == 'VOLUME' else ""
                 messages.append(('WARNING', f"{report.inverted_target_tets} target tetrahedra are inverted{hint}"))
         n = len(work.source_co)
-        coords = compute_frames(job, morph, n, scaled(progress, 0.42, 0.58), is_cancelled)
-        return BakeResult(n_vertices=n, coords=coords, precompute=info, messages=messages)
+        diagonal = float(np.linalg.norm(np.ptp(work.source_co, axis=0)))
+        playback = compute_output(job, morph, n, diagonal, scaled(progress, 0.42, 0.58), is_cancelled)
+        messages.append(playback_message(work.plan, playback))
+        return BakeResult(n_vertices=n, ts=playback.ts, coords=playback.coords, deviation=playback.deviation,
+                          measured=playback.measured, precompute=info, messages=messages)
 
     def finish(self, context, job: Job) -> str:
         work: MeshWork = job.work
@@ -191,8 +221,9 @@ baking the animation on a new object"""
         if src_obj is None:
             raise MorphError(f"The source '{work.source_name}' was removed during the morph")
         depsgraph = context.evaluated_depsgraph_get()
-        new_obj = new_mesh_object_from(context, src_obj, evaluated=work.evaluated, depsgraph=depsgraph,
-                                       name=work.plan.new_name)
+        new_obj = new_mesh_object_from(src_obj, name=work.plan.new_name, base_co=work.base_co,
+                                       keep_modifiers=work.keep_modifiers, from_evaluated=work.result_from_evaluated,
+                                       depsgraph=depsgraph)
         self.adopt(new_obj)
         if len(new_obj.data.vertices) != job.result.n_vertices:
             raise MorphError("The source mesh changed during the morph (vertex count differs)")
@@ -203,6 +234,7 @@ baking the animation on a new object"""
             "t_min": self.t_min, "t_max": self.t_max, "frame_start": plan.frame_start,
             "frame_end": plan.frame_end, "space": work.space, "evaluated": work.evaluated,
             "cached": pre.cached, "cache_file": pre.cache_file or "",
+            "inbetweens": len(job.result.ts), "max_deviation": job.result.deviation,
         }
         what = self.bake_into(new_obj, job)
         make_active(context, new_obj)

@@ -1,9 +1,15 @@
-"""Linear vertex blending, the baseline of the paper (§1, Fig. 1): v(t) = (1 − t) P + t Q.
+"""Linear blending of shapes.
 
-Same interface as :class:`core.ARAPInterpolator` and :class:`core.VolumeMorph` (``__call__(t)``
-and ``frames(ts)``), so every caller can swap the methods; works for points of any dimension.
+- :class:`LinearBlend`: linear vertex paths, the baseline of the paper (§1, Fig. 1):
+  v(t) = (1 − t) P + t Q. Same interface as :class:`core.ARAPInterpolator` and
+  :class:`core.VolumeMorph` (``__call__(t)``, ``frames(ts)``); points of any dimension.
+- :func:`place_inbetweens` / :func:`even_inbetweens`: a few exact shapes of a path (e.g. the ARAP
+  path of paper §2), whose piecewise-linear blend plays it back (Blender shape keys do exactly this),
+  and the measured deviation of that blend from the path.
 """
 from __future__ import annotations
+
+from dataclasses import dataclass
 
 import numpy as np
 
@@ -34,3 +40,202 @@ class LinearBlend:
         """Positions (k, n, d) for every t in ``ts``."""
         ts = np.asarray(ts, dtype=np.float64).reshape(-1, 1, 1)
         return (1.0 - ts) * self.source[None] + ts * self.target[None]
+
+
+# ---------------------------------------------------------------------------------------------
+# In-between shapes: a path played back as a piecewise-linear blend of a few exact shapes
+# ---------------------------------------------------------------------------------------------
+
+@dataclass
+class InBetweens:
+    """Exact shapes of a path at increasing parameters ``ts`` (ends included), and how far the
+    piecewise-linear blend between neighbouring shapes strays from the path.
+
+    ``deviation``: the largest distance of a blended vertex from the path, over the ``measured``
+    parameters (between the shapes) and all vertices, divided by ``diagonal``."""
+
+    ts: np.ndarray
+    shapes: np.ndarray
+    deviation: float
+    measured: int
+    diagonal: float
+
+
+_BLOCK = 16  # shapes evaluated per call of path.frames
+
+
+def _evaluate(path, ts, progress, start: float, span: float) -> np.ndarray:
+    """``path.frames(ts)`` in blocks, reporting progress from ``start`` to ``start + span``."""
+    ts = np.asarray(ts, dtype=np.float64)
+    out = []
+    for i in range(0, len(ts), _BLOCK):
+        block = np.asarray(path.frames(ts[i:i + _BLOCK]), dtype=np.float64)
+        if not np.all(np.isfinite(block)):
+            raise ValueError("the path has non-finite coordinates")
+        out.append(block)
+        if progress is not None:
+            done = min(i + _BLOCK, len(ts))
+            progress(start + span * done / len(ts), f"shapes {done}/{len(ts)}")
+    return np.concatenate(out)
+
+
+def blend_error(a: np.ndarray, b: np.ndarray, exact: np.ndarray, alpha: float) -> float:
+    """max over vertices of |exact − ((1 − α) a + α b)|: how far the linear blend of two shapes is
+    from the path at a parameter between them."""
+    return float(np.sqrt(np.max(np.sum((exact - ((1.0 - alpha) * a + alpha * b)) ** 2, axis=-1))))
+
+
+def place_inbetweens(path, t_min: float, t_max: float, *, tolerance: float, diagonal: float,
+                     samples: int = 33, max_keys: int = 64, progress=None) -> InBetweens:
+    """As few exact shapes as keep the piecewise-linear blend within ``tolerance x diagonal`` of the
+    path, placed where it bends most.
+
+    The path is evaluated at ``samples`` evenly spaced t values; the keys are placed by error
+    equidistribution (:func:`_equidistributed`, few keys on smooth paths), or where that does not
+    meet the tolerance by greedy refinement (:func:`_greedy`, robust at kinks); the result with
+    fewer keys among those within the tolerance (else the smaller deviation) is returned.
+    ``deviation`` is the largest error found at the checked parameters, relative to ``diagonal``.
+    ``progress(fraction, message)`` is called while evaluating."""
+    if not (np.isfinite(t_min) and np.isfinite(t_max) and t_max > t_min):
+        raise ValueError(f"need finite t_min < t_max, got {t_min}, {t_max}")
+    if samples < 3 or max_keys < 2:
+        raise ValueError(f"need at least 3 samples and 2 keys, got {samples} and {max_keys}")
+    grid = np.linspace(t_min, t_max, samples)
+    shapes = _evaluate(path, grid, progress, 0.0, 0.6)
+    limit = tolerance * diagonal
+    best = _equidistributed(path, grid, shapes, limit, max_keys)
+    if best[2] > limit:
+        if progress is not None:
+            progress(0.8, "refining the in-betweens")
+        other = _greedy(path, grid, shapes, limit, max_keys)
+        if other[2] <= limit or other[2] < best[2]:
+            best = other
+    ts, keys, worst, measured = best
+    if progress is not None:
+        progress(1.0, f"{len(ts)} in-betweens")
+    return InBetweens(ts=ts, shapes=keys, deviation=float(worst / diagonal), measured=measured, diagonal=diagonal)
+
+
+def _equidistributed(path, grid, grid_shapes, limit: float, max_keys: int, rounds: int = 4):
+    """Linear interpolation between shapes h apart in t strays up to about |x''| h² / 8 from the
+    path (x'' the second derivative in t, per vertex). |x''| is estimated from the second differences
+    of the evaluated samples (largest over the vertices), and m intervals are placed so that each
+    holds the same share of ∫ sqrt(|x''|) dt: short where the path bends, long where it runs
+    straight (error equidistribution). m starts at the estimate ∫ sqrt(|x''| / (8 limit)) dt; the
+    blend is checked against the path at the samples and at every interval's midpoint, and m grows
+    (at most ``rounds`` times) until the check passes or ``max_keys`` shapes are placed.
+    Returns (ts, shapes, worst error, number of checked parameters)."""
+    t_min, t_max = grid[0], grid[-1]
+    step = grid[1] - grid[0]
+    diff2 = grid_shapes[:-2] - 2 * grid_shapes[1:-1] + grid_shapes[2:]
+    second = np.sqrt(np.max(np.sum(diff2 ** 2, axis=-1), axis=-1))
+    bend = np.concatenate([second[:1], second, second[-1:]]) / step ** 2     # |x''| at every sample
+    cell = np.sqrt(np.maximum(0.5 * (bend[:-1] + bend[1:]), 0.0)) * step   # ∫ sqrt|x''| per cell
+    cumulative = np.concatenate([[0.0], np.cumsum(cell)])
+    m = int(np.clip(np.ceil(cumulative[-1] / np.sqrt(8.0 * limit)), 1, max_keys - 1))
+    for _ in range(rounds):
+        if cumulative[-1] > 0:
+            ts = np.interp(np.linspace(0.0, cumulative[-1], m + 1), cumulative, grid)
+        else:
+            ts = np.linspace(t_min, t_max, m + 1)
+        ts[0], ts[-1] = t_min, t_max
+        keys = _evaluate(path, ts, None, 0.0, 1.0)
+        mids = _evaluate(path, 0.5 * (ts[:-1] + ts[1:]), None, 0.0, 1.0)
+        errors = [blend_error(keys[i], keys[i + 1], mids[i], 0.5) for i in range(m)]
+        seg = np.clip(np.searchsorted(ts, grid, side="right") - 1, 0, m - 1)
+        for j, i in enumerate(seg):
+            alpha = (grid[j] - ts[i]) / (ts[i + 1] - ts[i])
+            errors.append(blend_error(keys[i], keys[i + 1], grid_shapes[j], alpha))
+        worst = max(errors)
+        if worst <= limit or m + 1 >= max_keys:
+            break
+        m = min(max_keys - 1, max(m + 1, int(np.ceil(m * np.sqrt(worst / limit)))))
+    return ts, keys, worst, m + len(grid)
+
+
+def _greedy(path, grid, grid_shapes, limit: float, max_keys: int):
+    """Greedy refinement on the evaluated samples (robust where the path has a kink): starting from
+    the two ends, the sample where the blend is farthest from the path becomes a key until every
+    sample is within ``limit``; then the midpoint of every interval between neighbouring keys is
+    evaluated too and refinement goes on, until a round of midpoints adds nothing or ``max_keys``
+    keys are placed. Returns (ts, shapes, worst error, number of checked non-key parameters)."""
+    ts = list(grid)
+    samples = len(ts)
+    # known shapes (float32: they become shape keys; the errors are computed in float64)
+    shapes = list(np.asarray(grid_shapes, dtype=np.float32))
+    is_key = [False] * samples
+    is_key[0] = is_key[-1] = True
+    errors = [0.0] * samples
+
+    def update(lo: int, hi: int) -> None:  # errors of the known parameters between keys lo < hi
+        for m in range(lo + 1, hi):
+            alpha = (ts[m] - ts[lo]) / (ts[hi] - ts[lo])
+            errors[m] = blend_error(shapes[lo].astype(np.float64), shapes[hi].astype(np.float64),
+                                    shapes[m].astype(np.float64), alpha)
+
+    def neighbours(m: int) -> tuple[int, int]:
+        lo = max(i for i in range(m) if is_key[i])
+        hi = min(i for i in range(m + 1, len(ts)) if is_key[i])
+        return lo, hi
+
+    update(0, samples - 1)
+    while True:
+        while max(errors) > limit and sum(is_key) < max_keys:
+            m = int(np.argmax(errors))
+            lo, hi = neighbours(m)
+            is_key[m], errors[m] = True, 0.0
+            update(lo, m)
+            update(m, hi)
+        keys = [i for i in range(len(ts)) if is_key[i]]
+        if sum(is_key) >= max_keys:
+            break
+        mids = [0.5 * (ts[a] + ts[b]) for a, b in zip(keys, keys[1:]) if not any(
+            not is_key[i] and abs(ts[i] - 0.5 * (ts[a] + ts[b])) < 1e-12 for i in range(a + 1, b))]
+        if not mids:
+            break
+        new = _evaluate(path, mids, None, 0.0, 1.0).astype(np.float32)
+        for t, shape in zip(mids, new):
+            pos = int(np.searchsorted(ts, t))
+            ts.insert(pos, t)
+            shapes.insert(pos, shape)
+            is_key.insert(pos, False)
+            errors.insert(pos, 0.0)
+        keys = [i for i in range(len(ts)) if is_key[i]]
+        for a, b in zip(keys, keys[1:]):
+            update(a, b)
+        if max(errors) <= limit:
+            break
+    keys = [i for i in range(len(ts)) if is_key[i]]
+    return (np.array([ts[i] for i in keys]), np.stack([shapes[i] for i in keys]).astype(np.float64),
+            float(max(errors)), len(ts) - len(keys))
+
+
+
+
+def even_inbetweens(path, ts, *, diagonal: float, max_measured: int = 32, progress=None) -> InBetweens:
+    """Exact shapes at the given parameters ``ts``; the deviation of their blend is measured at the
+    midpoints between neighbours (at most ``max_measured`` of them, spread evenly)."""
+    ts = np.asarray(ts, dtype=np.float64)
+    shapes = _evaluate(path, ts, progress, 0.0, 0.8)
+    deviation, measured = measure_midpoints(path, ts, diagonal=diagonal, max_measured=max_measured, shapes=shapes)
+    if progress is not None:
+        progress(1.0, "measured the deviation")
+    return InBetweens(ts=ts, shapes=shapes, deviation=deviation, measured=measured, diagonal=diagonal)
+
+
+def measure_midpoints(path, ts, *, diagonal: float, max_measured: int = 32, shapes=None) -> tuple[float, int]:
+    """(deviation / diagonal, number measured) of the linear blend between the path's shapes at
+    neighbouring ``ts``, at up to ``max_measured`` midpoints spread evenly. ``shapes``: the shapes
+    at ``ts`` when known (otherwise the ends of the measured intervals are evaluated too)."""
+    ts = np.asarray(ts, dtype=np.float64)
+    if len(ts) < 2:
+        return 0.0, 0
+    pick = np.unique(np.linspace(0, len(ts) - 2, min(max_measured, len(ts) - 1)).round().astype(int))
+    mids = _evaluate(path, 0.5 * (ts[pick] + ts[pick + 1]), None, 0.0, 1.0)
+    if shapes is None:
+        ends = _evaluate(path, np.concatenate([ts[pick], ts[pick + 1]]), None, 0.0, 1.0)
+        a, b = ends[:len(pick)], ends[len(pick):]
+    else:
+        a, b = shapes[pick], shapes[pick + 1]
+    worst = max(blend_error(x, y, mid, 0.5) for x, y, mid in zip(a, b, mids))
+    return float(worst / diagonal), len(pick)
