@@ -1,6 +1,7 @@
 """ARAPInterpolator: the closed-form vertex paths of §2.2-2.3."""
 import numpy as np
 import pytest
+from scipy.linalg import fractional_matrix_power
 from scipy.spatial.distance import pdist
 from scipy.spatial.transform import Rotation
 
@@ -47,15 +48,18 @@ def test_exact_endpoints(case, kw, request):
     assert m(0.5).dtype == np.float64 and m(0.5).shape == p.shape
 
 
-def test_single_triangle_follows_eq5_up_to_translation():
+@pytest.mark.parametrize("stretch", ["linear", "log", "auto"])
+def test_single_triangle_follows_eq5_up_to_translation(stretch):
     p = np.array([[0.0, 0.0], [2.0, 0.0], [0.3, 1.0]])
     a = rotation_2d(np.deg2rad(130.0)) @ np.array([[1.5, 0.4], [0.4, 0.7]])  # R_gamma S, S SPD
     q = p @ a.T + [4.0, -1.0]
-    m = ARAPInterpolator(p, q, [[0, 1, 2]])
+    m = ARAPInterpolator(p, q, [[0, 1, 2]], stretch=stretch)
     gamma = np.deg2rad(130.0)
     s = np.array([[1.5, 0.4], [0.4, 0.7]])
     for t in [0.1, 0.35, 0.5, 0.8, -0.5, 1.5]:
-        at = rotation_2d(t * gamma) @ ((1 - t) * np.eye(2) + t * s)
+        log = stretch == "log" or (stretch == "auto" and not 0 <= t <= 1)
+        st = fractional_matrix_power(s, t).real if log else (1 - t) * np.eye(2) + t * s
+        at = rotation_2d(t * gamma) @ st
         v = m(t)
         expect = p @ at.T
         assert np.allclose(v - v.mean(0), expect - expect.mean(0), atol=1e-12)

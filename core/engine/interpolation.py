@@ -16,20 +16,18 @@ positions of f and G_f = C E_P^{-1} its constant (d+1, d) gradient operator, so
 E(t) = || W^{1/2} (K V - M(t)) ||^2 with a sparse (m d, n) matrix K,
 H = K^T W K (a cotangent-type Laplacian) and G(t) = -K^T W M(t).
 """
+import time
+
 import numpy as np
 import scipy.sparse as sp
 from scipy.sparse.csgraph import connected_components
 
+from . import jit
 from .affine import affine_maps, batched_inv, edge_matrices, polar_decomposition, proper_svd, rotation_2d
 from .linear_solve import SPDFactor
 from .quality import count_flipped, rigidity_error, signed_volumes
-from .rotations import (
-    consistent_branches,
-    rodrigues_terms,
-    rotation_angle_2d,
-    rotation_from_vector,
-    rotation_vector,
-)
+from .rotations import consistent_branches, rotation_angle_2d, rotation_from_vector, rotation_vector
+from .stretch import STRETCH_MODES, eigen_powers, eigen_stretch, stretch_at, uses_log
 from .topology import simplex_adjacency
 from .validation import first_indices, validate_simplicial_pair
 
@@ -37,41 +35,43 @@ __all__ = ["ARAPInterpolator"]
 
 _ROTATIONS = ("polar", "svd", "linear")
 _WEIGHTINGS = ("area", "uniform")
+_KERNELS = ("auto", "compiled", "numpy")
 
 
 class _MapInterpolation:
-    """A_f(t) for all simplices of one direction (source -> target), as rows of M(t).
+    """A_f(t) = R_f(t) S_f(t) for all simplices of one direction (source -> target), eq. 5.
 
-    polar (eq. 5): 2D in closed form from the angle gamma and S; 3D (Rodrigues)
-    exp(t r) = I + sin(t theta) K + (1 - cos(t theta)) K^2 = sum_k alpha_k(t) B_k with
-    per-simplex scalars alpha_k, so A(t) = sum_k alpha_k(t) ((1 - t) B_k + t B_k S)
-    costs one batched product per frame.
-    svd (eq. 4): A(t) = R_{t alpha} ((1 - t) I + t D) R_{t beta}.
+    Step 1 of a frame ("per-simplex maps"): the per-simplex factors at t, from which the
+    right-hand side is built (step 2, _Energy / core.engine.fused_rhs) and back-substituted
+    (step 3, ARAPInterpolator._back_substitute). Callers that interpolate several keys can
+    produce their own rotations_at / stretches_at and feed them to _Energy.rhs_from_factors.
+
+    polar (eq. 5): R(t) = R_{t gamma} (2D) or exp(t r) (3D, Rodrigues), S(t) by the stretch
+    mode (core.engine.stretch). svd (eq. 4): A(t) = R_{t alpha} D(t) R_{t beta}.
+    Packed, contiguous arrays for the compiled pass: `sym` (the distinct entries of S),
+    `angle` (2D) or `theta` and unit `axis` (3D), and the lazily computed `eigen()` of S.
     """
 
-    def __init__(self, a, adjacency, rotation):
+    def __init__(self, a, adjacency, rotation, stretch):
         self.dim = a.shape[-1]
-        self.rotation = rotation
-        m, d = len(a), self.dim
+        self.rotation, self.stretch_mode = rotation, stretch
+        d = self.dim
+        self._eig = None
         if rotation == "polar":
             r, s = polar_decomposition(a)
             self.stretch = s
-            if d == 2:  # closed form per frame: the angle and the 3 entries of S
-                self.angle = consistent_branches(rotation_angle_2d(r), adjacency)
-                self._s2 = (s[:, 0, 0].copy(), s[:, 0, 1].copy(), s[:, 1, 1].copy())
+            if d == 2:
+                self.angle = np.ascontiguousarray(consistent_branches(rotation_angle_2d(r), adjacency))
+                self.sym = np.ascontiguousarray(np.stack([s[:, 0, 0], s[:, 0, 1], s[:, 1, 1]], axis=1))
                 return
             self.rotvec = consistent_branches(rotation_vector(r), adjacency)
-            self.angle, k, k2 = rodrigues_terms(self.rotvec)
-            # M(t) holds A_f(t)^T = sum_k alpha_k(t) ((1 - t) B_k^T + t S B_k^T) with
-            # B = (I, K, K^2), K^T = -K, (K^2)^T = K^2: store the 2K transposed terms per
-            # simplex, (m, 2K, 9), so a frame is one batched product
-            terms = np.empty((m, 6, 9))
-            terms[:, 0] = np.eye(3).ravel()
-            terms[:, 3] = s.reshape(m, 9)
-            for j, bt in enumerate((-k, k2), start=1):
-                terms[:, j] = bt.reshape(m, 9)
-                terms[:, 3 + j] = (s @ bt).reshape(m, 9)
-            self._terms = terms
+            self.theta = np.ascontiguousarray(np.linalg.norm(self.rotvec, axis=1))
+            axis = np.zeros_like(self.rotvec)
+            nz = self.theta > 0
+            axis[nz] = self.rotvec[nz] / self.theta[nz, None]
+            self.axis = np.ascontiguousarray(axis)
+            iu = np.triu_indices(3)
+            self.sym = np.ascontiguousarray(s[:, iu[0], iu[1]])  # s00 s01 s02 s11 s12 s22
         else:  # svd
             u, sig, vt = proper_svd(a)
             self.sigma = sig
@@ -82,37 +82,60 @@ class _MapInterpolation:
                 self.alpha = rotation_vector(u)
                 self.beta = rotation_vector(vt)
 
-    def _coefficients(self, t):
-        """alpha_k(t) of R(t) = I + sin(t theta) K + (1 - cos(t theta)) K^2, shape (3, m)."""
-        ang = t * self.angle
-        return np.stack([np.ones_like(ang), np.sin(ang), 1.0 - np.cos(ang)])
+    def eigen(self):
+        """eigen_stretch(S), contiguous, computed on the first use of the log path."""
+        if self._eig is None:
+            eig = eigen_stretch(self.stretch)
+            self._eig = (np.ascontiguousarray(eig),) if self.dim == 2 else tuple(map(np.ascontiguousarray, eig))
+        return self._eig
+
+    def rotations_at(self, t):
+        """R_f(t) (polar) as angles t gamma_f (2D, (m,)) or rotation vectors t r_f (3D, (m, 3))."""
+        return t * (self.angle if self.dim == 2 else self.rotvec)
+
+    def stretches_at(self, t):
+        """S_f(t) (polar), (m, d, d), by the stretch mode."""
+        log = uses_log(self.stretch_mode, t)
+        eig = None
+        if log:
+            eig = self.eigen()[0] if self.dim == 2 else self.eigen()
+        return stretch_at(self.stretch, t, "log" if log else "linear", eig)
 
     def maps(self, t):
         """A_f(t), shape (m, d, d)."""
         return np.swapaxes(self.maps_transposed(t), -1, -2)
 
     def maps_transposed(self, t):
-        """A_f(t)^T, shape (m, d, d) -- the rows of M(t)."""
-        if self.rotation == "polar" and self.dim == 2:
+        """A_f(t)^T, shape (m, d, d) -- the rows of M(t) (numpy path)."""
+        d = self.dim
+        if self.rotation == "polar" and d == 2:  # closed form: R_{t gamma} and the 3 entries of S(t)
+            st = self.stretches_at(t)
+            t00, t01, t11 = st[:, 0, 0], st[:, 0, 1], st[:, 1, 1]
             ang = t * self.angle
             c, sn = np.cos(ang), np.sin(ang)
-            s00, s01, s11 = self._s2
-            t00, t01, t11 = (1.0 - t) + t * s00, t * s01, (1.0 - t) + t * s11  # (1 - t) I + t S
-            out = np.empty((len(ang), 2, 2))  # A = R_{t gamma} T, stored transposed
+            out = np.empty((len(ang), 2, 2))  # A = R_{t gamma} S(t), stored transposed
             out[:, 0, 0] = c * t00 - sn * t01
             out[:, 0, 1] = sn * t00 + c * t01
             out[:, 1, 0] = c * t01 - sn * t11
             out[:, 1, 1] = sn * t01 + c * t11
             return out
-        if self.rotation == "polar":
-            c = self._coefficients(t)  # (K, m)
-            w = np.concatenate([(1.0 - t) * c, t * c]).T  # (m, 2K)
-            m, d = len(w), self.dim
-            return np.einsum("mj,mjq->mq", w, self._terms).reshape(m, d, d)
-        d = self.dim
+        if self.rotation == "polar":  # R(t)^T = c I - s [n]x + (1 - c) n n^T (Rodrigues)
+            ang = t * self.theta
+            c, sn = np.cos(ang), np.sin(ang)
+            n = self.axis
+            rt = (1.0 - c)[:, None, None] * n[:, :, None] * n[:, None, :]
+            rt[:, [0, 1, 2], [0, 1, 2]] += c[:, None]
+            k = sn[:, None] * n
+            rt[:, 0, 1] += k[:, 2]
+            rt[:, 1, 0] -= k[:, 2]
+            rt[:, 0, 2] -= k[:, 1]
+            rt[:, 2, 0] += k[:, 1]
+            rt[:, 1, 2] += k[:, 0]
+            rt[:, 2, 1] -= k[:, 0]
+            return self.stretches_at(t) @ rt  # (R S)^T = S R^T
         mid = np.zeros((len(self.sigma), d, d))
         idx = np.arange(d)
-        mid[:, idx, idx] = (1.0 - t) + t * self.sigma
+        mid[:, idx, idx] = eigen_powers(self.sigma, t, uses_log(self.stretch_mode, t))
         if d == 2:
             ra, rb = rotation_2d(t * self.alpha), rotation_2d(t * self.beta)
         else:
@@ -120,8 +143,19 @@ class _MapInterpolation:
         return np.swapaxes(ra @ mid @ rb, -1, -2)
 
 
+def maps_from_factors(rotations, stretches):
+    """A_f = R_f S_f from angles (m,) (2D) or rotation vectors (m, 3) (3D) and stretches (m, d, d)."""
+    r = rotation_2d(rotations) if np.ndim(rotations) == 1 else rotation_from_vector(rotations)
+    return r @ stretches
+
+
 class _Energy:
-    """The quadratic form of eq. 8 for one reference shape: K^T W and H = K^T W K (eq. 9)."""
+    """The quadratic form of eq. 8 for one reference shape: K^T W and H = K^T W K (eq. 9).
+
+    Step 2 of a frame: the right-hand side K^T W M (eq. 10) from per-simplex maps, by the
+    numpy path (rhs: a sparse product) or the compiled pass (rhs_from_factors, and
+    ARAPInterpolator's fused pass from t).
+    """
 
     def __init__(self, reference, simplices, weighting):
         n, d = reference.shape
@@ -131,9 +165,12 @@ class _Energy:
         grad = c[None] @ batched_inv(e)  # G_f, (m, d+1, d)
         self.volumes = np.abs(signed_volumes(reference, simplices))
         self.weights = self.volumes if weighting == "area" else np.ones(m)
+        self.simplices = np.ascontiguousarray(simplices)
+        self.n = n
         rows = np.repeat(np.arange(m * d).reshape(m, 1, d), d + 1, axis=1)  # row f*d + j
         cols = np.repeat(simplices[:, :, None], d, axis=2)
         vals = grad * self.weights[:, None, None]
+        self.wg = np.ascontiguousarray(vals)  # w_f G_f, (m, d+1, d), for the compiled pass
         # K^T W as an (n, m d) CSR matrix: the right-hand side is K^T W M(t)
         self.ktw = sp.csr_matrix((vals.ravel(), (cols.ravel(), rows.ravel())), shape=(n, m * d))
         # H = K^T W K assembled from the element matrices w_f G_f G_f^T, (m, d+1, d+1)
@@ -145,9 +182,41 @@ class _Energy:
         self.masses = np.bincount(simplices.ravel(), np.repeat(self.volumes, d + 1), minlength=n) / (d + 1)
 
     def rhs(self, mt):
-        """K^T W M(t) for M(t) given as (m, d, d) stacked A_f(t)^T."""
+        """K^T W M(t) for M(t) given as (m, d, d) stacked A_f(t)^T (numpy path)."""
         m, d, _ = mt.shape
         return self.ktw @ mt.reshape(m * d, d)
+
+    def rhs_from_factors(self, rotations, stretches, compiled=True):
+        """K^T W M for A_f = R_f S_f given per simplex: angles (m,) / rotation vectors (m, 3), S (m, d, d).
+
+        The seam for callers with their own rotation and stretch paths; (n, d). compiled=False
+        (or no numba) runs the numpy path.
+        """
+        if not (compiled and jit.available()):
+            return self.rhs(np.swapaxes(maps_from_factors(rotations, stretches), -1, -2))
+        d = self.wg.shape[-1]
+        out = np.empty((self.n, d))
+        k = jit.kernels()
+        fn = k.rhs_factors_2d if d == 2 else k.rhs_factors_3d
+        fn(np.ascontiguousarray(rotations, dtype=np.float64), np.ascontiguousarray(stretches, dtype=np.float64),
+           self.simplices, self.wg, out, 0)
+        return out
+
+
+def _fused_rhs(maps, energy, t, out, col):
+    """out[:, col:col+d] = K^T W M(t) in one compiled pass from t (polar rotations)."""
+    log = uses_log(maps.stretch_mode, t)
+    k = jit.kernels()
+    if maps.dim == 2:
+        eig = maps.eigen()[0] if log else _NO_EIG_2D
+        k.rhs_polar_2d(t, log, energy.simplices, energy.wg, maps.angle, maps.sym, eig, out, col)
+    else:
+        lam, vec = maps.eigen() if log else _NO_EIG_3D
+        k.rhs_polar_3d(t, log, energy.simplices, energy.wg, maps.theta, maps.axis, maps.sym, lam, vec, out, col)
+
+
+_NO_EIG_2D = np.empty((0, 4))
+_NO_EIG_3D = (np.empty((0, 3)), np.empty((0, 3, 3)))
 
 
 class ARAPInterpolator:
@@ -180,6 +249,14 @@ class ARAPInterpolator:
         `flipped_input`.
     solver : "auto" (default), "cholesky" or "superlu"
         Sparse factorisation backend (see linear_solve.SPDFactor).
+    stretch : "auto" (default), "linear" or "log"
+        Path of the stretch factor (core.engine.stretch): "linear" (1 - t) I + t S (eq. 5),
+        "log" exp(t log S) (positive definite for every t), "auto" linear for t in [0, 1] and
+        log outside, so that extrapolated frames do not fold.
+    kernel : "auto" (default), "compiled" or "numpy"
+        Per-frame right-hand side by one compiled pass (numba, core.engine.fused_rhs) or by
+        the numpy path (maps, then a sparse product); "auto" compiles when numba is
+        installed. The compiled kernels are compiled here, in the constructor.
 
     Examples
     --------
@@ -200,7 +277,15 @@ class ARAPInterpolator:
         rotation="polar",
         allow_flipped=False,
         solver="auto",
+        stretch="auto",
+        kernel="auto",
     ):
+        if stretch not in STRETCH_MODES:
+            raise ValueError(f"stretch must be one of {STRETCH_MODES}, got {stretch!r}")
+        if kernel not in _KERNELS:
+            raise ValueError(f"kernel must be one of {_KERNELS}, got {kernel!r}")
+        if kernel == "compiled" and not jit.available():
+            raise ValueError("kernel='compiled' needs numba, which is not installed here; use kernel='auto'")
         if rotation not in _ROTATIONS:
             raise ValueError(f"rotation must be one of {_ROTATIONS}, got {rotation!r}")
         if weighting not in _WEIGHTINGS:
@@ -218,6 +303,10 @@ class ARAPInterpolator:
         self.symmetric = bool(symmetric)
         self.weighting, self.anchor, self.rotation = weighting, anchor, rotation
         self.solver = solver
+        self.stretch = stretch
+        # the fused pass covers the default polar rotations; svd and linear use numpy
+        self.kernel = "compiled" if kernel != "numpy" and rotation == "polar" and jit.available() else "numpy"
+        self._block_frames = None  # frames per solve() call, measured by frames()
 
         diag = float(np.linalg.norm(np.ptp(np.vstack([p, q]), axis=0)))
         scale = max(diag, np.finfo(float).tiny)
@@ -245,7 +334,7 @@ class ARAPInterpolator:
 
         adjacency = simplex_adjacency(s, n)
         self._fwd_energy = _Energy(p, s, weighting)
-        self._fwd = _MapInterpolation(affine_maps(p, q, s), adjacency, rotation)
+        self._fwd = _MapInterpolation(affine_maps(p, q, s), adjacency, rotation, stretch)
         self._setup_gauge(self._fwd_energy.h)
         if self.symmetric:
             if np.any(np.abs(vol_q) <= tiny):
@@ -254,9 +343,25 @@ class ARAPInterpolator:
                     "zero size: the symmetric variant needs non-degenerate target simplices"
                 )
             self._bwd_energy = _Energy(q, s, weighting)
-            self._bwd = _MapInterpolation(affine_maps(q, p, s), adjacency, rotation)
+            self._bwd = _MapInterpolation(affine_maps(q, p, s), adjacency, rotation, stretch)
         else:
             self._factor = SPDFactor(self._fwd_energy.h[self._free_idx][:, self._free_idx], backend=solver)
+        if self.kernel == "compiled":
+            self._warm_up()
+
+    def _warm_up(self):
+        """Compile the fused pass now (on one simplex), not in the first frame."""
+        e, f = self._fwd_energy, self._fwd
+        one = _Energy.__new__(_Energy)
+        one.simplices, one.wg = e.simplices[:1], e.wg[:1]
+        head = _MapInterpolation.__new__(_MapInterpolation)
+        head.dim, head.stretch_mode = f.dim, "linear"
+        head.sym = f.sym[:1]
+        if f.dim == 2:
+            head.angle = f.angle[:1]
+        else:
+            head.theta, head.axis = f.theta[:1], f.axis[:1]
+        _fused_rhs(head, one, 0.0, np.zeros((len(self.source), f.dim)), 0)
 
     # ------------------------------------------------------------------ gauge
     def _setup_gauge(self, h):
@@ -279,7 +384,8 @@ class ARAPInterpolator:
 
     def _expand(self, x_free):
         """Full (n, d) solution from the free unknowns, pinned vertices at 0."""
-        x = np.zeros((len(self.source), x_free.shape[1]))
+        x = np.empty((len(self.source), x_free.shape[1]))
+        x[self._pinned] = 0.0
         x[self._free_idx] = x_free
         return x
 
@@ -309,13 +415,34 @@ class ARAPInterpolator:
         return x
 
     # ---------------------------------------------------------------- solving
+    def _rhs_into(self, maps, energy, t, out, col=0):
+        """Step 2: out[:, col:col+d] = K^T W M(t), (n, ...) C-contiguous, by the compiled or numpy path."""
+        if self.kernel == "compiled":
+            _fused_rhs(maps, energy, t, out, col)
+        else:
+            out[:, col : col + self.dim] = energy.rhs(maps.maps_transposed(t))
+
     def _rhs_forward(self, t):
-        return self._fwd_energy.rhs(self._fwd.maps_transposed(t))
+        out = np.empty((len(self.source), self.dim))
+        self._rhs_into(self._fwd, self._fwd_energy, t, out)
+        return out
+
+    def _back_substitute(self, b_free, ts):
+        """Step 3: positions (k, n, d) from free right-hand sides (n_free, k d), one solver call."""
+        sol = self._factor.solve(b_free)
+        d = self.dim
+        out = np.empty((len(ts), len(self.source), d))
+        for i, t in enumerate(ts):
+            x = self._expand(sol[:, i * d : (i + 1) * d])
+            out[i] = self._apply_gauge(x, t, self._fwd_energy.masses, self._ends)
+        return out
 
     def _solve_symmetric(self, t):
         lam = float(np.clip(t, 0.0, 1.0))
         h = (1.0 - lam) * self._fwd_energy.h + lam * self._bwd_energy.h
-        b = (1.0 - lam) * self._rhs_forward(t) + lam * self._bwd_energy.rhs(self._bwd.maps_transposed(1.0 - t))
+        b_bwd = np.empty_like(self.source)
+        self._rhs_into(self._bwd, self._bwd_energy, 1.0 - t, b_bwd)
+        b = (1.0 - lam) * self._rhs_forward(t) + lam * b_bwd
         x = self._expand(SPDFactor(h[self._free_idx][:, self._free_idx], backend=self.solver).solve(b[self._free_idx]))
         masses = (1.0 - lam) * self._fwd_energy.masses + lam * self._bwd_energy.masses
         return self._apply_gauge(x, t, masses)
@@ -329,15 +456,23 @@ class ARAPInterpolator:
             return (1.0 - t) * self.source + t * self.target
         if self.symmetric:
             return self._solve_symmetric(t)
-        x = self._expand(self._factor.solve(self._rhs_forward(t)[self._free_idx]))
-        return self._apply_gauge(x, t, self._fwd_energy.masses, self._ends)
+        return self._back_substitute(self._rhs_forward(t)[self._free_idx], [t])[0]
+
+    def _solve_block(self, ts):
+        """Positions (k, n, d) for times ts: k right-hand sides side by side, one solver call."""
+        d = self.dim
+        b = np.empty((len(self.source), len(ts) * d))
+        for i, t in enumerate(ts):
+            self._rhs_into(self._fwd, self._fwd_energy, float(t), b, i * d)
+        return self._back_substitute(np.ascontiguousarray(b[self._free_idx]), ts)
 
     def frames(self, ts):
         """V(t) for every t in ts, (k, n, d).
 
-        Non-symmetric morphs back-substitute several frames per solver call (the
-        factor's preferred block of right-hand-side columns), which is cheaper than
-        one call per frame with the Cholesky backend.
+        Non-symmetric morphs may back-substitute several frames per solver call. Whether
+        that pays depends on the factorisation and the machine, so the first call measures
+        it: one frame alone, then a block of the factor's preferred width, and every later
+        block uses whichever was cheaper per frame (a block of 1 is a loop of morph(t)).
         """
         ts = np.asarray(ts, dtype=np.float64).ravel()
         n, d = self.source.shape
@@ -346,14 +481,22 @@ class ARAPInterpolator:
         if self.rotation == "linear" or self.symmetric or len(ts) == 0:
             return np.array([self(t) for t in ts]).reshape(len(ts), n, d)
         out = np.empty((len(ts), n, d))
-        block = max(1, self._factor.preferred_columns // d)
-        for start in range(0, len(ts), block):
-            chunk = ts[start : start + block]
-            b = np.concatenate([self._rhs_forward(t)[self._free_idx] for t in chunk], axis=1)
-            sol = self._factor.solve(b)
-            for i, t in enumerate(chunk):
-                x = self._expand(sol[:, i * d : (i + 1) * d])
-                out[start + i] = self._apply_gauge(x, t, self._fwd_energy.masses, self._ends)
+        trial = max(1, self._factor.preferred_columns // d)
+        start, timing = 0, {}
+        while start < len(ts):
+            if self._block_frames is not None:
+                width = self._block_frames
+            else:
+                width = 1 if 1 not in timing else trial
+            chunk = ts[start : start + width]
+            t0 = time.perf_counter()
+            out[start : start + len(chunk)] = self._solve_block(chunk)
+            if self._block_frames is None and len(chunk) == width:
+                timing[width] = (time.perf_counter() - t0) / width
+                if trial == 1 or len(timing) == 2:
+                    # a block must win clearly: noise on a shared machine must not pick it
+                    self._block_frames = trial if timing[trial] < 0.9 * timing[1] else 1
+            start += len(chunk)
         return out
 
     # ----------------------------------------------------------- diagnostics

@@ -1,0 +1,67 @@
+"""Optional compiled kernels (numba): compiled on first use, cached on disk only where told.
+
+numba is optional: without it (or with ``kernel="numpy"``) the engine runs its vectorised
+numpy path, which gives the same numbers to round-off.
+
+Compilation happens when a kernel is first called, which ``ARAPInterpolator``'s constructor
+does on a one-simplex slice: in the precompute (the add-on runs it in a worker thread), never
+in the first frame. The compiled code releases the GIL (``nogil``).
+
+Disk cache: off unless a writable folder is given, by :func:`configure` (the add-on passes its
+extension user folder) or by numba's own ``NUMBA_CACHE_DIR`` environment variable. With a cache
+a later process loads the machine code instead of compiling it. Call :func:`configure` before
+the first morph of the process: the kernels module is set up once.
+"""
+import importlib.util
+import os
+import threading
+
+__all__ = ["available", "configure", "cache_enabled", "kernels"]
+
+_lock = threading.Lock()
+_module = None
+_cache_dir = None
+
+
+def available():
+    """Is numba importable here?"""
+    return importlib.util.find_spec("numba") is not None
+
+
+def configure(cache_dir=None):
+    """Cache compiled kernels in `cache_dir` (a folder this process may write), or None: no disk cache."""
+    global _cache_dir
+    if cache_dir is not None:
+        cache_dir = os.fspath(cache_dir)
+        os.makedirs(cache_dir, exist_ok=True)
+        if not os.access(cache_dir, os.W_OK):
+            raise ValueError(f"compiled-kernel cache folder {cache_dir!r} is not writable")
+    _cache_dir = cache_dir
+
+
+def _effective_cache_dir():
+    return _cache_dir or os.environ.get("NUMBA_CACHE_DIR") or None
+
+
+def cache_enabled():
+    """Do kernels go to a disk cache (a folder was configured)?"""
+    return _effective_cache_dir() is not None
+
+
+def kernels():
+    """The module of compiled kernels (core.engine.fused_rhs), imported once with the cache set up."""
+    global _module
+    with _lock:
+        if _module is None:
+            import numba
+
+            # numba picks the cache folder when a function is decorated: set it for the
+            # decorations only, so that other numba users in the process keep theirs
+            previous = numba.config.CACHE_DIR
+            numba.config.CACHE_DIR = _effective_cache_dir() or ""
+            try:
+                from . import fused_rhs
+            finally:
+                numba.config.CACHE_DIR = previous
+            _module = fused_rhs
+        return _module
