@@ -394,7 +394,7 @@ def test_self_intersections_exact_cases():
 
 
 def test_self_intersections_match_brute_force(cylinder):
-    from core.volume.mesh_checks import _edges_pierce, self_intersections
+    from core.volume.mesh_checks import _faces_cross, self_intersections
 
     S, F, poses = cylinder
     # fold the tube onto itself so that it intersects
@@ -402,17 +402,100 @@ def test_self_intersections_match_brute_force(cylinder):
     V[:, 1] += 0.8 * np.sign(V[:, 0]) * np.abs(V[:, 0]) ** 2 / 4
     V[V[:, 0] > 1, 0] = 2 - V[V[:, 0] > 1, 0]
     got = {tuple(p) for p in self_intersections(V, F).tolist()}
+    assert got == {tuple(p) for p in self_intersections(V, F, compiled=False).tolist()}
     a, b = np.triu_indices(F.shape[0], 1)
     share = (F[a][:, :, None] == F[b][:, None, :]).any(axis=(1, 2))
     a, b = a[~share], b[~share]
-    A, B = V[F[a]], V[F[b]]
-    hit = np.zeros(a.size, bool)
-    for X, Y in ((A, B), (B, A)):
-        for i, j in ((0, 1), (1, 2), (2, 0)):
-            hit |= _edges_pierce(X, None, Y[:, i], Y[:, j])
+    P = V - 0.5 * (V.min(axis=0) + V.max(axis=0))
+    T = P[F]
+    edge = np.linalg.norm(T[:, [1, 2, 0]] - T, axis=2).max(axis=1)
+    size = np.maximum(edge[a], edge[b])
+    diag = np.linalg.norm(np.ptp(P, axis=0))
+    hit = _faces_cross(T[a], T[b], size**2 * (1e-10 * size + 1e-14 * diag))
     expected = {(int(i), int(j)) for i, j in zip(a[hit], b[hit])}
-    assert len(expected) > 10
+    # 6 pairs cross with a margin; ~30 more only touch (at round-off level) along the fold
+    assert len(expected) >= 5
     assert got == expected
     m = VolumeMorph(S, V, F, mode="surface")
     assert any(f"target surface self-intersects: {len(expected)} intersecting" in w for w in m.report.warnings)
     assert m.report.topology["source_self_intersections"] == 0
+
+
+def _rotation(axis, degrees):
+    c, s = np.cos(np.deg2rad(degrees)), np.sin(np.deg2rad(degrees))
+    i, j = [(1, 2), (0, 2), (0, 1)][axis]
+    r = np.eye(3)
+    r[i, i] = r[j, j] = c
+    r[i, j], r[j, i] = -s, s
+    return r
+
+
+def uv_sphere(segments=32, rings=16, radius=1.0):
+    """Blender's default UV sphere: quads split in two, triangle fans at the poles."""
+    phi = np.pi * np.arange(1, rings) / rings
+    lam = 2 * np.pi * np.arange(segments) / segments
+    ring = np.stack([np.outer(np.sin(phi), np.cos(lam)), np.outer(np.sin(phi), np.sin(lam)),
+                     np.repeat(np.cos(phi)[:, None], segments, axis=1)], axis=2).reshape(-1, 3)
+    V = radius * np.vstack([[0, 0, 1], ring, [0, 0, -1]])
+    idx = 1 + np.arange((rings - 1) * segments).reshape(rings - 1, segments)
+    nxt = np.roll(idx, -1, axis=1)
+    F = [np.c_[np.zeros(segments, int), idx[0], nxt[0]],
+         np.c_[np.full(segments, len(V) - 1), nxt[-1], idx[-1]]]
+    a, b, c, d = idx[:-1].ravel(), idx[1:].ravel(), nxt[1:].ravel(), nxt[:-1].ravel()
+    F += [np.c_[a, b, c], np.c_[a, c, d]]
+    return V, np.vstack(F)
+
+
+@pytest.mark.parametrize("axis", [0, 1, 2])
+@pytest.mark.parametrize("degrees", [90, 45, 180])
+def test_clean_meshes_report_no_self_intersections_in_any_orientation(cylinder, axis, degrees):
+    from core.volume.mesh_checks import self_intersections
+
+    S, F, _ = cylinder
+    r = _rotation(axis, degrees)
+    assert self_intersections(S @ r.T, F).shape == (0, 2)  # 90 degrees about z: 4 false pairs before
+    assert self_intersections(S @ r.T + [1e3, -2e3, 5e2], F, compiled=False).shape == (0, 2)
+    V, G = uv_sphere()
+    assert self_intersections(V @ r.T, G).shape == (0, 2)
+    assert self_intersections(V @ r.T, G, compiled=False).shape == (0, 2)
+
+
+def test_duplicated_vertices_do_not_make_neighbours_intersect():
+    from core.volume.mesh_checks import self_intersections
+
+    V, F = uv_sphere(16, 8)
+    # split every face off: each face gets its own copies of its vertices (like a UV-seam split)
+    W = V[F.ravel()]
+    G = np.arange(len(W)).reshape(-1, 3)
+    assert self_intersections(W, G).shape == (0, 2)
+
+
+def test_skinned_poses_really_self_intersect(shared_data):
+    from core.volume.mesh_checks import self_intersections
+
+    V, F = read_obj(shared_data / "3d" / "cragl_cylinder" / "poses-2" / "cylinder-3.obj")
+    got = self_intersections(V, F)
+    assert len(got) > 0  # the linear-blend-skinned bend folds into itself at the joint
+    np.testing.assert_array_equal(got, self_intersections(V, F, compiled=False))
+
+
+def test_self_intersection_work_is_linear_and_bounded():
+    from core.volume.mesh_checks import MAX_FACES_PER_CELL, _grid_lookups, self_intersections
+
+    V, F = uv_sphere(128, 64)
+    T = V[F]
+    g = _grid_lookups(T.min(axis=1), T.max(axis=1))
+    assert g["count"].sum() <= 100 * len(F)  # pairs looked at: a bounded number per face
+    # a hedgehog: 3000 long slivers through one point; crowded cells are skipped and said so
+    rng = np.random.default_rng(0)
+    d = rng.normal(size=(3000, 3))
+    d /= np.linalg.norm(d, axis=1, keepdims=True)
+    off = 0.01 * rng.normal(size=(3000, 3))
+    W = np.concatenate([d, -d, -d + off])
+    G = np.arange(9000).reshape(3, 3000).T
+    info = {}
+    self_intersections(W, G, report=info)
+    T = W[G]
+    g = _grid_lookups(T.min(axis=1), T.max(axis=1))
+    assert info["skipped_faces"] > 0
+    assert g["count"].sum() <= 8 * MAX_FACES_PER_CELL * len(G)

@@ -12,6 +12,7 @@ extension user folder) or by numba's own ``NUMBA_CACHE_DIR`` environment variabl
 a later process loads the machine code instead of compiling it. Call :func:`configure` before
 the first morph of the process: the kernels module is set up once.
 """
+import importlib
 import importlib.util
 import os
 import threading
@@ -19,7 +20,7 @@ import threading
 __all__ = ["available", "configure", "cache_enabled", "kernels"]
 
 _lock = threading.Lock()
-_module = None
+_modules = {}
 _cache_dir = None
 
 
@@ -48,11 +49,14 @@ def cache_enabled():
     return _effective_cache_dir() is not None
 
 
-def kernels():
-    """The module of compiled kernels (core.engine.fused_rhs), imported once with the cache set up."""
-    global _module
+_CORE = __name__.rsplit(".", 2)[0]  # the core package, whatever it is called inside the add-on
+
+
+def kernels(module="engine.fused_rhs"):
+    """A module of compiled kernels, named relative to core (default: the per-frame pass),
+    imported once with the disk cache set up."""
     with _lock:
-        if _module is None:
+        if module not in _modules:
             import numba
 
             # numba picks the cache folder when a function is decorated: set it for the
@@ -60,8 +64,7 @@ def kernels():
             previous = numba.config.CACHE_DIR
             numba.config.CACHE_DIR = _effective_cache_dir() or ""
             try:
-                from . import fused_rhs
+                _modules[module] = importlib.import_module(f"{_CORE}.{module}")
             finally:
                 numba.config.CACHE_DIR = previous
-            _module = fused_rhs
-        return _module
+        return _modules[module]

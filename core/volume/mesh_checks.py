@@ -22,6 +22,8 @@ import numpy as np
 import scipy.sparse as sp
 from scipy.sparse.csgraph import connected_components
 
+from ..engine import jit
+
 
 @dataclass
 class MorphReport:
@@ -200,8 +202,7 @@ def face_areas(points: np.ndarray, faces: np.ndarray) -> np.ndarray:
     return 0.5 * np.linalg.norm(np.cross(P[:, 1] - P[:, 0], P[:, 2] - P[:, 0]), axis=1)
 
 
-#: ``check_self_intersections=None`` (auto) checks meshes up to this many faces (~0.2 s for the
-#: 17k-face horse, ~1 s per mesh for the 85k-face elephant).
+#: ``check_self_intersections=None`` (auto) checks meshes up to this many faces.
 AUTO_INTERSECTION_FACES = 50_000
 
 
@@ -219,10 +220,14 @@ def mesh_warnings(source: np.ndarray, target: np.ndarray, faces: np.ndarray,
              else bool(check_self_intersections))
     if check:
         for name, P in (("source", source), ("target", target)):
-            k = int(self_intersections(P, faces).shape[0])
+            info = {}
+            k = int(self_intersections(P, faces, report=info).shape[0])
             topo[f"{name}_self_intersections"] = k
             if k:
                 warnings.append(f"{name} surface self-intersects: {k} intersecting face pairs")
+            if info["skipped_faces"]:
+                warnings.append(f"{name} surface: the self-intersection check skipped {info['skipped_faces']} "
+                                f"faces in crowded regions (many long faces through one spot)")
     if topo["boundary_edges"]:
         warnings.append(
             f"open surface: {topo['boundary_edges']} boundary edges (the interior is closed by "
@@ -257,89 +262,173 @@ def _orient(a, b, c, d):
     return np.einsum("ij,ij->i", np.cross(b - a, c - a), d - a)
 
 
-def _edges_pierce(P, Q, E0, E1):
-    """Does the segment E0[k]-E1[k] cross the triangle P[k] (k, 3, 3)?  Ignores coplanar cases.
-    (Computed for the 3 edges of Q against P by the caller.)"""
-    a, b, c = P[:, 0], P[:, 1], P[:, 2]
+def _segment_crosses_triangle(T, E0, E1, tol):
+    """Does segment E0[k]-E1[k] cross triangle T[k] (k, 3, 3) properly?
+
+    Proper: the endpoints lie strictly on both sides of the triangle's plane and the segment
+    passes strictly inside its three edges, each beyond the signed-volume tolerance tol[k].
+    Touching, grazing and coplanar configurations (which floating-point noise turns either
+    way, e.g. neighbouring faces of a flat strip after a 90-degree rotation) are not crossings.
+    """
+    a, b, c = T[:, 0], T[:, 1], T[:, 2]
     s1 = _orient(a, b, c, E0)
     s2 = _orient(a, b, c, E1)
-    cross = s1 * s2 < 0
+    cross = ((s1 > tol) & (s2 < -tol)) | ((s1 < -tol) & (s2 > tol))
     t1 = _orient(E0, E1, a, b)
     t2 = _orient(E0, E1, b, c)
     t3 = _orient(E0, E1, c, a)
-    same = ((t1 > 0) & (t2 > 0) & (t3 > 0)) | ((t1 < 0) & (t2 < 0) & (t3 < 0))
-    return cross & same
+    inside = ((t1 > tol) & (t2 > tol) & (t3 > tol)) | ((t1 < -tol) & (t2 < -tol) & (t3 < -tol))
+    return cross & inside
 
 
-def _candidate_pairs(lo, hi, max_cells=64):
-    """Face pairs whose bounding boxes share a cell of a uniform grid (vectorised hashing)."""
-    m = lo.shape[0]
-    ext = (hi - lo).max(axis=1)
-    h = 1.5 * float(np.median(ext)) if m else 1.0
-    if not h > 0:
-        h = float(ext.max()) or 1.0
-    origin = lo.min(axis=0)
+def _faces_cross(A, B, tol):
+    """Do triangles A[k] and B[k] (k, 3, 3) cross (an edge of one properly through the other)?"""
+    hit = np.zeros(A.shape[0], dtype=bool)
+    for X, Y in ((A, B), (B, A)):
+        for i, j in ((0, 1), (1, 2), (2, 0)):
+            hit |= _segment_crosses_triangle(X, Y[:, i], Y[:, j], tol)
+    return hit
+
+
+def _welded_ids(P, tol):
+    """Vertex ids with coincident positions (within tol) merged, so that faces touching at a
+    duplicated vertex count as neighbours."""
+    q = np.floor((P - P.min(axis=0)) / tol).astype(np.int64)
+    _, ids = np.unique(q, axis=0, return_inverse=True)
+    return ids.ravel()
+
+
+#: Faces of one size level per grid cell above which that cell's pairs are not checked (bounds
+#: the work: a fan of thousands of long slivers through one point must not make it quadratic).
+MAX_FACES_PER_CELL = 512
+
+
+def _cells(lo, hi, origin, h):
+    """Grid cells (keys) that the boxes lo..hi overlap in a grid of cell size h: (owner, key)."""
     c0 = np.floor((lo - origin) / h).astype(np.int64)
     c1 = np.floor((hi - origin) / h).astype(np.int64)
     span = c1 - c0 + 1
-    # huge faces would be hashed into very many cells: clip their span (they are rare; their
-    # intersections with far-apart faces may then be missed)
-    span = np.minimum(span, max_cells)
     counts = span.prod(axis=1)
-    tri = np.repeat(np.arange(m), counts)
-    start = np.repeat(np.cumsum(counts) - counts, counts)
-    local = np.arange(tri.size) - start
-    sx, sy = span[tri, 0], span[tri, 1]
-    dx = local % sx
-    dy = (local // sx) % sy
-    dz = local // (sx * sy)
-    cx, cy, cz = c0[tri, 0] + dx, c0[tri, 1] + dy, c0[tri, 2] + dz
-    nx, ny = int(cx.max()) + 1, int(cy.max()) + 1
-    key = cx + nx * (cy + ny * cz)
-    order = np.argsort(key, kind="stable")
-    key, tri = key[order], tri[order]
-    # all pairs inside each group of equal keys
-    bounds = np.flatnonzero(np.diff(key)) + 1
-    gstart = np.concatenate([[0], bounds])
-    gsize = np.diff(np.concatenate([gstart, [key.size]]))
-    gs = np.repeat(gstart, gsize)
-    gsz = np.repeat(gsize, gsize)
-    rank = np.arange(key.size) - gs
-    npart = gsz - 1 - rank
-    first = np.repeat(np.arange(key.size), npart)
-    offs = np.arange(first.size) - np.repeat(np.cumsum(npart) - npart, npart)
-    second = first + 1 + offs
-    a, b = tri[first], tri[second]
-    lo_ab, hi_ab = np.minimum(a, b), np.maximum(a, b)
-    pairs = np.unique(lo_ab * m + hi_ab)
-    return pairs // m, pairs % m
+    owner = np.repeat(np.arange(lo.shape[0]), counts)
+    local = np.arange(owner.size) - np.repeat(np.cumsum(counts) - counts, counts)
+    sx, sy = span[owner, 0], span[owner, 1]
+    cx = c0[owner, 0] + local % sx
+    cy = c0[owner, 1] + (local // sx) % sy
+    cz = c0[owner, 2] + local // (sx * sy)
+    return owner, _key(cx, cy, cz)
 
 
-def self_intersections(points, faces, *, chunk: int = 200_000) -> np.ndarray:
-    """Pairs of faces (k, 2) that intersect each other, excluding pairs sharing a vertex.
+def _key(cx, cy, cz):
+    """One int64 per cell (coordinates are small and non-negative: 21 bits each)."""
+    return cx + (cy << 21) + (cz << 42)
 
-    Candidate pairs come from a uniform grid over the face bounding boxes; each candidate is
-    tested exactly (an edge of one triangle piercing the other, orientation predicates in floating
-    point).  Coplanar overlaps and faces sharing a vertex are not reported.
+
+def _grid_lookups(lo, hi):
+    """Candidate look-ups of the self-intersection check: a grid per size level (linear work).
+
+    A face of box extent e has level L = ceil(log2(e / h0)) (h0: the median extent; L >= -12),
+    so its box meets at most 2 x 2 x 2 cells of size h0 2^L. At every level L the faces of
+    level L are binned; each face of level <= L looks up the cells its box meets, and pairs with
+    the level-L faces binned there. An overlapping pair is taken once: in the cell of the larger
+    face's level that holds the lower corner of the two boxes' overlap.
+
+    Returns a dict of arrays: per look-up entry the face, cell key, level, cell size and the
+    range (start, count) of its cell's faces in ``o_face``; plus ``level`` per face, ``origin``
+    and ``skipped``: faces in cells of more than :data:`MAX_FACES_PER_CELL` same-level faces,
+    whose pairs there are not looked up.
+    """
+    origin = lo.min(axis=0)
+    ext = (hi - lo).max(axis=1)
+    h0 = float(np.median(ext))
+    if not h0 > 0:
+        h0 = float(ext.max()) or 1.0
+    # number of cells per axis stays < 2^21 (the key packing): coarser base cells if needed
+    h0 = max(h0, float((hi.max(axis=0) - origin).max()) / 2.0**20)
+    level = np.clip(np.ceil(np.log2(np.maximum(ext, 1e-300) / h0)), -12, None).astype(np.int64)
+    parts, skipped, offset = [], 0, 0
+    for lev in np.unique(level):
+        h = h0 * 2.0**lev
+        own = np.flatnonzero(level == lev)
+        o_face, o_key = _cells(lo[own], hi[own], origin, h)
+        o_face = own[o_face]
+        order = np.argsort(o_key, kind="stable")
+        o_face, o_key = o_face[order], o_key[order]
+        ukey, ustart, ucount = np.unique(o_key, return_index=True, return_counts=True)
+        crowded = ucount > MAX_FACES_PER_CELL
+        if crowded.any():
+            skipped += int(np.unique(o_face[np.repeat(crowded, ucount)]).size)
+            ucount = np.where(crowded, 0, ucount)
+        qry = np.flatnonzero(level <= lev)
+        q_face, q_key = _cells(lo[qry], hi[qry], origin, h)
+        q_face = qry[q_face]
+        pos = np.clip(np.searchsorted(ukey, q_key), 0, len(ukey) - 1)
+        count = np.where(ukey[pos] == q_key, ucount[pos], 0)
+        hit = count > 0
+        parts.append((q_face[hit], q_key[hit], np.full(hit.sum(), lev), np.full(hit.sum(), h),
+                      ustart[pos][hit] + offset, count[hit], o_face))
+        offset += o_face.size
+    names = ("q_face", "q_key", "q_level", "q_h", "start", "count", "o_face")
+    out = {k: np.concatenate([p[i] for p in parts]) for i, k in enumerate(names)}
+    out.update(level=level, origin=origin, skipped=skipped)
+    return out
+
+
+def _candidate_pairs(g, lo, hi):
+    """All pairs (a, b) of the look-ups g (numpy path): boxes overlap, each pair once, a < b."""
+    n = g["count"]
+    a = np.repeat(g["q_face"], n)
+    cell, lev, h = np.repeat(g["q_key"], n), np.repeat(g["q_level"], n), np.repeat(g["q_h"], n)
+    b = g["o_face"][np.repeat(g["start"], n) + (np.arange(a.size) - np.repeat(np.cumsum(n) - n, n))]
+    # same-level pairs are seen from both faces: keep a < b; a face never pairs with itself
+    keep = (g["level"][a] < lev) | (a < b)
+    keep &= np.all((lo[a] <= hi[b]) & (lo[b] <= hi[a]), axis=1)
+    a, b, cell, h = a[keep], b[keep], cell[keep], h[keep]
+    c = np.floor((np.maximum(lo[a], lo[b]) - g["origin"]) / h[:, None]).astype(np.int64)
+    keep = _key(c[:, 0], c[:, 1], c[:, 2]) == cell
+    a, b = a[keep], b[keep]
+    return np.minimum(a, b), np.maximum(a, b)
+
+
+def self_intersections(points, faces, *, chunk: int = 200_000, report=None, compiled=True) -> np.ndarray:
+    """Pairs of faces (k, 2), sorted, that cross each other; neighbours are never reported.
+
+    Neighbours: faces sharing a vertex, or a vertex position (duplicated vertices are welded
+    within 1e-9 of the bounding-box diagonal). Candidates come from a grid per face size level
+    (:func:`_grid_lookups`, linear in the number of faces); each is tested with orientation
+    predicates whose tolerance is relative to the pair's own size (1e-10 of its longest edge,
+    cubed, plus the round-off of the mesh's coordinates), so a clean mesh reports none in any
+    orientation. Coplanar overlaps and touching faces are not reported. ``compiled``: test the
+    candidates in one compiled pass (numba, when installed) instead of numpy batches; both give
+    the same pairs. ``report``: optional dict that receives ``skipped_faces`` (faces in
+    over-crowded grid cells whose pairs were not checked).
     """
     P = np.asarray(points, dtype=np.float64)
     F = np.asarray(faces, dtype=np.int64)
     if F.shape[0] < 2:
         return np.zeros((0, 2), dtype=np.int64)
-    T = P[F]
+    P = P - 0.5 * (P.min(axis=0) + P.max(axis=0))  # centred: smaller round-off
+    diag = float(np.linalg.norm(P.max(axis=0) - P.min(axis=0))) or 1.0
+    W = np.ascontiguousarray(_welded_ids(P, 1e-9 * diag)[F])
+    T = np.ascontiguousarray(P[F])
     lo, hi = T.min(axis=1), T.max(axis=1)
-    a, b = _candidate_pairs(lo, hi)
-    keep = np.all((lo[a] <= hi[b]) & (lo[b] <= hi[a]), axis=1)
-    a, b = a[keep], b[keep]
-    share = (F[a][:, :, None] == F[b][:, None, :]).any(axis=(1, 2))
-    a, b = a[~share], b[~share]
-    hits = []
-    for s in range(0, a.size, chunk):
-        ia, ib = a[s:s + chunk], b[s:s + chunk]
-        A, B = T[ia], T[ib]
-        hit = np.zeros(ia.size, dtype=bool)
-        for X, Y in ((A, B), (B, A)):
-            for i, j in ((0, 1), (1, 2), (2, 0)):
-                hit |= _edges_pierce(X, None, Y[:, i], Y[:, j])
-        hits.append(np.stack([ia[hit], ib[hit]], axis=1))
-    return np.concatenate(hits) if hits else np.zeros((0, 2), dtype=np.int64)
+    g = _grid_lookups(lo, hi)
+    if report is not None:
+        report["skipped_faces"] = g["skipped"]
+    edge = np.linalg.norm(T[:, [1, 2, 0]] - T, axis=2).max(axis=1)
+    if compiled and jit.available():
+        k = jit.kernels("volume.face_crossings")
+        out = k.crossing_pairs(g["q_face"], g["q_key"], g["q_level"], g["q_h"], g["start"], g["count"],
+                               g["o_face"], g["level"], lo, hi, g["origin"], T, W, edge, diag)
+    else:
+        a, b = _candidate_pairs(g, lo, hi)
+        share = (W[a][:, :, None] == W[b][:, None, :]).any(axis=(1, 2))
+        a, b = a[~share], b[~share]
+        hits = [np.zeros((0, 2), dtype=np.int64)]
+        for s in range(0, a.size, chunk):
+            ia, ib = a[s:s + chunk], b[s:s + chunk]
+            size = np.maximum(edge[ia], edge[ib])
+            tol = size**2 * (1e-10 * size + 1e-14 * diag)
+            hit = _faces_cross(T[ia], T[ib], tol)
+            hits.append(np.stack([ia[hit], ib[hit]], axis=1))
+        out = np.concatenate(hits)
+    return out[np.lexsort((out[:, 1], out[:, 0]))]
