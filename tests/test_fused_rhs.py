@@ -8,7 +8,7 @@ import pytest
 from datapaths import ROOT
 
 from core import ARAPInterpolator
-from core.engine import interpolation, jit
+from core.engine import jit
 from core.engine.primitives import bend, tetra_box, triangle_grid, twist
 
 pytest.importorskip("numba")
@@ -40,7 +40,7 @@ def test_compiled_and_numpy_paths_agree(d, stretch):
 @pytest.mark.parametrize("d", [2, 3])
 def test_right_hand_side_from_given_factors_agrees(d):
     p, q, t = _pair(d)
-    m = ARAPInterpolator(p, q, t)
+    m = ARAPInterpolator(p, q, t, kernel="compiled")
     rot, st = m._fwd.rotations_at(0.7), m._fwd.stretches_at(0.7)
     a = m._fwd_energy.rhs_from_factors(rot, st, compiled=True)
     b = m._fwd_energy.rhs_from_factors(rot, st, compiled=False)
@@ -50,7 +50,7 @@ def test_right_hand_side_from_given_factors_agrees(d):
 
 def test_symmetric_morph_uses_the_compiled_pass_for_both_directions():
     p, q, t = _pair(2)
-    a = ARAPInterpolator(p, q, t, symmetric=True)(0.4)
+    a = ARAPInterpolator(p, q, t, symmetric=True, kernel="compiled")(0.4)
     b = ARAPInterpolator(p, q, t, symmetric=True, kernel="numpy")(0.4)
     assert np.abs(a - b).max() < 1e-12 * np.abs(b).max()
 
@@ -65,10 +65,16 @@ def test_without_numba_auto_falls_back_and_compiled_is_refused(monkeypatch):
         ARAPInterpolator(p, q, t, kernel="cuda")
 
 
-def test_other_rotation_modes_use_numpy():
+def test_auto_compiles_for_large_meshes_or_with_a_disk_cache(monkeypatch):
     p, q, t = _pair(2)
-    assert ARAPInterpolator(p, q, t, rotation="svd").kernel == "numpy"
-    assert interpolation.ARAPInterpolator(p, q, t).kernel == "compiled"
+    assert ARAPInterpolator(p, q, t, rotation="svd", kernel="compiled").kernel == "numpy"  # polar only
+    monkeypatch.setattr(jit, "COMPILE_THRESHOLD", 10**9)
+    assert ARAPInterpolator(p, q, t).kernel == "numpy"
+    monkeypatch.setattr(jit, "cache_enabled", lambda: True)
+    assert ARAPInterpolator(p, q, t).kernel == "compiled"
+    monkeypatch.setattr(jit, "cache_enabled", lambda: False)
+    monkeypatch.setattr(jit, "COMPILE_THRESHOLD", len(t))
+    assert ARAPInterpolator(p, q, t).kernel == "compiled"
 
 
 def test_kernels_are_cached_only_in_the_configured_folder(tmp_path):
@@ -80,7 +86,7 @@ def test_kernels_are_cached_only_in_the_configured_folder(tmp_path):
         "from core.engine.primitives import triangle_grid\n"
         "{configure}\n"
         "p, t = triangle_grid(4, 3)\n"
-        "ARAPInterpolator(p, p * [2.0, 1.0], t)(0.5)\n"
+        "ARAPInterpolator(p, p * [2.0, 1.0], t, kernel='compiled')(0.5)\n"
     )
     env = {k: v for k, v in os.environ.items() if k != "NUMBA_CACHE_DIR"}
     cache = tmp_path / "kernels"
@@ -101,7 +107,7 @@ def test_an_unwritable_cache_folder_is_a_clear_error(tmp_path):
 
 def test_frames_match_single_frames_whatever_the_block_width():
     p, q, t = _pair(3)
-    m = ARAPInterpolator(p, q, t)
+    m = ARAPInterpolator(p, q, t, kernel="compiled")
     ts = np.linspace(-0.2, 1.2, 23)
     loop = np.array([m(x) for x in ts])
     first = m.frames(ts)

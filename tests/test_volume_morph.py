@@ -401,7 +401,7 @@ def test_self_intersections_match_brute_force(cylinder):
     V = S.copy()
     V[:, 1] += 0.8 * np.sign(V[:, 0]) * np.abs(V[:, 0]) ** 2 / 4
     V[V[:, 0] > 1, 0] = 2 - V[V[:, 0] > 1, 0]
-    got = {tuple(p) for p in self_intersections(V, F).tolist()}
+    got = {tuple(p) for p in self_intersections(V, F, compiled=True).tolist()}
     assert got == {tuple(p) for p in self_intersections(V, F, compiled=False).tolist()}
     a, b = np.triu_indices(F.shape[0], 1)
     share = (F[a][:, :, None] == F[b][:, None, :]).any(axis=(1, 2))
@@ -453,10 +453,10 @@ def test_clean_meshes_report_no_self_intersections_in_any_orientation(cylinder, 
 
     S, F, _ = cylinder
     r = _rotation(axis, degrees)
-    assert self_intersections(S @ r.T, F).shape == (0, 2)  # 90 degrees about z: 4 false pairs before
+    assert self_intersections(S @ r.T, F, compiled=True).shape == (0, 2)  # 90 degrees about z: 4 false pairs before
     assert self_intersections(S @ r.T + [1e3, -2e3, 5e2], F, compiled=False).shape == (0, 2)
     V, G = uv_sphere()
-    assert self_intersections(V @ r.T, G).shape == (0, 2)
+    assert self_intersections(V @ r.T, G, compiled=True).shape == (0, 2)
     assert self_intersections(V @ r.T, G, compiled=False).shape == (0, 2)
 
 
@@ -474,7 +474,7 @@ def test_skinned_poses_really_self_intersect(shared_data):
     from core.volume.mesh_checks import self_intersections
 
     V, F = read_obj(shared_data / "3d" / "cragl_cylinder" / "poses-2" / "cylinder-3.obj")
-    got = self_intersections(V, F)
+    got = self_intersections(V, F, compiled=True)
     assert len(got) > 0  # the linear-blend-skinned bend folds into itself at the joint
     np.testing.assert_array_equal(got, self_intersections(V, F, compiled=False))
 

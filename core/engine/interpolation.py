@@ -255,8 +255,10 @@ class ARAPInterpolator:
         log outside, so that extrapolated frames do not fold.
     kernel : "auto" (default), "compiled" or "numpy"
         Per-frame right-hand side by one compiled pass (numba, core.engine.fused_rhs) or by
-        the numpy path (maps, then a sparse product); "auto" compiles when numba is
-        installed. The compiled kernels are compiled here, in the constructor.
+        the numpy path (maps, then a sparse product). "auto": compiled when numba is installed
+        and either a disk cache is configured (core.engine.jit.configure) or there are at least
+        jit.COMPILE_THRESHOLD simplices (compiling costs 1-3 s once per process). Compilation
+        happens here, in the constructor, never in the first frame.
 
     Examples
     --------
@@ -305,7 +307,8 @@ class ARAPInterpolator:
         self.solver = solver
         self.stretch = stretch
         # the fused pass covers the default polar rotations; svd and linear use numpy
-        self.kernel = "compiled" if kernel != "numpy" and rotation == "polar" and jit.available() else "numpy"
+        compiled = kernel == "compiled" or (kernel == "auto" and jit.worth_compiling(len(s)))
+        self.kernel = "compiled" if compiled and rotation == "polar" else "numpy"
         self._block_frames = None  # frames per solve() call, measured by frames()
 
         diag = float(np.linalg.norm(np.ptp(np.vstack([p, q]), axis=0)))
@@ -470,9 +473,10 @@ class ARAPInterpolator:
         """V(t) for every t in ts, (k, n, d).
 
         Non-symmetric morphs may back-substitute several frames per solver call. Whether
-        that pays depends on the factorisation and the machine, so the first call measures
-        it: one frame alone, then a block of the factor's preferred width, and every later
-        block uses whichever was cheaper per frame (a block of 1 is a loop of morph(t)).
+        that pays depends on the factorisation and the machine, so the first long enough call
+        measures it on its own frames: two frames alone, then a block of the factor's preferred
+        width; every later block uses the block only if it was clearly cheaper per frame
+        (a block of 1 is a loop of morph(t)).
         """
         ts = np.asarray(ts, dtype=np.float64).ravel()
         n, d = self.source.shape
@@ -482,20 +486,23 @@ class ARAPInterpolator:
             return np.array([self(t) for t in ts]).reshape(len(ts), n, d)
         out = np.empty((len(ts), n, d))
         trial = max(1, self._factor.preferred_columns // d)
-        start, timing = 0, {}
+        if trial == 1:
+            self._block_frames = 1
+        plan = [] if self._block_frames is not None else [1, 1, trial]  # the measurement
+        start, single, block = 0, [], None
         while start < len(ts):
-            if self._block_frames is not None:
-                width = self._block_frames
-            else:
-                width = 1 if 1 not in timing else trial
+            width = plan.pop(0) if plan else (self._block_frames or 1)
             chunk = ts[start : start + width]
             t0 = time.perf_counter()
             out[start : start + len(chunk)] = self._solve_block(chunk)
-            if self._block_frames is None and len(chunk) == width:
-                timing[width] = (time.perf_counter() - t0) / width
-                if trial == 1 or len(timing) == 2:
+            per_frame = (time.perf_counter() - t0) / len(chunk)
+            if self._block_frames is None:
+                if width == 1:
+                    single.append(per_frame)
+                elif len(chunk) == trial:
+                    block = per_frame
                     # a block must win clearly: noise on a shared machine must not pick it
-                    self._block_frames = trial if timing[trial] < 0.9 * timing[1] else 1
+                    self._block_frames = trial if block < 0.8 * min(single) else 1
             start += len(chunk)
         return out
 

@@ -17,7 +17,11 @@ import importlib.util
 import os
 import threading
 
-__all__ = ["available", "configure", "cache_enabled", "kernels"]
+__all__ = ["available", "configure", "cache_enabled", "worth_compiling", "kernels", "COMPILE_THRESHOLD"]
+
+#: Without a disk cache, compiling a kernel costs 1-3 s once per process; below this many
+#: elements (simplices, faces) the numpy path is cheaper than that, so "auto" does not compile.
+COMPILE_THRESHOLD = 20_000
 
 _lock = threading.Lock()
 _modules = {}
@@ -47,6 +51,12 @@ def _effective_cache_dir():
 def cache_enabled():
     """Do kernels go to a disk cache (a folder was configured)?"""
     return _effective_cache_dir() is not None
+
+
+def worth_compiling(size):
+    """Should "auto" use a compiled kernel for `size` elements? Yes with a disk cache (loading
+    is cheap) or for large inputs, if numba is installed."""
+    return available() and (cache_enabled() or size >= COMPILE_THRESHOLD)
 
 
 _CORE = __name__.rsplit(".", 2)[0]  # the core package, whatever it is called inside the add-on

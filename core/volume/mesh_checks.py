@@ -282,11 +282,20 @@ def _segment_crosses_triangle(T, E0, E1, tol):
 
 
 def _faces_cross(A, B, tol):
-    """Do triangles A[k] and B[k] (k, 3, 3) cross (an edge of one properly through the other)?"""
+    """Do triangles A[k] and B[k] (k, 3, 3) cross (an edge of one properly through the other)?
+
+    Pairs with one triangle's corners all on one side of the other's plane are rejected first.
+    """
     hit = np.zeros(A.shape[0], dtype=bool)
+    maybe = np.ones(A.shape[0], dtype=bool)
+    for X, Y in ((A, B), (B, A)):
+        side = np.stack([_orient(X[:, 0], X[:, 1], X[:, 2], Y[:, i]) for i in range(3)], axis=1)
+        maybe &= ~(np.all(side > tol[:, None], axis=1) | np.all(side < -tol[:, None], axis=1))
+    idx = np.flatnonzero(maybe)
+    A, B, tol = A[idx], B[idx], tol[idx]
     for X, Y in ((A, B), (B, A)):
         for i, j in ((0, 1), (1, 2), (2, 0)):
-            hit |= _segment_crosses_triangle(X, Y[:, i], Y[:, j], tol)
+            hit[idx] |= _segment_crosses_triangle(X, Y[:, i], Y[:, j], tol)
     return hit
 
 
@@ -301,6 +310,9 @@ def _welded_ids(P, tol):
 #: Faces of one size level per grid cell above which that cell's pairs are not checked (bounds
 #: the work: a fan of thousands of long slivers through one point must not make it quadratic).
 MAX_FACES_PER_CELL = 512
+
+#: Ratio of cell sizes between consecutive face size levels.
+_LEVEL_RATIO = 4.0
 
 
 def _cells(lo, hi, origin, h):
@@ -326,8 +338,8 @@ def _key(cx, cy, cz):
 def _grid_lookups(lo, hi):
     """Candidate look-ups of the self-intersection check: a grid per size level (linear work).
 
-    A face of box extent e has level L = ceil(log2(e / h0)) (h0: the median extent; L >= -12),
-    so its box meets at most 2 x 2 x 2 cells of size h0 2^L. At every level L the faces of
+    A face of box extent e has level L = ceil(log_4(e / h0)) (h0: the median extent; L >= -8),
+    so its box meets at most 2 x 2 x 2 cells of size h0 4^L. At every level L the faces of
     level L are binned; each face of level <= L looks up the cells its box meets, and pairs with
     the level-L faces binned there. An overlapping pair is taken once: in the cell of the larger
     face's level that holds the lower corner of the two boxes' overlap.
@@ -342,12 +354,14 @@ def _grid_lookups(lo, hi):
     h0 = float(np.median(ext))
     if not h0 > 0:
         h0 = float(ext.max()) or 1.0
-    # number of cells per axis stays < 2^21 (the key packing): coarser base cells if needed
+    # cells per axis stay < 2^21 (the key packing) at every level, the finest included
     h0 = max(h0, float((hi.max(axis=0) - origin).max()) / 2.0**20)
-    level = np.clip(np.ceil(np.log2(np.maximum(ext, 1e-300) / h0)), -12, None).astype(np.int64)
+    finest = max(-8, int(np.ceil(np.log(float((hi.max(axis=0) - origin).max()) / 2.0**20 / h0) / np.log(_LEVEL_RATIO))))
+    level = np.ceil(np.log(np.maximum(ext, 1e-300) / h0) / np.log(_LEVEL_RATIO))
+    level = np.clip(level, finest, None).astype(np.int64)
     parts, skipped, offset = [], 0, 0
     for lev in np.unique(level):
-        h = h0 * 2.0**lev
+        h = h0 * _LEVEL_RATIO**lev
         own = np.flatnonzero(level == lev)
         o_face, o_key = _cells(lo[own], hi[own], origin, h)
         o_face = own[o_face]
@@ -377,19 +391,23 @@ def _candidate_pairs(g, lo, hi):
     """All pairs (a, b) of the look-ups g (numpy path): boxes overlap, each pair once, a < b."""
     n = g["count"]
     a = np.repeat(g["q_face"], n)
-    cell, lev, h = np.repeat(g["q_key"], n), np.repeat(g["q_level"], n), np.repeat(g["q_h"], n)
     b = g["o_face"][np.repeat(g["start"], n) + (np.arange(a.size) - np.repeat(np.cumsum(n) - n, n))]
+    entry = np.repeat(np.arange(n.size), n)
     # same-level pairs are seen from both faces: keep a < b; a face never pairs with itself
-    keep = (g["level"][a] < lev) | (a < b)
-    keep &= np.all((lo[a] <= hi[b]) & (lo[b] <= hi[a]), axis=1)
-    a, b, cell, h = a[keep], b[keep], cell[keep], h[keep]
-    c = np.floor((np.maximum(lo[a], lo[b]) - g["origin"]) / h[:, None]).astype(np.int64)
-    keep = _key(c[:, 0], c[:, 1], c[:, 2]) == cell
+    keep = (g["level"][a] < g["q_level"][entry]) | (a < b)
+    a, b, entry = a[keep], b[keep], entry[keep]
+    box = np.hstack([lo, hi])
+    ba, bb = box[a], box[b]
+    keep = np.all(ba[:, :3] <= bb[:, 3:], axis=1) & np.all(bb[:, :3] <= ba[:, 3:], axis=1)
+    a, b, entry = a[keep], b[keep], entry[keep]
+    corner = np.maximum(ba[keep, :3], bb[keep, :3])
+    c = np.floor((corner - g["origin"]) / g["q_h"][entry, None]).astype(np.int64)
+    keep = _key(c[:, 0], c[:, 1], c[:, 2]) == g["q_key"][entry]
     a, b = a[keep], b[keep]
     return np.minimum(a, b), np.maximum(a, b)
 
 
-def self_intersections(points, faces, *, chunk: int = 200_000, report=None, compiled=True) -> np.ndarray:
+def self_intersections(points, faces, *, chunk: int = 200_000, report=None, compiled=None) -> np.ndarray:
     """Pairs of faces (k, 2), sorted, that cross each other; neighbours are never reported.
 
     Neighbours: faces sharing a vertex, or a vertex position (duplicated vertices are welded
@@ -398,9 +416,10 @@ def self_intersections(points, faces, *, chunk: int = 200_000, report=None, comp
     predicates whose tolerance is relative to the pair's own size (1e-10 of its longest edge,
     cubed, plus the round-off of the mesh's coordinates), so a clean mesh reports none in any
     orientation. Coplanar overlaps and touching faces are not reported. ``compiled``: test the
-    candidates in one compiled pass (numba, when installed) instead of numpy batches; both give
-    the same pairs. ``report``: optional dict that receives ``skipped_faces`` (faces in
-    over-crowded grid cells whose pairs were not checked).
+    candidates in one compiled pass (numba) instead of numpy batches, both give the same pairs;
+    None = when core.engine.jit.worth_compiling says so for this many faces. ``report``: optional
+    dict that receives ``skipped_faces`` (faces in over-crowded grid cells whose pairs were not
+    checked).
     """
     P = np.asarray(points, dtype=np.float64)
     F = np.asarray(faces, dtype=np.int64)
@@ -415,6 +434,8 @@ def self_intersections(points, faces, *, chunk: int = 200_000, report=None, comp
     if report is not None:
         report["skipped_faces"] = g["skipped"]
     edge = np.linalg.norm(T[:, [1, 2, 0]] - T, axis=2).max(axis=1)
+    if compiled is None:
+        compiled = jit.worth_compiling(F.shape[0])
     if compiled and jit.available():
         k = jit.kernels("volume.face_crossings")
         out = k.crossing_pairs(g["q_face"], g["q_key"], g["q_level"], g["q_h"], g["start"], g["count"],
