@@ -1,7 +1,9 @@
 #!/usr/bin/env bash
 # Build the ARAP Morph extension packages, one per platform, with scipy and pytetwild bundled as
-# wheels (Blender ships numpy but not scipy), and cholespy when the platform has a wheel (an
-# optional speed-up of the sparse solves; without it the core uses SciPy's SuperLU).
+# wheels (Blender ships numpy but not scipy), cholespy when the platform has a wheel (an
+# optional speed-up of the sparse solves; without it the core uses SciPy's SuperLU), and numba +
+# llvmlite (the compiled per-frame pass, 3-7x faster right-hand sides; without them the core
+# runs its numpy path).
 #
 #   bash scripts/build_extension.sh            # all platforms -> dist/arap_morph-<ver>-<platform>.zip
 #   PLATFORMS="linux-x64" bash scripts/build_extension.sh
@@ -18,6 +20,8 @@ PY=${PYTHON:-.venv/bin/python}
 SCIPY_VERSION=${SCIPY_VERSION:-1.17.1}
 PYTETWILD_VERSION=${PYTETWILD_VERSION:-0.4.2}
 CHOLESPY_VERSION=${CHOLESPY_VERSION:-2.2.0}
+NUMBA_VERSION=${NUMBA_VERSION:-0.68.1}
+LLVMLITE_VERSION=${LLVMLITE_VERSION:-0.50.0}
 PLATFORMS=${PLATFORMS:-"linux-x64 windows-x64 macos-arm64"}
 OUT=${OUT:-dist}
 
@@ -80,6 +84,14 @@ for plat in $PLATFORMS; do
     fetch "$plat" "cholespy==$CHOLESPY_VERSION" 2>/dev/null \
       || echo "note: no cholespy $CHOLESPY_VERSION wheel for $plat: that package uses SciPy's SuperLU"
   fi
+  if ! ls "wheels/$plat"/numba-"$NUMBA_VERSION"-*.whl "wheels/$plat"/llvmlite-"$LLVMLITE_VERSION"-*.whl \
+      >/dev/null 2>&1; then
+    echo "fetching numba $NUMBA_VERSION and llvmlite $LLVMLITE_VERSION for $plat"
+    if ! { fetch "$plat" "numba==$NUMBA_VERSION" && fetch "$plat" "llvmlite==$LLVMLITE_VERSION"; } 2>/dev/null; then
+      echo "note: no numba/llvmlite wheels for $plat: that package runs the numpy per-frame path"
+      rm -f wheels/"$plat"/numba-"$NUMBA_VERSION"-*.whl wheels/"$plat"/llvmlite-"$LLVMLITE_VERSION"-*.whl
+    fi
+  fi
   BUILT_PLATFORMS+=("$plat")
 done
 
@@ -93,6 +105,8 @@ for plat in "${BUILT_PLATFORMS[@]}"; do
   cp wheels/"$plat"/scipy-"$SCIPY_VERSION"-*.whl "$STAGE/wheels/" 2>/dev/null || true
   cp wheels/"$plat"/pytetwild-"$PYTETWILD_VERSION"-*.whl "$STAGE/wheels/" 2>/dev/null || true
   cp wheels/"$plat"/cholespy-"$CHOLESPY_VERSION"-*.whl "$STAGE/wheels/" 2>/dev/null || true
+  cp wheels/"$plat"/numba-"$NUMBA_VERSION"-*.whl "$STAGE/wheels/" 2>/dev/null || true
+  cp wheels/"$plat"/llvmlite-"$LLVMLITE_VERSION"-*.whl "$STAGE/wheels/" 2>/dev/null || true
 done
 "$PY" - "$STAGE" "${BUILT_PLATFORMS[@]}" <<'EOF'
 import os, sys

@@ -31,6 +31,10 @@ def test_linux_package_bundles_and_installs_wheels(tmp_path):
     names = zipfile.ZipFile(pkg).namelist()
     assert any(n.startswith("wheels/scipy-") for n in names)
     assert any(n.startswith("wheels/pytetwild-") for n in names)
+    bundles_numba = bool(list(WHEELS.glob("numba-*.whl")))
+    if bundles_numba:  # the compiled per-frame pass
+        assert any(n.startswith("wheels/numba-") for n in names)
+        assert any(n.startswith("wheels/llvmlite-") for n in names)
     assert not any(n.startswith(("tests/", "bench/", "docs/", "scripts/", ".ci/")) for n in names)
     manifest = zipfile.ZipFile(pkg).read("blender_manifest.toml").decode()
     assert 'platforms = ["linux-x64"]' in manifest
@@ -45,7 +49,15 @@ def test_linux_package_bundles_and_installs_wheels(tmp_path):
         assert "bl_ext.user_default.arap_morph" in bpy.context.preferences.addons
         site = os.path.join({str(user)!r}, "extensions", ".local", "lib", "python3.11", "site-packages")
         print(sorted(os.listdir(site)))
+        if {bundles_numba!r}:  # the bundled numba compiles the engine's pass inside Blender
+            from bl_ext.user_default.arap_morph import core
+            from bl_ext.user_default.arap_morph.core.engine.primitives import triangle_grid
+            p, t = triangle_grid(5, 4)
+            m = core.ARAPInterpolator(p, p * [2.0, 1.0], t, kernel="compiled")
+            assert m.kernel == "compiled" and abs(m(1.0) - p * [2.0, 1.0]).max() < 1e-9
     """)
     res = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True, timeout=300)
     assert res.returncode == 0, res.stdout + res.stderr
     assert "'scipy'" in res.stdout and "'pytetwild'" in res.stdout
+    if bundles_numba:
+        assert "'numba'" in res.stdout and "'llvmlite'" in res.stdout
