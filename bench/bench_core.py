@@ -1,9 +1,10 @@
 """Benchmark of the core engine: old (numpy path, SuperLU baseline) against new (compiled pass), one run.
 
-For each case and configuration, in its own subprocess (its own peak memory), prints set-up
-time, the parts of a frame (right-hand side, back-substitution), a single frame, frames() per
-frame and a loop of single frames, and the ratio to the baseline. Then the compiled kernels'
-warm-up: compiling in a fresh process, and loading them from a disk cache.
+For each case (in its own subprocess) and configuration, prints set-up time, the parts of a
+frame (right-hand side, back-substitution), a single frame (median), frames() per frame against
+a loop of single frames, and the speed-up over the baseline; frames are measured round-robin over
+the configurations. Then the compiled kernels' warm-up: compiling in a fresh process, and
+loading them from a disk cache.
 
     .venv/bin/python bench/bench_core.py            # 90k triangles, 48k-vertex tets, horse surface
     .venv/bin/python bench/bench_core.py --quick    # small sizes (seconds)
@@ -65,51 +66,62 @@ def build(kind, size):
     return ps, pt, tets
 
 
-def _median_ms(fn, reps):
-    ts = []
-    for _ in range(reps):
-        t0 = time.perf_counter()
-        fn()
-        ts.append(time.perf_counter() - t0)
-    ts.sort()
-    return 1e3 * ts[len(ts) // 2]
+def run_case(kind, size, frames):
+    """All configurations of one case in one process, frames measured round-robin.
 
-
-def run_case(kind, size, config, frames):
+    Interleaving makes the comparison fair on a shared machine: a burst of load from other
+    jobs hits every configuration alike. Set-up is timed per configuration (compiling the
+    kernels happens before, on a tiny mesh: see the warm-up table).
+    """
     import numpy as np
 
     from core import ARAPInterpolator
+    from core.engine import jit
 
-    kernel, solver = CONFIGS[config]
     p, q, t = build(kind, size)
-    if kernel == "compiled":  # compile outside the timed set-up (measured apart, see warm-up)
-        ARAPInterpolator(*build("tet", (3, 3, 3)) if p.shape[1] == 3 else build("tri", (3, 3)), allow_flipped=True)
-    rss0 = resource.getrusage(resource.RUSAGE_SELF).ru_maxrss
-    t0 = time.perf_counter()
-    m = ARAPInterpolator(p, q, t, kernel=kernel, solver=solver, allow_flipped=True)
-    setup = time.perf_counter() - t0
+    if jit.available():
+        ARAPInterpolator(*build("tet", (3, 3, 3)) if p.shape[1] == 3 else build("tri", (3, 3)),
+                         kernel="compiled", allow_flipped=True)
+    morphs, res = {}, {}
+    for config, (kernel, solver) in CONFIGS.items():
+        if kernel == "compiled" and not jit.available():
+            continue
+        t0 = time.perf_counter()
+        morphs[config] = ARAPInterpolator(p, q, t, kernel=kernel, solver=solver, allow_flipped=True)
+        res[config] = {"setup": time.perf_counter() - t0, "backend": morphs[config]._factor.backend,
+                       "rhs": [], "solve": [], "frame": [], "loop": [], "frames": []}
     ts = np.linspace(0.05, 0.95, frames)
-    m(0.5)
-    it = iter(np.tile(ts, 4))
-    rhs = _median_ms(lambda: m._rhs_forward(next(it)), frames)
-    b = m._rhs_forward(0.3)[m._free_idx]
-    solve = _median_ms(lambda: m._factor.solve(b), frames)
-    it = iter(np.tile(ts, 4))
-    frame = _median_ms(lambda: m(next(it)), frames)
-    t0 = time.perf_counter()
+    rhs = {c: m._rhs_forward(0.3)[m._free_idx] for c, m in morphs.items()}
     for x in ts:
-        m(x)
-    loop = 1e3 * (time.perf_counter() - t0) / frames
-    t0 = time.perf_counter()
-    m.frames(ts)
-    batch = 1e3 * (time.perf_counter() - t0) / frames
-    rss1 = resource.getrusage(resource.RUSAGE_SELF).ru_maxrss
-    return {
-        "n": len(p), "m": len(t), "setup": setup, "rhs": rhs, "solve": solve, "frame": frame,
-        "loop": loop, "frames": batch, "block": m._block_frames, "peak_mb": rss1 / 1024.0,
-        "delta_mb": (rss1 - rss0) / 1024.0, "backend": m._factor.backend,
-        "flips": int(m.flipped(0.5)) - len(m.flipped_input),
-    }
+        for c, m in morphs.items():
+            r = res[c]
+            t0 = time.perf_counter()
+            m._rhs_forward(x)
+            t1 = time.perf_counter()
+            m._factor.solve(rhs[c])
+            t2 = time.perf_counter()
+            m(x)
+            t3 = time.perf_counter()
+            r["rhs"].append(t1 - t0)
+            r["solve"].append(t2 - t1)
+            r["frame"].append(t3 - t2)
+    for _ in range(2):  # frames() (the first call measures its block width) against a loop
+        for c, m in morphs.items():
+            t0 = time.perf_counter()
+            for x in ts:
+                m(x)
+            t1 = time.perf_counter()
+            m.frames(ts)
+            t2 = time.perf_counter()
+            res[c]["loop"].append((t1 - t0) / frames)
+            res[c]["frames"].append((t2 - t1) / frames)
+    out = {}
+    for c, r in res.items():
+        out[c] = {k: 1e3 * float(np.median(v)) for k, v in r.items() if isinstance(v, list)}
+        out[c].update(setup=r["setup"], backend=r["backend"], block=morphs[c]._block_frames,
+                      flips=int(morphs[c].flipped(0.5)) - len(morphs[c].flipped_input))
+    peak = resource.getrusage(resource.RUSAGE_SELF).ru_maxrss / 1024.0
+    return {"n": len(p), "m": len(t), "peak_mb": peak, "configs": out}
 
 
 _WARM = """
@@ -122,13 +134,13 @@ from core import ARAPInterpolator
 from core.engine.primitives import tetra_box, triangle_grid
 p, t = triangle_grid(4, 3)
 t1 = time.perf_counter()
-ARAPInterpolator(p, p * [2.0, 1.0], t)
+ARAPInterpolator(p, p * [2.0, 1.0], t, kernel='compiled')
 t2 = time.perf_counter()
 p, t = tetra_box(3, 3, 3)
-ARAPInterpolator(p, p * [2.0, 1.0, 1.0], t)
+ARAPInterpolator(p, p * [2.0, 1.0, 1.0], t, kernel='compiled')
 t3 = time.perf_counter()
 from core.volume.mesh_checks import self_intersections
-self_intersections(p, [[0, 1, 2], [3, 4, 5]])
+self_intersections(p, [[0, 1, 2], [3, 4, 5]], compiled=True)
 t4 = time.perf_counter()
 print(t2 - t1, t3 - t2, t4 - t3)
 """
@@ -153,41 +165,36 @@ def main():
     ap.add_argument("--quick", action="store_true", help="small sizes only (seconds)")
     ap.add_argument("--frames", type=int, default=15)
     ap.add_argument("--case", help=argparse.SUPPRESS)
-    ap.add_argument("--config", help=argparse.SUPPRESS)
     args = ap.parse_args()
     if args.case:
         kind, size = json.loads(args.case)
-        print(json.dumps(run_case(kind, tuple(size) if size else None, args.config, args.frames)))
+        print(json.dumps(run_case(kind, tuple(size) if size else None, args.frames)))
         return
     from core.engine import jit
 
     cases = QUICK if args.quick else CASES
     if not os.path.isdir(HORSE):
         cases = {k: v for k, v in cases.items() if v[0] != "horse"}
-    configs = [c for c in CONFIGS if c != "compiled" or jit.available()]
     print(f"ARAP Morph core benchmark -- {time.strftime('%Y-%m-%d')}, {platform.machine()}, "
           f"{os.cpu_count()} cores, Python {platform.python_version()}, one BLAS thread")
-    hdr = (f"{'case':<14} {'config':<9} {'factor':<9} {'verts':>6} {'simplices':>9} {'setup s':>7} "
-           f"{'rhs ms':>7} {'solve ms':>8} {'frame ms':>8} {'x base':>6} {'loop ms':>7} {'frames()':>8} "
-           f"{'block':>5} {'peak MB':>7} {'target':>14}")
+    hdr = (f"{'case':<14} {'config':<9} {'factor':<9} {'setup s':>7} {'rhs ms':>7} {'solve ms':>8} "
+           f"{'frame ms':>8} {'x base':>6} {'loop ms':>7} {'frames()':>8} {'block':>5} {'flips':>5} {'target':>14}")
     print(hdr)
     print("-" * len(hdr))
     env = dict(os.environ, OPENBLAS_NUM_THREADS="1", OMP_NUM_THREADS="1", MKL_NUM_THREADS="1")
     for name, (kind, size, tset, tframe) in cases.items():
-        base = None
-        for config in configs:
-            out = subprocess.run(
-                [sys.executable, __file__, "--case", json.dumps([kind, size]), "--config", config,
-                 "--frames", str(args.frames)],
-                capture_output=True, text=True, check=True, env=env,
-            )
-            r = json.loads(out.stdout.strip().splitlines()[-1])
-            base = base or r["frame"]
+        out = subprocess.run(
+            [sys.executable, __file__, "--case", json.dumps([kind, size]), "--frames", str(args.frames)],
+            capture_output=True, text=True, check=True, env=env,
+        )
+        r = json.loads(out.stdout.strip().splitlines()[-1])
+        base = r["configs"]["baseline"]["frame"]
+        for config, c in r["configs"].items():
             target = f"<={tset}s <={tframe:g}ms" if tset and config == "compiled" else ""
-            print(f"{name:<14} {config:<9} {r['backend']:<9} {r['n']:>6} {r['m']:>9} {r['setup']:>7.2f} "
-                  f"{r['rhs']:>7.2f} {r['solve']:>8.2f} {r['frame']:>8.2f} {base / r['frame']:>6.1f} "
-                  f"{r['loop']:>7.2f} {r['frames']:>8.2f} {r['block']:>5} {r['peak_mb']:>7.0f} {target:>14}",
-                  flush=True)
+            print(f"{name:<14} {config:<9} {c['backend']:<9} {c['setup']:>7.2f} {c['rhs']:>7.2f} "
+                  f"{c['solve']:>8.2f} {c['frame']:>8.2f} {base / c['frame']:>6.1f} {c['loop']:>7.2f} "
+                  f"{c['frames']:>8.2f} {c['block']:>5} {c['flips']:>5} {target:>14}", flush=True)
+        print(f"{'':<14} {r['n']} vertices, {r['m']} simplices, peak {r['peak_mb']:.0f} MB (all configurations)")
     if jit.available():
         print("\ncompiled kernels, fresh process: s for the 2D pass / 3D pass / face-crossing test")
         for label, (a, b, c) in warm_up().items():
