@@ -395,7 +395,8 @@ class ARAPInterpolator:
     def _centroids(self, x, masses):
         """Mass-weighted centroid of every connected component, (ncomp, d)."""
         if self._ncomp == 1:
-            return (masses @ x)[None] / masses.sum()
+            # einsum, not BLAS: a threaded gemv costs milliseconds of thread wake-up per frame
+            return np.einsum("i,ij->j", masses, x)[None] / masses.sum()
         tot = np.bincount(self._labels, masses, minlength=self._ncomp)
         return np.stack(
             [np.bincount(self._labels, masses * x[:, j], minlength=self._ncomp) for j in range(x.shape[1])],
