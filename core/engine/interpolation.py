@@ -16,6 +16,7 @@ positions of f and G_f = C E_P^{-1} its constant (d+1, d) gradient operator, so
 E(t) = || W^{1/2} (K V - M(t)) ||^2 with a sparse (m d, n) matrix K,
 H = K^T W K (a cotangent-type Laplacian) and G(t) = -K^T W M(t).
 """
+import math
 import time
 
 import numpy as np
@@ -23,9 +24,17 @@ import scipy.sparse as sp
 from scipy.sparse.csgraph import connected_components
 
 from . import jit
-from .affine import affine_maps, batched_inv, edge_matrices, polar_decomposition, proper_svd, rotation_2d
+from .affine import (
+    affine_maps,
+    batched_det,
+    batched_inv,
+    edge_matrices,
+    polar_decomposition,
+    proper_svd,
+    rotation_2d,
+)
 from .linear_solve import SPDFactor
-from .quality import count_flipped, rigidity_error, signed_volumes
+from .quality import count_flipped, rigidity_error
 from .rotations import consistent_branches, rotation_angle_2d, rotation_from_vector, rotation_vector
 from .stretch import STRETCH_MODES, eigen_powers, eigen_stretch, stretch_at, uses_log
 from .topology import simplex_adjacency
@@ -157,22 +166,19 @@ class _Energy:
     ARAPInterpolator's fused pass from t).
     """
 
-    def __init__(self, reference, simplices, weighting):
-        n, d = reference.shape
-        m = len(simplices)
-        e = edge_matrices(reference, simplices)
+    def __init__(self, inv_edges, volumes, simplices, weighting):
+        """inv_edges: E_f^{-1} of the reference simplices (m, d, d); volumes: their sizes (m,)."""
+        m, d, _ = inv_edges.shape
+        n = int(simplices.max()) + 1
         c = np.vstack([-np.ones((1, d)), np.eye(d)])  # (d+1, d): E = V_f^T C
-        grad = c[None] @ batched_inv(e)  # G_f, (m, d+1, d)
-        self.volumes = np.abs(signed_volumes(reference, simplices))
+        grad = c[None] @ inv_edges  # G_f, (m, d+1, d)
+        self.volumes = volumes
         self.weights = self.volumes if weighting == "area" else np.ones(m)
         self.simplices = np.ascontiguousarray(simplices)
         self.n = n
-        rows = np.repeat(np.arange(m * d).reshape(m, 1, d), d + 1, axis=1)  # row f*d + j
-        cols = np.repeat(simplices[:, :, None], d, axis=2)
         vals = grad * self.weights[:, None, None]
         self.wg = np.ascontiguousarray(vals)  # w_f G_f, (m, d+1, d), for the compiled pass
-        # K^T W as an (n, m d) CSR matrix: the right-hand side is K^T W M(t)
-        self.ktw = sp.csr_matrix((vals.ravel(), (cols.ravel(), rows.ravel())), shape=(n, m * d))
+        self._ktw = None
         # H = K^T W K assembled from the element matrices w_f G_f G_f^T, (m, d+1, d+1)
         local = np.einsum("mij,mkj->mik", vals, grad)
         hr = np.repeat(simplices, d + 1, axis=1).ravel()
@@ -180,6 +186,16 @@ class _Energy:
         self.h = sp.csc_matrix((local.ravel(), (hr, hc)), shape=(n, n))
         # lumped vertex masses for the centroid gauge
         self.masses = np.bincount(simplices.ravel(), np.repeat(self.volumes, d + 1), minlength=n) / (d + 1)
+
+    @property
+    def ktw(self):
+        """K^T W as an (n, m d) CSR matrix (numpy path; built on first use): rhs = K^T W M(t)."""
+        if self._ktw is None:
+            m, k, d = self.wg.shape
+            rows = np.repeat(np.arange(m * d).reshape(m, 1, d), k, axis=1)  # row f*d + j
+            cols = np.repeat(self.simplices[:, :, None], d, axis=2)
+            self._ktw = sp.csr_matrix((self.wg.ravel(), (cols.ravel(), rows.ravel())), shape=(self.n, m * d))
+        return self._ktw
 
     def rhs(self, mt):
         """K^T W M(t) for M(t) given as (m, d, d) stacked A_f(t)^T (numpy path)."""
@@ -313,7 +329,8 @@ class ARAPInterpolator:
 
         diag = float(np.linalg.norm(np.ptp(np.vstack([p, q]), axis=0)))
         scale = max(diag, np.finfo(float).tiny)
-        vol_p = signed_volumes(p, s)
+        e_p, e_q = edge_matrices(p, s), edge_matrices(q, s)  # shared by volumes, maps and energies
+        vol_p, vol_q = batched_det(e_p) / math.factorial(d), batched_det(e_q) / math.factorial(d)
         tiny = 1e-12 * scale**d
         degenerate = np.flatnonzero(np.abs(vol_p) <= tiny)
         if len(degenerate):
@@ -322,7 +339,6 @@ class ARAPInterpolator:
                 f"source simplices {first_indices(degenerate)} have zero {kind} "
                 f"(first: vertices {s[degenerate[0]].tolist()}); remove or repair them"
             )
-        vol_q = signed_volumes(q, s)
         self.flipped_input = np.flatnonzero(vol_q * np.sign(vol_p) <= tiny)
         if len(self.flipped_input) and not allow_flipped:
             raise ValueError(
@@ -336,8 +352,9 @@ class ARAPInterpolator:
             return
 
         adjacency = simplex_adjacency(s, n)
-        self._fwd_energy = _Energy(p, s, weighting)
-        self._fwd = _MapInterpolation(affine_maps(p, q, s), adjacency, rotation, stretch)
+        inv_p = batched_inv(e_p)
+        self._fwd_energy = _Energy(inv_p, np.abs(vol_p), s, weighting)
+        self._fwd = _MapInterpolation(e_q @ inv_p, adjacency, rotation, stretch)  # eq. 1: A = E_Q E_P^-1
         self._setup_gauge(self._fwd_energy.h)
         if self.symmetric:
             if np.any(np.abs(vol_q) <= tiny):
@@ -345,8 +362,9 @@ class ARAPInterpolator:
                     f"target simplices {first_indices(np.flatnonzero(np.abs(vol_q) <= tiny))} have "
                     "zero size: the symmetric variant needs non-degenerate target simplices"
                 )
-            self._bwd_energy = _Energy(q, s, weighting)
-            self._bwd = _MapInterpolation(affine_maps(q, p, s), adjacency, rotation, stretch)
+            inv_q = batched_inv(e_q)
+            self._bwd_energy = _Energy(inv_q, np.abs(vol_q), s, weighting)
+            self._bwd = _MapInterpolation(e_p @ inv_q, adjacency, rotation, stretch)
         else:
             self._factor = SPDFactor(self._fwd_energy.h[self._free_idx][:, self._free_idx], backend=solver)
         if self.kernel == "compiled":

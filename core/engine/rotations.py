@@ -116,7 +116,7 @@ def consistent_branches(values, adjacency):
     its principal value (so a rigid pair turns the short way round and a bend keeps
     its unbent end still); the others are visited breadth-first and each takes
     the branch nearest to the branch of the simplex it was reached from.
-    Work is vectorised per BFS level.
+    Work is vectorised: 2D over all simplices at once, 3D per BFS level.
     """
     values = np.asarray(values, dtype=np.float64)
     m = len(values)
@@ -132,9 +132,20 @@ def consistent_branches(values, adjacency):
     big = sp.bmat([[adj, None], [None, sp.csr_matrix((1, 1))]], format="csr") + link + link.T
     bfs, pred = breadth_first_order(big, m, directed=False, return_predecessors=True)
     bfs = bfs[1:]  # drop the virtual node
-    # BFS depth by pointer jumping (vectorised): hops to the virtual node
     anc = pred.copy()
     anc[m] = m
+    if values.ndim == 1:
+        # 2D: a child's branch is its parent's plus round((parent - child) / 2 pi) (the shift
+        # is an integer), so each branch is a sum of per-edge shifts along the path to its
+        # root: summed for all simplices at once by pointer jumping
+        shift = np.zeros(m + 1)
+        child = bfs[pred[bfs] != m]
+        shift[child] = np.round((values[pred[child]] - values[child]) / TWO_PI)
+        while np.any(anc != m):
+            shift = shift + shift[anc]
+            anc = anc[anc]
+        return values + TWO_PI * shift[:m]
+    # 3D: BFS depth by pointer jumping (vectorised), then level by level
     depth = (np.arange(m + 1) != m).astype(np.int64)
     while np.any(anc[anc] != anc):
         depth = depth + depth[anc]

@@ -18,10 +18,19 @@ def simplex_adjacency(simplices, n_vertices=None):
     facets = np.concatenate([np.delete(s, j, axis=1) for j in range(k)])
     owner = np.tile(np.arange(m), k)
     facets.sort(axis=1)
-    order = np.lexsort(facets.T[::-1])
-    f = facets[order]
+    n = int(s.max()) + 1
+    if n ** (k - 1) < 2**62:  # one int64 key per facet: a plain sort instead of a lexsort
+        key = facets[:, 0]
+        for j in range(1, k - 1):
+            key = key * n + facets[:, j]
+        order = np.argsort(key, kind="stable")
+        key = key[order]
+        same = key[1:] == key[:-1]
+    else:
+        order = np.lexsort(facets.T[::-1])
+        f = facets[order]
+        same = np.all(f[1:] == f[:-1], axis=1)
     o = owner[order]
-    same = np.all(f[1:] == f[:-1], axis=1)
     a, b = o[:-1][same], o[1:][same]
     data = np.ones(2 * len(a))
     adj = sp.coo_matrix((data, (np.concatenate([a, b]), np.concatenate([b, a]))), shape=(m, m)).tocsr()
