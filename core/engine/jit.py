@@ -53,10 +53,11 @@ def cache_enabled():
     return _effective_cache_dir() is not None
 
 
-def worth_compiling(size):
+def worth_compiling(size, threshold=None):
     """Should "auto" use a compiled kernel for `size` elements? Yes with a disk cache (loading
-    is cheap) or for large inputs, if numba is installed."""
-    return available() and (cache_enabled() or size >= COMPILE_THRESHOLD)
+    is cheap) or from `threshold` elements (default COMPILE_THRESHOLD), if numba is installed."""
+    threshold = COMPILE_THRESHOLD if threshold is None else threshold
+    return available() and (cache_enabled() or size >= threshold)
 
 
 _CORE = __name__.rsplit(".", 2)[0]  # the core package, whatever it is called inside the add-on

@@ -311,6 +311,9 @@ def _welded_ids(P, tol):
 #: the work: a fan of thousands of long slivers through one point must not make it quadratic).
 MAX_FACES_PER_CELL = 512
 
+#: Without a disk cache for compiled kernels, the compiled pair test is used from this many faces.
+COMPILE_FACES = 100_000
+
 #: Ratio of cell sizes between consecutive face size levels.
 _LEVEL_RATIO = 4.0
 
@@ -434,8 +437,8 @@ def self_intersections(points, faces, *, chunk: int = 200_000, report=None, comp
     if report is not None:
         report["skipped_faces"] = g["skipped"]
     edge = np.linalg.norm(T[:, [1, 2, 0]] - T, axis=2).max(axis=1)
-    if compiled is None:
-        compiled = jit.worth_compiling(F.shape[0])
+    if compiled is None:  # compiling costs ~3 s once per process; numpy tests ~20k faces per 0.2 s
+        compiled = jit.worth_compiling(F.shape[0], threshold=COMPILE_FACES)
     if compiled and jit.available():
         k = jit.kernels("volume.face_crossings")
         out = k.crossing_pairs(g["q_face"], g["q_key"], g["q_level"], g["q_h"], g["start"], g["count"],
