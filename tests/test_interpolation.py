@@ -230,3 +230,10 @@ def test_disconnected_components_each_follow_their_own_centroid():
     v = m(0.5)
     assert np.abs(pdist(v[: len(p1)]) - pdist(p1)).max() < 1e-9
     assert np.allclose(v[len(p1):], p1 + [0, 5] + [1.5, 0])
+
+
+def test_morph_method_is_the_call(bent_strip):
+    p, q, t = bent_strip
+    m = ARAPInterpolator(p, q, t)
+    assert np.array_equal(m.morph(0.3), m(0.3))
+    assert np.allclose(m.frames([0.3])[0], m(0.3), rtol=0, atol=1e-12)

@@ -480,6 +480,8 @@ class ARAPInterpolator:
             return self._solve_symmetric(t)
         return self._back_substitute(self._rhs_forward(t)[self._free_idx], [t])[0]
 
+    morph = __call__  # morph.morph(t) == morph(t), the name ARAPSequence shares
+
     def _solve_block(self, ts):
         """Positions (k, n, d) for times ts: k right-hand sides side by side, one solver call."""
         d = self.dim
