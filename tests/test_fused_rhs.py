@@ -117,3 +117,19 @@ def test_frames_match_single_frames_whatever_the_block_width():
     for width in (1, 5):
         m._block_frames = width
         assert np.abs(m.frames(ts) - loop).max() < 1e-12 * diag
+
+
+@pytest.mark.parametrize("d", [2, 3])
+def test_flipped_input_simplices_agree_on_the_log_path(d):
+    """An indefinite S (flipped target simplex) keeps the linear path for its negative eigenvalue."""
+    p, q, t = _pair(d)
+    q = q.copy()
+    q[t[0, 0]] += 3.0 * (q[t[0, 1]] - q[t[0, 0]])  # pushes vertex 0 of simplex 0 through it
+    fast = ARAPInterpolator(p, q, t, stretch="log", kernel="compiled", allow_flipped=True)
+    slow = ARAPInterpolator(p, q, t, stretch="log", kernel="numpy", allow_flipped=True)
+    assert len(fast.flipped_input) > 0
+    assert np.any(np.linalg.eigvalsh(fast._fwd.stretch)[fast.flipped_input] < 0)
+    for x in (-0.5, 0.5, 1.5):
+        b_fast, b_slow = fast._rhs_forward(x), slow._rhs_forward(x)
+        assert np.all(np.isfinite(b_fast))
+        assert np.abs(b_fast - b_slow).max() <= 1e-12 * np.abs(b_slow).max()
