@@ -315,7 +315,7 @@ MAX_FACES_PER_CELL = 512
 COMPILE_FACES = 100_000
 
 #: Ratio of cell sizes between consecutive face size levels.
-_LEVEL_RATIO = 4.0
+_LEVEL_RATIO = 2.0
 
 
 def _cells(lo, hi, origin, h):
@@ -341,8 +341,8 @@ def _key(cx, cy, cz):
 def _grid_lookups(lo, hi):
     """Candidate look-ups of the self-intersection check: a grid per size level (linear work).
 
-    A face of box extent e has level L = ceil(log_4(e / h0)) (h0: the median extent; L >= -8),
-    so its box meets at most 2 x 2 x 2 cells of size h0 4^L. At every level L the faces of
+    A face of box extent e has level L = ceil(log_2(e / h0)) (h0: the median extent; L >= -8),
+    so its box meets at most 2 x 2 x 2 cells of size h0 2^L. At every level L the faces of
     level L are binned; each face of level <= L looks up the cells its box meets, and pairs with
     the level-L faces binned there. An overlapping pair is taken once: in the cell of the larger
     face's level that holds the lower corner of the two boxes' overlap.
