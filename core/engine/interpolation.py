@@ -493,11 +493,12 @@ class ARAPInterpolator:
     def frames(self, ts):
         """V(t) for every t in ts, (k, n, d).
 
-        Non-symmetric morphs may back-substitute several frames per solver call. Whether
-        that pays depends on the factorisation and the machine, so the first long enough call
-        measures it on its own frames: two frames alone, then a block of the factor's preferred
-        width; every later block uses the block only if it was clearly cheaper per frame
-        (a block of 1 is a loop of morph(t)).
+        Non-symmetric morphs may back-substitute several frames per solver call. Whether that
+        pays depends on the factorisation and the machine, so the first long enough call
+        measures it on its own frames: two frames alone, then blocks of 2, 4, ... frames (up to
+        the factor's preferred width) for as long as each is clearly (>= 20%) cheaper per frame
+        than the best so far. Later calls use the width found (1: a loop of morph(t)). A block
+        that loses costs at most as much as the frames it holds.
         """
         ts = np.asarray(ts, dtype=np.float64).ravel()
         n, d = self.source.shape
@@ -506,24 +507,26 @@ class ARAPInterpolator:
         if self.rotation == "linear" or self.symmetric or len(ts) == 0:
             return np.array([self(t) for t in ts]).reshape(len(ts), n, d)
         out = np.empty((len(ts), n, d))
-        trial = max(1, self._factor.preferred_columns // d)
-        if trial == 1:
+        widest = max(1, self._factor.preferred_columns // d)
+        if widest == 1:
             self._block_frames = 1
-        plan = [] if self._block_frames is not None else [1, 1, trial]  # the measurement
-        start, single, block = 0, [], None
+        trial = [1, 1, 2] if self._block_frames is None else []  # the measurement, extended while blocks win
+        start, best, best_width = 0, np.inf, 1
         while start < len(ts):
-            width = plan.pop(0) if plan else (self._block_frames or 1)
+            width = trial.pop(0) if trial else (self._block_frames or best_width)
             chunk = ts[start : start + width]
             t0 = time.perf_counter()
             out[start : start + len(chunk)] = self._solve_block(chunk)
             per_frame = (time.perf_counter() - t0) / len(chunk)
-            if self._block_frames is None:
+            if self._block_frames is None and len(chunk) == width:
                 if width == 1:
-                    single.append(per_frame)
-                elif len(chunk) == trial:
-                    block = per_frame
-                    # a block must win clearly: noise on a shared machine must not pick it
-                    self._block_frames = trial if block < 0.8 * min(single) else 1
+                    best = min(best, per_frame)
+                elif per_frame < 0.8 * best:  # a block must win clearly: noise must not pick it
+                    best, best_width = per_frame, width
+                    if 2 * width <= widest:
+                        trial = [2 * width]
+                if not trial:
+                    self._block_frames = best_width
             start += len(chunk)
         return out
 
