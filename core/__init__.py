@@ -12,6 +12,7 @@ The public API is re-exported here, so ``from core import ARAPInterpolator`` wor
 """
 from .engine import (
     ARAPInterpolator,
+    ARAPSequence,
     count_flipped,
     flipped_simplices,
     rigidity_error,
@@ -41,6 +42,7 @@ __version__ = "0.2.0"
 
 __all__ = [
     "ARAPInterpolator",
+    "ARAPSequence",
     "CompatibleTriangulation",
     "MorphReport",
     "PC2Writer",

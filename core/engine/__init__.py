@@ -4,8 +4,12 @@ from .interpolation import ARAPInterpolator
 from .linear_solve import SPDFactor, available_backends
 from .quality import count_flipped, flipped_simplices, rigidity_error, signed_volumes, volume_ratio
 
+# pose sequences: an ARAP path through several key shapes
+from .sequence import ARAPSequence
+
 __all__ = [
     "ARAPInterpolator",
+    "ARAPSequence",
     "SPDFactor",
     "available_backends",
     "count_flipped",

@@ -1,0 +1,148 @@
+"""Splines through values given at key times, for pose sequences (beyond the paper).
+
+The paper interpolates one pair: every per-simplex parameter moves linearly in t,
+gamma(t) = t gamma (eq. 5), S(t) = (1 - t) I + t S. A sequence of key shapes gives
+each parameter a value p_i at every key time t_i; here it moves along a spline
+through them. Every spline is written in cubic Hermite form on each segment
+[t_i, t_{i+1}], h = t_{i+1} - t_i, u = (t - t_i) / h:
+
+    p(t) = h00(u) p_i + h01(u) p_{i+1} + h h10(u) D_i + h h11(u) D_{i+1}
+
+with h00 = 2u^3 - 3u^2 + 1, h01 = 3u^2 - 2u^3, h10 = u^3 - 2u^2 + u, h11 = u^3 - u^2
+and knot slopes D = G p, a fixed (k, k) matrix of the key times:
+
+* "cubic": the natural cubic spline (C2; p'' = 0 at the first and last key);
+* "catmull-rom": D_i = (p_{i+1} - p_{i-1}) / (t_{i+1} - t_{i-1}), one-sided at the ends
+  (C1, local: a key moves only its two neighbouring segments);
+* "linear": piecewise linear (no slopes; C0, velocity jumps at the keys).
+
+Both cubic kinds reproduce data that is linear in t exactly. Outside [t_0, t_m] the
+value continues linearly along the slope at the end key (for "linear": the end segment
+continued), which for one pair is the paper's t outside [0, 1].
+"""
+from dataclasses import dataclass
+
+import numpy as np
+
+__all__ = ["KeySpline", "SPLINE_KINDS"]
+
+SPLINE_KINDS = ("cubic", "catmull-rom", "linear")
+
+
+def _natural_slopes(times):
+    """G of the natural cubic spline: continuity of p'' at the inner keys, p'' = 0 at the ends.
+
+    In slopes D: h_i D_{i-1} + 2 (h_{i-1} + h_i) D_i + h_{i-1} D_{i+1} = 3 (h_i delta_{i-1} + h_{i-1} delta_i)
+    with delta_i = (p_{i+1} - p_i) / h_i; ends 2 D_0 + D_1 = 3 delta_0, D_{m-1} + 2 D_m = 3 delta_{m-1}.
+    """
+    k = len(times)
+    h = np.diff(times)
+    diff = np.zeros((k - 1, k))  # delta = diff @ p
+    diff[np.arange(k - 1), np.arange(k - 1)] = -1.0 / h
+    diff[np.arange(k - 1), np.arange(1, k)] = 1.0 / h
+    lhs = np.zeros((k, k))
+    rhs = np.zeros((k, k))
+    lhs[0, :2] = 2.0, 1.0
+    rhs[0] = 3.0 * diff[0]
+    lhs[-1, -2:] = 1.0, 2.0
+    rhs[-1] = 3.0 * diff[-1]
+    for i in range(1, k - 1):  # k keys, not vertices: a handful of rows
+        lhs[i, i - 1 : i + 2] = h[i], 2.0 * (h[i - 1] + h[i]), h[i - 1]
+        rhs[i] = 3.0 * (h[i] * diff[i - 1] + h[i - 1] * diff[i])
+    return np.linalg.solve(lhs, rhs)
+
+
+def _catmull_rom_slopes(times):
+    """G of the Catmull-Rom spline: central differences inside, one-sided at the ends."""
+    k = len(times)
+    g = np.zeros((k, k))
+    lo = np.r_[0, np.arange(k - 2), k - 2]
+    hi = np.r_[1, np.arange(2, k), k - 1]
+    span = times[hi] - times[lo]
+    g[np.arange(k), lo] -= 1.0 / span
+    g[np.arange(k), hi] += 1.0 / span
+    return g
+
+
+@dataclass(frozen=True)
+class SplineWeights:
+    """p(t) = a0 p_i + a1 p_j + b0 D_i + b1 D_j for one time t (b = 0 for "linear")."""
+
+    i: int
+    j: int
+    a0: float
+    a1: float
+    b0: float
+    b1: float
+
+    def combine(self, values, slopes=None):
+        """Evaluate for values (k, ...) and knot slopes (k, ...) (None for "linear")."""
+        out = self.a0 * values[self.i]
+        if self.a1:
+            out += self.a1 * values[self.j]
+        if slopes is not None:
+            if self.b0:
+                out += self.b0 * slopes[self.i]
+            if self.b1:
+                out += self.b1 * slopes[self.j]
+        return out
+
+
+class KeySpline:
+    """Interpolation of per-key values over the key times (see the module docstring).
+
+    times: (k,) strictly increasing, finite, k >= 2. kind: one of SPLINE_KINDS.
+    """
+
+    def __init__(self, times, kind="cubic"):
+        if kind not in SPLINE_KINDS:
+            raise ValueError(f"interpolation must be one of {SPLINE_KINDS}, got {kind!r}")
+        t = np.asarray(times, dtype=np.float64).ravel()
+        if len(t) < 2:
+            raise ValueError(f"need at least 2 key times, got {len(t)}")
+        if not np.all(np.isfinite(t)):
+            raise ValueError("key times must be finite numbers")
+        if np.any(np.diff(t) <= 0):
+            bad = int(np.flatnonzero(np.diff(t) <= 0)[0])
+            raise ValueError(
+                f"key times must increase strictly: time {bad + 1} ({t[bad + 1]}) is not after "
+                f"time {bad} ({t[bad]})"
+            )
+        self.times, self.kind = t, kind
+        if kind == "linear":
+            self.slope_matrix = None
+        elif kind == "cubic":
+            self.slope_matrix = _natural_slopes(t)
+        else:
+            self.slope_matrix = _catmull_rom_slopes(t)
+
+    def slopes(self, values):
+        """Knot slopes D = G p for values (k, ...), or None for "linear"."""
+        if self.slope_matrix is None:
+            return None
+        return np.tensordot(self.slope_matrix, values, axes=1)
+
+    def weights(self, t):
+        """SplineWeights for the time t (any finite real)."""
+        times, k = self.times, len(self.times)
+        cubic = self.slope_matrix is not None
+        if cubic and t <= times[0]:  # linear continuation along the first slope
+            return SplineWeights(0, 0, 1.0, 0.0, t - times[0], 0.0)
+        if cubic and t >= times[-1]:
+            return SplineWeights(k - 1, k - 1, 1.0, 0.0, t - times[-1], 0.0)
+        i = int(np.clip(np.searchsorted(times, t, side="right") - 1, 0, k - 2))
+        h = times[i + 1] - times[i]
+        u = (t - times[i]) / h
+        if not cubic:  # also continues the end segments outside the key range
+            return SplineWeights(i, i + 1, 1.0 - u, u, 0.0, 0.0)
+        u2, u3 = u * u, u * u * u
+        return SplineWeights(
+            i, i + 1, 2 * u3 - 3 * u2 + 1, 3 * u2 - 2 * u3, h * (u3 - 2 * u2 + u), h * (u3 - u2)
+        )
+
+    def __call__(self, values, t, slopes=None):
+        """p(t) for values (k, ...); slopes as from self.slopes(values) (computed if None)."""
+        values = np.asarray(values, dtype=np.float64)
+        if slopes is None:
+            slopes = self.slopes(values)
+        return self.weights(float(t)).combine(values, slopes)

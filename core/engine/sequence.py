@@ -1,0 +1,297 @@
+"""As-rigid-as-possible interpolation through a sequence of key shapes (beyond the paper's pair).
+
+Key shapes K_0, ..., K_m (same simplicial complex) at key times t_0 < ... < t_m. Every
+per-simplex map is taken from the first shape, A_{f,i} = E_{K_i} E_{K_0}^{-1} (eq. 1), and
+factored A_{f,i} = R_{f,i} S_{f,i} (eq. 3). The rotations are parameterised as for a pair
+(2D: angle gamma, 3D: rotation vector r = log R) with their 2 pi branches chosen
+
+* across simplices at the first key after K_0, as for a pair (rotations.consistent_branches);
+* across keys: each later key's branch nearest to the previous key's, simplex by simplex.
+
+Then gamma (or r) and S move along a spline through their key values (key_splines.KeySpline:
+natural cubic by default, C2, so no velocity jump at a key), K_0 contributing gamma = 0, S = I:
+
+    A_f(t) = R(gamma_f(t)) S_f(t)      (eq. 5 with t gamma, (1 - t) I + t S replaced by splines)
+
+and V(t) minimises eq. 8 for these A_f(t). The least-squares matrix (eq. 9) depends only on
+K_0, so the whole sequence is factored once and each frame costs one right-hand side and one
+back-substitution, as for a pair. At a key time the spline returns the key's own parameters,
+the maps are exact and V(t_i) = K_i. For two keys with "linear" interpolation the path equals
+the pair morph ARAPInterpolator(K_0, K_1).
+
+Translation gauge as for a pair: the mass-weighted centroid of each connected component
+(or the anchor vertex) follows the same spline through its key positions. Outside
+[t_0, t_m] every parameter continues linearly along its slope at the end key.
+Consecutive keys should turn every part by less than half a turn relative to each other:
+a larger turn between two keys is taken the short way round. In 3D the rotation vectors are
+splined component by component (as t r is for a pair), which is ill-conditioned where a
+sheared simplex has turned by nearly a whole turn (|r| near 2 pi, where a small change of the
+rotation moves its logarithm's axis far): a key that twists a part by about 360 degrees or
+more from K_0 may fold simplices between the keys; add a key shape before the full turn.
+"""
+import numpy as np
+
+from .affine import affine_maps, polar_decomposition
+from .key_splines import KeySpline
+from .quality import count_flipped, rigidity_error, signed_volumes
+from .reference_system import ReferenceSystem
+from .rotations import TWO_PI, consistent_branches, rotation_angle_2d, rotation_vector
+from .topology import simplex_adjacency
+from .validation import first_indices, validate_simplicial_pair
+
+__all__ = ["ARAPSequence", "nearest_branch"]
+
+
+def nearest_branch(values, reference):
+    """The 2 pi branch of each rotation nearest to a reference rotation parameter.
+
+    values, reference: (m,) angles (2D) or (m, 3) rotation vectors (3D). A 3D rotation with
+    axis n and angle theta has the logarithms n (theta + 2 pi k); the one nearest to the
+    reference p has theta + 2 pi k closest to n . p. An (almost) identity rotation has no axis
+    of its own and borrows the reference's. (Same rule as the engine's breadth-first branch
+    choice between neighbouring simplices, here applied between consecutive keys.)
+    """
+    if values.ndim == 1:
+        return values + TWO_PI * np.round((reference - values) / TWO_PI)
+    theta = np.linalg.norm(values, axis=1)
+    n = np.zeros_like(values)
+    nz = theta > 1e-12
+    n[nz] = values[nz] / theta[nz, None]
+    pn = np.linalg.norm(reference, axis=1)
+    borrow = (~nz) & (pn > 0)
+    n[borrow] = reference[borrow] / pn[borrow, None]
+    k = np.round((np.einsum("ij,ij->i", n, reference) - theta) / TWO_PI)
+    return n * (theta + TWO_PI * k)[:, None]
+
+
+def key_parameters(keys, simplices, adjacency):
+    """Per-key, per-simplex rotation and stretch parameters, (k, m, p) float64.
+
+    Rows per simplex: 2D (gamma, s00, s01, s11); 3D (r_x, r_y, r_z, S row-major (9)).
+    Key 0 is the identity (gamma = 0, S = I).
+    """
+    k, n, d = keys.shape
+    m = len(simplices)
+    p = 4 if d == 2 else 3 + 9
+    out = np.empty((k, m, p))
+    out[0] = 0.0
+    if d == 2:
+        out[0, :, 1] = out[0, :, 3] = 1.0
+    else:
+        out[0, :, 3:] = np.eye(3).ravel()
+    previous = None
+    for i in range(1, k):  # a handful of keys; all work inside is vectorised over simplices
+        r, s = polar_decomposition(affine_maps(keys[0], keys[i], simplices))
+        rot = rotation_angle_2d(r) if d == 2 else rotation_vector(r)
+        rot = consistent_branches(rot, adjacency) if previous is None else nearest_branch(rot, previous)
+        previous = rot
+        if d == 2:
+            out[i, :, 0] = rot
+            out[i, :, 1], out[i, :, 2], out[i, :, 3] = s[:, 0, 0], s[:, 0, 1], s[:, 1, 1]
+        else:
+            out[i, :, :3] = rot
+            out[i, :, 3:] = s.reshape(m, 9)
+    return out
+
+
+def maps_transposed(params):
+    """A_f^T = (R S)^T = S R^T from parameter rows (m, p) (see key_parameters), (m, d, d).
+
+    2D: R = R_gamma. 3D: Rodrigues' formula R = cos(theta) I + sinc(theta) [r]x
+    + (1 - cos(theta)) / theta^2 r r^T, theta = |r| (eq. 5's exp(t log R) for a general r).
+    """
+    m = len(params)
+    if params.shape[1] == 4:
+        g = params[:, 0]
+        c, sn = np.cos(g), np.sin(g)
+        s00, s01, s11 = params[:, 1], params[:, 2], params[:, 3]
+        out = np.empty((m, 2, 2))
+        out[:, 0, 0] = c * s00 - sn * s01
+        out[:, 0, 1] = sn * s00 + c * s01
+        out[:, 1, 0] = c * s01 - sn * s11
+        out[:, 1, 1] = sn * s01 + c * s11
+        return out
+    r = params[:, :3]
+    theta = np.sqrt(np.einsum("ij,ij->i", r, r))
+    cos = np.cos(theta)
+    sinc = np.sinc(theta / np.pi)  # sin(theta) / theta
+    half = np.sinc(theta / TWO_PI)
+    vers = 0.5 * half * half  # (1 - cos(theta)) / theta^2, stable at theta = 0
+    rt = (vers[:, None] * r)[:, None, :] * r[:, :, None]  # b r r^T, symmetric
+    x, y, z = (sinc * r[:, j] for j in range(3))
+    # R^T = cos I - sinc [r]x + b r r^T
+    rt[:, 0, 0] += cos
+    rt[:, 1, 1] += cos
+    rt[:, 2, 2] += cos
+    rt[:, 0, 1] += z
+    rt[:, 0, 2] -= y
+    rt[:, 1, 0] -= z
+    rt[:, 1, 2] += x
+    rt[:, 2, 0] += y
+    rt[:, 2, 1] -= x
+    return params[:, 3:].reshape(m, 3, 3) @ rt
+
+
+def _key_array(shapes):
+    """Stack the key shapes, (k, n, d), naming the first bad key in every error."""
+    if isinstance(shapes, np.ndarray) and shapes.ndim == 3:
+        shapes = list(shapes)
+    shapes = list(shapes)
+    if len(shapes) < 2:
+        raise ValueError(f"a sequence needs at least 2 key shapes, got {len(shapes)}")
+    keys = []
+    for i, x in enumerate(shapes):
+        a = np.asarray(x, dtype=np.float64)
+        if a.ndim != 2 or a.shape[1] not in (2, 3):
+            raise ValueError(f"key shape {i} must be an (n, 2) or (n, 3) array of points, got shape {a.shape}")
+        if keys and a.shape != keys[0].shape:
+            raise ValueError(
+                f"key shape {i} has shape {a.shape} but key shape 0 has {keys[0].shape}: all keys "
+                "need the same vertices (vertex j of every key corresponds to vertex j of the first)"
+            )
+        bad = np.flatnonzero(~np.all(np.isfinite(a), axis=1))
+        if len(bad):
+            raise ValueError(f"key shape {i} has NaN or infinite coordinates at vertices {first_indices(bad)}")
+        keys.append(a)
+    return np.stack(keys)
+
+
+class ARAPSequence:
+    """As-rigid-as-possible path through key shapes K_0, ..., K_m (see the module docstring).
+
+    Parameters
+    ----------
+    shapes : sequence of m + 1 >= 2 arrays (n, 2) or (n, 3), or an (m + 1, n, d) array
+        The key shapes; vertex j of every key corresponds to vertex j of the first.
+    simplices : (s, 3) triangles (2D) or (s, 4) tetrahedra (3D), int
+    times : (m + 1,) strictly increasing key times; default 0, 1, ..., m
+    interpolation : "cubic" (default, natural cubic spline), "catmull-rom" or "linear"
+        How rotations and stretches move between keys (key_splines). "linear" is the
+        piecewise path: between two keys exactly the pair morph's rule, with velocity
+        jumps at the keys.
+    weighting, anchor, allow_flipped, solver : as for ARAPInterpolator. A key simplex
+        flipped relative to K_0 raises ValueError unless allow_flipped=True; the flipped
+        simplices of key i are listed in flipped_input[i].
+
+    Examples
+    --------
+    >>> seq = ARAPSequence([K0, K1, K2], triangles, times=[0, 10, 30])
+    >>> V = seq(15.0)                     # (n, d)
+    >>> Vs = seq.frames(range(31))        # (31, n, d)
+    """
+
+    def __init__(
+        self,
+        shapes,
+        simplices,
+        times=None,
+        *,
+        interpolation="cubic",
+        weighting="area",
+        anchor="centroid",
+        allow_flipped=False,
+        solver="auto",
+    ):
+        keys = _key_array(shapes)
+        k, n, d = keys.shape
+        self.spline = KeySpline(np.arange(k, dtype=np.float64) if times is None else times, interpolation)
+        if len(self.spline.times) != k:
+            raise ValueError(f"got {k} key shapes but {len(self.spline.times)} key times")
+        _, _, s = validate_simplicial_pair(keys[0], keys[0], simplices)
+        if not (isinstance(anchor, str) and anchor == "centroid"):
+            if isinstance(anchor, (bool, np.bool_)) or not isinstance(anchor, (int, np.integer)):
+                raise ValueError(f"anchor must be 'centroid' or a vertex index, got {anchor!r}")
+            if not 0 <= int(anchor) < n:
+                raise ValueError(f"anchor vertex {anchor} is out of range [0, {n})")
+            anchor = int(anchor)
+        self.keys, self.simplices, self.dim = keys, s, d
+        self.times, self.interpolation = self.spline.times, interpolation
+        self.weighting, self.anchor = weighting, anchor
+
+        diag = float(np.linalg.norm(np.ptp(keys.reshape(-1, d), axis=0)))
+        tiny = 1e-12 * max(diag, np.finfo(float).tiny) ** d
+        vol0 = signed_volumes(keys[0], s)
+        degenerate = np.flatnonzero(np.abs(vol0) <= tiny)
+        if len(degenerate):
+            kind = "area" if d == 2 else "volume"
+            raise ValueError(
+                f"key shape 0: simplices {first_indices(degenerate)} have zero {kind} "
+                f"(first: vertices {s[degenerate[0]].tolist()}); remove or repair them"
+            )
+        self._source_sign = np.sign(vol0)
+        self.flipped_input = [np.zeros(0, np.int64)] + [
+            np.flatnonzero(signed_volumes(keys[i], s) * self._source_sign <= tiny) for i in range(1, k)
+        ]
+        bad = [i for i in range(1, k) if len(self.flipped_input[i])]
+        if bad and not allow_flipped:
+            i = bad[0]
+            raise ValueError(
+                f"key shape {i}: simplices {first_indices(self.flipped_input[i])} are flipped or degenerate "
+                "relative to key shape 0 (det A <= 0): the key is inverted there. Repair the key, or "
+                "pass allow_flipped=True to morph anyway without reflections"
+            )
+
+        self._params = key_parameters(keys, s, simplex_adjacency(s, n))
+        self._param_slopes = self.spline.slopes(self._params)
+        self._system = ReferenceSystem(
+            keys[0], s, weighting=weighting, anchor=None if anchor == "centroid" else anchor, solver=solver
+        )
+        self._centroids = np.stack([self._system.centroids(x) for x in keys])  # (k, ncomp, d)
+        self._centroid_slopes = self.spline.slopes(self._centroids)
+        if isinstance(anchor, int):
+            self._anchor_keys = keys[:, anchor]
+            self._anchor_slopes = self.spline.slopes(self._anchor_keys)
+
+    # ---------------------------------------------------------------- solving
+    def parameters(self, t):
+        """Per-simplex rotation and stretch parameters at t, (m, p) (rows as in key_parameters)."""
+        return self.spline.weights(t).combine(self._params, self._param_slopes)
+
+    def target_maps(self, t):
+        """The ideal per-simplex maps A_f(t) from K_0, (m, d, d)."""
+        return np.swapaxes(maps_transposed(self.parameters(float(t))), -1, -2)
+
+    def _place(self, x, t):
+        w = self.spline.weights(t)
+        anchor = w.combine(self._anchor_keys, self._anchor_slopes) if isinstance(self.anchor, int) else None
+        return self._system.place(x, w.combine(self._centroids, self._centroid_slopes), anchor)
+
+    def __call__(self, t):
+        """Vertex positions V(t), (n, d) float64, for any real t."""
+        t = float(t)
+        if not np.isfinite(t):
+            raise ValueError(f"t must be a finite number, got {t}")
+        x = self._system.solve(self._system.rhs(maps_transposed(self.parameters(t))))
+        return self._place(x, t)
+
+    def frames(self, ts):
+        """V(t) for every t in ts, (len(ts), n, d); several frames share one solver call."""
+        ts = np.asarray(ts, dtype=np.float64).ravel()
+        if not np.all(np.isfinite(ts)):
+            raise ValueError("every t must be a finite number")
+        n, d = self.keys.shape[1:]
+        out = np.empty((len(ts), n, d))
+        block = max(1, self._system.block_columns // d)
+        for start in range(0, len(ts), block):
+            chunk = ts[start : start + block]
+            b = np.concatenate([self._system.rhs(maps_transposed(self.parameters(t))) for t in chunk], axis=1)
+            sol = self._system.solve(b)
+            for i, t in enumerate(chunk):
+                out[start + i] = self._place(sol[:, i * d : (i + 1) * d], t)
+        return out
+
+    # ----------------------------------------------------------- diagnostics
+    @property
+    def rotations(self):
+        """Chosen rotation branch of every simplex at every key: (k, m) angles (2D) or (k, m, 3) vectors."""
+        return self._params[:, :, 0] if self.dim == 2 else self._params[:, :, :3]
+
+    def flipped(self, t_or_points):
+        """Number of simplices flipped relative to K_0 at t (or for given points)."""
+        v = self(t_or_points) if np.ndim(t_or_points) == 0 else t_or_points
+        return count_flipped(v, self.simplices, self._source_sign)
+
+    def rigidity(self, t_or_points):
+        """Rigidity error (quality.rigidity_error) of V(t) (or of given points) w.r.t. K_0."""
+        v = self(t_or_points) if np.ndim(t_or_points) == 0 else t_or_points
+        return rigidity_error(self.keys[0], v, self.simplices)
