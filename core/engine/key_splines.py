@@ -20,8 +20,6 @@ Both cubic kinds reproduce data that is linear in t exactly. Outside [t_0, t_m] 
 value continues linearly along the slope at the end key (for "linear": the end segment
 continued), which for one pair is the paper's t outside [0, 1].
 """
-from dataclasses import dataclass
-
 import numpy as np
 
 __all__ = ["KeySpline", "SPLINE_KINDS"]
@@ -64,30 +62,6 @@ def _catmull_rom_slopes(times):
     return g
 
 
-@dataclass(frozen=True)
-class SplineWeights:
-    """p(t) = a0 p_i + a1 p_j + b0 D_i + b1 D_j for one time t (b = 0 for "linear")."""
-
-    i: int
-    j: int
-    a0: float
-    a1: float
-    b0: float
-    b1: float
-
-    def combine(self, values, slopes=None):
-        """Evaluate for values (k, ...) and knot slopes (k, ...) (None for "linear")."""
-        out = self.a0 * values[self.i]
-        if self.a1:
-            out += self.a1 * values[self.j]
-        if slopes is not None:
-            if self.b0:
-                out += self.b0 * slopes[self.i]
-            if self.b1:
-                out += self.b1 * slopes[self.j]
-        return out
-
-
 class KeySpline:
     """Interpolation of per-key values over the key times (see the module docstring).
 
@@ -122,27 +96,40 @@ class KeySpline:
             return None
         return np.tensordot(self.slope_matrix, values, axes=1)
 
+    def table(self, values):
+        """What a frame reads: the values (k, ...) with their knot slopes interleaved,
+        (p_0, D_0, p_1, D_1, ...) of shape (2k, ...) -- or the values themselves for "linear" --
+        so that each segment's four Hermite terms are consecutive rows."""
+        values = np.asarray(values, dtype=np.float64)
+        if self.slope_matrix is None:
+            return values
+        out = np.empty((2 * len(values),) + values.shape[1:])
+        out[0::2] = values
+        out[1::2] = self.slopes(values)
+        return out
+
     def weights(self, t):
-        """SplineWeights for the time t (any finite real)."""
+        """(start, w): p(t) = sum_j w_j table[start + j] for the time t (any finite real)."""
         times, k = self.times, len(self.times)
         cubic = self.slope_matrix is not None
         if cubic and t <= times[0]:  # linear continuation along the first slope
-            return SplineWeights(0, 0, 1.0, 0.0, t - times[0], 0.0)
+            return 0, np.array([1.0, t - times[0]])
         if cubic and t >= times[-1]:
-            return SplineWeights(k - 1, k - 1, 1.0, 0.0, t - times[-1], 0.0)
+            return 2 * (k - 1), np.array([1.0, t - times[-1]])
         i = int(np.clip(np.searchsorted(times, t, side="right") - 1, 0, k - 2))
         h = times[i + 1] - times[i]
         u = (t - times[i]) / h
         if not cubic:  # also continues the end segments outside the key range
-            return SplineWeights(i, i + 1, 1.0 - u, u, 0.0, 0.0)
+            return i, np.array([1.0 - u, u])
         u2, u3 = u * u, u * u * u
-        return SplineWeights(
-            i, i + 1, 2 * u3 - 3 * u2 + 1, 3 * u2 - 2 * u3, h * (u3 - 2 * u2 + u), h * (u3 - u2)
-        )
+        return 2 * i, np.array([2 * u3 - 3 * u2 + 1, h * (u3 - 2 * u2 + u), 3 * u2 - 2 * u3, h * (u3 - u2)])
 
-    def __call__(self, values, t, slopes=None):
-        """p(t) for values (k, ...); slopes as from self.slopes(values) (computed if None)."""
-        values = np.asarray(values, dtype=np.float64)
-        if slopes is None:
-            slopes = self.slopes(values)
-        return self.weights(float(t)).combine(values, slopes)
+    def evaluate(self, table, t):
+        """p(t) from a table (see table()): one product of the weights with consecutive rows."""
+        start, w = self.weights(float(t))
+        block = table[start : start + len(w)]
+        return (w @ block.reshape(len(w), -1)).reshape(block.shape[1:])
+
+    def __call__(self, values, t):
+        """p(t) for values (k, ...) (convenience: builds the table on every call)."""
+        return self.evaluate(self.table(values), t)

@@ -65,71 +65,70 @@ def nearest_branch(values, reference):
 
 
 def key_parameters(keys, simplices, adjacency):
-    """Per-key, per-simplex rotation and stretch parameters, (k, m, p) float64.
+    """Per-key rotation and stretch parameters of every simplex, component-major: (k, p, m).
 
-    Rows per simplex: 2D (gamma, s00, s01, s11); 3D (r_x, r_y, r_z, S row-major (9)).
-    Key 0 is the identity (gamma = 0, S = I).
+    Components: 2D (gamma, s00, s01, s11); 3D (r_x, r_y, r_z, s00, s01, s02, s11, s12, s22)
+    -- the rotation parameter and the upper triangle of the symmetric S. Key 0 is the identity
+    (gamma = 0, S = I).
     """
     k, n, d = keys.shape
     m = len(simplices)
-    p = 4 if d == 2 else 3 + 9
-    out = np.empty((k, m, p))
-    out[0] = 0.0
-    if d == 2:
-        out[0, :, 1] = out[0, :, 3] = 1.0
-    else:
-        out[0, :, 3:] = np.eye(3).ravel()
+    upper = np.triu_indices(d)
+    diagonal = np.flatnonzero(upper[0] == upper[1])
+    rdim = 1 if d == 2 else 3
+    out = np.zeros((k, rdim + len(upper[0]), m))
+    out[0, rdim + diagonal] = 1.0
     previous = None
     for i in range(1, k):  # a handful of keys; all work inside is vectorised over simplices
         r, s = polar_decomposition(affine_maps(keys[0], keys[i], simplices))
         rot = rotation_angle_2d(r) if d == 2 else rotation_vector(r)
         rot = consistent_branches(rot, adjacency) if previous is None else nearest_branch(rot, previous)
         previous = rot
-        if d == 2:
-            out[i, :, 0] = rot
-            out[i, :, 1], out[i, :, 2], out[i, :, 3] = s[:, 0, 0], s[:, 0, 1], s[:, 1, 1]
-        else:
-            out[i, :, :3] = rot
-            out[i, :, 3:] = s.reshape(m, 9)
+        out[i, :rdim] = rot.reshape(m, rdim).T
+        out[i, rdim:] = s[:, upper[0], upper[1]].T
     return out
 
 
 def maps_transposed(params):
-    """A_f^T = (R S)^T = S R^T from parameter rows (m, p) (see key_parameters), (m, d, d).
+    """A_f^T = (R S)^T = S R^T from component-major parameters (p, m) (see key_parameters), (m, d, d).
 
-    2D: R = R_gamma. 3D: Rodrigues' formula R = cos(theta) I + sinc(theta) [r]x
+    2D: R = R_gamma. 3D: Rodrigues' formula R^T = cos(theta) I - sinc(theta) [r]x
     + (1 - cos(theta)) / theta^2 r r^T, theta = |r| (eq. 5's exp(t log R) for a general r).
+    Written out entry by entry over contiguous (m,) rows: no (m, 3, 3) temporaries.
     """
-    m = len(params)
-    if params.shape[1] == 4:
-        g = params[:, 0]
-        c, sn = np.cos(g), np.sin(g)
-        s00, s01, s11 = params[:, 1], params[:, 2], params[:, 3]
+    m = params.shape[1]
+    if len(params) == 4:
+        c, sn = np.cos(params[0]), np.sin(params[0])
+        s00, s01, s11 = params[1], params[2], params[3]
         out = np.empty((m, 2, 2))
         out[:, 0, 0] = c * s00 - sn * s01
         out[:, 0, 1] = sn * s00 + c * s01
         out[:, 1, 0] = c * s01 - sn * s11
         out[:, 1, 1] = sn * s01 + c * s11
         return out
-    r = params[:, :3]
-    theta = np.sqrt(np.einsum("ij,ij->i", r, r))
+    r = params[:3]
+    theta = np.sqrt(r[0] * r[0] + r[1] * r[1] + r[2] * r[2])
     cos = np.cos(theta)
-    sinc = np.sinc(theta / np.pi)  # sin(theta) / theta
-    half = np.sinc(theta / TWO_PI)
-    vers = 0.5 * half * half  # (1 - cos(theta)) / theta^2, stable at theta = 0
-    rt = (vers[:, None] * r)[:, None, :] * r[:, :, None]  # b r r^T, symmetric
-    x, y, z = (sinc * r[:, j] for j in range(3))
-    # R^T = cos I - sinc [r]x + b r r^T
-    rt[:, 0, 0] += cos
-    rt[:, 1, 1] += cos
-    rt[:, 2, 2] += cos
-    rt[:, 0, 1] += z
-    rt[:, 0, 2] -= y
-    rt[:, 1, 0] -= z
-    rt[:, 1, 2] += x
-    rt[:, 2, 0] += y
-    rt[:, 2, 1] -= x
-    return params[:, 3:].reshape(m, 3, 3) @ rt
+    small = theta < 1e-6
+    safe = np.where(small, 1.0, theta)
+    sinc = np.where(small, 1.0 - theta * theta / 6.0, np.sin(theta) / safe)
+    vers = np.where(small, 0.5 - theta * theta / 24.0, (1.0 - cos) / (safe * safe))
+    vr, sr = vers * r, sinc * r
+    rt = np.empty((3, 3, m))  # R^T, entry (a, b) as a row
+    for a in range(3):
+        rt[a, a] = cos + vr[a] * r[a]
+    for a, b, c in ((0, 1, 2), (1, 2, 0), (2, 0, 1)):  # -sinc [r]x: (a, b) gets +sinc r_c
+        sym = vr[a] * r[b]
+        rt[a, b] = sym + sr[c]
+        rt[b, a] = sym - sr[c]
+    s00, s01, s02, s11, s12, s22 = params[3:]
+    srow = ((s00, s01, s02), (s01, s11, s12), (s02, s12, s22))
+    out = np.empty((m, 3, 3))
+    for a in range(3):
+        sa0, sa1, sa2 = srow[a]
+        for b in range(3):
+            out[:, a, b] = sa0 * rt[0, b] + sa1 * rt[1, b] + sa2 * rt[2, b]
+    return out
 
 
 def _key_array(shapes):
@@ -232,29 +231,26 @@ class ARAPSequence:
             )
 
         self._params = key_parameters(keys, s, simplex_adjacency(s, n))
-        self._param_slopes = self.spline.slopes(self._params)
+        self._param_table = self.spline.table(self._params)
         self._system = ReferenceSystem(
             keys[0], s, weighting=weighting, anchor=None if anchor == "centroid" else anchor, solver=solver
         )
-        self._centroids = np.stack([self._system.centroids(x) for x in keys])  # (k, ncomp, d)
-        self._centroid_slopes = self.spline.slopes(self._centroids)
+        self._centroid_table = self.spline.table([self._system.centroids(x) for x in keys])  # centroids (ncomp, d)
         if isinstance(anchor, int):
-            self._anchor_keys = keys[:, anchor]
-            self._anchor_slopes = self.spline.slopes(self._anchor_keys)
+            self._anchor_table = self.spline.table(keys[:, anchor])
 
     # ---------------------------------------------------------------- solving
     def parameters(self, t):
-        """Per-simplex rotation and stretch parameters at t, (m, p) (rows as in key_parameters)."""
-        return self.spline.weights(t).combine(self._params, self._param_slopes)
+        """Per-simplex rotation and stretch parameters at t, component-major (p, m) as in key_parameters."""
+        return self.spline.evaluate(self._param_table, t)
 
     def target_maps(self, t):
         """The ideal per-simplex maps A_f(t) from K_0, (m, d, d)."""
         return np.swapaxes(maps_transposed(self.parameters(float(t))), -1, -2)
 
     def _place(self, x, t):
-        w = self.spline.weights(t)
-        anchor = w.combine(self._anchor_keys, self._anchor_slopes) if isinstance(self.anchor, int) else None
-        return self._system.place(x, w.combine(self._centroids, self._centroid_slopes), anchor)
+        anchor = self.spline.evaluate(self._anchor_table, t) if isinstance(self.anchor, int) else None
+        return self._system.place(x, self.spline.evaluate(self._centroid_table, t), anchor)
 
     def __call__(self, t):
         """Vertex positions V(t), (n, d) float64, for any real t."""
@@ -284,7 +280,7 @@ class ARAPSequence:
     @property
     def rotations(self):
         """Chosen rotation branch of every simplex at every key: (k, m) angles (2D) or (k, m, 3) vectors."""
-        return self._params[:, :, 0] if self.dim == 2 else self._params[:, :, :3]
+        return self._params[:, 0] if self.dim == 2 else np.swapaxes(self._params[:, :3], 1, 2)
 
     def flipped(self, t_or_points):
         """Number of simplices flipped relative to K_0 at t (or for given points)."""
