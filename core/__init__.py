@@ -34,7 +34,7 @@ from .planar import (
     resample_polygon,
     triangle_angles,
 )
-from .volume import MorphReport, TetMesh, VolumeMorph, tetrahedralize
+from .volume import MorphReport, TetMesh, VolumeMorph, VolumeSequence, tetrahedralize
 
 #: Version of the numerics. Precompute caches are keyed on it, so a cache written by
 #: another version of the engine or the pipelines is never reused.
@@ -48,6 +48,7 @@ __all__ = [
     "PC2Writer",
     "TetMesh",
     "VolumeMorph",
+    "VolumeSequence",
     "__version__",
     "check_compatible",
     "clean_polygon",

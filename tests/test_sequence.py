@@ -247,3 +247,88 @@ def test_errors_name_the_key():
         seq(np.inf)
     with pytest.raises(ValueError, match="anchor vertex 99 is out of range"):
         ARAPSequence([p, q], t, anchor=99)
+
+
+# ---------------------------------------------------------------------------- surfaces (3D pipeline)
+@pytest.fixture(scope="module")
+def cylinder_keys():
+    from datapaths import TEST_DATA
+
+    from core import read_obj
+
+    cyl = TEST_DATA / "3d" / "cragl_cylinder"
+    s, f = read_obj(cyl / "cylinder.obj")
+    return [s] + [read_obj(cyl / "poses-2" / f"{name}.obj")[0] for name in ("cylinder-2", "cylinder-4")], f
+
+
+@pytest.fixture(scope="module")
+def cylinder_tetmesh(cylinder_keys):
+    from core import tetrahedralize
+
+    keys, f = cylinder_keys
+    return tetrahedralize(keys[0], f, edge_length=0.08)
+
+
+@pytest.mark.parametrize("mode", ("surface", "volume"))
+def test_surface_sequence_is_exact_at_keys_and_a_pair_equals_volume_morph(mode, cylinder_keys, cylinder_tetmesh):
+    from core import VolumeMorph, VolumeSequence
+
+    keys, f = cylinder_keys
+    kw = {"tetmesh": cylinder_tetmesh} if mode == "volume" else {}
+    seq = VolumeSequence(keys, f, [0.0, 1.0, 3.0], mode=mode, **kw)
+    tol = 1e-9 * diag(keys[0])
+    for t, key in zip((0.0, 1.0, 3.0), keys):
+        assert np.abs(seq(t) - key).max() <= tol, t
+    np.testing.assert_allclose(seq.frames([0.5, 2.0]), [seq(0.5), seq(2.0)], atol=1e-12)
+    assert seq.tet_keys.shape[0] == 3 and seq.report.n_tets == len(seq.tets)
+    pair = VolumeMorph(keys[0], keys[2], f, mode=mode, **kw)
+    two = VolumeSequence([keys[0], keys[2]], f, mode=mode, interpolation="linear", **kw)
+    for t in (0.3, 0.8):
+        assert np.abs(two(t) - pair(t)).max() <= tol, t
+
+
+def test_surface_sequence_errors_name_the_key(cylinder_keys):
+    from core import VolumeSequence
+
+    keys, f = cylinder_keys
+    with pytest.raises(ValueError, match="at least 2 key meshes"):
+        VolumeSequence(keys[:1], f)
+    with pytest.raises(ValueError, match="key shape 2: source and target must have the same vertex count"):
+        VolumeSequence([keys[0], keys[1], keys[2][:-1]], f, mode="surface")
+    with pytest.raises(ValueError, match="mode must be one of"):
+        VolumeSequence(keys, f, mode="tets")
+
+
+@pytest.mark.slow
+def test_horse_gallop_four_keys(shared_data):
+    """Gallop frames 1, 3, 5, 7 as four keys (surface mode): every frame exact, and between the keys
+    the edge lengths stay within 1% (mean) of the key lengths blended by the same spline -- where
+    blending the vertices loses several percent."""
+    from core import VolumeSequence, read_obj
+
+    path = shared_data / "3d" / "sumner_horse_gallop_cragl"
+    if not path.is_dir():
+        pytest.skip("the horse gallop is not in the shared data")
+    keys = []
+    for name in ("0001", "0003", "0005", "0007"):
+        v, f = read_obj(path / f"{name}.obj")
+        keys.append(v)
+
+    def lengths(v):
+        return np.linalg.norm(v[f[:, [1, 2, 0]]] - v[f], axis=2)
+
+    key_lengths = np.array([lengths(v) for v in keys])
+    tol = 1e-9 * diag(keys[0])
+    for kind in ("cubic", "linear"):
+        seq = VolumeSequence(keys, f, mode="surface", interpolation=kind)
+        for i, key in enumerate(keys):
+            assert np.abs(seq(float(i)) - key).max() <= tol, (kind, i)
+        for t in (0.25, 0.5, 1.5, 2.5):
+            blended = seq.tet_sequence.spline(key_lengths, t)
+            error = np.mean(np.abs(lengths(seq(t)) / blended - 1))
+            i, u = int(t), t - int(t)
+            vertex_blend = np.mean(np.abs(lengths((1 - u) * keys[i] + u * keys[i + 1]) / blended - 1))
+            print(f"gallop {kind} t={t}: mean |edge / blended - 1| ARAP {error:.4f}, vertex blend {vertex_blend:.4f}")
+            assert error < 0.01, (kind, t, error)
+            if kind == "linear":
+                assert error < 0.5 * vertex_blend

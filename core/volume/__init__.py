@@ -3,5 +3,6 @@ to the target as rigidly as possible, morph the tets and carry the surface along
 from .mesh_checks import MorphReport
 from .tetra import TetMesh, tetrahedralize
 from .volume_morph import VolumeMorph
+from .volume_sequence import VolumeSequence
 
-__all__ = ["MorphReport", "TetMesh", "VolumeMorph", "tetrahedralize"]
+__all__ = ["MorphReport", "TetMesh", "VolumeMorph", "VolumeSequence", "tetrahedralize"]
