@@ -31,7 +31,7 @@ more from K_0 may fold simplices between the keys; add a key shape before the fu
 """
 import numpy as np
 
-from .affine import affine_maps, polar_decomposition
+from .affine import batched_det, batched_inv, edge_matrices, polar_decomposition
 from .key_splines import KeySpline
 from .quality import count_flipped, rigidity_error, signed_volumes
 from .reference_system import ReferenceSystem
@@ -64,15 +64,23 @@ def nearest_branch(values, reference):
     return n * (theta + TWO_PI * k)[:, None]
 
 
-def key_parameters(keys, simplices, adjacency):
+def key_maps(keys, simplices):
+    """Linear parts A_{f,i} of the maps K_0 -> K_i (eq. 1) for the keys i >= 1, (k - 1, m, d, d).
+
+    E_{K_0}^{-1} is computed once for all keys.
+    """
+    inv0 = batched_inv(edge_matrices(keys[0], simplices))
+    return np.stack([edge_matrices(x, simplices) @ inv0 for x in keys[1:]])
+
+
+def key_parameters(maps, adjacency):
     """Per-key rotation and stretch parameters of every simplex, component-major: (k, p, m).
 
-    Components: 2D (gamma, s00, s01, s11); 3D (r_x, r_y, r_z, s00, s01, s02, s11, s12, s22)
-    -- the rotation parameter and the upper triangle of the symmetric S. Key 0 is the identity
-    (gamma = 0, S = I).
+    maps: (k - 1, m, d, d) from key_maps. Components: 2D (gamma, s00, s01, s11); 3D (r_x, r_y,
+    r_z, s00, s01, s02, s11, s12, s22) -- the rotation parameter and the upper triangle of the
+    symmetric S. Key 0 is the identity (gamma = 0, S = I).
     """
-    k, n, d = keys.shape
-    m = len(simplices)
+    k, m, d = len(maps) + 1, maps.shape[1], maps.shape[-1]
     upper = np.triu_indices(d)
     diagonal = np.flatnonzero(upper[0] == upper[1])
     rdim = 1 if d == 2 else 3
@@ -80,7 +88,7 @@ def key_parameters(keys, simplices, adjacency):
     out[0, rdim + diagonal] = 1.0
     previous = None
     for i in range(1, k):  # a handful of keys; all work inside is vectorised over simplices
-        r, s = polar_decomposition(affine_maps(keys[0], keys[i], simplices))
+        r, s = polar_decomposition(maps[i - 1])
         rot = rotation_angle_2d(r) if d == 2 else rotation_vector(r)
         rot = consistent_branches(rot, adjacency) if previous is None else nearest_branch(rot, previous)
         previous = rot
@@ -89,12 +97,17 @@ def key_parameters(keys, simplices, adjacency):
     return out
 
 
+#: simplices per block of maps_transposed: the ~80 elementwise passes of a block stay in cache
+MAPS_BLOCK = 8192
+
+
 def maps_transposed(params):
     """A_f^T = (R S)^T = S R^T from component-major parameters (p, m) (see key_parameters), (m, d, d).
 
     2D: R = R_gamma. 3D: Rodrigues' formula R^T = cos(theta) I - sinc(theta) [r]x
-    + (1 - cos(theta)) / theta^2 r r^T, theta = |r| (eq. 5's exp(t log R) for a general r).
-    Written out entry by entry over contiguous (m,) rows: no (m, 3, 3) temporaries.
+    + (1 - cos(theta)) / theta^2 r r^T, theta = |r| (eq. 5's exp(t log R) for a general r),
+    written out entry by entry over contiguous rows, in blocks of MAPS_BLOCK simplices (cache
+    blocking: about twice as fast as whole-array passes on large meshes).
     """
     m = params.shape[1]
     if len(params) == 4:
@@ -106,6 +119,16 @@ def maps_transposed(params):
         out[:, 1, 0] = c * s01 - sn * s11
         out[:, 1, 1] = sn * s01 + c * s11
         return out
+    out = np.empty((m, 3, 3))
+    for start in range(0, m, MAPS_BLOCK):
+        stop = min(m, start + MAPS_BLOCK)
+        _maps_transposed_3d(params[:, start:stop], out[start:stop])
+    return out
+
+
+def _maps_transposed_3d(params, out):
+    """One block of maps_transposed in 3D, written into out (b, 3, 3)."""
+    m = params.shape[1]
     r = params[:3]
     theta = np.sqrt(r[0] * r[0] + r[1] * r[1] + r[2] * r[2])
     cos = np.cos(theta)
@@ -123,12 +146,10 @@ def maps_transposed(params):
         rt[b, a] = sym - sr[c]
     s00, s01, s02, s11, s12, s22 = params[3:]
     srow = ((s00, s01, s02), (s01, s11, s12), (s02, s12, s22))
-    out = np.empty((m, 3, 3))
     for a in range(3):
         sa0, sa1, sa2 = srow[a]
         for b in range(3):
             out[:, a, b] = sa0 * rt[0, b] + sa1 * rt[1, b] + sa2 * rt[2, b]
-    return out
 
 
 def _key_array(shapes):
@@ -218,8 +239,10 @@ class ARAPSequence:
                 f"(first: vertices {s[degenerate[0]].tolist()}); remove or repair them"
             )
         self._source_sign = np.sign(vol0)
+        maps = key_maps(keys, s)
+        # vol_i sign(vol_0) = det(A_i) |vol_0|
         self.flipped_input = [np.zeros(0, np.int64)] + [
-            np.flatnonzero(signed_volumes(keys[i], s) * self._source_sign <= tiny) for i in range(1, k)
+            np.flatnonzero(batched_det(a) * np.abs(vol0) <= tiny) for a in maps
         ]
         bad = [i for i in range(1, k) if len(self.flipped_input[i])]
         if bad and not allow_flipped:
@@ -230,7 +253,7 @@ class ARAPSequence:
                 "pass allow_flipped=True to morph anyway without reflections"
             )
 
-        self._params = key_parameters(keys, s, simplex_adjacency(s, n))
+        self._params = key_parameters(maps, simplex_adjacency(s, n))
         self._param_table = self.spline.table(self._params)
         self._system = ReferenceSystem(
             keys[0], s, weighting=weighting, anchor=None if anchor == "centroid" else anchor, solver=solver
