@@ -88,8 +88,9 @@ def test_key_spline_errors():
 
 # ---------------------------------------------------------------------------- pair equivalence
 @pytest.mark.parametrize("dim", (2, 3))
-@pytest.mark.parametrize("kind", ("linear", "cubic"))
+@pytest.mark.parametrize("kind", KINDS)
 def test_two_keys_equal_the_pair_morph(dim, kind):
+    """With two keys every kind is the pair morph: both cubic splines through two points are lines."""
     if dim == 2:
         p, t = strip_2d()
         q = bend(p, np.deg2rad(200))

@@ -35,11 +35,13 @@ from .affine import batched_det, batched_inv, edge_matrices, polar_decomposition
 from .key_splines import KeySpline
 from .quality import count_flipped, rigidity_error, signed_volumes
 from .reference_system import ReferenceSystem
-from .rotations import TWO_PI, consistent_branches, rotation_angle_2d, rotation_vector
+from .rotations import consistent_branches, rotation_angle_2d, rotation_vector
 from .topology import simplex_adjacency
 from .validation import first_indices, validate_simplicial_pair
 
 __all__ = ["ARAPSequence", "nearest_branch"]
+
+TWO_PI = 2.0 * np.pi
 
 
 def nearest_branch(values, reference):
