@@ -16,8 +16,8 @@ natural cubic by default, C2, so no velocity jump at a key), K_0 contributing ga
 and V(t) minimises eq. 8 for these A_f(t). The least-squares matrix (eq. 9) depends only on
 K_0, so the whole sequence is factored once and each frame costs one right-hand side and one
 back-substitution, as for a pair. At a key time the spline returns the key's own parameters,
-the maps are exact and V(t_i) = K_i. For two keys with "linear" interpolation the path equals
-the pair morph ARAPInterpolator(K_0, K_1).
+the maps are exact and V(t_i) = K_i. For two keys (any interpolation: a cubic spline through two
+points is a line) the path equals the pair morph ARAPInterpolator(K_0, K_1).
 
 Translation gauge as for a pair: the mass-weighted centroid of each connected component
 (or the anchor vertex) follows the same spline through its key positions. Outside
@@ -26,8 +26,9 @@ Consecutive keys should turn every part by less than half a turn relative to eac
 a larger turn between two keys is taken the short way round. In 3D the rotation vectors are
 splined component by component (as t r is for a pair), which is ill-conditioned where a
 sheared simplex has turned by nearly a whole turn (|r| near 2 pi, where a small change of the
-rotation moves its logarithm's axis far): a key that twists a part by about 360 degrees or
-more from K_0 may fold simplices between the keys; add a key shape before the full turn.
+rotation moves its logarithm's axis far): where a part twists through about 360 degrees from
+K_0, simplices may fold between the keys around that turn. Splitting the run there (a new
+sequence starting at the key before the full turn) keeps the rotations small.
 """
 import numpy as np
 
@@ -166,6 +167,8 @@ def _key_array(shapes):
         a = np.asarray(x, dtype=np.float64)
         if a.ndim != 2 or a.shape[1] not in (2, 3):
             raise ValueError(f"key shape {i} must be an (n, 2) or (n, 3) array of points, got shape {a.shape}")
+        if len(a) == 0:
+            raise ValueError(f"key shape {i} has no points")
         if keys and a.shape != keys[0].shape:
             raise ValueError(
                 f"key shape {i} has shape {a.shape} but key shape 0 has {keys[0].shape}: all keys "
