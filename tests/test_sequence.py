@@ -271,7 +271,8 @@ def cylinder_tetmesh(cylinder_keys):
 
 
 @pytest.mark.parametrize("mode", ("surface", "volume"))
-def test_surface_sequence_is_exact_at_keys_and_a_pair_equals_volume_morph(mode, cylinder_keys, cylinder_tetmesh):
+def test_surface_sequence_is_exact_at_keys_and_a_pair_equals_volume_morph(mode, cylinder_keys, cylinder_tetmesh,
+                                                                          tmp_path):
     from core import VolumeMorph, VolumeSequence
 
     keys, f = cylinder_keys
@@ -282,7 +283,18 @@ def test_surface_sequence_is_exact_at_keys_and_a_pair_equals_volume_morph(mode, 
         assert np.abs(seq(t) - key).max() <= tol, t
     np.testing.assert_allclose(seq.frames([0.5, 2.0]), [seq(0.5), seq(2.0)], atol=1e-12)
     assert seq.tet_keys.shape[0] == 3 and seq.report.n_tets == len(seq.tets)
+    # saved and loaded: the same path without tetrahedralising or deforming again
+    path = tmp_path / "seq.npz"
+    seq.save(path)
+    back = VolumeSequence.load(path)
+    assert back.mode == mode and np.array_equal(back.times, [0.0, 1.0, 3.0])
+    np.testing.assert_allclose(back.frames([0.5, 2.0, 3.5]), seq.frames([0.5, 2.0, 3.5]), atol=1e-12)
+    assert back.report.warnings == seq.report.warnings
     pair = VolumeMorph(keys[0], keys[2], f, mode=mode, **kw)
+    pair.save(tmp_path / "pair.npz")
+    with pytest.raises(ValueError, match="is not a saved VolumeSequence"):
+        VolumeSequence.load(tmp_path / "pair.npz")
+    assert sorted(p.name for p in tmp_path.iterdir()) == ["pair.npz", "seq.npz"]  # no temporary left
     two = VolumeSequence([keys[0], keys[2]], f, mode=mode, interpolation="linear", **kw)
     for t in (0.3, 0.8):
         assert np.abs(two(t) - pair(t)).max() <= tol, t

@@ -19,12 +19,15 @@ spline through their key positions.
 """
 from __future__ import annotations
 
+import json
+import os
+import tempfile
 import time
 
 import numpy as np
 
 from ..engine.sequence import ARAPSequence
-from .embedding import embed_points
+from .embedding import Embedding, embed_points
 from .mesh_checks import MorphReport, face_areas, mesh_warnings, self_intersections, validate_pair
 from .surface_tets import surface_tet_mesh
 from .tetra import TetMesh, clean_tets, load_tetmesh, tet_volumes, tetrahedralize
@@ -34,6 +37,8 @@ from .volume_morph import _tet_components
 __all__ = ["VolumeSequence"]
 
 _MODES = ("volume", "surface")
+_FORMAT = "arap_morph.volume_sequence/1"
+_INVERTED = "are inverted (the key surface folds or self-overlaps there)"
 
 
 def _validate_keys(shapes, faces):
@@ -76,6 +81,9 @@ class VolumeSequence:
     tet_keys : (k, N, 3) key tet meshes; tets : (M, 4); tet_sequence : the ARAPSequence on them.
     inverted_key_tets : (k,) tets with non-positive volume in each key tet mesh.
     report : MorphReport (warnings, timings; inverted_target_tets = the sum over the keys).
+
+    ``save(path)`` / ``VolumeSequence.load(path)`` keep the tet meshes, so a cached sequence is
+    rebuilt without tetrahedralising or deforming again.
     """
 
     def __init__(
@@ -97,6 +105,7 @@ class VolumeSequence:
         clamped_weight: float = 0.1,
         check_self_intersections: bool | None = None,
         progress=None,
+        _state: dict | None = None,
     ):
         if mode not in _MODES:
             raise ValueError(f"mode must be one of {_MODES}, got {mode!r}")
@@ -110,16 +119,19 @@ class VolumeSequence:
         if self.diagonal == 0.0:
             raise ValueError("key shape 0 is degenerate: all vertices coincide")
         self.report = MorphReport(mode=mode, n_vertices=self.n, n_faces=F.shape[0])
-        self._key_warnings(check_self_intersections)
-        self._emit(0.0, "validated input")
         self._linear_vertices = np.zeros(0, np.int64)
         self._surface_rows = None
-        self._B = None
-        if mode == "volume":
-            self._build_volume(tetmesh, edge_length, envelope, coarsen, threads, constraint_weight,
-                               iterations, clamped_weight)
+        self._B = self.embedding = None
+        if _state is not None:
+            self._restore(_state)
         else:
-            self._build_surface(edge_length, apex)
+            self._key_warnings(check_self_intersections)
+            self._emit(0.0, "validated input")
+            if mode == "volume":
+                self._build_volume(tetmesh, edge_length, envelope, coarsen, threads, constraint_weight,
+                                   iterations, clamped_weight)
+            else:
+                self._build_surface(edge_length, apex)
         self._emit(0.9, "factorising ARAP interpolation")
         t0 = time.perf_counter()
         self.tet_sequence = ARAPSequence(self.tet_keys, self.tets, times, interpolation=interpolation,
@@ -136,8 +148,7 @@ class VolumeSequence:
         self.report.inverted_target_tets = int(self.inverted_key_tets.sum())
         for i in np.flatnonzero(self.inverted_key_tets):
             self.report.warnings.append(
-                f"{self.inverted_key_tets[i]} of {self.tets.shape[0]} tets of key shape {i} are inverted "
-                "(the key surface folds or self-overlaps there)"
+                f"{self.inverted_key_tets[i]} of {self.tets.shape[0]} tets of key shape {i} {_INVERTED}"
             )
         self._emit(1.0, "ready")
 
@@ -187,7 +198,7 @@ class VolumeSequence:
                 f"the tet mesh does not fit key shape 0: {int(emb.clamped.sum())} of {self.n} vertices "
                 "lie far outside it (a cached tet mesh of another object or transform?)"
             )
-        self._B = emb.matrix(tets)
+        self.embedding, self._B = emb, emb.matrix(tets)
         timings["embed"] = time.perf_counter() - t0
         pw = np.where(emb.clamped, clamped_weight, 1.0)
         tet_keys = [P]
@@ -269,3 +280,59 @@ class VolumeSequence:
         for i, t in enumerate(ts):
             out[i] = self._surface(x[i], t)
         return out
+
+    # ------------------------------------------------------------------ persistence
+    def save(self, path) -> None:
+        """Save everything needed to rebuild the sequence without tetrahedralising or deforming again
+        (``.npz``; only the factorisation is recomputed on load). Written to a temporary file in the
+        same folder and renamed on success, so a failed save leaves an existing file untouched."""
+        data = {
+            "format": np.asarray(_FORMAT),
+            "mode": np.asarray(self.mode),
+            "interpolation": np.asarray(self.tet_sequence.interpolation),
+            "times": self.times,
+            "keys": self.keys,
+            "faces": self.faces,
+            "tet_keys": self.tet_keys,
+            "tets": self.tets,
+            "report": np.asarray(json.dumps(self.report.to_dict())),
+            "linear_vertices": self._linear_vertices,
+            "surface_rows": np.zeros(0, np.int64) if self._surface_rows is None else self._surface_rows,
+        }
+        if self.mode == "volume":
+            e = self.embedding
+            data.update(emb_tet_index=e.tet_index, emb_bary=e.bary, emb_inside=e.inside, emb_clamped=e.clamped)
+        folder = os.path.dirname(os.path.abspath(path))
+        fd, tmp = tempfile.mkstemp(suffix=".npz.tmp", dir=folder)
+        try:
+            with os.fdopen(fd, "wb") as fh:
+                np.savez_compressed(fh, **data)
+            os.replace(tmp, path)
+        except BaseException:
+            os.unlink(tmp)
+            raise
+
+    @classmethod
+    def load(cls, path, *, progress=None) -> "VolumeSequence":
+        """Load a sequence written by :meth:`save`."""
+        with np.load(path, allow_pickle=False) as z:
+            d = {k: z[k] for k in z.files}
+        if str(d.get("format", "")) != _FORMAT:
+            raise ValueError(f"{path} is not a saved VolumeSequence ({_FORMAT})")
+        return cls(list(d["keys"]), d["faces"], d["times"], interpolation=str(d["interpolation"]),
+                   mode=str(d["mode"]), progress=progress, _state=d)
+
+    def _restore(self, d: dict) -> None:
+        self.report = MorphReport.from_dict(json.loads(str(d["report"])))
+        self.report.warnings = [w for w in self.report.warnings if _INVERTED not in w]
+        self.tet_keys = np.asarray(d["tet_keys"], dtype=np.float64)
+        self.tets = np.asarray(d["tets"], dtype=np.int64)
+        self._linear_vertices = np.asarray(d["linear_vertices"], dtype=np.int64)
+        if self._linear_vertices.size:
+            self._surface_rows = np.asarray(d["surface_rows"], dtype=np.int64)
+        if self.mode == "volume":
+            self.embedding = Embedding(
+                np.asarray(d["emb_tet_index"], dtype=np.int64), np.asarray(d["emb_bary"], dtype=np.float64),
+                np.asarray(d["emb_inside"]), np.asarray(d["emb_clamped"]), self.tet_keys.shape[1],
+            )
+            self._B = self.embedding.matrix(self.tets)
