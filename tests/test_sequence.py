@@ -220,6 +220,19 @@ def test_key_branches_follow_the_previous_key_past_half_a_turn():
     assert np.all(np.diff(turn) > 5) and np.isclose(turn[-1], 330, atol=1e-6)
 
 
+def test_a_key_step_over_half_a_turn_does_not_tear_the_rotations():
+    """Bent 20 then 220 degrees: from key 1 to key 2 the tip turns by 200 degrees, so nearest-to-the-
+    previous-key alone would give the tip -140 and tear the strip where the step crosses 180; the
+    neighbour consistency keeps the rotations continuous along the strip, as for a pair."""
+    p, t = strip_2d(81, 5)
+    keys = [p, bend(p, np.deg2rad(20)), bend(p, np.deg2rad(220))]
+    seq = ARAPSequence(keys, t)
+    along = np.argsort(p[t].mean(axis=1)[:, 0])
+    turn = np.rad2deg(seq.rotations[2][along])
+    assert np.abs(np.diff(turn)).max() < 5 and turn[-1] > 200
+    assert all(seq.flipped(x) == 0 for x in np.linspace(0, 2, 21))
+
+
 # ---------------------------------------------------------------------------- input errors
 def test_errors_name_the_key():
     p, t = strip_2d(11, 3)

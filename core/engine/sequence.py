@@ -5,8 +5,11 @@ per-simplex map is taken from the first shape, A_{f,i} = E_{K_i} E_{K_0}^{-1} (e
 factored A_{f,i} = R_{f,i} S_{f,i} (eq. 3). The rotations are parameterised as for a pair
 (2D: angle gamma, 3D: rotation vector r = log R) with their 2 pi branches chosen
 
-* across simplices at the first key after K_0, as for a pair (rotations.consistent_branches);
-* across keys: each later key's branch nearest to the previous key's, simplex by simplex.
+* across keys: each key's branch nearest to the previous key's, simplex by simplex (the first
+  key after K_0: the principal value, as for a pair);
+* across simplices, as for a pair (rotations.consistent_branches): neighbours within half a turn,
+  breadth-first from the simplex with the smallest rotation. Where the previous step already
+  gives that (every part turns by less than half a turn between two keys) nothing changes.
 
 Then gamma (or r) and S move along a spline through their key values (key_splines.KeySpline:
 natural cubic by default, C2, so no velocity jump at a key), K_0 contributing gamma = 0, S = I:
@@ -93,7 +96,11 @@ def key_parameters(maps, adjacency):
     for i in range(1, k):  # a handful of keys; all work inside is vectorised over simplices
         r, s = polar_decomposition(maps[i - 1])
         rot = rotation_angle_2d(r) if d == 2 else rotation_vector(r)
-        rot = consistent_branches(rot, adjacency) if previous is None else nearest_branch(rot, previous)
+        if previous is not None:  # each simplex nearest to its rotation at the previous key, ...
+            rot = nearest_branch(rot, previous)
+        # ... then neighbours within half a turn (a no-op where the key step is below half a turn
+        # everywhere; where it is not, the side of the simplex with the smallest rotation wins)
+        rot = consistent_branches(rot, adjacency)
         previous = rot
         out[i, :rdim] = rot.reshape(m, rdim).T
         out[i, rdim:] = s[:, upper[0], upper[1]].T
