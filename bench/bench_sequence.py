@@ -1,13 +1,15 @@
 """Benchmark of pose sequences: ARAPSequence through m + 1 keys against the pair morph on the same mesh.
 
-For every case, measured in one process, interleaved (the machine is shared, so only the
+For every case, measured in one process, interleaved, as CPU time of this process (the machine
+is shared: wall-clock times swing 2-3x with the other jobs, CPU times much less; still, only the
 ratios of one run mean something):
 
 * pair set-up: ARAPInterpolator(K_0, K_m);
 * maps per key: the per-key work a sequence adds (key_maps and key_parameters for one more key:
   maps from K_0, polar decomposition, rotation logarithms, branch choice);
 * sequence set-up: ARAPSequence(K_0..K_m), target <= 1.5 x pair + m x maps per key;
-* ms per frame, single calls (pair(t) against seq(t)) and batched (frames()), target <= 1.2 x pair.
+* ms per frame, single calls (pair(t) against seq(t), best of a few calls per t, median over t)
+  and batched (frames()), target <= 1.2 x pair.
 
 Usage:  .venv/bin/python bench/bench_sequence.py [--quick] [--keys M+1]
 """
@@ -55,9 +57,9 @@ def horse_keys(k):
 def best_of(fn, repeat):
     out, best = None, np.inf
     for _ in range(repeat):
-        t0 = time.perf_counter()
+        t0 = time.process_time()
         out = fn()
-        best = min(best, time.perf_counter() - t0)
+        best = min(best, time.process_time() - t0)
     return out, best
 
 
@@ -74,10 +76,10 @@ def run_case(keys, simplices, frames, repeat):
         maps = min(maps, dt)
     ts = np.linspace(0.03, 0.97, frames)
     per_pair, per_seq = [], []
-    for x in ts:  # interleaved single frames
-        _, dt = best_of(lambda: pair(x), 1)
+    for x in ts:  # interleaved single frames, best of `repeat` each
+        _, dt = best_of(lambda: pair(x), repeat)
         per_pair.append(dt)
-        _, dt = best_of(lambda: seq(m * x), 1)
+        _, dt = best_of(lambda: seq(m * x), repeat)
         per_seq.append(dt)
     _, batch_pair = best_of(lambda: pair.frames(ts), repeat)
     _, batch_seq = best_of(lambda: seq.frames(m * ts), repeat)
@@ -105,7 +107,7 @@ def main():
             "tet 50k": lambda: bar_keys(100, 22, 22, k),
             "horse surface": lambda: horse_keys(k),
         }
-        frames, repeat = 15, 2
+        frames, repeat = 15, 3
     head = (f"{'case':14s} {'verts':>7s} {'simpl':>7s} {'m':>2s} {'pair s':>7s} {'maps/key s':>10s} "
             f"{'seq s':>7s} {'target s':>8s}  {'pair ms':>7s} {'seq ms':>7s} {'ratio':>5s}  "
             f"{'pair batch':>10s} {'seq batch':>9s} {'ratio':>5s}  targets")

@@ -137,29 +137,42 @@ def maps_transposed(params):
 
 
 def _maps_transposed_3d(params, out):
-    """One block of maps_transposed in 3D, written into out (b, 3, 3)."""
-    m = params.shape[1]
+    """One block of maps_transposed in 3D, written into out (b, 3, 3).
+
+    Half-angle form, accurate down to theta = 0: with h = sin(theta / 2) / theta,
+    cos(theta) = 1 - 2 sin^2(theta / 2), sinc(theta) = 2 h cos(theta / 2), (1 - cos(theta)) / theta^2 = 2 h^2
+    (at theta = 0, r = 0 and the last two terms vanish whatever their factors). The entries are
+    computed component-major, in place, and transposed into out once at the end.
+    """
+    b = params.shape[1]
     r = params[:3]
     theta = np.sqrt(r[0] * r[0] + r[1] * r[1] + r[2] * r[2])
-    cos = np.cos(theta)
-    small = theta < 1e-6
-    safe = np.where(small, 1.0, theta)
-    sinc = np.where(small, 1.0 - theta * theta / 6.0, np.sin(theta) / safe)
-    vers = np.where(small, 0.5 - theta * theta / 24.0, (1.0 - cos) / (safe * safe))
-    vr, sr = vers * r, sinc * r
-    rt = np.empty((3, 3, m))  # R^T, entry (a, b) as a row
+    half = 0.5 * theta
+    sh, ch = np.sin(half), np.cos(half)
+    h = sh / np.maximum(theta, 1e-150)
+    cos = 1.0 - 2.0 * sh * sh
+    vr, sr = (2.0 * h * h) * r, (2.0 * h * ch) * r
+    rt = np.empty((3, 3, b))  # R^T = cos I - sinc [r]x + vers r r^T, entry (a, c) as a row
     for a in range(3):
-        rt[a, a] = cos + vr[a] * r[a]
-    for a, b, c in ((0, 1, 2), (1, 2, 0), (2, 0, 1)):  # -sinc [r]x: (a, b) gets +sinc r_c
-        sym = vr[a] * r[b]
-        rt[a, b] = sym + sr[c]
-        rt[b, a] = sym - sr[c]
+        np.multiply(vr[a], r[a], out=rt[a, a])
+        rt[a, a] += cos
+    for a, c, e in ((0, 1, 2), (1, 2, 0), (2, 0, 1)):  # -sinc [r]x: (a, c) gets +sinc r_e
+        np.multiply(vr[a], r[c], out=rt[a, c])
+        np.subtract(rt[a, c], sr[e], out=rt[c, a])
+        rt[a, c] += sr[e]
     s00, s01, s02, s11, s12, s22 = params[3:]
-    srow = ((s00, s01, s02), (s01, s11, s12), (s02, s12, s22))
-    for a in range(3):
-        sa0, sa1, sa2 = srow[a]
-        for b in range(3):
-            out[:, a, b] = sa0 * rt[0, b] + sa1 * rt[1, b] + sa2 * rt[2, b]
+    rows = ((s00, s01, s02), (s01, s11, s12), (s02, s12, s22))
+    at = np.empty((3, 3, b))  # A^T = S R^T
+    tmp = np.empty(b)
+    for a, (sa0, sa1, sa2) in enumerate(rows):
+        for c in range(3):
+            entry = at[a, c]
+            np.multiply(sa0, rt[0, c], out=entry)
+            np.multiply(sa1, rt[1, c], out=tmp)
+            entry += tmp
+            np.multiply(sa2, rt[2, c], out=tmp)
+            entry += tmp
+    out[...] = np.transpose(at, (2, 0, 1))
 
 
 def _key_array(shapes):
