@@ -108,6 +108,10 @@ class KeySpline:
         out[1::2] = self.slopes(values)
         return out
 
+    def key_values(self, table):
+        """The key values p_i back from a table (a view, no copy)."""
+        return table if self.slope_matrix is None else table[0::2]
+
     def weights(self, t):
         """(start, w): p(t) = sum_j w_j table[start + j] for the time t (any finite real)."""
         times, k = self.times, len(self.times)

@@ -278,8 +278,8 @@ class ARAPSequence:
                 "pass allow_flipped=True to morph anyway without reflections"
             )
 
-        self._params = key_parameters(maps, simplex_adjacency(s, n))
-        self._param_table = self.spline.table(self._params)
+        self._param_table = self.spline.table(key_parameters(maps, simplex_adjacency(s, n)))
+        del maps  # free the key maps before the factorisation (its peak memory)
         self._system = ReferenceSystem(
             keys[0], s, weighting=weighting, anchor=None if anchor == "centroid" else anchor, solver=solver
         )
@@ -328,7 +328,8 @@ class ARAPSequence:
     @property
     def rotations(self):
         """Chosen rotation branch of every simplex at every key: (k, m) angles (2D) or (k, m, 3) vectors."""
-        return self._params[:, 0] if self.dim == 2 else np.swapaxes(self._params[:, :3], 1, 2)
+        params = self.spline.key_values(self._param_table)
+        return params[:, 0] if self.dim == 2 else np.swapaxes(params[:, :3], 1, 2)
 
     def flipped(self, t_or_points):
         """Number of simplices flipped relative to K_0 at t (or for given points)."""
