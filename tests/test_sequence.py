@@ -119,7 +119,10 @@ def test_exact_at_every_key(kind, dim):
         p, t = bar_3d()
         keys = [p, twist(p, 1.5), bend(twist(p, 3.0), 1.2) + [0, 2, 0], bend(p * [1.1, 1, 1], -2.0)]
     times = [0.0, 0.7, 2.0, 2.5]
-    seq = ARAPSequence(np.array(keys), t, times, interpolation=kind)
+    copies = [k.copy() for k in keys]
+    seq = ARAPSequence(keys, t, times, interpolation=kind)
+    assert all(np.array_equal(a, b) for a, b in zip(keys, copies))  # the inputs are left alone
+    np.testing.assert_array_equal(ARAPSequence(np.array(keys), t, times, interpolation=kind)(1.3), seq(1.3))
     tol = 1e-9 * diag(np.array(keys))
     for ti, key in zip(times, keys):
         assert np.abs(seq(ti) - key).max() <= tol, ti
@@ -188,6 +191,9 @@ def test_cubic_path_has_no_velocity_jump_at_an_inner_key():
     for kind in ("cubic", "catmull-rom"):
         smooth = velocity_jump(ARAPSequence(keys, t, interpolation=kind), 1.0)
         assert smooth < 1e-3 * chain, (kind, smooth, chain)
+    # also for uneven key times (the chain then runs at different speeds before and after the key)
+    uneven = ARAPSequence(keys, t, times=[0.0, 0.4, 2.0])
+    assert velocity_jump(uneven, 0.4) < 1e-3 * chain
     # the piecewise sequence is exactly the chain: same energy reference aside, same jump
     piecewise = velocity_jump(ARAPSequence(keys, t, interpolation="linear"), 1.0)
     assert 0.9 < piecewise / chain < 1.1
