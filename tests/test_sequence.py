@@ -5,8 +5,10 @@ from scipy.interpolate import CubicSpline
 from scipy.spatial.transform import Rotation
 
 from core import ARAPInterpolator, ARAPSequence, count_flipped
+from core.engine.affine import affine_maps, polar_decomposition, rotation_2d
 from core.engine.key_splines import KeySpline
 from core.engine.primitives import bend, tetra_box, triangle_grid, twist
+from core.engine.rotations import rotation_from_vector
 
 KINDS = ("cubic", "catmull-rom", "linear")
 
@@ -99,11 +101,19 @@ def test_two_keys_equal_the_pair_morph(dim, kind):
         q = bend(twist(p, np.deg2rad(250)), np.deg2rad(120))
     pair = ARAPInterpolator(p, q, t)
     seq = ARAPSequence([p, q], t, interpolation=kind)
-    ts = [-0.5, 0.0, 0.3, 0.5, 1.0, 1.7]
+    ts = [0.0, 0.3, 0.5, 0.8, 1.0]
     tol = 1e-9 * diag(np.vstack([p, q]))
     for x in ts:
         assert np.abs(seq(x) - pair(x)).max() <= tol, x
     assert np.abs(seq.frames(ts) - pair.frames(ts)).max() <= tol
+    np.testing.assert_allclose(seq.rotations[1], pair.rotations, atol=1e-12)
+    # outside the keys: the paper's rule continued, A(t) = R(t log R) ((1 - t) I + t S)
+    r, stretch = polar_decomposition(affine_maps(p, q, t))
+    turn = seq.rotations[1]
+    for x in (-0.5, 1.7):
+        rot = rotation_2d(x * turn) if dim == 2 else rotation_from_vector(x * turn)
+        expected = rot @ ((1 - x) * np.eye(dim) + x * stretch)
+        np.testing.assert_allclose(seq.target_maps(x), expected, atol=1e-12)
     anchored = ARAPSequence([p, q], t, interpolation=kind, anchor=5)
     assert np.abs(anchored(0.4) - ARAPInterpolator(p, q, t, anchor=5)(0.4)).max() <= tol
 

@@ -20,7 +20,7 @@ and V(t) minimises eq. 8 for these A_f(t). The least-squares matrix (eq. 9) depe
 K_0, so the whole sequence is factored once and each frame costs one right-hand side and one
 back-substitution, as for a pair. At a key time the spline returns the key's own parameters,
 the maps are exact and V(t_i) = K_i. For two keys (any interpolation: a cubic spline through two
-points is a line) the path equals the pair morph ARAPInterpolator(K_0, K_1).
+points is a line) the path equals the pair morph ARAPInterpolator(K_0, K_1) on [t_0, t_1].
 
 Translation gauge as for a pair: the mass-weighted centroid of each connected component
 (or the anchor vertex) follows the same spline through its key positions. Outside
