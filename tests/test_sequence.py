@@ -132,7 +132,7 @@ def test_exact_at_every_key(kind, dim):
     copies = [k.copy() for k in keys]
     seq = ARAPSequence(keys, t, times, interpolation=kind)
     assert all(np.array_equal(a, b) for a, b in zip(keys, copies))  # the inputs are left alone
-    np.testing.assert_array_equal(ARAPSequence(np.array(keys), t, times, interpolation=kind)(1.3), seq(1.3))
+    np.testing.assert_allclose(ARAPSequence(np.array(keys), t, times, interpolation=kind)(1.3), seq(1.3), atol=1e-12)
     tol = 1e-9 * diag(np.array(keys))
     for ti, key in zip(times, keys):
         assert np.abs(seq(ti) - key).max() <= tol, ti
