@@ -249,6 +249,29 @@ def test_a_key_step_over_half_a_turn_does_not_tear_the_rotations():
     assert all(seq.flipped(x) == 0 for x in np.linspace(0, 2, 21))
 
 
+@pytest.mark.parametrize("kind", KINDS)
+@pytest.mark.parametrize("dim", (2, 3))
+def test_compiled_pass_matches_the_numpy_path(kind, dim):
+    from core.engine.sequence import compiled_pass_available
+
+    if not compiled_pass_available():
+        pytest.skip("numba is not installed")
+    if dim == 2:
+        p, t = strip_2d()
+        keys = [p, bend(p, np.deg2rad(100)), bend(p * [1.0, 1.3], np.deg2rad(230)), bend(p, -0.8)]
+    else:
+        p, t = bar_3d()
+        keys = [p, twist(p, 1.5), bend(twist(p, 3.0), 1.2), bend(p * [1.1, 1, 1], -2.0)]
+    compiled = ARAPSequence(keys, t, [0.0, 0.7, 2.0, 2.5], interpolation=kind, kernel="compiled")
+    numpy_path = ARAPSequence(keys, t, [0.0, 0.7, 2.0, 2.5], interpolation=kind, kernel="numpy")
+    assert (compiled.kernel, numpy_path.kernel) == ("compiled", "numpy")
+    ts = [-0.4, 0.0, 0.35, 0.7, 1.6, 2.5, 3.1]
+    np.testing.assert_allclose(compiled.frames(ts), numpy_path.frames(ts), atol=1e-12)
+    np.testing.assert_allclose(compiled(1.1), numpy_path(1.1), atol=1e-12)
+    # "auto" stays on numpy below the compile threshold
+    assert ARAPSequence(keys, t, kernel="auto").kernel == "numpy"
+
+
 # ---------------------------------------------------------------------------- input errors
 def test_errors_name_the_key():
     p, t = strip_2d(11, 3)
@@ -277,6 +300,8 @@ def test_errors_name_the_key():
         seq(np.inf)
     with pytest.raises(ValueError, match="anchor vertex 99 is out of range"):
         ARAPSequence([p, q], t, anchor=99)
+    with pytest.raises(ValueError, match="kernel must be one of"):
+        ARAPSequence([p, q], t, kernel="fast")
 
 
 # ---------------------------------------------------------------------------- surfaces (3D pipeline)

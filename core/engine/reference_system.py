@@ -47,6 +47,7 @@ class ReferenceSystem:
         rows = np.repeat(np.arange(m * d).reshape(m, 1, d), d + 1, axis=1)  # row f*d + j
         cols = np.repeat(simplices[:, :, None], d, axis=2)
         vals = grad * weights[:, None, None]
+        self.weighted_gradients = vals  # w_f G_f, (m, d+1, d): what a compiled pass scatters
         self.ktw = sp.csr_matrix((vals.ravel(), (cols.ravel(), rows.ravel())), shape=(n, m * d))
         local = np.einsum("mij,mkj->mik", vals, grad)  # element matrices w_f G_f G_f^T
         hr = np.repeat(simplices, d + 1, axis=1).ravel()

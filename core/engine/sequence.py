@@ -33,6 +33,8 @@ rotation moves its logarithm's axis far): where a part twists through about 360 
 K_0, simplices may fold between the keys around that turn. Splitting the run there (a new
 sequence starting at the key before the full turn) keeps the rotations small.
 """
+import importlib.util
+
 import numpy as np
 
 from .affine import batched_det, batched_inv, edge_matrices, polar_decomposition
@@ -46,6 +48,21 @@ from .validation import first_indices, validate_simplicial_pair
 __all__ = ["ARAPSequence", "nearest_branch"]
 
 TWO_PI = 2.0 * np.pi
+KERNELS = ("auto", "compiled", "numpy")
+#: "auto" compiles (1-3 s once per process) only from this many simplices
+COMPILE_THRESHOLD = 20_000
+
+
+def compiled_pass_available():
+    """Is numba importable here (for the compiled per-frame pass, core.engine.sequence_rhs)?"""
+    return importlib.util.find_spec("numba") is not None
+
+
+def _compiled_pass(dim):
+    """The compiled per-frame pass for dim (imported on first use)."""
+    from . import sequence_rhs
+
+    return sequence_rhs.sequence_rhs_2d if dim == 2 else sequence_rhs.sequence_rhs_3d
 
 
 def nearest_branch(values, reference):
@@ -217,6 +234,11 @@ class ARAPSequence:
     weighting, anchor, allow_flipped, solver : as for ARAPInterpolator. A key simplex
         flipped relative to K_0 raises ValueError unless allow_flipped=True; the flipped
         simplices of key i are listed in flipped_input[i].
+    kernel : "auto" (default), "compiled" or "numpy"
+        How a frame builds its right-hand side: "compiled" = one numba pass from the key table
+        (core.engine.sequence_rhs; needs numba, compiled in the constructor), "numpy" = the
+        vectorised path (same numbers to round-off). "auto": compiled when numba is installed
+        and there are at least COMPILE_THRESHOLD simplices.
 
     Examples
     --------
@@ -236,7 +258,12 @@ class ARAPSequence:
         anchor="centroid",
         allow_flipped=False,
         solver="auto",
+        kernel="auto",
     ):
+        if kernel not in KERNELS:
+            raise ValueError(f"kernel must be one of {KERNELS}, got {kernel!r}")
+        if kernel == "compiled" and not compiled_pass_available():
+            raise ValueError("kernel='compiled' needs numba, which is not installed here; use kernel='auto'")
         keys = _key_array(shapes)
         k, n, d = keys.shape
         self.spline = KeySpline(np.arange(k, dtype=np.float64) if times is None else times, interpolation)
@@ -286,6 +313,15 @@ class ARAPSequence:
         self._centroid_table = self.spline.table([self._system.centroids(x) for x in keys])  # centroids (ncomp, d)
         if isinstance(anchor, int):
             self._anchor_table = self.spline.table(keys[:, anchor])
+        compiled = kernel == "compiled" or (
+            kernel == "auto" and compiled_pass_available() and len(s) >= COMPILE_THRESHOLD
+        )
+        self.kernel = "compiled" if compiled else "numpy"
+        self._pass = _compiled_pass(d) if compiled else None
+        if compiled:  # compile now, on one simplex, not in the first frame
+            start, w = self.spline.weights(float(self.times[0]))
+            self._pass(np.ascontiguousarray(self._param_table[:, :, :1]), start, w, s[:1],
+                       self._system.weighted_gradients[:1], np.empty((n, d)), 0)
 
     # ---------------------------------------------------------------- solving
     def parameters(self, t):
@@ -300,13 +336,23 @@ class ARAPSequence:
         anchor = self.spline.evaluate(self._anchor_table, t) if isinstance(self.anchor, int) else None
         return self._system.place(x, self.spline.evaluate(self._centroid_table, t), anchor)
 
+    def _rhs(self, ts):
+        """Right-hand sides of the frames ts side by side, free rows only: (n_free, d len(ts))."""
+        system, d = self._system, self.dim
+        if self._pass is None:
+            return np.concatenate([system.rhs(maps_transposed(self.parameters(t))) for t in ts], axis=1)
+        out = np.empty((system.n, d * len(ts)))
+        for i, t in enumerate(ts):
+            start, w = self.spline.weights(float(t))
+            self._pass(self._param_table, start, w, self.simplices, system.weighted_gradients, out, i * d)
+        return out[system.free]
+
     def __call__(self, t):
         """Vertex positions V(t), (n, d) float64, for any real t."""
         t = float(t)
         if not np.isfinite(t):
             raise ValueError(f"t must be a finite number, got {t}")
-        x = self._system.solve(self._system.rhs(maps_transposed(self.parameters(t))))
-        return self._place(x, t)
+        return self._place(self._system.solve(self._rhs([t])), t)
 
     def frames(self, ts):
         """V(t) for every t in ts, (len(ts), n, d); several frames share one solver call."""
@@ -318,8 +364,7 @@ class ARAPSequence:
         block = max(1, self._system.block_columns // d)
         for start in range(0, len(ts), block):
             chunk = ts[start : start + block]
-            b = np.concatenate([self._system.rhs(maps_transposed(self.parameters(t))) for t in chunk], axis=1)
-            sol = self._system.solve(b)
+            sol = self._system.solve(self._rhs(chunk))
             for i, t in enumerate(chunk):
                 out[start + i] = self._place(sol[:, i * d : (i + 1) * d], t)
         return out
