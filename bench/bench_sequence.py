@@ -89,6 +89,7 @@ def run_case(keys, simplices, frames, repeat):
         "setup_target": 1.5 * pair_setup + m * maps,
         "pair_frame": 1e3 * float(np.median(per_pair)), "seq_frame": 1e3 * float(np.median(per_seq)),
         "pair_batch": 1e3 * batch_pair / frames, "seq_batch": 1e3 * batch_seq / frames,
+        "kernel": seq.kernel,
     }
 
 
@@ -110,7 +111,7 @@ def main():
         frames, repeat = 15, 3
     head = (f"{'case':14s} {'verts':>7s} {'simpl':>7s} {'m':>2s} {'pair s':>7s} {'maps/key s':>10s} "
             f"{'seq s':>7s} {'target s':>8s}  {'pair ms':>7s} {'seq ms':>7s} {'ratio':>5s}  "
-            f"{'pair batch':>10s} {'seq batch':>9s} {'ratio':>5s}  targets")
+            f"{'pair batch':>10s} {'seq batch':>9s} {'ratio':>5s} {'seq kernel':>10s}  targets")
     print(head)
     for name, build in cases.items():
         data = build()
@@ -124,7 +125,8 @@ def main():
             "frame met" if ratio <= 1.2 else "frame MISSED")
         print(f"{name:14s} {r['n']:7d} {r['simplices']:7d} {r['m']:2d} {r['pair_setup']:7.2f} {r['maps']:10.2f} "
               f"{r['seq_setup']:7.2f} {r['setup_target']:8.2f}  {r['pair_frame']:7.1f} {r['seq_frame']:7.1f} "
-              f"{ratio:5.2f}  {r['pair_batch']:10.1f} {r['seq_batch']:9.1f} {batch_ratio:5.2f}  {verdict}")
+              f"{ratio:5.2f}  {r['pair_batch']:10.1f} {r['seq_batch']:9.1f} {batch_ratio:5.2f} "
+              f"{r['kernel']:>10s}  {verdict}")
     print(f"load average {os.getloadavg()[0]:.1f} on {os.cpu_count()} cores")
 
 
