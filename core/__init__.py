@@ -12,6 +12,7 @@ The public API is re-exported here, so ``from core import ARAPInterpolator`` wor
 """
 from .engine import (
     ARAPInterpolator,
+    ARAPSequence,
     count_flipped,
     flipped_simplices,
     rigidity_error,
@@ -37,7 +38,7 @@ from .planar import (
     resample_polygon,
     triangle_angles,
 )
-from .volume import MorphReport, TetMesh, VolumeMorph, tetrahedralize
+from .volume import MorphReport, TetMesh, VolumeMorph, VolumeSequence, tetrahedralize
 
 #: Version of the numerics. Precompute caches are keyed on it, so a cache written by
 #: another version of the engine or the pipelines is never reused.
@@ -45,6 +46,7 @@ __version__ = "0.2.0"
 
 __all__ = [
     "ARAPInterpolator",
+    "ARAPSequence",
     "CompatibleTriangulation",
     "InBetweens",
     "LinearBlend",
@@ -54,6 +56,7 @@ __all__ = [
     "PlaneFrame",
     "TetMesh",
     "VolumeMorph",
+    "VolumeSequence",
     "__version__",
     "check_compatible",
     "clean_polygon",

@@ -1,0 +1,387 @@
+"""As-rigid-as-possible interpolation through a sequence of key shapes (beyond the paper's pair).
+
+Key shapes K_0, ..., K_m (same simplicial complex) at key times t_0 < ... < t_m. Every
+per-simplex map is taken from the first shape, A_{f,i} = E_{K_i} E_{K_0}^{-1} (eq. 1), and
+factored A_{f,i} = R_{f,i} S_{f,i} (eq. 3). The rotations are parameterised as for a pair
+(2D: angle gamma, 3D: rotation vector r = log R) with their 2 pi branches chosen
+
+* across keys: each key's branch nearest to the previous key's, simplex by simplex (the first
+  key after K_0: the principal value, as for a pair);
+* across simplices, as for a pair (rotations.consistent_branches): neighbours within half a turn,
+  breadth-first from the simplex with the smallest rotation. Where the previous step already
+  gives that (every part turns by less than half a turn between two keys) nothing changes.
+
+Then gamma (or r) and S move along a spline through their key values (key_splines.KeySpline:
+natural cubic by default, C2, so no velocity jump at a key), K_0 contributing gamma = 0, S = I:
+
+    A_f(t) = R(gamma_f(t)) S_f(t)      (eq. 5 with t gamma, (1 - t) I + t S replaced by splines)
+
+and V(t) minimises eq. 8 for these A_f(t). The least-squares matrix (eq. 9) depends only on
+K_0, so the whole sequence is factored once and each frame costs one right-hand side and one
+back-substitution, as for a pair. At a key time the spline returns the key's own parameters,
+the maps are exact and V(t_i) = K_i. For two keys (any interpolation: a cubic spline through two
+points is a line) the path equals the pair morph ARAPInterpolator(K_0, K_1) on [t_0, t_1].
+
+Translation gauge as for a pair: the mass-weighted centroid of each connected component
+(or the anchor vertex) follows the same spline through its key positions. Outside
+[t_0, t_m] every parameter continues linearly along its slope at the end key.
+Consecutive keys should turn every part by less than half a turn relative to each other:
+a larger turn between two keys is taken the short way round. In 3D the rotation vectors are
+splined component by component (as t r is for a pair), which is ill-conditioned where a
+sheared simplex has turned by nearly a whole turn (|r| near 2 pi, where a small change of the
+rotation moves its logarithm's axis far): where a part twists through about 360 degrees from
+K_0, simplices may fold between the keys around that turn. Splitting the run there (a new
+sequence starting at the key before the full turn) keeps the rotations small.
+"""
+import importlib.util
+
+import numpy as np
+
+from .affine import batched_det, batched_inv, edge_matrices, polar_decomposition
+from .key_splines import KeySpline
+from .quality import count_flipped, rigidity_error, signed_volumes
+from .reference_system import ReferenceSystem
+from .rotations import consistent_branches, rotation_angle_2d, rotation_vector
+from .topology import simplex_adjacency
+from .validation import first_indices, validate_simplicial_pair
+
+__all__ = ["ARAPSequence", "nearest_branch"]
+
+TWO_PI = 2.0 * np.pi
+KERNELS = ("auto", "compiled", "numpy")
+#: "auto" compiles (1-3 s once per process) only from this many simplices
+COMPILE_THRESHOLD = 20_000
+
+
+def compiled_pass_available():
+    """Is numba importable here (for the compiled per-frame pass, core.engine.sequence_rhs)?"""
+    return importlib.util.find_spec("numba") is not None
+
+
+def _compiled_pass(dim):
+    """The compiled per-frame pass for dim (imported on first use)."""
+    from . import sequence_rhs
+
+    return sequence_rhs.sequence_rhs_2d if dim == 2 else sequence_rhs.sequence_rhs_3d
+
+
+def nearest_branch(values, reference):
+    """The 2 pi branch of each rotation nearest to a reference rotation parameter.
+
+    values, reference: (m,) angles (2D) or (m, 3) rotation vectors (3D). A 3D rotation with
+    axis n and angle theta has the logarithms n (theta + 2 pi k); the one nearest to the
+    reference p has theta + 2 pi k closest to n . p. An (almost) identity rotation has no axis
+    of its own and borrows the reference's. (Same rule as the engine's breadth-first branch
+    choice between neighbouring simplices, here applied between consecutive keys.)
+    """
+    if values.ndim == 1:
+        return values + TWO_PI * np.round((reference - values) / TWO_PI)
+    theta = np.linalg.norm(values, axis=1)
+    n = np.zeros_like(values)
+    nz = theta > 1e-12
+    n[nz] = values[nz] / theta[nz, None]
+    pn = np.linalg.norm(reference, axis=1)
+    borrow = (~nz) & (pn > 0)
+    n[borrow] = reference[borrow] / pn[borrow, None]
+    k = np.round((np.einsum("ij,ij->i", n, reference) - theta) / TWO_PI)
+    return n * (theta + TWO_PI * k)[:, None]
+
+
+def key_maps(keys, simplices):
+    """Linear parts A_{f,i} of the maps K_0 -> K_i (eq. 1) for the keys i >= 1, (k - 1, m, d, d).
+
+    E_{K_0}^{-1} is computed once for all keys.
+    """
+    inv0 = batched_inv(edge_matrices(keys[0], simplices))
+    return np.stack([edge_matrices(x, simplices) @ inv0 for x in keys[1:]])
+
+
+def key_parameters(maps, adjacency):
+    """Per-key rotation and stretch parameters of every simplex, component-major: (k, p, m).
+
+    maps: (k - 1, m, d, d) from key_maps. Components: 2D (gamma, s00, s01, s11); 3D (r_x, r_y,
+    r_z, s00, s01, s02, s11, s12, s22) -- the rotation parameter and the upper triangle of the
+    symmetric S. Key 0 is the identity (gamma = 0, S = I).
+    """
+    k, m, d = len(maps) + 1, maps.shape[1], maps.shape[-1]
+    upper = np.triu_indices(d)
+    diagonal = np.flatnonzero(upper[0] == upper[1])
+    rdim = 1 if d == 2 else 3
+    out = np.zeros((k, rdim + len(upper[0]), m))
+    out[0, rdim + diagonal] = 1.0
+    previous = None
+    for i in range(1, k):  # a handful of keys; all work inside is vectorised over simplices
+        r, s = polar_decomposition(maps[i - 1])
+        rot = rotation_angle_2d(r) if d == 2 else rotation_vector(r)
+        if previous is not None:  # each simplex nearest to its rotation at the previous key, ...
+            rot = nearest_branch(rot, previous)
+        # ... then neighbours within half a turn (a no-op where the key step is below half a turn
+        # everywhere; where it is not, the side of the simplex with the smallest rotation wins)
+        rot = consistent_branches(rot, adjacency)
+        previous = rot
+        out[i, :rdim] = rot.reshape(m, rdim).T
+        out[i, rdim:] = s[:, upper[0], upper[1]].T
+    return out
+
+
+#: simplices per block of maps_transposed: the ~80 elementwise passes of a block stay in cache
+MAPS_BLOCK = 8192
+
+
+def maps_transposed(params):
+    """A_f^T = (R S)^T = S R^T from component-major parameters (p, m) (see key_parameters), (m, d, d).
+
+    2D: R = R_gamma. 3D: Rodrigues' formula R^T = cos(theta) I - sinc(theta) [r]x
+    + (1 - cos(theta)) / theta^2 r r^T, theta = |r| (eq. 5's exp(t log R) for a general r),
+    written out entry by entry over contiguous rows, in blocks of MAPS_BLOCK simplices (cache
+    blocking: about twice as fast as whole-array passes on large meshes).
+    """
+    m = params.shape[1]
+    if len(params) == 4:
+        c, sn = np.cos(params[0]), np.sin(params[0])
+        s00, s01, s11 = params[1], params[2], params[3]
+        out = np.empty((m, 2, 2))
+        out[:, 0, 0] = c * s00 - sn * s01
+        out[:, 0, 1] = sn * s00 + c * s01
+        out[:, 1, 0] = c * s01 - sn * s11
+        out[:, 1, 1] = sn * s01 + c * s11
+        return out
+    out = np.empty((m, 3, 3))
+    for start in range(0, m, MAPS_BLOCK):
+        stop = min(m, start + MAPS_BLOCK)
+        _maps_transposed_3d(params[:, start:stop], out[start:stop])
+    return out
+
+
+def _maps_transposed_3d(params, out):
+    """One block of maps_transposed in 3D, written into out (b, 3, 3).
+
+    Half-angle form, accurate down to theta = 0: with h = sin(theta / 2) / theta,
+    cos(theta) = 1 - 2 sin^2(theta / 2), sinc(theta) = 2 h cos(theta / 2), (1 - cos(theta)) / theta^2 = 2 h^2
+    (at theta = 0, r = 0 and the last two terms vanish whatever their factors). The entries are
+    computed component-major, in place, and transposed into out once at the end.
+    """
+    b = params.shape[1]
+    r = params[:3]
+    theta = np.sqrt(r[0] * r[0] + r[1] * r[1] + r[2] * r[2])
+    half = 0.5 * theta
+    sh, ch = np.sin(half), np.cos(half)
+    h = sh / np.maximum(theta, 1e-150)
+    cos = 1.0 - 2.0 * sh * sh
+    vr, sr = (2.0 * h * h) * r, (2.0 * h * ch) * r
+    rt = np.empty((3, 3, b))  # R^T = cos I - sinc [r]x + vers r r^T, entry (a, c) as a row
+    for a in range(3):
+        np.multiply(vr[a], r[a], out=rt[a, a])
+        rt[a, a] += cos
+    for a, c, e in ((0, 1, 2), (1, 2, 0), (2, 0, 1)):  # -sinc [r]x: (a, c) gets +sinc r_e
+        np.multiply(vr[a], r[c], out=rt[a, c])
+        np.subtract(rt[a, c], sr[e], out=rt[c, a])
+        rt[a, c] += sr[e]
+    s00, s01, s02, s11, s12, s22 = params[3:]
+    rows = ((s00, s01, s02), (s01, s11, s12), (s02, s12, s22))
+    at = np.empty((3, 3, b))  # A^T = S R^T
+    tmp = np.empty(b)
+    for a, (sa0, sa1, sa2) in enumerate(rows):
+        for c in range(3):
+            entry = at[a, c]
+            np.multiply(sa0, rt[0, c], out=entry)
+            np.multiply(sa1, rt[1, c], out=tmp)
+            entry += tmp
+            np.multiply(sa2, rt[2, c], out=tmp)
+            entry += tmp
+    out[...] = np.transpose(at, (2, 0, 1))
+
+
+def _key_array(shapes):
+    """Stack the key shapes, (k, n, d), naming the first bad key in every error."""
+    if isinstance(shapes, np.ndarray) and shapes.ndim == 3:
+        shapes = list(shapes)
+    shapes = list(shapes)
+    if len(shapes) < 2:
+        raise ValueError(f"a sequence needs at least 2 key shapes, got {len(shapes)}")
+    keys = []
+    for i, x in enumerate(shapes):
+        a = np.asarray(x, dtype=np.float64)
+        if a.ndim != 2 or a.shape[1] not in (2, 3):
+            raise ValueError(f"key shape {i} must be an (n, 2) or (n, 3) array of points, got shape {a.shape}")
+        if len(a) == 0:
+            raise ValueError(f"key shape {i} has no points")
+        if keys and a.shape != keys[0].shape:
+            raise ValueError(
+                f"key shape {i} has shape {a.shape} but key shape 0 has {keys[0].shape}: all keys "
+                "need the same vertices (vertex j of every key corresponds to vertex j of the first)"
+            )
+        bad = np.flatnonzero(~np.all(np.isfinite(a), axis=1))
+        if len(bad):
+            raise ValueError(f"key shape {i} has NaN or infinite coordinates at vertices {first_indices(bad)}")
+        keys.append(a)
+    return np.stack(keys)
+
+
+class ARAPSequence:
+    """As-rigid-as-possible path through key shapes K_0, ..., K_m (see the module docstring).
+
+    Parameters
+    ----------
+    shapes : sequence of m + 1 >= 2 arrays (n, 2) or (n, 3), or an (m + 1, n, d) array
+        The key shapes; vertex j of every key corresponds to vertex j of the first.
+    simplices : (s, 3) triangles (2D) or (s, 4) tetrahedra (3D), int
+    times : (m + 1,) strictly increasing key times; default 0, 1, ..., m
+    interpolation : "cubic" (default, natural cubic spline), "catmull-rom" or "linear"
+        How rotations and stretches move between keys (key_splines). "linear" is the
+        piecewise path: between two keys exactly the pair morph's rule, with velocity
+        jumps at the keys.
+    weighting, anchor, allow_flipped, solver : as for ARAPInterpolator. A key simplex
+        flipped relative to K_0 raises ValueError unless allow_flipped=True; the flipped
+        simplices of key i are listed in flipped_input[i].
+    kernel : "auto" (default), "compiled" or "numpy"
+        How a frame builds its right-hand side: "compiled" = one numba pass from the key table
+        (core.engine.sequence_rhs; needs numba, compiled in the constructor), "numpy" = the
+        vectorised path (same numbers to round-off). "auto": compiled when numba is installed
+        and there are at least COMPILE_THRESHOLD simplices.
+
+    Examples
+    --------
+    >>> seq = ARAPSequence([K0, K1, K2], triangles, times=[0, 10, 30])
+    >>> V = seq(15.0)                     # (n, d)
+    >>> Vs = seq.frames(range(31))        # (31, n, d)
+    """
+
+    def __init__(
+        self,
+        shapes,
+        simplices,
+        times=None,
+        *,
+        interpolation="cubic",
+        weighting="area",
+        anchor="centroid",
+        allow_flipped=False,
+        solver="auto",
+        kernel="auto",
+    ):
+        if kernel not in KERNELS:
+            raise ValueError(f"kernel must be one of {KERNELS}, got {kernel!r}")
+        if kernel == "compiled" and not compiled_pass_available():
+            raise ValueError("kernel='compiled' needs numba, which is not installed here; use kernel='auto'")
+        keys = _key_array(shapes)
+        k, n, d = keys.shape
+        self.spline = KeySpline(np.arange(k, dtype=np.float64) if times is None else times, interpolation)
+        if len(self.spline.times) != k:
+            raise ValueError(f"got {k} key shapes but {len(self.spline.times)} key times")
+        _, _, s = validate_simplicial_pair(keys[0], keys[0], simplices)
+        if not (isinstance(anchor, str) and anchor == "centroid"):
+            if isinstance(anchor, (bool, np.bool_)) or not isinstance(anchor, (int, np.integer)):
+                raise ValueError(f"anchor must be 'centroid' or a vertex index, got {anchor!r}")
+            if not 0 <= int(anchor) < n:
+                raise ValueError(f"anchor vertex {anchor} is out of range [0, {n})")
+            anchor = int(anchor)
+        self.keys, self.simplices, self.dim = keys, s, d
+        self.times, self.interpolation = self.spline.times, interpolation
+        self.weighting, self.anchor = weighting, anchor
+
+        diag = float(np.linalg.norm(np.ptp(keys.reshape(-1, d), axis=0)))
+        tiny = 1e-12 * max(diag, np.finfo(float).tiny) ** d
+        vol0 = signed_volumes(keys[0], s)
+        degenerate = np.flatnonzero(np.abs(vol0) <= tiny)
+        if len(degenerate):
+            kind = "area" if d == 2 else "volume"
+            raise ValueError(
+                f"key shape 0: simplices {first_indices(degenerate)} have zero {kind} "
+                f"(first: vertices {s[degenerate[0]].tolist()}); remove or repair them"
+            )
+        self._source_sign = np.sign(vol0)
+        maps = key_maps(keys, s)
+        # vol_i sign(vol_0) = det(A_i) |vol_0|
+        self.flipped_input = [np.zeros(0, np.int64)] + [
+            np.flatnonzero(batched_det(a) * np.abs(vol0) <= tiny) for a in maps
+        ]
+        bad = [i for i in range(1, k) if len(self.flipped_input[i])]
+        if bad and not allow_flipped:
+            i = bad[0]
+            raise ValueError(
+                f"key shape {i}: simplices {first_indices(self.flipped_input[i])} are flipped or degenerate "
+                "relative to key shape 0 (det A <= 0): the key is inverted there. Repair the key, or "
+                "pass allow_flipped=True to morph anyway without reflections"
+            )
+
+        self._param_table = self.spline.table(key_parameters(maps, simplex_adjacency(s, n)))
+        del maps  # free the key maps before the factorisation (its peak memory)
+        self._system = ReferenceSystem(
+            keys[0], s, weighting=weighting, anchor=None if anchor == "centroid" else anchor, solver=solver
+        )
+        self._centroid_table = self.spline.table([self._system.centroids(x) for x in keys])  # centroids (ncomp, d)
+        if isinstance(anchor, int):
+            self._anchor_table = self.spline.table(keys[:, anchor])
+        compiled = kernel == "compiled" or (
+            kernel == "auto" and compiled_pass_available() and len(s) >= COMPILE_THRESHOLD
+        )
+        self.kernel = "compiled" if compiled else "numpy"
+        self._pass = _compiled_pass(d) if compiled else None
+        if compiled:  # compile now, on one simplex, not in the first frame
+            start, w = self.spline.weights(float(self.times[0]))
+            self._pass(np.ascontiguousarray(self._param_table[:, :, :1]), start, w, s[:1],
+                       self._system.weighted_gradients[:1], np.empty((n, d)), 0)
+
+    # ---------------------------------------------------------------- solving
+    def parameters(self, t):
+        """Per-simplex rotation and stretch parameters at t, component-major (p, m) as in key_parameters."""
+        return self.spline.evaluate(self._param_table, t)
+
+    def target_maps(self, t):
+        """The ideal per-simplex maps A_f(t) from K_0, (m, d, d)."""
+        return np.swapaxes(maps_transposed(self.parameters(float(t))), -1, -2)
+
+    def _place(self, x, t):
+        anchor = self.spline.evaluate(self._anchor_table, t) if isinstance(self.anchor, int) else None
+        return self._system.place(x, self.spline.evaluate(self._centroid_table, t), anchor)
+
+    def _rhs(self, ts):
+        """Right-hand sides of the frames ts side by side, free rows only: (n_free, d len(ts))."""
+        system, d = self._system, self.dim
+        if self._pass is None:
+            return np.concatenate([system.rhs(maps_transposed(self.parameters(t))) for t in ts], axis=1)
+        out = np.empty((system.n, d * len(ts)))
+        for i, t in enumerate(ts):
+            start, w = self.spline.weights(float(t))
+            self._pass(self._param_table, start, w, self.simplices, system.weighted_gradients, out, i * d)
+        return out[system.free]
+
+    def __call__(self, t):
+        """Vertex positions V(t), (n, d) float64, for any real t."""
+        t = float(t)
+        if not np.isfinite(t):
+            raise ValueError(f"t must be a finite number, got {t}")
+        return self._place(self._system.solve(self._rhs([t])), t)
+
+    def frames(self, ts):
+        """V(t) for every t in ts, (len(ts), n, d); several frames share one solver call."""
+        ts = np.asarray(ts, dtype=np.float64).ravel()
+        if not np.all(np.isfinite(ts)):
+            raise ValueError("every t must be a finite number")
+        n, d = self.keys.shape[1:]
+        out = np.empty((len(ts), n, d))
+        block = max(1, self._system.block_columns // d)
+        for start in range(0, len(ts), block):
+            chunk = ts[start : start + block]
+            sol = self._system.solve(self._rhs(chunk))
+            for i, t in enumerate(chunk):
+                out[start + i] = self._place(sol[:, i * d : (i + 1) * d], t)
+        return out
+
+    # ----------------------------------------------------------- diagnostics
+    @property
+    def rotations(self):
+        """Chosen rotation branch of every simplex at every key: (k, m) angles (2D) or (k, m, 3) vectors."""
+        params = self.spline.key_values(self._param_table)
+        return params[:, 0] if self.dim == 2 else np.swapaxes(params[:, :3], 1, 2)
+
+    def flipped(self, t_or_points):
+        """Number of simplices flipped relative to K_0 at t (or for given points)."""
+        v = self(t_or_points) if np.ndim(t_or_points) == 0 else t_or_points
+        return count_flipped(v, self.simplices, self._source_sign)
+
+    def rigidity(self, t_or_points):
+        """Rigidity error (quality.rigidity_error) of V(t) (or of given points) w.r.t. K_0."""
+        v = self(t_or_points) if np.ndim(t_or_points) == 0 else t_or_points
+        return rigidity_error(self.keys[0], v, self.simplices)
