@@ -24,3 +24,8 @@ __all__ = [
     "resample_polygon",
     "triangle_angles",
 ]
+
+# --- islands and holes: several outlines per shape (new modules; imported last, they use the names above)
+from .islands import CompatibleIslands, IslandInfo, compatible_islands  # noqa: E402
+
+__all__ += ["CompatibleIslands", "IslandInfo", "compatible_islands"]

@@ -1,0 +1,224 @@
+"""Compatible triangulation of two shapes made of several islands with holes (paper §3.1,
+extended from one simple polygon to the outlines of a curve or text object).
+
+Pipeline of :func:`compatible_islands`:
+
+1. classify each shape's closed outlines into islands (outer outline + holes) by containment
+   (:mod:`core.planar.island_pairing`);
+2. pair islands and holes between the shapes by normalised position and area, or in input order;
+3. boundary correspondence of every paired outline (:func:`core.planar.contours.match_contours`);
+4. per island, compatible straight cuts from every hole to the outline (:mod:`core.planar.hole_cuts`),
+   giving simple pieces with identical vertex sequences in both shapes;
+5. compatible triangulation of every piece (:func:`core.planar.compatible.compatible_triangulation`);
+6. weld the pieces of all islands into ONE mesh (:mod:`core.planar.weld`) and check it: every
+   triangle positive in both shapes, boundary edges exactly the matched outline edges.
+"""
+from __future__ import annotations
+
+import time
+from dataclasses import dataclass, field
+
+import numpy as np
+
+from . import compatible_triangulation, match_contours  # the public single-polygon pipeline
+from .hole_cuts import cut_island
+from .island_pairing import classify_outlines, pair_islands
+from .mesh_measures import boundary_edges, min_triangle_angle, polygon_area, triangle_areas
+from .weld import weld_pieces
+
+__all__ = ["CompatibleIslands", "IslandInfo", "compatible_islands"]
+
+#: Default edge bound of an island, relative to sqrt(island area) (as for a single polygon).
+_DETAIL = 0.1
+
+
+@dataclass
+class IslandInfo:
+    """One island of a :class:`CompatibleIslands` mesh.
+
+    ``source_outline`` / ``target_outline``: index of its outer outline in the input lists;
+    ``source_holes`` / ``target_holes``: input indices of its holes, paired position by position;
+    ``vertices`` / ``triangles``: its ranges in the mesh arrays; ``loops``: mesh vertex ids of its
+    boundary loops (outer outline counter-clockwise, then the holes clockwise, in the order of
+    ``source_holes``); ``cuts``: (k, 2) mesh ids of the cut end vertices; ``n_pieces``;
+    ``stats``: timings (s) and the smallest angle (degrees)."""
+    source_outline: int
+    target_outline: int
+    source_holes: list
+    target_holes: list
+    vertices: slice
+    triangles: slice
+    loops: list
+    cuts: np.ndarray
+    n_pieces: int
+    stats: dict = field(default_factory=dict)
+
+
+@dataclass
+class CompatibleIslands:
+    """One mesh compatible between two multi-outline shapes: ``source_points`` (k, 2),
+    ``target_points`` (k, 2), ``triangles`` (m, 3) counter-clockwise in both shapes; islands are
+    separate connected components.  ``islands``: per-island :class:`IslandInfo`; ``stats``:
+    ``time_total`` and per-stage timings (s), ``min_angle`` (degrees), ``n_vertices``."""
+    source_points: np.ndarray
+    target_points: np.ndarray
+    triangles: np.ndarray
+    islands: list
+    stats: dict = field(default_factory=dict)
+
+    def min_angle(self):
+        """Smallest angle (degrees) over both shapes."""
+        return min(min_triangle_angle(self.source_points, self.triangles),
+                   min_triangle_angle(self.target_points, self.triangles))
+
+    def boundary_edges(self):
+        """(b, 2) directed boundary edges (u, v), the mesh on the left (loop direction)."""
+        return boundary_edges(self.triangles)
+
+
+def _matched_loops(src, tgt, pair, names):
+    """Matched outer outline (counter-clockwise) and holes (clockwise) of an island pair, and
+    the island's default edge bound 0.1 sqrt(area) in each shape."""
+    ls, lt = [], []
+    for k, (i, j) in enumerate([(pair.source.outer, pair.target.outer)]
+                               + list(zip(pair.source.holes, pair.target.holes))):
+        a, b = match_contours(src[i], tgt[j], names=(f"{names[0]} outline {i}", f"{names[1]} outline {j}"))
+        if k > 0:
+            a, b = a[::-1].copy(), b[::-1].copy()
+        ls.append(a)
+        lt.append(b)
+    area_s = abs(sum(polygon_area(p) for p in ls))
+    area_t = abs(sum(polygon_area(p) for p in lt))
+    return ls, lt, area_s, area_t
+
+
+def _subdivide(a, b, ha, hb):
+    """Split every edge of the matched loops ``a``, ``b`` (n, 2) longer than ``ha`` in ``a`` or
+    ``hb`` in ``b`` into equal parts, at the same fractions in both (collinear points: the
+    outlines and their correspondence do not change).  The interior size bound of the
+    triangulation cannot be met next to boundary edges longer than itself."""
+    da, db = np.roll(a, -1, axis=0) - a, np.roll(b, -1, axis=0) - b
+    m = np.maximum(np.ceil(np.linalg.norm(da, axis=1) / ha - 1e-9),
+                   np.ceil(np.linalg.norm(db, axis=1) / hb - 1e-9)).astype(np.int64)
+    m = np.maximum(m, 1)
+    edge = np.repeat(np.arange(len(a)), m)
+    f = (np.arange(len(edge)) - np.repeat(np.cumsum(m) - m, m)) / np.repeat(m, m)
+    return a[edge] + f[:, None] * da[edge], b[edge] + f[:, None] * db[edge]
+
+
+def _check_mesh(S, G, T, loops, what):
+    """Raise unless every triangle is positive in both shapes (above the degeneracy threshold of
+    ARAPInterpolator) and the boundary edges are exactly the loop edges."""
+    diag2 = float(np.sum(np.ptp(np.vstack([S, G]), axis=0) ** 2))
+    for P, nm in ((S, "source"), (G, "target")):
+        bad = np.nonzero(triangle_areas(P, T) <= 1e-12 * diag2)[0]
+        if len(bad):
+            raise RuntimeError(f"{what}: internal error: {len(bad)} triangles are flipped or degenerate in "
+                               f"the {nm} shape; please report this shape pair")
+    got = set(map(tuple, boundary_edges(T).tolist()))
+    want = set()
+    for lp in loops:
+        want.update(zip(lp.tolist(), np.roll(lp, -1).tolist()))
+    if got != want:
+        raise RuntimeError(f"{what}: internal error: the welded pieces do not have the outlines as "
+                           f"their boundary ({len(got ^ want)} edges differ)")
+
+
+def compatible_islands(source, target, *, pairing="auto", max_edge=None, names=("source", "target")):
+    """Compatible triangulation of two shapes given as lists of closed outlines - the entry point
+    for curve and text objects with several splines (islands and holes).
+
+    Parameters
+    ----------
+    source, target : list of (n_k, 2) array_like
+        The closed outlines of each shape, e.g. the splines of one curve or text object sampled
+        and projected into the plane of the morph (the same 2D frame for both shapes).  Outer
+        outlines and holes may come in any order and orientation; an outline inside an odd
+        number of others is a hole.  Outlines of one shape must not touch or cross.
+    pairing : "auto" | "order"
+        How islands (outer outline + holes) and holes are paired between the shapes: "auto" by
+        position and area after mapping each shape's bounding box onto the unit square; "order"
+        in input order (the k-th outer outline of the source with the k-th of the target, holes
+        likewise) - the override when the automatic pairing picks the wrong partners.
+    max_edge : float, optional
+        Edge length bound in source units (in the target scaled by sqrt(area ratio)), for the
+        outlines, the cuts and the interior of every piece; default 0.1 sqrt(island area) per
+        island.  Outline edges longer than the bound are split into equal collinear parts, at
+        the same fractions in both shapes, so the outlines do not change.
+    names : (str, str)
+        Shape names for error messages, e.g. ``("source curve 'Text'", "target curve 'Text.001'")``.
+
+    Returns
+    -------
+    CompatibleIslands
+        One mesh for all islands: ``source_points``, ``target_points``, ``triangles`` (every
+        triangle counter-clockwise in both shapes), ready for
+        ``ARAPInterpolator(source_points, target_points, triangles)``; ``islands`` tells which
+        input outlines each island came from and where its vertices and triangles are.
+
+    Raises
+    ------
+    ValueError
+        With a message fit for the user: a degenerate or self-intersecting outline ("source
+        outline 2: ..."), touching outlines, unequal island counts ("source has 2 islands,
+        target has 1"), unequal hole counts of a paired island ("island 1: source has 1 hole,
+        target has 0"), or a hole that no pair of straight cuts joins to its outline in both
+        shapes.
+    RuntimeError
+        An internal failure of the triangulation (the message says so).
+
+    Method: each hole is joined to the outer outline (or to a hole already joined) by two
+    straight cuts between corresponding outline vertices, valid in both shapes; the pieces
+    between the cuts are simple polygons with the same vertex sequence in both shapes, so the
+    single-polygon pipeline of §3.1 triangulates each compatibly, and the pieces weld along the
+    cuts, which are pre-split identically on both sides.
+    """
+    t0 = time.perf_counter()
+    src, isl_s = classify_outlines(source, names[0])
+    tgt, isl_t = classify_outlines(target, names[1])
+    pairs = pair_islands(src, isl_s, tgt, isl_t, pairing=pairing, names=names)
+    stats = {"time_classify": time.perf_counter() - t0, "time_match": 0.0, "time_cuts": 0.0,
+             "time_triangulate": 0.0}
+    parts, infos = [], []
+    n_vert = n_tri = 0
+    for i, pair in enumerate(pairs):
+        what = f"island {i} ({names[0]} outline {pair.source.outer}, {names[1]} outline {pair.target.outer})"
+        t1 = time.perf_counter()
+        ls, lt, area_s, area_t = _matched_loops(src, tgt, pair, names)
+        h_s = _DETAIL * np.sqrt(area_s) if max_edge is None else float(max_edge)
+        h_t = h_s * np.sqrt(area_t / area_s)
+        for k in range(len(ls)):
+            ls[k], lt[k] = _subdivide(ls[k], lt[k], h_s, h_t)
+        t2 = time.perf_counter()
+        pcs = cut_island(ls, lt, name=what)
+        t3 = time.perf_counter()
+        tris = [(pcs.source_points, pcs.target_points, np.zeros((0, 3), dtype=np.int64))]
+        for k, f in enumerate(pcs.pieces):
+            ct = compatible_triangulation(pcs.source_points[f], pcs.target_points[f], max_edge=h_s,
+                                          names=(f"{names[0]} {what} piece {k}", f"{names[1]} {what} piece {k}"))
+            tris.append((ct.source_points, ct.target_points, ct.triangles))
+        t4 = time.perf_counter()
+        S, G, T, maps = weld_pieces(tris)
+        loops = [maps[0][lp] for lp in pcs.loops]
+        _check_mesh(S, G, T, loops, what)
+        cuts = np.array([maps[0][list(c.ends)] for c in pcs.cuts], dtype=np.int64).reshape(-1, 2)
+        info = IslandInfo(
+            source_outline=pair.source.outer, target_outline=pair.target.outer,
+            source_holes=list(pair.source.holes), target_holes=list(pair.target.holes),
+            vertices=slice(n_vert, n_vert + len(S)), triangles=slice(n_tri, n_tri + len(T)),
+            loops=[lp + n_vert for lp in loops], cuts=cuts + n_vert, n_pieces=len(pcs.pieces),
+            stats={"time_match": t2 - t1, "time_cuts": t3 - t2, "time_triangulate": t4 - t3,
+                   "min_angle": min(min_triangle_angle(S, T), min_triangle_angle(G, T))})
+        parts.append((S, G, T + n_vert))
+        infos.append(info)
+        n_vert += len(S)
+        n_tri += len(T)
+        for key in ("time_match", "time_cuts", "time_triangulate"):
+            stats[key] += info.stats[key]
+    S = np.vstack([p[0] for p in parts])
+    G = np.vstack([p[1] for p in parts])
+    T = np.vstack([p[2] for p in parts])
+    stats["time_total"] = time.perf_counter() - t0
+    stats["n_vertices"] = len(S)
+    stats["min_angle"] = min(info.stats["min_angle"] for info in infos)
+    return CompatibleIslands(source_points=S, target_points=G, triangles=T, islands=infos, stats=stats)

@@ -1,0 +1,263 @@
+"""Shapes with several islands and holes: classification, pairing, compatible cuts, one welded
+mesh that is positive in both shapes, and an ARAP morph without flipped triangles."""
+import numpy as np
+import pytest
+from glyph_data import glyph_outlines
+from scipy.spatial import cKDTree
+
+from core import ARAPInterpolator
+from core.planar import compatible_islands
+from core.planar.hole_cuts import cut_island
+from core.planar.island_pairing import classify_outlines, pair_islands
+from core.planar.mesh_measures import boundary_edges, polygon_area, triangle_areas
+
+
+def square(cx, cy, r, n_side=1, ccw=True):
+    c = np.array([[-1, -1], [1, -1], [1, 1], [-1, 1]], float)
+    pts = np.vstack([c[k] + (c[(k + 1) % 4] - c[k]) * s for k in range(4) for s in np.arange(n_side) / n_side])
+    p = np.array([cx, cy]) + r * pts
+    return p if ccw else p[::-1].copy()
+
+
+def ellipse(cx, cy, rx, ry, n=24, phase=0.0, ccw=True):
+    t = phase + 2 * np.pi * np.arange(n) / n
+    p = np.stack([cx + rx * np.cos(t), cy + ry * np.sin(t)], axis=1)
+    return p if ccw else p[::-1].copy()
+
+
+# --------------------------------------------------------------------------- mesh properties
+def _point_segment_distance(X, A, B):
+    """(len(X),) distance of each point to the nearest segment A[k]-B[k]."""
+    d = B - A
+    t = np.clip(((X[:, None] - A[None]) * d[None]).sum(-1) / np.maximum((d * d).sum(-1), 1e-300)[None], 0, 1)
+    return np.linalg.norm(X[:, None] - (A[None] + t[..., None] * d[None]), axis=-1).min(axis=1)
+
+
+def _loop_count(edges):
+    nxt = dict(map(tuple, edges.tolist()))
+    seen, loops = set(), 0
+    for v in nxt:
+        if v in seen:
+            continue
+        loops += 1
+        while v not in seen:
+            seen.add(v)
+            v = nxt[v]
+    return loops
+
+
+def assert_valid(r, source, target, spacing=0.0):
+    """Every triangle positive in both shapes, welded, boundary = the input outlines (up to
+    collinear splits) in both shapes, areas add up.
+
+    ``spacing``: the boundary correspondence drops outline vertices closer than 5% of the
+    median edge to their neighbour (tiny edges would force tiny triangles), a few in a row at
+    most; with spacing > 0
+    the boundary may deviate from the outline by that much times the median edge length, and
+    lengths and areas by 1e-3 relative."""
+    S, G, T = r.source_points, r.target_points, r.triangles
+    diag = float(np.linalg.norm(np.ptp(np.vstack([S, G]), axis=0)))
+    assert np.array_equal(np.unique(T), np.arange(len(S))), "unused vertices"
+    assert len(cKDTree(np.hstack([S, G])).query_pairs(1e-9 * diag)) == 0, "duplicate vertices (not welded)"
+    key = np.sort(np.stack([T, np.roll(T, -1, axis=1)], axis=2).reshape(-1, 2), axis=1)
+    _, cnt = np.unique(key, axis=0, return_counts=True)
+    assert cnt.max() <= 2, "non-manifold edge"
+    E = boundary_edges(T)
+    assert _loop_count(E) == len(source) == len(target)
+    for P, outlines in ((S, source), (G, target)):
+        assert triangle_areas(P, T).min() > 1e-12 * diag ** 2
+        A = np.vstack([np.asarray(o, float) for o in outlines])
+        B = np.vstack([np.roll(np.asarray(o, float), -1, axis=0) for o in outlines])
+        tol = 1e-9 * diag + spacing * np.median(np.linalg.norm(B - A, axis=1))
+        rel = 1e-3 if spacing else 1e-9
+        bv = np.unique(E)
+        assert _point_segment_distance(P[bv], A, B).max() <= tol, "a boundary vertex is off the outlines"
+        assert _point_segment_distance(A, P[E[:, 0]], P[E[:, 1]]).max() <= tol, "an outline vertex was dropped"
+        length = np.linalg.norm(P[E[:, 1]] - P[E[:, 0]], axis=1).sum()
+        assert length == pytest.approx(np.linalg.norm(B - A, axis=1).sum(), rel=rel)
+        _, islands = classify_outlines(outlines)
+        area = sum(abs(polygon_area(np.asarray(outlines[i.outer], float)))
+                   - sum(abs(polygon_area(np.asarray(outlines[h], float))) for h in i.holes) for i in islands)
+        assert triangle_areas(P, T).sum() == pytest.approx(area, rel=rel)
+
+
+def assert_no_flips(r):
+    m = ARAPInterpolator(r.source_points, r.target_points, r.triangles)
+    flips = [m.flipped(t) for t in np.round(np.arange(0.1, 0.95, 0.1), 2)]
+    assert max(flips) == 0, flips
+    np.testing.assert_allclose(m(0.0), r.source_points, atol=1e-9)
+    np.testing.assert_allclose(m(1.0), r.target_points, atol=1e-9)
+
+
+# --------------------------------------------------------------------------- classification
+def test_classify_nested_islands_any_order_and_orientation():
+    outlines = [
+        square(0, 0, 0.4, ccw=True),          # 0: hole of 2 (orientation ignored)
+        square(0, 0, 0.1, ccw=False),         # 1: island inside the hole
+        square(0, 0, 1.0, ccw=False),         # 2: outer
+        square(5, 0, 1.0, ccw=True),          # 3: separate island
+        ellipse(5, 0, 0.3, 0.2, ccw=True),    # 4: hole of 3
+        ellipse(5, 0.6, 0.1, 0.1, ccw=False),  # 5: hole of 3
+    ]
+    clean, islands = classify_outlines(outlines)
+    got = {i.outer: sorted(i.holes) for i in islands}
+    assert got == {1: [], 2: [0], 3: [4, 5]}
+    assert [i.outer for i in islands] == [1, 2, 3]            # input order of outer outlines
+    assert all(polygon_area(c) > 0 for c in clean)            # normalised counter-clockwise
+
+
+def test_touching_outlines_are_refused():
+    outlines = [square(0, 0, 1.0), square(0.5, 0, 0.5)]      # share the right edge
+    with pytest.raises(ValueError, match="outlines 0 and 1 touch or cross"):
+        classify_outlines(outlines, "source curve 'Text'")
+
+
+def test_self_intersecting_outline_is_named():
+    bow = np.array([[0, 0], [2, 1], [2, 0], [0, 1.5]], float)   # crossing, non-zero area
+    with pytest.raises(ValueError, match="target outline 1: self-intersecting"):
+        classify_outlines([square(5, 5, 1), bow], "target")
+
+
+def test_zero_width_spike_is_dropped():
+    # a glyph-like tail folding back onto itself (as in the built-in font's "Q")
+    p = square(0, 0, 1.0, n_side=4)
+    assert np.array_equal(p[5], [1.0, -0.5])
+    spike = np.array([[1.0 + 1e-3, -0.5], [1.0 + 2e-3, -0.5], [1.0 + 1e-3, -0.5], [1.0, -0.5]])
+    q = np.vstack([p[:6], spike, p[6:]])
+    clean, islands = classify_outlines([q])
+    assert len(clean[0]) == len(p)
+    assert polygon_area(clean[0]) == pytest.approx(4.0)
+    assert clean[0][:, 0].max() == pytest.approx(1.0)
+
+
+# --------------------------------------------------------------------------- pairing
+def test_unequal_island_counts_say_which():
+    src = [square(0, 0, 1), square(3, 0, 1)]
+    tgt = [square(0, 0, 1)]
+    with pytest.raises(ValueError, match="source has 2 islands, target has 1 island"):
+        compatible_islands(src, tgt)
+
+
+def test_unequal_hole_counts_say_which():
+    src = [square(0, 0, 1), square(5, 0, 1), square(5, 0, 0.5)]
+    tgt = [square(5, 0, 1), square(0, 0, 1)]
+    with pytest.raises(ValueError, match="island 1: source has 1 hole, target has 0 holes"):
+        compatible_islands(src, tgt)
+
+
+def test_pairing_by_position_and_by_order():
+    src = [square(0, 0, 1), ellipse(4, 0, 1, 1)]
+    tgt = [ellipse(4.2, 0.1, 1.1, 0.9), square(0.1, 0, 1.2)]   # listed the other way round
+    s, si = classify_outlines(src)
+    t, ti = classify_outlines(tgt)
+    auto = pair_islands(s, si, t, ti)
+    assert [(p.source.outer, p.target.outer) for p in auto] == [(0, 1), (1, 0)]
+    order = pair_islands(s, si, t, ti, pairing="order")
+    assert [(p.source.outer, p.target.outer) for p in order] == [(0, 0), (1, 1)]
+    with pytest.raises(ValueError, match="pairing must be"):
+        pair_islands(s, si, t, ti, pairing="area")
+
+
+def test_holes_pair_by_position_inside_their_island():
+    src = [square(0, 0, 2), ellipse(-1, 0, 0.4, 0.4), ellipse(1, 0, 0.5, 0.3)]
+    tgt = [ellipse(1.2, 0.1, 0.3, 0.5), square(0, 0, 2.5), ellipse(-1.1, 0, 0.5, 0.5)]
+    s, si = classify_outlines(src)
+    t, ti = classify_outlines(tgt)
+    (p,) = pair_islands(s, si, t, ti)
+    assert (p.source.outer, p.target.outer) == (0, 1)
+    assert list(zip(p.source.holes, p.target.holes)) == [(1, 2), (2, 0)]
+
+
+# --------------------------------------------------------------------------- cuts and the welded mesh
+def test_annulus_two_cuts_two_pieces():
+    src = [square(0, 0, 1, n_side=6), ellipse(-0.3, 0.2, 0.3, 0.3, n=20, ccw=False)]
+    tgt = [ellipse(0.2, 0, 1.4, 1.0, n=30), square(0.5, -0.2, 0.25, n_side=4)]
+    keep = [p.copy() for p in src + tgt]
+    r = compatible_islands(src, tgt)
+    assert all(np.array_equal(a, b) for a, b in zip(src + tgt, keep)), "input modified"
+    (isl,) = r.islands
+    assert isl.n_pieces == 2 and isl.cuts.shape == (2, 2)
+    assert_valid(r, src, tgt)
+    assert_no_flips(r)
+    # each cut joins the hole loop to the outer loop, at the same vertices in both shapes
+    outer, hole = (set(lp.tolist()) for lp in isl.loops)
+    for a, b in isl.cuts:
+        assert {a in hole, b in hole} == {True, False} and (a in outer or b in outer)
+
+
+def test_three_holes_six_cuts_four_pieces():
+    src = [square(0, 0, 2, n_side=8)] + [ellipse(x, 0, 0.35, 0.5, n=16) for x in (-1.2, 0, 1.2)]
+    tgt = [ellipse(0, 0, 2.6, 2.0, n=48)] + [ellipse(x, y, 0.4, 0.4, n=16) for x, y in ((-1.3, 0.3), (0, -0.5),
+                                                                                       (1.2, 0.4))]
+    r = compatible_islands(src, tgt)
+    (isl,) = r.islands
+    assert isl.n_pieces == 4 and len(isl.cuts) == 6
+    assert len(np.unique(isl.cuts)) == 12                # no two cuts share an end
+    assert_valid(r, src, tgt)
+    assert_no_flips(r)
+
+
+def test_cut_island_pieces_are_simple_and_share_cut_points():
+    outer = square(0, 0, 1, n_side=5)
+    hole = ellipse(0.1, 0, 0.4, 0.3, n=18)[::-1].copy()      # clockwise
+    tgt_outer = outer * [1.3, 0.8]
+    tgt_hole = hole * 0.8 + [0.2, 0.1]
+    pcs = cut_island([outer, hole], [tgt_outer, tgt_hole])
+    assert len(pcs.pieces) == 2 and len(pcs.cuts) == 2
+    used = np.concatenate(pcs.pieces)
+    # every outline vertex in exactly one piece except the four cut ends (in two); cut points in two
+    cnt = np.bincount(used, minlength=len(pcs.source_points))
+    ends = np.concatenate([c.ends for c in pcs.cuts])
+    inner = np.concatenate([c.inner for c in pcs.cuts])
+    assert np.all(cnt[ends] == 2) and np.all(cnt[inner] == 2) and len(inner) > 0
+    rest = np.setdiff1d(np.arange(len(cnt)), np.concatenate([ends, inner]))
+    assert np.all(cnt[rest] == 1)
+    for f in pcs.pieces:
+        assert polygon_area(pcs.source_points[f]) > 0 and polygon_area(pcs.target_points[f]) > 0
+    # same fractions along each cut in both shapes
+    for c in pcs.cuts:
+        a, b = c.ends
+        fs = np.linalg.norm(pcs.source_points[c.inner] - pcs.source_points[a], axis=1)
+        fs /= np.linalg.norm(pcs.source_points[b] - pcs.source_points[a])
+        ft = np.linalg.norm(pcs.target_points[c.inner] - pcs.target_points[a], axis=1)
+        ft /= np.linalg.norm(pcs.target_points[b] - pcs.target_points[a])
+        np.testing.assert_allclose(fs, ft, atol=1e-12)
+
+
+def test_orientation_of_the_input_does_not_matter():
+    src = [square(0, 0, 1, n_side=4), ellipse(0, 0, 0.4, 0.4, n=16)]
+    tgt = [ellipse(0, 0, 1.2, 1.0, n=32), square(0.1, 0, 0.3, n_side=3)]
+    r1 = compatible_islands(src, tgt)
+    r2 = compatible_islands([p[::-1] for p in src], [p[::-1] for p in tgt[::-1]])
+    assert_valid(r2, [p[::-1] for p in src], [p[::-1] for p in tgt[::-1]])
+    assert r1.islands[0].n_pieces == r2.islands[0].n_pieces == 2
+
+
+# --------------------------------------------------------------------------- glyphs of the built-in font
+GLYPH_PAIRS = [("i", "j", 2, 0), ("O", "Q", 1, 1), ("A", "R", 1, 1), ("B", "8", 1, 2), ("mix", "nit", 4, 0)]
+
+
+@pytest.mark.parametrize("a,b,islands,holes", GLYPH_PAIRS, ids=[f"{p[0]}->{p[1]}" for p in GLYPH_PAIRS])
+def test_glyph_pairs(a, b, islands, holes):
+    src, tgt = glyph_outlines(a), glyph_outlines(b)
+    r = compatible_islands(src, tgt, names=(f"text '{a}'", f"text '{b}'"))
+    assert len(r.islands) == islands
+    assert sum(len(i.source_holes) for i in r.islands) == holes
+    assert [i.n_pieces for i in r.islands] == [len(i.source_holes) + 1 for i in r.islands]
+    assert_valid(r, src, tgt, spacing=0.1)
+    assert_no_flips(r)
+
+
+def test_glyph_i_to_j_pairs_dot_with_dot():
+    r = compatible_islands(glyph_outlines("i"), glyph_outlines("j"))
+    for isl in r.islands:                       # dots are the small islands of both letters
+        S = r.source_points[isl.vertices]
+        G = r.target_points[isl.vertices]
+        assert (np.ptp(S[:, 1]) < 0.2) == (np.ptp(G[:, 1]) < 0.2)
+
+
+def test_glyph_island_count_mismatch():
+    with pytest.raises(ValueError, match="text 'i' has 2 islands, text 'o' has 1 island"):
+        compatible_islands(glyph_outlines("i"), glyph_outlines("o"), names=("text 'i'", "text 'o'"))
+    with pytest.raises(ValueError, match="island 0: text 'B' has 2 holes, text 'O' has 1 hole"):
+        compatible_islands(glyph_outlines("B"), glyph_outlines("O"), names=("text 'B'", "text 'O'"))
