@@ -69,3 +69,8 @@ __all__ = [
     "write_obj",
     "write_pc2",
 ]
+
+# --- islands and holes: shapes made of several outlines (curve and text objects)
+from .planar import CompatibleIslands, IslandInfo, compatible_islands  # noqa: E402
+
+__all__ += ["CompatibleIslands", "IslandInfo", "compatible_islands"]

@@ -1,0 +1,84 @@
+"""Benchmark of shapes with islands and holes: glyph pairs of Blender's built-in font
+(tests/data/2d/glyphs.npz, made by scripts/dump_glyphs.py).
+
+    .venv/bin/python bench/bench_glyphs.py [--resolutions 4,12] [--pairs i:j,O:Q] [--baseline]
+
+Per pair: outlines and holes, boundary vertices of the matched outlines, mesh vertices and
+triangles, time of ``compatible_islands`` (classification, matching, cuts, triangulation,
+welding), the smallest angle in both shapes and the most flipped triangles of the ARAP morph
+at t = 0.1 ... 0.9.  Target: <= 2 s per pair and 0 flips (misses flagged with '!').
+``--baseline`` adds rows without the splitting of long outline edges (outlines passed to the
+piece triangulation as matched), measured in the same run.
+"""
+from __future__ import annotations
+
+import argparse
+import pathlib
+import sys
+import time
+import warnings
+
+import numpy as np
+
+ROOT = pathlib.Path(__file__).resolve().parents[1]
+sys.path.insert(0, str(ROOT))
+sys.path.insert(0, str(ROOT / "tests"))
+
+from glyph_data import glyph_outlines  # noqa: E402
+
+import core.planar.islands as islands_module  # noqa: E402
+from core import ARAPInterpolator  # noqa: E402
+
+PAIRS = [("i", "j"), ("O", "Q"), ("A", "R"), ("B", "8"), ("mix", "nit"), ("Tea", "Top"), ("bad", "pod")]
+TARGET_S = 2.0
+
+
+def run(a, b, res):
+    src, tgt = glyph_outlines(a, res), glyph_outlines(b, res)
+    t0 = time.perf_counter()
+    with warnings.catch_warnings():
+        warnings.simplefilter("ignore", RuntimeWarning)
+        r = islands_module.compatible_islands(src, tgt)
+    dt = time.perf_counter() - t0
+    m = ARAPInterpolator(r.source_points, r.target_points, r.triangles)
+    flips = max(m.flipped(t) for t in np.arange(1, 10) / 10)
+    nb = sum(len(lp) for isl in r.islands for lp in isl.loops)
+    holes = sum(len(isl.source_holes) for isl in r.islands)
+    return dict(outlines=f"{len(src)}/{len(tgt)}", islands=len(r.islands), holes=holes, boundary=nb,
+                vertices=len(r.source_points), triangles=len(r.triangles), time=dt, angle=r.min_angle(),
+                flips=flips)
+
+
+def main(argv=None):
+    ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    ap.add_argument("--resolutions", default="4,12")
+    ap.add_argument("--pairs", default=",".join(f"{a}:{b}" for a, b in PAIRS))
+    ap.add_argument("--baseline", action="store_true")
+    args = ap.parse_args(argv)
+    pairs = [tuple(p.split(":")) for p in args.pairs.split(",")]
+    variants = [("split", islands_module._subdivide)]
+    if args.baseline:
+        variants.append(("as matched", lambda a, b, ha, hb: (a, b)))
+    print("| pair | res | outlines | islands | holes | outline split | boundary | vertices | triangles | "
+          "time (s) | min angle | flips |")
+    print("|---|---|---|---|---|---|---|---|---|---|---|---|")
+    for res in (int(r) for r in args.resolutions.split(",")):
+        for a, b in pairs:
+            for label, fn in variants:
+                islands_module._subdivide = fn
+                try:
+                    s = run(a, b, res)
+                except (ValueError, RuntimeError) as exc:
+                    print(f"| {a} -> {b} | {res} | | | | {label} | error: {exc} |")
+                    continue
+                finally:
+                    islands_module._subdivide = variants[0][1]
+                t_flag = "!" if s["time"] > TARGET_S else ""
+                f_flag = "!" if s["flips"] else ""
+                print(f"| {a} -> {b} | {res} | {s['outlines']} | {s['islands']} | {s['holes']} | {label} | "
+                      f"{s['boundary']} | {s['vertices']} | {s['triangles']} | {s['time']:.2f}{t_flag} | "
+                      f"{s['angle']:.1f} | {s['flips']}{f_flag} |", flush=True)
+
+
+if __name__ == "__main__":
+    main()
