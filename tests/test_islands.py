@@ -1,5 +1,7 @@
 """Shapes with several islands and holes: classification, pairing, compatible cuts, one welded
 mesh that is positive in both shapes, and an ARAP morph without flipped triangles."""
+import functools
+
 import numpy as np
 import pytest
 from glyph_data import glyph_outlines
@@ -173,7 +175,7 @@ def test_annulus_two_cuts_two_pieces():
     src = [square(0, 0, 1, n_side=6), ellipse(-0.3, 0.2, 0.3, 0.3, n=20, ccw=False)]
     tgt = [ellipse(0.2, 0, 1.4, 1.0, n=30), square(0.5, -0.2, 0.25, n_side=4)]
     keep = [p.copy() for p in src + tgt]
-    r = compatible_islands(src, tgt)
+    r = compatible_islands(src, tgt, max_edge=0.4)
     assert all(np.array_equal(a, b) for a, b in zip(src + tgt, keep)), "input modified"
     (isl,) = r.islands
     assert isl.n_pieces == 2 and isl.cuts.shape == (2, 2)
@@ -189,7 +191,7 @@ def test_three_holes_six_cuts_four_pieces():
     src = [square(0, 0, 2, n_side=8)] + [ellipse(x, 0, 0.35, 0.5, n=16) for x in (-1.2, 0, 1.2)]
     tgt = [ellipse(0, 0, 2.6, 2.0, n=48)] + [ellipse(x, y, 0.4, 0.4, n=16) for x, y in ((-1.3, 0.3), (0, -0.5),
                                                                                        (1.2, 0.4))]
-    r = compatible_islands(src, tgt)
+    r = compatible_islands(src, tgt, max_edge=0.5)
     (isl,) = r.islands
     assert isl.n_pieces == 4 and len(isl.cuts) == 6
     assert len(np.unique(isl.cuts)) == 12                # no two cuts share an end
@@ -224,11 +226,22 @@ def test_cut_island_pieces_are_simple_and_share_cut_points():
         np.testing.assert_allclose(fs, ft, atol=1e-12)
 
 
+def test_island_inside_a_hole_is_its_own_island():
+    src = [square(0, 0, 0.2, n_side=2), square(0, 0, 2, n_side=4), ellipse(0, 0, 1, 1, n=24)]
+    tgt = [ellipse(0.1, 0, 2.2, 1.8, n=32), square(0.1, 0, 1, n_side=4), ellipse(0.1, 0, 0.3, 0.25, n=12)]
+    r = compatible_islands(src, tgt, max_edge=0.5)
+    got = sorted((i.source_outline, i.target_outline, tuple(i.source_holes), tuple(i.target_holes))
+                 for i in r.islands)
+    assert got == [(0, 2, (), ()), (1, 0, (2,), (1,))]
+    assert_valid(r, src, tgt)
+    assert_no_flips(r)
+
+
 def test_orientation_of_the_input_does_not_matter():
     src = [square(0, 0, 1, n_side=4), ellipse(0, 0, 0.4, 0.4, n=16)]
     tgt = [ellipse(0, 0, 1.2, 1.0, n=32), square(0.1, 0, 0.3, n_side=3)]
-    r1 = compatible_islands(src, tgt)
-    r2 = compatible_islands([p[::-1] for p in src], [p[::-1] for p in tgt[::-1]])
+    r1 = compatible_islands(src, tgt, max_edge=0.5)
+    r2 = compatible_islands([p[::-1] for p in src], [p[::-1] for p in tgt[::-1]], max_edge=0.5)
     assert_valid(r2, [p[::-1] for p in src], [p[::-1] for p in tgt[::-1]])
     assert r1.islands[0].n_pieces == r2.islands[0].n_pieces == 2
 
@@ -237,10 +250,15 @@ def test_orientation_of_the_input_does_not_matter():
 GLYPH_PAIRS = [("i", "j", 2, 0), ("O", "Q", 1, 1), ("A", "R", 1, 1), ("B", "8", 1, 2), ("mix", "nit", 4, 0)]
 
 
+@functools.lru_cache(maxsize=None)
+def glyph_morph(a, b):
+    return compatible_islands(glyph_outlines(a), glyph_outlines(b), names=(f"text '{a}'", f"text '{b}'"))
+
+
 @pytest.mark.parametrize("a,b,islands,holes", GLYPH_PAIRS, ids=[f"{p[0]}->{p[1]}" for p in GLYPH_PAIRS])
 def test_glyph_pairs(a, b, islands, holes):
     src, tgt = glyph_outlines(a), glyph_outlines(b)
-    r = compatible_islands(src, tgt, names=(f"text '{a}'", f"text '{b}'"))
+    r = glyph_morph(a, b)
     assert len(r.islands) == islands
     assert sum(len(i.source_holes) for i in r.islands) == holes
     assert [i.n_pieces for i in r.islands] == [len(i.source_holes) + 1 for i in r.islands]
@@ -249,7 +267,7 @@ def test_glyph_pairs(a, b, islands, holes):
 
 
 def test_glyph_i_to_j_pairs_dot_with_dot():
-    r = compatible_islands(glyph_outlines("i"), glyph_outlines("j"))
+    r = glyph_morph("i", "j")
     for isl in r.islands:                       # dots are the small islands of both letters
         S = r.source_points[isl.vertices]
         G = r.target_points[isl.vertices]

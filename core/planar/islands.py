@@ -167,6 +167,21 @@ def compatible_islands(source, target, *, pairing="auto", max_edge=None, names=(
     RuntimeError
         An internal failure of the triangulation (the message says so).
 
+    Examples
+    --------
+    What the Morph Curves operator should do for a text object or a curve with several splines
+    (for a text object read the splines of ``obj.evaluated_get(depsgraph).to_curve(depsgraph)``):
+    sample every closed spline as for a single outline, project all points of both objects into
+    the common plane of the morph, and pass one list per object::
+
+        res = compatible_islands([outline_2d(sp) for sp in src_splines],
+                                 [outline_2d(sp) for sp in tgt_splines],
+                                 names=(f"source curve '{src.name}'", f"target curve '{tgt.name}'"))
+        morph = ARAPInterpolator(res.source_points, res.target_points, res.triangles)
+
+    and report a ``ValueError`` to the user as it is.  ``res.islands[k].loops`` give the boundary
+    vertex ids of each input outline (e.g. to rebuild curves from the morphed mesh).
+
     Method: each hole is joined to the outer outline (or to a hole already joined) by two
     straight cuts between corresponding outline vertices, valid in both shapes; the pieces
     between the cuts are simple polygons with the same vertex sequence in both shapes, so the
