@@ -28,7 +28,7 @@ from .weld import weld_pieces
 
 __all__ = ["CompatibleIslands", "IslandInfo", "compatible_islands"]
 
-#: Default edge bound of an island, relative to sqrt(island area) (as for a single polygon).
+#: Default edge bound, relative to sqrt(area) of the largest island (as for a single polygon).
 _DETAIL = 0.1
 
 
@@ -78,7 +78,7 @@ class CompatibleIslands:
 
 def _matched_loops(src, tgt, pair, names):
     """Matched outer outline (counter-clockwise) and holes (clockwise) of an island pair, and
-    the island's default edge bound 0.1 sqrt(area) in each shape."""
+    the island's area in each shape."""
     ls, lt = [], []
     for k, (i, j) in enumerate([(pair.source.outer, pair.target.outer)]
                                + list(zip(pair.source.holes, pair.target.holes))):
@@ -142,9 +142,10 @@ def compatible_islands(source, target, *, pairing="auto", max_edge=None, names=(
         likewise) - the override when the automatic pairing picks the wrong partners.
     max_edge : float, optional
         Edge length bound in source units (in the target scaled by sqrt(area ratio)), for the
-        outlines, the cuts and the interior of every piece; default 0.1 sqrt(island area) per
-        island.  Outline edges longer than the bound are split into equal collinear parts, at
-        the same fractions in both shapes, so the outlines do not change.
+        outlines, the cuts and the interior of every piece; default 0.1 sqrt(area of the largest
+        source island), one density for all islands.  Outline edges longer than the bound are
+        split into equal collinear parts, at the same fractions in both shapes, so the outlines
+        do not change.
     names : (str, str)
         Shape names for error messages, e.g. ``("source curve 'Text'", "target curve 'Text.001'")``.
 
@@ -194,13 +195,16 @@ def compatible_islands(source, target, *, pairing="auto", max_edge=None, names=(
     pairs = pair_islands(src, isl_s, tgt, isl_t, pairing=pairing, names=names)
     stats = {"time_classify": time.perf_counter() - t0, "time_match": 0.0, "time_cuts": 0.0,
              "time_triangulate": 0.0}
+    if max_edge is None:   # one density for the whole shape, from its largest island
+        max_edge = _DETAIL * np.sqrt(max(abs(polygon_area(src[p.source.outer]))
+                                         - sum(abs(polygon_area(src[h])) for h in p.source.holes) for p in pairs))
     parts, infos = [], []
     n_vert = n_tri = 0
     for i, pair in enumerate(pairs):
         what = f"island {i} ({names[0]} outline {pair.source.outer}, {names[1]} outline {pair.target.outer})"
         t1 = time.perf_counter()
         ls, lt, area_s, area_t = _matched_loops(src, tgt, pair, names)
-        h_s = _DETAIL * np.sqrt(area_s) if max_edge is None else float(max_edge)
+        h_s = float(max_edge)
         h_t = h_s * np.sqrt(area_t / area_s)
         for k in range(len(ls)):
             ls[k], lt[k] = _subdivide(ls[k], lt[k], h_s, h_t)
