@@ -1,10 +1,15 @@
 """Shapes with several islands and holes: classification, pairing, compatible cuts, one welded
 mesh that is positive in both shapes, and an ARAP morph without flipped triangles."""
 import functools
+import importlib.util
+import os
+import subprocess
+import sys
 
 import numpy as np
 import pytest
-from glyph_data import glyph_outlines
+from datapaths import ROOT
+from glyph_data import GLYPHS, glyph_outlines
 from scipy.spatial import cKDTree
 
 from core import ARAPInterpolator
@@ -12,6 +17,7 @@ from core.planar import compatible_islands
 from core.planar.hole_cuts import cut_island
 from core.planar.island_pairing import classify_outlines, pair_islands
 from core.planar.mesh_measures import boundary_edges, polygon_area, triangle_areas
+from core.planar.weld import weld_pieces
 
 
 def square(cx, cy, r, n_side=1, ccw=True):
@@ -279,3 +285,36 @@ def test_glyph_island_count_mismatch():
         compatible_islands(glyph_outlines("i"), glyph_outlines("o"), names=("text 'i'", "text 'o'"))
     with pytest.raises(ValueError, match="island 0: text 'B' has 2 holes, text 'O' has 1 hole"):
         compatible_islands(glyph_outlines("B"), glyph_outlines("O"), names=("text 'B'", "text 'O'"))
+
+
+# --------------------------------------------------------------------------- welding and the data file
+def test_weld_merges_points_equal_in_both_shapes_only():
+    S1 = np.array([[0, 0], [1, 0], [0, 1]], float)
+    S2 = np.array([[1, 0], [1, 1], [0, 1]], float) + 1e-13     # shares the edge (1,0)-(0,1), rounding apart
+    G1, G2 = S1 * 2, S2 * 2
+    G2b = G2.copy()
+    G2b[0] += 0.5                                              # same source point, other target point
+    S, G, T, maps = weld_pieces([(S1, G1, [[0, 1, 2]]), (S2, G2, [[0, 1, 2]])])
+    assert len(S) == 4 and maps[0].tolist() == [0, 1, 2] and maps[1].tolist() == [1, 3, 2]
+    assert T.tolist() == [[0, 1, 2], [1, 3, 2]]
+    S, G, T, maps = weld_pieces([(S1, G1, [[0, 1, 2]]), (S2, G2b, [[0, 1, 2]])])
+    assert len(S) == 5
+
+
+def test_glyph_data_is_what_the_generator_writes(tmp_path):
+    """scripts/dump_glyphs.py (bpy in a separate process) reproduces tests/data/2d/glyphs.npz."""
+    if importlib.util.find_spec("bpy") is None:
+        pytest.skip("the bpy module is not installed")
+    out = tmp_path / "glyphs.npz"
+    env = dict(os.environ, BLENDER_USER_RESOURCES=str(tmp_path / "bur"))
+    res = subprocess.run([sys.executable, str(ROOT / "scripts" / "dump_glyphs.py"), "--out", str(out)],
+                         capture_output=True, text=True, env=env, timeout=300)
+    assert res.returncode == 0, res.stderr
+    with np.load(out) as new, np.load(GLYPHS) as old:
+        assert sorted(new.files) == sorted(old.files)
+        for key in old.files:
+            if old[key].dtype.kind == "f":
+                np.testing.assert_allclose(new[key], old[key], rtol=0, atol=1e-12, err_msg=key)
+            else:
+                assert np.array_equal(new[key], old[key]), key
+    assert not list(tmp_path.glob("*.tmp.npz"))
