@@ -16,9 +16,10 @@ outline spacing), so the two pieces along a cut share exactly the same boundary 
 weld without cracks.
 
 Choice of the cuts: per hole, the pair of admissible cuts of least cost, where the cost of a cut
-is its length in both shapes (each relative to the island's sqrt(area)) plus a penalty for
-small angles with the outline at its ends, and the pair cost adds a penalty when the two cuts
-leave the hole close to each other (both pieces should get a fair share of the hole's outline).
+is its length in both shapes (each relative to the island's sqrt(area)) plus penalties for
+small angles with the outline at its ends and for passing close to other outline vertices, and
+the pair cost adds a penalty when the two cuts leave the hole close to each other (both pieces
+should get a fair share of the hole's outline).
 Holes are cut nearest-first.
 """
 from __future__ import annotations
@@ -185,6 +186,23 @@ def _admissible(isl, V, W, cuts_s, cuts_g):
     return ok, pen
 
 
+def _clearance_penalty(isl, V, W):
+    """Penalty for cuts V[k] - W[k] passing closer than half the local outline spacing to an
+    outline vertex other than their ends (such a vertex forces thin triangles), in either shape."""
+    pen = np.zeros(len(V))
+    for key, X in isl.shapes():
+        a, d = X[V], X[W] - X[V]
+        rel = X[None, :, :] - a[:, None, :]                               # (k, n, 2)
+        t = np.clip((rel * d[:, None]).sum(-1) / (d * d).sum(-1)[:, None], 0.0, 1.0)
+        dist = np.linalg.norm(rel - t[..., None] * d[:, None], axis=-1)
+        idx = np.arange(len(X))[None]
+        ends = (idx == V[:, None]) | (idx == W[:, None]) | (idx == isl.nxt[V][:, None]) | \
+            (idx == isl.prv[V][:, None]) | (idx == isl.nxt[W][:, None]) | (idx == isl.prv[W][:, None])
+        clear = np.where(ends, np.inf, dist / (0.5 * isl.h[key][None])).min(axis=1)
+        pen += np.maximum(0.0, 1.0 - clear)
+    return pen
+
+
 def _pair_cross(X, V, W, tol):
     """(k, k) matrix: candidate cuts k and l touch or cross (ends are distinct vertices)."""
     a, b = X[V], X[W]
@@ -311,7 +329,7 @@ def cut_island(source_loops, target_loops, name="island"):
                     break
             good, good_cost = np.concatenate(good), np.concatenate(good_cost)
             top = np.argsort(good_cost, kind="stable")[:_TOP]
-            good, good_cost = good[top], good_cost[top]
+            good, good_cost = good[top], good_cost[top] + _clearance_penalty(isl, V[good[top]], W[good[top]])
             pair = _choose_pair(isl, V[good], W[good], good_cost) if len(good) >= 2 else None
             if pair is not None:
                 found = [(int(V[good[j]]), int(W[good[j]])) for j in pair]
