@@ -14,7 +14,7 @@ from scipy.spatial import cKDTree
 
 from core import ARAPInterpolator
 from core.planar import compatible_islands
-from core.planar.hole_cuts import cut_island
+from core.planar.hole_cuts import _admissible, _bent_pool, _cut_points, _Island, cut_island
 from core.planar.island_pairing import classify_outlines, pair_islands
 from core.planar.mesh_measures import boundary_edges, polygon_area, triangle_areas
 from core.planar.weld import weld_pieces
@@ -318,3 +318,22 @@ def test_glyph_data_is_what_the_generator_writes(tmp_path):
             else:
                 assert np.array_equal(new[key], old[key]), key
     assert not list(tmp_path.glob("*.tmp.npz"))
+
+
+def test_bent_cut_goes_around_what_blocks_the_straight_one():
+    outer = square(0, 0, 2, n_side=4)                     # corners and side midpoints, counter-clockwise
+    hole = square(0, 0, 0.5)[::-1].copy()                 # clockwise
+    isl = _Island([outer, hole], [outer * 1.1, hole * 1.1])
+    v = 16 + int(np.argmin(np.linalg.norm(hole - [-0.5, 0.5], axis=1)))    # hole's top-left corner
+    w = int(np.argmin(np.linalg.norm(outer - [2, 0], axis=1)))             # middle of the right side
+    V, W = np.array([v]), np.array([w])
+    for key, X in isl.shapes():                            # the straight cut would enter the hole
+        ok, _ = _admissible(isl, key, V, W, 0.5 * (X[V] + X[W]), [])
+        assert not ok[0]
+    bent, bv, bw, ms, mg, cost = _bent_pool(isl, V, W, [], [])
+    assert bent.tolist() == [True] and bv.tolist() == [v] and bw.tolist() == [w]
+    for M, X in ((ms, isl.S), (mg, isl.G)):               # the bend passes above the hole
+        assert M[0, 1] > X[v, 1]
+    ps, pg = _cut_points(isl, v, w, ms[0], mg[0], True)
+    assert len(ps) == len(pg) >= 3
+    assert any(np.allclose(p, ms[0]) for p in ps) and any(np.allclose(p, mg[0]) for p in pg)

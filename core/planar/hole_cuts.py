@@ -1,26 +1,31 @@
 """Compatible cuts that split an island with holes into simple polygons.
 
 The paper's compatible triangulation (§3.1) is for two simple polygons.  An island with h holes
-is made of simple pieces first: every hole gets two straight cuts, each from one of its vertices
-to a vertex of the outer outline or of a hole that is already cut, chosen at CORRESPONDING
-vertices of the matched outlines (vertex i of the source outline <-> vertex i of the target
-outline), so the same cut exists in both shapes.  A cut is admissible only if it is valid in
-both shapes: it leaves both end vertices into the island's interior and touches no outline edge
-and no other cut.  The 2h cuts give h + 1 faces (each hole adds two cuts to a connected,
-bridgeless cut graph: the first joins it to the rest, the second splits a face), every face a
-simple polygon with the same vertex sequence in both shapes, ready for
+is made of simple pieces first: every hole gets two cuts, each from one of its vertices to a
+vertex of the outer outline or of a hole that is already cut, chosen at CORRESPONDING vertices
+of the matched outlines (vertex i of the source outline <-> vertex i of the target outline), so
+the same cut exists in both shapes.  A cut is admissible only if it is valid in both shapes: it
+leaves both end vertices into the island's interior and touches no outline edge and no other
+cut.  The 2h cuts give h + 1 faces (each hole adds two cuts to a connected, bridgeless cut
+graph: the first joins it to the rest, the second splits a face), every face a simple polygon
+with the same vertex sequence in both shapes, ready for
 :func:`core.planar.compatible.compatible_triangulation`.
 
-Each cut is pre-split into the same number of collinear points in both shapes (about the local
-outline spacing), so the two pieces along a cut share exactly the same boundary vertices and
-weld without cracks.
+Cuts are straight where possible.  When no hole can be joined by straight cuts (the holes sit
+differently in the two shapes, or the cuts of other holes are in the way), a cut may bend once:
+its bend point is a new vertex placed independently in each shape (offset across the straight
+cut), so it only has to be valid in each shape on its own.  Each cut (each part of a bent one)
+is pre-split into the same number of collinear points in both shapes, about the local outline
+spacing, so the two pieces along a cut share exactly the same boundary vertices and weld
+without cracks.
 
 Choice of the cuts: per hole, the pair of admissible cuts of least cost, where the cost of a cut
 is its length in both shapes (each relative to the island's sqrt(area)) plus penalties for
-small angles with the outline at its ends and for passing close to other outline vertices, and
-the pair cost adds a penalty when the two cuts leave the hole close to each other (both pieces
-should get a fair share of the hole's outline).
-Holes are cut nearest-first.
+small angles with the outline at its ends, for passing close to other outline vertices and for
+a bend, and the pair cost adds a penalty when the two cuts leave the hole close to each other
+(both pieces should get a fair share of the hole's outline).  Holes are cut nearest-first,
+greedily; a hole that gets stuck behind earlier cuts is moved to the front (or, if it was first,
+to the back) and the island is cut again, at most once per hole.
 """
 from __future__ import annotations
 
@@ -32,6 +37,9 @@ from .mesh_measures import polygon_area as _signed_area
 
 __all__ = ["Cut", "IslandPieces", "cut_island"]
 
+_BENT_POOL = 400       # cheapest candidate pairs tried with a bend when no straight pair exists
+_BENDS = [(f, lam) for f in (0.5, 0.25, 0.75) for lam in (0.15, -0.15, 0.3, -0.3, 0.6, -0.6, 1.0, -1.0)]
+_BEND_COST = 0.25      # extra cost of a bent cut (relative to sqrt(island area))
 _TOP = 160             # admissible candidates kept per hole for the pair choice
 _MIN_SEP = 0.3         # preferred separation of a hole's two cuts (fraction of its perimeter)
 _MIN_ANGLE = np.radians(30.0)   # cuts at smaller angles to the outline are penalised
@@ -39,8 +47,8 @@ _MIN_ANGLE = np.radians(30.0)   # cuts at smaller angles to the outline are pena
 
 @dataclass
 class Cut:
-    """A straight cut between outline vertices ``ends`` (global ids); ``inner`` are the ids of
-    its pre-split points in order from ``ends[0]`` to ``ends[1]``."""
+    """A cut between outline vertices ``ends`` (global ids); ``inner`` are the ids of its
+    pre-split points (and its bend point, if it bends) in order from ``ends[0]`` to ``ends[1]``."""
     ends: tuple
     inner: np.ndarray
 
@@ -62,10 +70,10 @@ def _orient(p, q, r):
     return (q[..., 0] - p[..., 0]) * (r[..., 1] - p[..., 1]) - (q[..., 1] - p[..., 1]) * (r[..., 0] - p[..., 0])
 
 
-def _in_cone(X, prv, nxt, v, w):
-    """Segment v -> w leaves vertex v into the region on the left of its loop (O'Rourke's InCone
-    test, vectorised over index arrays)."""
-    a0, a, a1, b = X[prv[v]], X[v], X[nxt[v]], X[w]
+def _in_cone(X, prv, nxt, v, b):
+    """Segment from vertex v towards point b leaves v into the region on the left of its loop
+    (O'Rourke's InCone test, vectorised over index array v and points b)."""
+    a0, a, a1 = X[prv[v]], X[v], X[nxt[v]]
     convex = _orient(a, a1, a0) >= 0
     conv_ok = (_orient(a, b, a0) > 0) & (_orient(b, a, a1) > 0)
     refl_ok = ~((_orient(a, b, a1) >= 0) & (_orient(b, a, a0) >= 0))
@@ -101,9 +109,9 @@ def _touching(A, B, C, D, tol, skip=None, block=64):
     return out
 
 
-def _end_angles(X, prv, nxt, v, w):
-    """Smallest angle between segment v -> w and the two outline edges at v."""
-    d = X[w] - X[v]
+def _end_angles(X, prv, nxt, v, b):
+    """Smallest angle between the segment from vertex v towards point b and the outline edges at v."""
+    d = b - X[v]
     out = np.full(len(v), np.pi)
     for nb in (X[nxt[v]], X[prv[v]]):
         f = nb - X[v]
@@ -157,62 +165,56 @@ def _candidates(isl, hole, allowed, used):
     return V, W, cost
 
 
-def _admissible(isl, V, W, cuts_s, cuts_g):
-    """Which candidate cuts V[k] - W[k] are valid in both shapes (leave both ends into the
-    island, touch no outline edge other than at their ends, touch no chosen cut), and their
-    penalty for small angles with the outline at the ends."""
-    ok = np.ones(len(V), dtype=bool)
+def _admissible(isl, key, V, W, M, segs):
+    """Which cuts V[k] -> M[k] -> W[k] (a bend point M, or the midpoint for a straight cut) are
+    valid in shape ``key``: both halves leave their outline vertex into the island, touch no
+    outline edge except at that vertex and touch no chosen cut ``segs``; and their penalty for
+    small angles with the outline at the ends and for passing closer than half the local spacing
+    to another outline vertex (such a vertex forces thin triangles)."""
+    X = isl.S if key == "S" else isl.G
+    tol = 1e-12 * isl.scale[key] ** 2
+    e0, e1 = np.arange(len(X)), isl.nxt
+    ok = _in_cone(X, isl.prv, isl.nxt, V, M) & _in_cone(X, isl.prv, isl.nxt, W, M)
+    C = np.array([c[0] for c in segs]).reshape(-1, 2)
+    D = np.array([c[1] for c in segs]).reshape(-1, 2)
     pen = np.zeros(len(V))
-    e0 = np.arange(len(isl.S))
-    e1 = isl.nxt
-
-    def incident(k):   # outline edges at a cut's ends: covered by the cone test
-        v, w = V[k, None], W[k, None]
-        return (e0[None] == v) | (e1[None] == v) | (e0[None] == w) | (e1[None] == w)
-    for (key, X), segs in zip(isl.shapes(), (cuts_s, cuts_g)):
-        tol = 1e-12 * isl.scale[key] ** 2
-        ok &= _in_cone(X, isl.prv, isl.nxt, V, W) & _in_cone(X, isl.prv, isl.nxt, W, V)
+    for end in (V, W):
         idx = np.nonzero(ok)[0]
-        sub_v, sub_w = V[idx], W[idx]
-        ok[idx[_touching(X[sub_v], X[sub_w], X[e0], X[e1], tol,
-                         skip=lambda k: incident(idx[k]))]] = False
-        if segs:
-            idx = np.nonzero(ok)[0]
-            C, D = np.array([c[0] for c in segs]), np.array([c[1] for c in segs])
-            ok[idx[_touching(X[V[idx]], X[W[idx]], C, D, tol)]] = False
-        for a, b in ((V, W), (W, V)):
-            ang = _end_angles(X, isl.prv, isl.nxt, a, b)
-            pen += np.maximum(0.0, _MIN_ANGLE - ang) / _MIN_ANGLE
+        u = end[idx]
+
+        def incident(k, u=u):   # the outline edges at the half's vertex: covered by the cone test
+            return (e0[None] == u[k, None]) | (e1[None] == u[k, None])
+        ok[idx[_touching(X[u], M[idx], X[e0], X[e1], tol, skip=incident)]] = False
+        idx = np.nonzero(ok)[0]
+        ok[idx[_touching(X[end[idx]], M[idx], C, D, tol)]] = False
+        ang = _end_angles(X, isl.prv, isl.nxt, end, M)
+        pen += np.maximum(0.0, _MIN_ANGLE - ang) / _MIN_ANGLE
+        # clearance of the half end -> M from the outline vertices not next to the cut's ends
+        a, d = X[end], M - X[end]
+        rel = X[None, :, :] - a[:, None, :]                               # (k, n, 2)
+        t = np.clip((rel * d[:, None]).sum(-1) / np.maximum((d * d).sum(-1), 1e-300)[:, None], 0.0, 1.0)
+        dist = np.linalg.norm(rel - t[..., None] * d[:, None], axis=-1)
+        i = np.arange(len(X))[None]
+        near = np.zeros(dist.shape, dtype=bool)
+        for u in (V, W):
+            near |= (i == u[:, None]) | (i == isl.nxt[u][:, None]) | (i == isl.prv[u][:, None])
+        clear = np.where(near, np.inf, dist / (0.5 * isl.h[key][None])).min(axis=1)
+        pen += np.maximum(0.0, 1.0 - clear)
     return ok, pen
 
 
-def _clearance_penalty(isl, V, W):
-    """Penalty for cuts V[k] - W[k] passing closer than half the local outline spacing to an
-    outline vertex other than their ends (such a vertex forces thin triangles), in either shape."""
-    pen = np.zeros(len(V))
-    for key, X in isl.shapes():
-        a, d = X[V], X[W] - X[V]
-        rel = X[None, :, :] - a[:, None, :]                               # (k, n, 2)
-        t = np.clip((rel * d[:, None]).sum(-1) / (d * d).sum(-1)[:, None], 0.0, 1.0)
-        dist = np.linalg.norm(rel - t[..., None] * d[:, None], axis=-1)
-        idx = np.arange(len(X))[None]
-        ends = (idx == V[:, None]) | (idx == W[:, None]) | (idx == isl.nxt[V][:, None]) | \
-            (idx == isl.prv[V][:, None]) | (idx == isl.nxt[W][:, None]) | (idx == isl.prv[W][:, None])
-        clear = np.where(ends, np.inf, dist / (0.5 * isl.h[key][None])).min(axis=1)
-        pen += np.maximum(0.0, 1.0 - clear)
-    return pen
-
-
-def _pair_cross(X, V, W, tol):
-    """(k, k) matrix: candidate cuts k and l touch or cross (ends are distinct vertices)."""
-    a, b = X[V], X[W]
-    p, q = a[:, None], b[:, None]
-    r, t = a[None, :], b[None, :]
-
+def _pair_cross(X, V, W, M, tol):
+    """(k, k) matrix: cuts V[k] -> M[k] -> W[k] and V[l] -> M[l] -> W[l] touch or cross (their
+    ends are distinct vertices)."""
     def sgn(x):
         return np.where(np.abs(x) <= tol, 0.0, np.sign(x))
-    return ((sgn(_orient(p, q, r)) * sgn(_orient(p, q, t)) <= 0)
-            & (sgn(_orient(r, t, p)) * sgn(_orient(r, t, q)) <= 0))
+    out = np.zeros((len(V), len(V)), dtype=bool)
+    for a, b in ((X[V], M), (M, X[W])):
+        for c, d in ((X[V], M), (M, X[W])):
+            p, q, r, t = a[:, None], b[:, None], c[None, :], d[None, :]
+            out |= ((sgn(_orient(p, q, r)) * sgn(_orient(p, q, t)) <= 0)
+                    & (sgn(_orient(r, t, p)) * sgn(_orient(r, t, q)) <= 0))
+    return out
 
 
 def _cyc(d):
@@ -220,15 +222,15 @@ def _cyc(d):
     return np.minimum(d, 1.0 - d)
 
 
-def _choose_pair(isl, V, W, cost):
+def _choose_pair(isl, V, W, MS, MG, cost):
     """Best pair (k, l) of candidate cuts for one hole: distinct ends, not crossing in either
     shape, least total cost plus a penalty when they leave the hole (or reach the same loop)
     close to each other.  None if no pair exists."""
     n = len(V)
     total = cost[:, None] + cost[None, :]
     ok = (V[:, None] != V[None, :]) & (W[:, None] != W[None, :]) & ~np.eye(n, dtype=bool)
-    for key, X in isl.shapes():
-        ok &= ~_pair_cross(X, V, W, 1e-12 * isl.scale[key] ** 2)
+    for (key, X), M in zip(isl.shapes(), (MS, MG)):
+        ok &= ~_pair_cross(X, V, W, M, 1e-12 * isl.scale[key] ** 2)
     sep_v = 0.5 * sum(_cyc(isl.arc[k][V][:, None] - isl.arc[k][V][None, :]) for k in ("S", "G"))
     sep_w = 0.5 * sum(_cyc(isl.arc[k][W][:, None] - isl.arc[k][W][None, :]) for k in ("S", "G"))
     same = isl.comp[W][:, None] == isl.comp[W][None, :]
@@ -241,15 +243,72 @@ def _choose_pair(isl, V, W, cost):
     return divmod(k, n)
 
 
-def _cut_points(isl, v, w):
-    """Pre-split points of cut v - w: as many segments as the local outline spacing needs in the
-    denser shape, at the same fractions in both shapes."""
-    m = 1
-    for key, X in isl.shapes():
-        h = 0.5 * (isl.h[key][v] + isl.h[key][w])
-        m = max(m, int(np.ceil(np.linalg.norm(X[w] - X[v]) / max(h, 1e-300) - 1e-9)))
-    f = (np.arange(1, m) / m)[:, None]
-    return isl.S[v] + f * (isl.S[w] - isl.S[v]), isl.G[v] + f * (isl.G[w] - isl.G[v])
+def _cut_points(isl, v, w, ms, mg, bent):
+    """Pre-split points of the cut v -> m -> w (m the bend point in each shape, a point of the
+    cut only when it bends): each part gets as many segments as the local outline spacing needs
+    in the denser shape, at the same fractions in both shapes."""
+    halves = [(v, None), (None, w)] if bent else [(v, w)]
+    pts_s, pts_g = [], []
+    for k, (a, b) in enumerate(halves):
+        m = 1
+        for (key, X), bend in zip(isl.shapes(), (ms, mg)):
+            p, q = (X[a] if a is not None else bend), (X[b] if b is not None else bend)
+            h = isl.h[key][v if a is not None else w]
+            m = max(m, int(np.ceil(np.linalg.norm(q - p) / max(h, 1e-300) - 1e-9)))
+        last = k + 1 < len(halves)            # the bend point itself ends the first half
+        f = (np.arange(1, m + last) / m)[:, None]
+        for (key, X), bend, out in zip(isl.shapes(), (ms, mg), (pts_s, pts_g)):
+            p, q = (X[a] if a is not None else bend), (X[b] if b is not None else bend)
+            out.append(p + f * (q - p))
+    return np.vstack(pts_s), np.vstack(pts_g)
+
+
+def _straight_pool(isl, V, W, cost, cut_s, cut_g):
+    """Straight cuts admissible in both shapes, validated in cost order until ``_TOP`` are found;
+    returns (bent flags, V, W, MS, MG, cost) of the ``_TOP`` cheapest, MS/MG the midpoints."""
+    good, good_cost = [], []
+    for s in range(0, len(V), 4 * _TOP):
+        sl = slice(s, s + 4 * _TOP)
+        ok = np.ones(len(V[sl]), dtype=bool)
+        pen = np.zeros(len(ok))
+        for (key, X), segs in zip(isl.shapes(), (cut_s, cut_g)):
+            o, p = _admissible(isl, key, V[sl], W[sl], 0.5 * (X[V[sl]] + X[W[sl]]), segs)
+            ok &= o
+            pen += p
+        good.append(np.arange(s, s + len(ok))[ok])
+        good_cost.append((cost[sl] + pen)[ok])
+        if sum(len(g) for g in good) >= _TOP:
+            break
+    good, good_cost = np.concatenate(good), np.concatenate(good_cost)
+    top = np.argsort(good_cost, kind="stable")[:_TOP]
+    g = good[top]
+    return (np.zeros(len(g), dtype=bool), V[g], W[g], 0.5 * (isl.S[V[g]] + isl.S[W[g]]),
+            0.5 * (isl.G[V[g]] + isl.G[W[g]]), good_cost[top])
+
+
+def _bent_pool(isl, V, W, cut_s, cut_g):
+    """Cuts with one bend: per shape, the cheapest admissible polyline V -> M -> W with M offset
+    from the straight cut (``_BENDS``: fraction along it, offset across it relative to its
+    length) or the straight cut itself; a pair (V, W) qualifies when both shapes have one and
+    at least one of them bends.  Same return value as :func:`_straight_pool`."""
+    best = {}
+    for (key, X), segs in zip(isl.shapes(), (cut_s, cut_g)):
+        d = X[W] - X[V]
+        perp = np.stack([-d[:, 1], d[:, 0]], axis=1)
+        cost = np.full(len(V), np.inf)
+        M = 0.5 * (X[V] + X[W])
+        bends = np.zeros(len(V), dtype=bool)
+        for f, lam in [(0.5, 0.0)] + _BENDS:
+            P = X[V] + f * d + lam * perp
+            ok, pen = _admissible(isl, key, V, W, P, segs)
+            c = (np.linalg.norm(P - X[V], axis=1) + np.linalg.norm(X[W] - P, axis=1)) / isl.scale[key] + pen
+            c = np.where(ok, c + (_BEND_COST if lam else 0.0), np.inf)
+            better = c < cost
+            cost[better], M[better], bends[better] = c[better], P[better], lam != 0.0
+        best[key] = (cost, M, bends)
+    cost = best["S"][0] + best["G"][0]
+    ok = np.isfinite(cost) & (best["S"][2] | best["G"][2])
+    return (np.ones(int(ok.sum()), dtype=bool), V[ok], W[ok], best["S"][1][ok], best["G"][1][ok], cost[ok])
 
 
 def _trace_faces(n_outline, nxt, cuts):
@@ -283,6 +342,45 @@ def _trace_faces(n_outline, nxt, cuts):
     return faces
 
 
+def _cut_holes(isl, holes):
+    """Greedy cuts for the holes in the given order (a hole that cannot be joined yet waits for
+    the others).  Returns (chosen cuts, None) or (partial cuts, first hole that got stuck)."""
+    used = np.zeros(len(isl.S), dtype=bool)
+    cut_s, cut_g, chosen = [], [], []
+    connected = [0]
+    first, holes = (holes[0] if holes else None), list(holes)
+    bend = False         # one-bend cuts for the first hole, else only when no hole can be joined straight
+    while holes:
+        progress = False
+        for k in list(holes):
+            V, W, cost = _candidates(isl, k, connected, used)
+            order = np.argsort(cost, kind="stable")
+            V, W, cost = V[order], W[order], cost[order]
+            pool = _straight_pool(isl, V, W, cost, cut_s, cut_g)
+            pair = _choose_pair(isl, *pool[1:]) if len(pool[0]) >= 2 else None
+            if pair is None and (bend or k == first):
+                more = _bent_pool(isl, V[:_BENT_POOL], W[:_BENT_POOL], cut_s, cut_g)
+                pool = tuple(np.concatenate([p, q]) for p, q in zip(pool, more))
+                pair = _choose_pair(isl, *pool[1:]) if len(pool[0]) >= 2 else None
+            if pair is None:
+                continue
+            for j in pair:
+                v, w, ms, mg, b = int(pool[1][j]), int(pool[2][j]), pool[3][j], pool[4][j], bool(pool[0][j])
+                used[v] = used[w] = True
+                for segs, X, m in ((cut_s, isl.S, ms), (cut_g, isl.G, mg)):
+                    segs.extend([(X[v], m), (m, X[w])])
+                chosen.append((v, w, ms, mg, b))
+            connected.append(k)
+            holes.remove(k)
+            progress = True
+            if bend:
+                break
+        if not progress and bend:
+            return chosen, holes[0]
+        bend = not progress
+    return chosen, None
+
+
 def cut_island(source_loops, target_loops, name="island"):
     """Cut an island with holes into simple pieces, compatibly in both shapes.
 
@@ -299,59 +397,34 @@ def cut_island(source_loops, target_loops, name="island"):
     IslandPieces
         With 2h cuts and h + 1 pieces for h holes (one piece, the outer loop, without holes).
 
-    Raises ``ValueError`` if a hole has no pair of straight cuts valid in both shapes.
+    Raises ``ValueError`` if a hole has no pair of cuts (straight or with one bend) valid in both
+    shapes in any of the tried orders.
     """
     isl = _Island(source_loops, target_loops)
     n = len(isl.S)
     loops = [np.arange(isl.start[k], isl.start[k + 1]) for k in range(len(source_loops))]
     holes = list(range(1, len(source_loops)))
-    used = np.zeros(n, dtype=bool)
-    cut_s, cut_g, chosen = [], [], []
-    connected = [0]
-    # nearest holes first (smallest straight distance to the outer outline, summed over the shapes)
+    # nearest holes first (smallest straight distance to the outer outline, summed over the shapes);
+    # when a hole gets stuck behind the cuts of the holes before it, start again with it first
     if holes:
-        near = [_candidates(isl, k, [0], used)[2].min() for k in holes]
+        near = [_candidates(isl, k, [0], np.zeros(n, dtype=bool))[2].min() for k in holes]
         holes = [holes[i] for i in np.argsort(near, kind="stable")]
-    while holes:
-        progress = False
-        for k in list(holes):
-            V, W, cost = _candidates(isl, k, connected, used)
-            order = np.argsort(cost, kind="stable")
-            V, W, cost = V[order], W[order], cost[order]
-            found = None
-            good, good_cost = [], []
-            for s in range(0, len(V), 4 * _TOP):   # validate in cost order until _TOP admissible
-                sl = slice(s, s + 4 * _TOP)
-                ok, pen = _admissible(isl, V[sl], W[sl], cut_s, cut_g)
-                good.append(np.arange(s, s + len(ok))[ok])
-                good_cost.append((cost[sl] + pen)[ok])
-                if sum(len(g) for g in good) >= _TOP:
-                    break
-            good, good_cost = np.concatenate(good), np.concatenate(good_cost)
-            top = np.argsort(good_cost, kind="stable")[:_TOP]
-            good, good_cost = good[top], good_cost[top] + _clearance_penalty(isl, V[good[top]], W[good[top]])
-            pair = _choose_pair(isl, V[good], W[good], good_cost) if len(good) >= 2 else None
-            if pair is not None:
-                found = [(int(V[good[j]]), int(W[good[j]])) for j in pair]
-            if found is None:
-                continue
-            for v, w in found:
-                used[v] = used[w] = True
-                cut_s.append((isl.S[v], isl.S[w]))
-                cut_g.append((isl.G[v], isl.G[w]))
-                chosen.append((v, w))
-            connected.append(k)
-            holes.remove(k)
-            progress = True
-        if not progress:
-            raise ValueError(f"{name}: hole {holes[0] - 1} cannot be joined to the outline by two straight cuts "
-                             f"that lie inside both shapes; make the hole and its surroundings more alike "
-                             f"in the two shapes")
+    # (or, if it was first already, last: then it may be joined to the other holes)
+    chosen, stuck = _cut_holes(isl, holes)
+    for _ in range(len(holes)):
+        if stuck is None:
+            break
+        rest = [h for h in holes if h != stuck]
+        holes = rest + [stuck] if holes[0] == stuck else [stuck] + rest
+        chosen, stuck = _cut_holes(isl, holes)
+    if stuck is not None:
+        raise ValueError(f"{name}: hole {stuck - 1} cannot be joined to the outline by two cuts that lie "
+                         f"inside both shapes; make the hole and its surroundings more alike in the two shapes")
     # cut points after the outline vertices
     S, G, cuts = [isl.S], [isl.G], []
     nxt_id = n
-    for v, w in chosen:
-        ps, pg = _cut_points(isl, v, w)
+    for v, w, ms, mg, b in chosen:
+        ps, pg = _cut_points(isl, v, w, ms, mg, b)
         S.append(ps)
         G.append(pg)
         cuts.append(Cut(ends=(v, w), inner=np.arange(nxt_id, nxt_id + len(ps))))

@@ -7,7 +7,8 @@ Pipeline of :func:`compatible_islands`:
    (:mod:`core.planar.island_pairing`);
 2. pair islands and holes between the shapes by normalised position and area, or in input order;
 3. boundary correspondence of every paired outline (:func:`core.planar.contours.match_contours`);
-4. per island, compatible straight cuts from every hole to the outline (:mod:`core.planar.hole_cuts`),
+4. per island, compatible cuts (straight, or bent once) from every hole to the outline
+   (:mod:`core.planar.hole_cuts`),
    giving simple pieces with identical vertex sequences in both shapes;
 5. compatible triangulation of every piece (:func:`core.planar.compatible.compatible_triangulation`);
 6. weld the pieces of all islands into ONE mesh (:mod:`core.planar.weld`) and check it: every
@@ -163,8 +164,7 @@ def compatible_islands(source, target, *, pairing="auto", max_edge=None, names=(
         With a message fit for the user: a degenerate or self-intersecting outline ("source
         outline 2: ..."), touching outlines, unequal island counts ("source has 2 islands,
         target has 1"), unequal hole counts of a paired island ("island 1: source has 1 hole,
-        target has 0"), or a hole that no pair of straight cuts joins to its outline in both
-        shapes.
+        target has 0"), or a hole that no pair of cuts joins to its outline in both shapes.
     RuntimeError
         An internal failure of the triangulation (the message says so).
 
@@ -183,11 +183,12 @@ def compatible_islands(source, target, *, pairing="auto", max_edge=None, names=(
     and report a ``ValueError`` to the user as it is.  ``res.islands[k].loops`` give the boundary
     vertex ids of each input outline (e.g. to rebuild curves from the morphed mesh).
 
-    Method: each hole is joined to the outer outline (or to a hole already joined) by two
-    straight cuts between corresponding outline vertices, valid in both shapes; the pieces
-    between the cuts are simple polygons with the same vertex sequence in both shapes, so the
-    single-polygon pipeline of §3.1 triangulates each compatibly, and the pieces weld along the
-    cuts, which are pre-split identically on both sides.
+    Method: each hole is joined to the outer outline (or to a hole already joined) by two cuts
+    between corresponding outline vertices (straight, or with one bend point placed in each
+    shape separately), valid in both shapes; the pieces between the cuts are simple polygons
+    with the same vertex sequence in both shapes, so the single-polygon pipeline of §3.1
+    triangulates each compatibly, and the pieces weld along the cuts, which are pre-split
+    identically on both sides.
     """
     t0 = time.perf_counter()
     src, isl_s = classify_outlines(source, names[0])
