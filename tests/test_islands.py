@@ -243,6 +243,20 @@ def test_island_inside_a_hole_is_its_own_island():
     assert_no_flips(r)
 
 
+def test_max_edge_bounds_the_outline_edges_or_is_off():
+    src = [square(0, 0, 1), ellipse(0, 0, 0.4, 0.4, n=12)]
+    tgt = [ellipse(0, 0, 1.2, 1.0, n=16), square(0.1, 0, 0.3)]
+    r = compatible_islands(src, tgt, max_edge=0.5)
+    E = boundary_edges(r.triangles)
+    assert np.linalg.norm(r.source_points[E[:, 1]] - r.source_points[E[:, 0]], axis=1).max() <= 0.5 + 1e-12
+    assert_valid(r, src, tgt)
+    off = compatible_islands(src, tgt, max_edge=float("inf"))
+    assert len(boundary_edges(off.triangles)) < len(E)
+    assert_valid(off, src, tgt)
+    with pytest.raises(ValueError, match="max_edge must be"):
+        compatible_islands(src, tgt, max_edge=-1.0)
+
+
 def test_orientation_of_the_input_does_not_matter():
     src = [square(0, 0, 1, n_side=4), ellipse(0, 0, 0.4, 0.4, n=16)]
     tgt = [ellipse(0, 0, 1.2, 1.0, n=32), square(0.1, 0, 0.3, n_side=3)]

@@ -146,7 +146,8 @@ def compatible_islands(source, target, *, pairing="auto", max_edge=None, names=(
         outlines, the cuts and the interior of every piece; default 0.1 sqrt(area of the largest
         source island), one density for all islands.  Outline edges longer than the bound are
         split into equal collinear parts, at the same fractions in both shapes, so the outlines
-        do not change.
+        do not change.  0 or ``inf``: no splitting at all (outlines as matched, interior not
+        refined).
     names : (str, str)
         Shape names for error messages, e.g. ``("source curve 'Text'", "target curve 'Text.001'")``.
 
@@ -191,6 +192,8 @@ def compatible_islands(source, target, *, pairing="auto", max_edge=None, names=(
     identically on both sides.
     """
     t0 = time.perf_counter()
+    if max_edge is not None and not max_edge >= 0:
+        raise ValueError(f"max_edge must be a positive length, 0 or inf, got {max_edge}")
     src, isl_s = classify_outlines(source, names[0])
     tgt, isl_t = classify_outlines(target, names[1])
     pairs = pair_islands(src, isl_s, tgt, isl_t, pairing=pairing, names=names)
@@ -206,9 +209,10 @@ def compatible_islands(source, target, *, pairing="auto", max_edge=None, names=(
         t1 = time.perf_counter()
         ls, lt, area_s, area_t = _matched_loops(src, tgt, pair, names)
         h_s = float(max_edge)
-        h_t = h_s * np.sqrt(area_t / area_s)
-        for k in range(len(ls)):
-            ls[k], lt[k] = _subdivide(ls[k], lt[k], h_s, h_t)
+        if 0 < h_s < np.inf:
+            h_t = h_s * np.sqrt(area_t / area_s)
+            for k in range(len(ls)):
+                ls[k], lt[k] = _subdivide(ls[k], lt[k], h_s, h_t)
         t2 = time.perf_counter()
         pcs = cut_island(ls, lt, name=what)
         t3 = time.perf_counter()
