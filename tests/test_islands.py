@@ -16,6 +16,7 @@ from core import ARAPInterpolator
 from core.planar import compatible_islands
 from core.planar.hole_cuts import _admissible, _bent_pool, _cut_points, _Island, cut_island
 from core.planar.island_pairing import classify_outlines, pair_islands
+from core.planar.islands import _check_mesh
 from core.planar.mesh_measures import boundary_edges, polygon_area, triangle_areas
 from core.planar.weld import weld_pieces
 
@@ -351,3 +352,22 @@ def test_bent_cut_goes_around_what_blocks_the_straight_one():
     ps, pg = _cut_points(isl, v, w, ms[0], mg[0], True)
     assert len(ps) == len(pg) >= 3
     assert any(np.allclose(p, ms[0]) for p in ps) and any(np.allclose(p, mg[0]) for p in pg)
+
+
+def test_mesh_check_allows_collinear_boundary_points_and_finds_cracks():
+    S = np.array([[0, 0], [1, 0], [1, 1], [0, 1], [0.5, 0]], float)
+    G = S * [2.0, 1.0]
+    loop = [np.arange(4)]
+    (got,) = _check_mesh(S, G, np.array([[0, 1, 2], [0, 2, 3]]), loop, "square")
+    assert got.tolist() == [0, 1, 2, 3]
+    (got,) = _check_mesh(S, G, np.array([[0, 4, 3], [4, 1, 2], [4, 2, 3]]), loop, "square")
+    assert got.tolist() == [0, 4, 1, 2, 3]
+    G_off = G.copy()
+    G_off[4, 1] = 0.1                                   # not on the edge in the target
+    with pytest.raises(RuntimeError, match="internal error"):
+        _check_mesh(S, G_off, np.array([[0, 4, 3], [4, 1, 2], [4, 2, 3]]), loop, "square")
+    S2 = np.vstack([S[:4], S[[0, 2]]])                  # the diagonal not welded: a crack
+    with pytest.raises(RuntimeError, match="internal error"):
+        _check_mesh(S2, S2 * 2, np.array([[0, 1, 2], [4, 5, 3]]), loop, "square")
+    with pytest.raises(RuntimeError, match="flipped or degenerate in the target"):
+        _check_mesh(S[:4], S[:4] * [1, -1], np.array([[0, 1, 2], [0, 2, 3]]), loop, "square")

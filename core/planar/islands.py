@@ -109,20 +109,43 @@ def _subdivide(a, b, ha, hb):
 
 def _check_mesh(S, G, T, loops, what):
     """Raise unless every triangle is positive in both shapes (above the degeneracy threshold of
-    ARAPInterpolator) and the boundary edges are exactly the loop edges."""
+    ARAPInterpolator) and the boundary is exactly the loops, up to collinear points on their
+    edges (in both shapes).  Returns the boundary loops of the mesh (with such points)."""
     diag2 = float(np.sum(np.ptp(np.vstack([S, G]), axis=0) ** 2))
     for P, nm in ((S, "source"), (G, "target")):
         bad = np.nonzero(triangle_areas(P, T) <= 1e-12 * diag2)[0]
         if len(bad):
             raise RuntimeError(f"{what}: internal error: {len(bad)} triangles are flipped or degenerate in "
                                f"the {nm} shape; please report this shape pair")
-    got = set(map(tuple, boundary_edges(T).tolist()))
-    want = set()
+    E = boundary_edges(T)
+    nxt = np.full(len(S), -1)
+    nxt[E[:, 0]] = E[:, 1]
+    on_loop = np.zeros(len(S), dtype=bool)
+    on_loop[np.concatenate(loops)] = True
+    out, covered = [], 0
     for lp in loops:
-        want.update(zip(lp.tolist(), np.roll(lp, -1).tolist()))
-    if got != want:
-        raise RuntimeError(f"{what}: internal error: the welded pieces do not have the outlines as "
-                           f"their boundary ({len(got ^ want)} edges differ)")
+        seq = [int(lp[0])]
+        while len(seq) <= len(E) and nxt[seq[-1]] >= 0 and nxt[seq[-1]] != seq[0]:
+            seq.append(int(nxt[seq[-1]]))
+        seq = np.array(seq)
+        keep = seq[on_loop[seq]]
+        extra = np.nonzero(~on_loop[seq])[0]
+        ok = nxt[seq[-1]] == seq[0] and np.array_equal(keep, lp)
+        if ok and len(extra):              # points inserted on an edge lie on it, in both shapes
+            pos = np.cumsum(on_loop[seq]) - 1
+            a, b = lp[pos[extra]], lp[(pos[extra] + 1) % len(lp)]
+            for P in (S, G):
+                d, r = P[b] - P[a], P[seq[extra]] - P[a]
+                ok &= bool(np.all(np.abs(d[:, 0] * r[:, 1] - d[:, 1] * r[:, 0]) <= 1e-9 * diag2))
+        if not ok:
+            raise RuntimeError(f"{what}: internal error: the welded pieces do not have the outlines as "
+                               f"their boundary; please report this shape pair")
+        covered += len(seq)
+        out.append(seq)
+    if covered != len(E):
+        raise RuntimeError(f"{what}: internal error: the welded pieces have {len(E) - covered} boundary "
+                           f"edges off the outlines (a crack along a cut); please report this shape pair")
+    return out
 
 
 def compatible_islands(source, target, *, pairing="auto", max_edge=None, names=("source", "target")):
@@ -223,8 +246,7 @@ def compatible_islands(source, target, *, pairing="auto", max_edge=None, names=(
             tris.append((ct.source_points, ct.target_points, ct.triangles))
         t4 = time.perf_counter()
         S, G, T, maps = weld_pieces(tris)
-        loops = [maps[0][lp] for lp in pcs.loops]
-        _check_mesh(S, G, T, loops, what)
+        loops = _check_mesh(S, G, T, [maps[0][lp] for lp in pcs.loops], what)
         cuts = np.array([maps[0][list(c.ends)] for c in pcs.cuts], dtype=np.int64).reshape(-1, 2)
         info = IslandInfo(
             source_outline=pair.source.outer, target_outline=pair.target.outer,
