@@ -6,6 +6,7 @@ import numpy as np
 import pytest
 
 from core import ARAPInterpolator, count_flipped
+from core.planar.boundary import split_boundary
 from core.planar.compatible import (
     check_compatible,
     compatible_triangulation,
@@ -64,6 +65,22 @@ def _assert_result_shape(ct):
     assert ct.triangles.min() >= 0 and ct.triangles.max() == k - 1
 
 
+def _assert_on_input_edges(ct, a, b):
+    """The boundary between consecutive input vertices lies on the input edge, at the same
+    fractions in both shapes (split boundary edges keep the outlines and the correspondence)."""
+    iv = np.append(ct.input_vertices, ct.n_boundary)
+    for i in range(len(a)):
+        idx = np.arange(iv[i], iv[i + 1] + 1) % ct.n_boundary
+        fr = []
+        for X, p in ((ct.source_points, a), (ct.target_points, b)):
+            p0, p1 = p[i], p[(i + 1) % len(p)]
+            d = p1 - p0
+            rel = X[idx] - p0
+            assert np.abs(rel[:, 0] * d[1] - rel[:, 1] * d[0]).max() <= 1e-12 * (d @ d)
+            fr.append(rel @ d / (d @ d))
+        assert np.allclose(fr[0], fr[1], atol=1e-12) and np.all(np.diff(fr[0]) > 0)
+
+
 # ----------------------------------------------------------------------------- hand-made
 def test_convex_pair_matched():
     t = np.linspace(0, 2 * np.pi, 32, endpoint=False)
@@ -72,7 +89,10 @@ def test_convex_pair_matched():
     ct = compatible_triangulation(circle, square)
     _assert_result_shape(ct)
     check_compatible(ct)
-    assert np.allclose(ct.source_points[:32], circle) and np.allclose(ct.target_points[:32], square)
+    iv = ct.input_vertices
+    assert np.all(np.diff(iv) > 0) and iv[0] == 0
+    assert np.array_equal(ct.source_points[iv], circle) and np.array_equal(ct.target_points[iv], square)
+    _assert_on_input_edges(ct, circle, square)
     _assert_morph_ok(ct)
 
 
@@ -211,6 +231,45 @@ def test_split_bounds_interior_edges():
                   <= bound * ratio + 1e-12)
     no_split = compatible_triangulation(a2, b2, max_edge=float("inf"), smooth=False)
     assert ct.n_steiner > no_split.n_steiner
+
+
+I_SHAPE = [[0, 0], [1, 0], [1, 4], [0, 4]]
+SQUARE = [[0, 0], [1, 0], [1, 1], [0, 1]]
+QUAD = [[0, 0], [2, 0.3], [1.6, 1.5], [0.2, 1.1]]
+
+
+@pytest.mark.parametrize("src, dst, most", [(I_SHAPE, L_SHAPE, 300), (SQUARE, QUAD, 300), (U_SHAPE, T_SHAPE, 800)],
+                         ids=["I-L", "square-quad", "U-T"])
+def test_simple_outlines_give_light_meshes(src, dst, most):
+    """Detail follows the shape, not the vertex count: 4- to 8-point outlines give a few hundred
+    vertices; long boundary edges are split so the size bound can be met with good angles."""
+    a, b = np.array(src, float), np.array(dst, float)
+    ct = compatible_triangulation_from_contours(a, b)
+    assert len(ct.source_points) <= most
+    assert ct.n_boundary > len(a)                    # the long edges were split
+    assert check_compatible(ct) >= 10.0
+    a2, b2 = match_contours(a, b)
+    _assert_on_input_edges(compatible_triangulation(a2, b2), a2, b2)
+    _assert_morph_ok(ct)
+
+
+def test_boundary_split_depends_only_on_the_edge():
+    """A cut edge shared by two pieces (traversed in opposite directions) is split identically,
+    bit for bit, whatever the rest of the polygons."""
+    rng = np.random.default_rng(3)
+    p0, p1 = rng.normal(size=2), rng.normal(size=2) * 3
+    q0, q1 = rng.normal(size=2), rng.normal(size=2) * 2
+    a = np.array([p0, p1, [5.0, 5.0]])
+    b = np.array([q0, q1, [4.0, 6.0]])
+    c = np.array([p1, p0, [-3.0, 1.0], [-2.0, 7.0]])      # the edge p1 -> p0, other neighbours
+    d = np.array([q1, q0, [-1.0, 2.0], [-5.0, 3.0]])
+    a2, b2, ka = split_boundary(a, b, 0.3, 0.2)
+    c2, d2, kc = split_boundary(c, d, 0.3, 0.2)
+    first = a2[ka[0]:ka[1] + 1], b2[ka[0]:ka[1] + 1]
+    second = c2[kc[0]:kc[1] + 1][::-1], d2[kc[0]:kc[1] + 1][::-1]
+    assert len(first[0]) == len(second[0]) > 10
+    assert np.array_equal(first[0], second[0]) and np.array_equal(first[1], second[1])
+    assert np.array_equal(a2[ka], a) and np.array_equal(d2[kc], d)
 
 
 # ----------------------------------------------------------------------------- errors

@@ -26,6 +26,7 @@ from dataclasses import dataclass
 
 import numpy as np
 
+from .boundary import fan_split_boundary, split_boundary
 from .compatible_mesh import CompatibleTriangulation, check_compatible, min_angles
 from .contours import find_self_intersection, match_contours, signed_area
 from .dense import dense_triangulation
@@ -74,6 +75,12 @@ class CompatibleOptions:
         ``min(max_edge, 2 * h_b + 0.5 * d)`` with h_b the local boundary edge length at the
         nearest boundary vertex and d the distance to it (in each shape), so fans onto short
         boundary edges get refined.  False: the uniform bound of Fig. 8.
+    detail : float
+        Default size bound: ``max_edge = sqrt(area_source) / detail`` (edges per square root of
+        the area, whatever the vertex count of the outlines).
+    split_boundary : bool
+        Default True: boundary edges longer than the size bound are cut (:mod:`.boundary`);
+        False keeps exactly the input vertices on the boundary.
     seed : int
         Seed of the random independent sets used by the smoothing.
     coarsen : bool or None
@@ -88,6 +95,8 @@ class CompatibleOptions:
     collapse: bool = False
     quality_rounds: int = 20
     graded: bool = True
+    detail: float = 8.0
+    split_boundary: bool = True
     seed: int = 0
     coarsen: bool | None = None
 
@@ -184,6 +193,21 @@ _DENSE_N = 300      # boundary vertex count above which the interior is built fr
 _DENSE_VERTS = 8    # vertex cap relative to the boundary count for dense outlines
 
 
+def _bounds(a, b, max_edge, detail):
+    """Source and target size bounds from ``max_edge`` (None, a float or a pair)."""
+    if max_edge is None:
+        max_edge = np.sqrt(abs(signed_area(a))) / detail
+    if np.ndim(max_edge) == 0:
+        if not max_edge or not np.isfinite(max_edge):
+            return float("inf"), float("inf")
+        ratio = np.sqrt(abs(signed_area(b)) / abs(signed_area(a)))
+        return float(max_edge), float(max_edge) * ratio
+    p, q = (float(x) for x in max_edge)
+    if not (p > 0 and q > 0):
+        raise ValueError(f"max_edge: both bounds must be positive, got ({p}, {q})")
+    return p, q
+
+
 def _both_min_angle(P, Q, T):
     """Smallest angle (degrees) of the triangles T in both shapes."""
     return float(np.degrees(min(min_angles(P, T).min(), min_angles(Q, T).min())))
@@ -201,11 +225,15 @@ def compatible_triangulation(a, b, *, max_edge=None, names=("source", "target"),
         both counter-clockwise; if clockwise both are reversed (the result is always
         counter-clockwise and ``stats['reversed']`` is True).  Use
         :func:`compatible_triangulation_from_contours` for unmatched outlines.
-    max_edge : float, optional
-        Interior edges longer than ``max_edge`` (source units; the target bound is scaled by
-        sqrt(area_target / area_source)) are split.  Default ``0.1 * sqrt(area_source)``;
-        ``float('inf')`` or 0 disables splitting.  Boundary edges are never split (the
-        boundary stays exactly the input polygon).
+    max_edge : float or (float, float), optional
+        Size bound: edges longer than ``max_edge`` (source units; the target bound is scaled by
+        sqrt(area_target / area_source), or given as the second value of a pair) are split.
+        Default ``sqrt(area_source) / detail``; ``float('inf')`` or 0 disables splitting.
+        Boundary edges longer than the bound are first cut into equal parts at the same
+        fractions in both shapes (:mod:`.boundary`; the outlines do not change, the output
+        boundary gets the extra collinear vertices, see ``input_vertices``).  Pass a pair to make
+        the split of a boundary edge independent of the rest of the polygon (pieces of one
+        shape sharing a cut edge).
     names : (str, str)
         How error messages call the two outlines.
     options : CompatibleOptions, optional
@@ -225,19 +253,24 @@ def compatible_triangulation(a, b, *, max_edge=None, names=("source", "target"),
     t_start = time.perf_counter()
     opts = _options(options, tuning)
     a, b, rev = _prepare_matched(a, b, names)
-    n = len(a)
-    stats = {"reversed": rev, "n_boundary": n}
+    n_input = len(a)
+    bound_p, bound_q = _bounds(a, b, max_edge, opts.detail)
+    split = np.isfinite(bound_p) and bound_p > 0
+    a2, b2, corners = a, b, np.arange(n_input)
+    if split and opts.split_boundary:
+        a2, b2, corners = split_boundary(a, b, bound_p, bound_q)
+    n = len(a2)
+    stats = {"reversed": rev, "n_boundary": n, "n_input": n_input}
     t0 = time.perf_counter()
-    if max_edge is None:
-        max_edge = 0.1 * np.sqrt(abs(signed_area(a)))
-    coarsen = n > _DENSE_N if opts.coarsen is None else opts.coarsen
+    coarsen = n_input > _DENSE_N if opts.coarsen is None else opts.coarsen
     dense = None
     if coarsen:
-        coarse_opts = dataclasses.replace(opts, coarsen=False, max_vertices=None)
+        coarse_opts = dataclasses.replace(opts, coarsen=False, max_vertices=None, split_boundary=False)
 
         def build(ac, bc):
-            return compatible_triangulation(ac, bc, max_edge=max_edge, names=names, options=coarse_opts)
-        dense = dense_triangulation(a, b, build)
+            return compatible_triangulation(ac, bc, max_edge=(bound_p, bound_q), names=names,
+                                            options=coarse_opts)
+        dense = dense_triangulation(a2, b2, build)
     if dense is not None:
         P, Q, T, info = dense
         cs = info["coarse_stats"]
@@ -254,13 +287,13 @@ def compatible_triangulation(a, b, *, max_edge=None, names=("source", "target"),
         stats["min_angle_smoothed"] = _both_min_angle(P, Q, T)
     else:
         P, Q, T, t3 = _initial_overlay(a, b, stats, opts, t0)
+        P, Q, T = fan_split_boundary(P, Q, T, n_input, a2, b2, corners)
     smooth, seed = opts.smooth, opts.seed
-    if max_edge and np.isfinite(max_edge):
-        ratio = np.sqrt(abs(signed_area(b)) / abs(signed_area(a)))
+    if split:
         max_vertices = opts.max_vertices
         if max_vertices is None:
             max_vertices = max(30 * n, 3000) if dense is None else _DENSE_VERTS * n
-        P, Q, T = split_long_edges(P, Q, T, n, float(max_edge), float(max_edge) * ratio,
+        P, Q, T = split_long_edges(P, Q, T, n, bound_p, bound_q,
                                    smooth=smooth, max_vertices=max_vertices, seed=seed,
                                    graded=opts.graded)
         if smooth:
@@ -271,7 +304,7 @@ def compatible_triangulation(a, b, *, max_edge=None, names=("source", "target"),
         if smooth and opts.min_angle:
             # quality phase: split the longest edge of triangles below min_angle; kept only if
             # it raises the overall minimum angle
-            P2, Q2, T2 = split_long_edges(P, Q, T, n, float(max_edge), float(max_edge) * ratio,
+            P2, Q2, T2 = split_long_edges(P, Q, T, n, bound_p, bound_q,
                                           smooth=True, min_angle=opts.min_angle,
                                           max_vertices=max_vertices, seed=seed + 2,
                                           max_rounds=opts.quality_rounds)
@@ -294,11 +327,14 @@ def compatible_triangulation(a, b, *, max_edge=None, names=("source", "target"),
                       f"outlines to fewer vertices (match_contours(count=...))", RuntimeWarning)
     t4 = time.perf_counter()
     stats["time_split"] = t4 - t3
-    stats["max_edge"] = float(max_edge) if max_edge else float("inf")
+    stats["max_edge"] = bound_p if split else float("inf")
     stats["min_angle_final"] = _both_min_angle(P, Q, T)
     stats["time_total"] = t4 - t_start
+    if rev:
+        corners = corners[::-1]
     return CompatibleTriangulation(source_points=P, target_points=Q, triangles=T,
-                                   boundary=np.arange(n), n_steiner=len(P) - n, stats=stats)
+                                   boundary=np.arange(n), n_steiner=len(P) - n, stats=stats,
+                                   input_vertices=corners)
 
 
 def compatible_triangulation_from_contours(a, b, *, anchors=None, count=None,

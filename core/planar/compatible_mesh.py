@@ -30,13 +30,21 @@ class CompatibleTriangulation:
     ``source_points`` (k, 2), ``target_points`` (k, 2), ``triangles`` (m, 3) counter-clockwise in
     both shapes; ``boundary`` = ``arange(n_boundary)``: the boundary vertices come first, in
     counter-clockwise order, vertex i of the source corresponding to vertex i of the target.
-    ``n_steiner`` counts the interior vertices; ``stats`` holds timings and angle figures."""
+    ``input_vertices`` (n_input,): the vertex of each input polygon vertex, in the input order
+    (long boundary edges are split, so the boundary may have more vertices than the input;
+    default ``boundary``).  ``n_steiner`` counts the interior vertices; ``stats`` holds timings
+    and angle figures."""
     source_points: np.ndarray
     target_points: np.ndarray
     triangles: np.ndarray
     boundary: np.ndarray
     n_steiner: int = 0
     stats: dict = field(default_factory=dict)
+    input_vertices: np.ndarray | None = None
+
+    def __post_init__(self):
+        if self.input_vertices is None:
+            self.input_vertices = np.asarray(self.boundary)
 
     @property
     def n_boundary(self):

@@ -35,15 +35,23 @@ class EdgeSizing:
 
 
 def split_long_edges(P, Q, T, n_boundary, max_edge_p, max_edge_q, *, smooth=True,
-                     min_angle=None, max_rounds=80, max_vertices=None, seed=0, graded=False):
+                     min_angle=None, max_rounds=80, max_vertices=None, seed=0, graded=False,
+                     patience=4):
     """Split interior edges at their midpoints in both meshes at once (paper §3.1, Fig. 8 third
     row): every edge longer than the bound (``max_edge_p`` in the source, ``max_edge_q`` in the
     target) and, if ``min_angle`` (degrees) is given, the longest interior edge of every triangle
     whose minimum angle is below it in either mesh.  Each round splits an independent batch (no
     triangle touched twice, longest first) and then smooths the meshes around the new vertices
-    and flips compatibly - "after each edge split, the triangulations are smoothed"."""
+    and flips compatibly - "after each edge split, the triangulations are smoothed".
+
+    Stops when nothing is left to split, at ``max_vertices``, or when ``patience`` rounds in a row
+    made no progress: neither fewer edges to split nor a lower worst length ratio (the bound
+    cannot be met there, e.g. at a sharp boundary corner, and further splits only collapse
+    angles)."""
     rng = np.random.default_rng(seed)
     rounds = 0
+    best = (np.inf, np.inf)
+    stale = 0
     lim = None if min_angle is None else np.radians(min_angle)
     if graded:
         size_p = EdgeSizing(P, n_boundary, max_edge_p)
@@ -78,6 +86,14 @@ def split_long_edges(P, Q, T, n_boundary, max_edge_p, max_edge_q, *, smooth=True
         cand = np.nonzero(want)[0]
         if len(cand) == 0:
             break
+        worst = float(r[cand].max())
+        if len(cand) < best[0] or worst < 0.99 * best[1]:
+            best = (min(best[0], len(cand)), min(best[1], worst))
+            stale = 0
+        else:
+            stale += 1
+            if stale >= patience:
+                break
         if max_vertices is not None and len(P) >= max_vertices:
             break
         sel = cand[independent_edges(t0[cand], t1[cand], r[cand], len(T))]

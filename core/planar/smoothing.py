@@ -65,14 +65,13 @@ def _ring_quality(pos, A, B, valid, lim):
     """Local quality of candidate positions ``pos`` (..., c, 2) of vertices with padded rings
     A, B (c, D, 2): minus the largest angle cosine over the incident triangles (monotone in the
     minimum angle); -inf if a triangle would not be positive."""
-    v = pos[..., None, :]
-    e1 = A - v
-    e2 = B - v
-    e3 = B - A
-    area2 = e1[..., 0] * e2[..., 1] - e1[..., 1] * e2[..., 0]
-    l1 = (e1 * e1).sum(-1)
-    l2 = (e2 * e2).sum(-1)
-    l3 = (e3 * e3).sum(-1)
+    vx, vy = pos[..., None, 0], pos[..., None, 1]
+    ax, ay, bx, by = A[..., 0], A[..., 1], B[..., 0], B[..., 1]
+    e1x, e1y, e2x, e2y = ax - vx, ay - vy, bx - vx, by - vy
+    area2 = e1x * e2y - e1y * e2x
+    l1 = e1x * e1x + e1y * e1y
+    l2 = e2x * e2x + e2y * e2y
+    l3 = (bx - ax) ** 2 + (by - ay) ** 2
     # cosines at v, A, B (law of cosines)
     c_v = (l1 + l2 - l3) / np.sqrt(l1 * l2 + 1e-300)
     c_a = (l1 + l3 - l2) / np.sqrt(l1 * l3 + 1e-300)
@@ -97,14 +96,15 @@ def smooth_vertices(X, T, movable, rng, sweeps=6, tol=1e-4, other=None, laplace=
     X_in = X
     X = X.copy()
     classes = _colour_classes(len(X), T, movable, rng)
-    # bucket every independent set by vertex degree so the padded ring arrays stay small
+    # bucket every large independent set by vertex degree so the padded ring arrays stay small
+    # (small sets: one call each, the per-call overhead dominates)
     deg = np.bincount(T.ravel(), minlength=len(X))
     buckets = []
     for c in classes:
         if len(c) == 0:
             continue
         dc = deg[c]
-        for lo, hi in ((0, 7), (7, 1 << 30)):
+        for lo, hi in (((0, 7), (7, 1 << 30)) if len(c) > 256 else ((0, 1 << 30),)):
             sub = c[(dc > lo) & (dc <= hi)]
             if len(sub):
                 buckets.append(sub)
