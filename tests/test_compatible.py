@@ -1,6 +1,8 @@
 """Compatible triangulations of two polygons (paper §3.1): overlay, smoothing, splitting, and the
 ARAP morph of the result (no flipped triangle at t = 0.1 ... 0.9)."""
 import pathlib
+import re
+import warnings
 
 import numpy as np
 import pytest
@@ -12,7 +14,7 @@ from core.planar.compatible import (
     compatible_triangulation,
     compatible_triangulation_from_contours,
 )
-from core.planar.contours import match_contours, resample_polygon, signed_area, turning_angles
+from core.planar.contours import find_self_intersection, match_contours, resample_polygon, signed_area, turning_angles
 from core.planar.diagonals import common_diagonals
 from core.planar.diagonals import valid_diagonals as _valid_diagonals
 from core.planar.overlay import interior_chords as _chords
@@ -270,6 +272,67 @@ def test_boundary_split_depends_only_on_the_edge():
     assert len(first[0]) == len(second[0]) > 10
     assert np.array_equal(first[0], second[0]) and np.array_equal(first[1], second[1])
     assert np.array_equal(a2[ka], a) and np.array_equal(d2[kc], d)
+
+
+# ----------------------------------------------------------------------------- random polygons
+def _random_star(rng, n, power=1.0):
+    """Star-shaped about the origin: sorted random angles, radii uniform in [0.2, 1] raised to
+    ``power`` (spiky above 1).  An angular gap above pi makes it self-intersecting."""
+    th = np.sort(rng.uniform(0, 2 * np.pi, n))
+    r = rng.uniform(0.2, 1, n) ** power
+    return np.column_stack([r * np.cos(th), r * np.sin(th)])
+
+
+def _near_collinear(rng, n):
+    """A rectangle whose sides carry random points pushed off the side by ~1e-9 of its size."""
+    w, h = rng.uniform(0.5, 3, 2)
+    corners = np.array([[0, 0], [w, 0], [w, h], [0, h]])
+    out = []
+    for i in range(4):
+        p, q = corners[i], corners[(i + 1) % 4]
+        nrm = np.array([p[1] - q[1], q[0] - p[0]]) / np.linalg.norm(q - p)
+        s = np.sort(rng.uniform(0, 1, max(1, n // 4) - 1))
+        out += [p] + [p + (q - p) * x + nrm * rng.normal() * 1e-9 for x in s]
+    return np.array(out)
+
+
+def _random_pair(family, seed):
+    rng = np.random.default_rng(seed)
+    if family == "star":
+        return _random_star(rng, rng.integers(5, 17)), _random_star(rng, rng.integers(5, 17))
+    if family == "spiky":
+        return _random_star(rng, rng.integers(5, 17), 3.0), _random_star(rng, rng.integers(5, 17), 2.5)
+    if family == "near_collinear":
+        return _near_collinear(rng, rng.integers(8, 21)), _random_star(rng, rng.integers(5, 13))
+    a, b = _random_star(rng, rng.integers(5, 17), 2.0), _random_star(rng, rng.integers(5, 17))
+    return (a * 1e-6, b * 1e-6 + 3e-6) if family == "tiny" else (a * 1e6 + 1e7, b * 1e6 + 1e7)
+
+
+INPUT_ERRORS = r"self-intersecting outline|zero area|fewer than 3 distinct points"
+
+
+@pytest.mark.parametrize("family", ["star", "spiky", "near_collinear", "tiny", "huge"])
+@pytest.mark.parametrize("seed", range(2))
+def test_random_simple_polygons_valid_or_specific_error(family, seed):
+    """Property: any two outlines give a compatible triangulation with every triangle positive in
+    both shapes (above the engine's degeneracy threshold) and the input outlines kept, or a
+    ValueError naming what is wrong with the input - never a silent invalid mesh."""
+    a, b = _random_pair(family, seed)
+    try:
+        with warnings.catch_warnings():
+            warnings.simplefilter("error", RuntimeWarning)
+            ct = compatible_triangulation_from_contours(a, b)
+    except ValueError as exc:
+        assert re.search(INPUT_ERRORS, str(exc)), str(exc)
+        assert find_self_intersection(a) is not None or find_self_intersection(b) is not None
+        return
+    check_compatible(ct)
+    assert ct.stats["min_area_relative"] > 1e-12
+    for X, p in ((ct.source_points, a), (ct.target_points, b)):
+        # every input vertex is on the boundary (up to the merge of near-coincident ones)
+        d = np.linalg.norm(X[:ct.n_boundary][None] - p[:, None], axis=2).min(axis=1)
+        assert np.median(d) <= 1e-12 * np.ptp(p, axis=0).max()
+    ARAPInterpolator(ct.source_points, ct.target_points, ct.triangles)   # accepted by the engine
 
 
 # ----------------------------------------------------------------------------- errors
