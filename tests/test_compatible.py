@@ -255,6 +255,17 @@ def test_simple_outlines_give_light_meshes(src, dst, most):
     _assert_morph_ok(ct)
 
 
+@pytest.mark.parametrize("src, dst", [(I_SHAPE, L_SHAPE), (SQUARE, QUAD), (U_SHAPE, T_SHAPE), (SPIKE, BUMP)],
+                         ids=["I-L", "square-quad", "U-T", "spike-bump"])
+def test_unsmoothed_triangulation_is_valid_and_morphs(src, dst):
+    """smooth=False (overlay, boundary and length splits only) still gives a mesh the engine
+    accepts, valid in both shapes."""
+    ct = compatible_triangulation_from_contours(np.array(src, float), np.array(dst, float), smooth=False)
+    check_compatible(ct)
+    assert ct.stats["min_area_relative"] > 1e-10
+    _assert_morph_ok(ct)
+
+
 def test_boundary_split_depends_only_on_the_edge():
     """A cut edge shared by two pieces (traversed in opposite directions) is split identically,
     bit for bit, whatever the rest of the polygons."""

@@ -21,7 +21,6 @@ from __future__ import annotations
 
 import dataclasses
 import time
-import warnings
 from dataclasses import dataclass
 
 import numpy as np
@@ -39,6 +38,7 @@ from .triangulate import constrained_delaunay, ear_clipping, signed_areas
 __all__ = [
     "CompatibleOptions",
     "CompatibleTriangulation",
+    "TriangulationDefect",
     "check_compatible",
     "compatible_triangulation",
     "compatible_triangulation_from_contours",
@@ -208,6 +208,36 @@ def _bounds(a, b, max_edge, detail):
     return p, q
 
 
+class TriangulationDefect(ValueError):
+    """The pipeline produced a triangle it cannot open (an internal defect, not bad input)."""
+
+
+_GUARD_AREA = 1e-10     # triangles below this area / diagonal^2 are merged away before morphing
+_ENGINE_AREA = 1e-12    # ARAPInterpolator's degeneracy threshold
+
+
+def _degeneracy_guard(P, Q, T, n, names):
+    """Guard against near-degenerate triangles before morphing: triangles whose area is below
+    ``_GUARD_AREA`` of the squared bounding-box diagonal (in either shape) are merged away by
+    compatible collapses; if one is still at the engine's threshold, raise
+    :class:`TriangulationDefect`.  Returns (P, Q, T, smallest relative area)."""
+    diag2 = float(np.sum(np.ptp(np.vstack([P, Q]), axis=0) ** 2))
+
+    def smallest():
+        return min(signed_areas(P, T).min(), signed_areas(Q, T).min()) / diag2
+    amin = smallest()
+    if amin <= _GUARD_AREA:
+        P, Q, T = collapse_bad_vertices(P, Q, T, n, max_passes=5, min_area=_GUARD_AREA)
+        amin = smallest()
+    if amin <= _ENGINE_AREA:
+        raise TriangulationDefect(
+            f"internal error of the 2D pipeline: the compatible triangulation of {names[0]} and "
+            f"{names[1]} has a degenerate triangle (area {amin:.1e} of the squared diagonal) "
+            f"that it could not remove; the outlines themselves are valid - please report it, "
+            f"and try another Detail or resample the outlines (match_contours(count=...))")
+    return P, Q, T, float(amin)
+
+
 def _both_min_angle(P, Q, T):
     """Smallest angle (degrees) of the triangles T in both shapes."""
     return float(np.degrees(min(min_angles(P, T).min(), min_angles(Q, T).min())))
@@ -314,17 +344,7 @@ def compatible_triangulation(a, b, *, max_edge=None, names=("source", "target"),
                 stats["quality_split"] = True
             else:
                 stats["quality_split"] = False
-    diag2 = float(np.sum(np.ptp(np.vstack([P, Q]), axis=0) ** 2))
-    amin = min(signed_areas(P, T).min(), signed_areas(Q, T).min()) / diag2
-    if amin <= 1e-11:
-        # near-degenerate overlay slivers that smoothing could not open: merge them away
-        P, Q, T = collapse_bad_vertices(P, Q, T, n, max_passes=5, min_area=1e-10)
-        amin = min(signed_areas(P, T).min(), signed_areas(Q, T).min()) / diag2
-    stats["min_area_relative"] = float(amin)
-    if amin <= 1e-12:
-        warnings.warn(f"compatible_triangulation: smallest triangle area is {amin:.2e} of the "
-                      f"squared diagonal (ARAPInterpolator rejects <= 1e-12); resample the "
-                      f"outlines to fewer vertices (match_contours(count=...))", RuntimeWarning)
+    P, Q, T, stats["min_area_relative"] = _degeneracy_guard(P, Q, T, n, names)
     t4 = time.perf_counter()
     stats["time_split"] = t4 - t3
     stats["max_edge"] = bound_p if split else float("inf")

@@ -4,8 +4,6 @@ boundary chains are fanned (or ear clipped) into the boundary triangle of their 
 The overlay of §3.1 on the coarse polygons has far fewer crossings than on the full ones."""
 from __future__ import annotations
 
-import warnings
-
 import numpy as np
 
 from .compatible_mesh import min_angles
@@ -199,9 +197,7 @@ def dense_triangulation(a, b, build, *, target=100):
         if len(K) < 4 or len(K) > n // 2:
             return None
         try:
-            with warnings.catch_warnings():
-                warnings.simplefilter("ignore", RuntimeWarning)
-                cc = build(a[K], b[K])
+            cc = build(a[K], b[K])
         except ValueError:
             return None
         P, Q, T, bad = refine_coarse(a, b, K, cc.source_points, cc.target_points, cc.triangles)
