@@ -1,4 +1,5 @@
 """Validation, resampling and boundary correspondence of closed 2D outlines (paper §3 intro)."""
+import pathlib
 import time
 
 import numpy as np
@@ -6,8 +7,10 @@ import pytest
 
 from core.planar.contours import (
     clean_polygon,
+    correspondence_spread,
     find_self_intersection,
     match_contours,
+    mirror_outline,
     resample_polygon,
     signed_area,
     turning_angles,
@@ -266,3 +269,29 @@ def test_match_real_pairs_mpeg7(shared_data):
     # the lowest point (a hoof) of a maps to the lower part of b
     k = np.argmin(a2[:, 1])
     assert b2[k, 1] < np.percentile(b2[:, 1], 15)
+
+
+BUNDLED = pathlib.Path(__file__).parent / "data" / "2d" / "shape_structure_2d"
+
+
+def test_mirror_check_reports_opposite_facing_shapes():
+    """The horse facing the other way: the orientation-keeping match maps heads to tails, the
+    mirror check says so, and mirror=True matches the mirrored target (parts in place)."""
+    a = np.loadtxt(BUNDLED / "horse-1_points.txt")
+    b = np.loadtxt(BUNDLED / "horse-17_points.txt")
+    flipped = mirror_outline(b)
+    assert np.allclose(mirror_outline(flipped), b)
+    a2, b2, info = match_contours(a, flipped, return_info=True)
+    assert info["mirror_better"] and info["mirror_ratio"] < 0.6
+    assert "use Mirror Target" in info["message"] and "source" in info["message"]
+    a3, b3, info3 = match_contours(a, flipped, mirror=True, return_info=True)
+    assert not info3["mirror_better"] and info3["mirror_ratio"] > 1.0 / 0.6
+    assert correspondence_spread(a3, b3) < 0.6 * correspondence_spread(a2, b2)
+    # b3 lies on the un-mirrored horse-17 (mirror of the mirror)
+    on = np.min(np.linalg.norm(b3[:, None] - b[None], axis=2), axis=1)
+    assert np.sum(on < 1e-12) >= len(b) // 2
+    # same-facing pair: nothing to report; anchors: no check
+    _, _, same = match_contours(a, b, return_info=True)
+    assert not same["mirror_better"] and same["message"] == ""
+    _, _, anch = match_contours(a, b, anchors=[(0, 0)], return_info=True)
+    assert anch["mirror_ratio"] is None

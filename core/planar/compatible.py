@@ -357,13 +357,14 @@ def compatible_triangulation(a, b, *, max_edge=None, names=("source", "target"),
                                    input_vertices=corners)
 
 
-def compatible_triangulation_from_contours(a, b, *, anchors=None, count=None,
+def compatible_triangulation_from_contours(a, b, *, anchors=None, count=None, mirror=False,
                                            names=("source", "target"), **kwargs):
     """Convenience: :func:`.contours.match_contours` (any vertex counts, orientations and
-    starts) followed by :func:`compatible_triangulation` (``kwargs``: its keywords).
-    ``stats['time_match']`` is added."""
+    starts; ``mirror=True`` matches the mirror image of ``b``) followed by
+    :func:`compatible_triangulation` (``kwargs``: its keywords).  ``stats['time_match']`` is
+    added."""
     t0 = time.perf_counter()
-    a2, b2 = match_contours(a, b, anchors=anchors, count=count, names=names)
+    a2, b2 = match_contours(a, b, anchors=anchors, count=count, names=names, mirror=mirror)
     t1 = time.perf_counter()
     ct = compatible_triangulation(a2, b2, names=names, **kwargs)
     ct.stats["time_match"] = t1 - t0

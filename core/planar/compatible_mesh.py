@@ -50,6 +50,15 @@ class CompatibleTriangulation:
     def n_boundary(self):
         return len(self.boundary)
 
+    def interpolator(self, *, symmetric=True, **kwargs):
+        """The ARAP morph of the two shapes (:class:`core.engine.ARAPInterpolator`, ``kwargs``
+        passed on).  Symmetric by default (paper §2.3, "blending the optimization problems from
+        both directions"): 2D meshes are small, and on pairs whose one-directional morph flips
+        triangles it usually flips none."""
+        from ..engine import ARAPInterpolator
+        return ARAPInterpolator(self.source_points, self.target_points, self.triangles,
+                                symmetric=symmetric, **kwargs)
+
     def min_angle(self):
         """Smallest angle (degrees) over both shapes."""
         return float(np.degrees(min(triangle_angles(self.source_points, self.triangles).min(),

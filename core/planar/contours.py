@@ -33,6 +33,8 @@ __all__ = [
     "resample_polygon",
     "turning_angles",
     "match_contours",
+    "correspondence_spread",
+    "mirror_outline",
 ]
 
 
@@ -573,8 +575,21 @@ def _restore_gaps(A, B, pairs, full):
     return pairs
 
 
+MIRROR_RATIO = 0.6    # the other orientation is reported when its correspondence spread is below
+                      # this fraction (measured: 0.01-0.5 on pairs facing opposite ways, 0.8-30
+                      # on pairs facing the same way)
+
+
+def mirror_outline(points):
+    """The outline reflected about the vertical line through its centroid (x -> 2 c_x - x): the
+    same shape facing the other way, in place."""
+    p = np.asarray(points, dtype=float)
+    c, _ = Outline.from_points(p, "outline").frame()
+    return np.column_stack([2.0 * c[0] - p[:, 0], p[:, 1]])
+
+
 def match_contours(a, b, *, anchors=None, count=None, names=("source", "target"),
-                   use_position=True, return_info=False):
+                   use_position=True, mirror=False, return_info=False):
     """Boundary correspondence of two closed outlines (paper §3: "a bijective map between boundary
     vertices"; automatic, with optional manual anchors).
 
@@ -599,12 +614,20 @@ def match_contours(a, b, *, anchors=None, count=None, names=("source", "target")
         Also compare positions normalised by centroid and sqrt(area) (the morph is done in
         place, so corresponding points should be near each other); set False for shapes given
         in unrelated poses/frames.
+    mirror : bool
+        Match ``a`` with the mirror image of ``b`` (:func:`mirror_outline`; ``b2`` is then on
+        the mirrored target).  A correspondence keeps the orientation, so shapes facing
+        opposite ways map heads to tails; mirroring the target fixes that.
 
     Returns
     -------
     a2, b2 : (K, 2) ndarrays, counter-clockwise, vertex i of ``a2`` corresponds to vertex i of
     ``b2``.  With ``return_info=True`` a third value, a dict with ``index_a`` / ``index_b``
-    (original index of each output vertex or -1 if inserted), is returned.
+    (original index of each output vertex or -1 if inserted) and, without anchors, the mirror
+    check: the target is matched in its other orientation too, ``mirror_ratio`` is that
+    match's :func:`correspondence_spread` over this one's (below 1: the other orientation keeps
+    parts in place better), ``mirror_better`` is ``mirror_ratio < MIRROR_RATIO`` and ``message``
+    says what to do.
 
     Method: coarse-to-fine dynamic programming (:mod:`.alignment`).  Coarse: both outlines
     resampled to 128 points, all 128 cyclic offsets evaluated at once by a batched DTW over
@@ -614,7 +637,7 @@ def match_contours(a, b, *, anchors=None, count=None, names=("source", "target")
     matches the remaining vertices are distributed proportionally to arc length.
     """
     A = Outline.from_points(a, names[0])
-    B = Outline.from_points(b, names[1])
+    B = Outline.from_points(mirror_outline(b) if mirror else b, names[1])
     frames = (A.frame(), B.frame()) if use_position else None
     if anchors is not None and len(anchors) > 0:
         starts = _anchor_starts(A, B, anchors)
@@ -635,6 +658,33 @@ def match_contours(a, b, *, anchors=None, count=None, names=("source", "target")
         info = {
             "index_a": np.where(pairs.ia >= 0, A.index[np.maximum(pairs.ia, 0)], -1),
             "index_b": np.where(pairs.ib >= 0, B.index[np.maximum(pairs.ib, 0)], -1),
+            "mirror_ratio": None, "mirror_better": False, "message": "",
         }
+        if not anchors:
+            _mirror_check(a, b, a2, b2, info, names=names, count=count, use_position=use_position,
+                          mirror=mirror)
         return a2, b2, info
     return a2, b2
+
+
+def correspondence_spread(a2, b2):
+    """Mean distance between corresponding points of two matched outlines after normalising
+    each by its centroid and sqrt(area): small when the correspondence keeps parts in place
+    (heads on heads), large when it maps heads to tails."""
+    fa, fb = Outline.from_points(a2, "a").frame(), Outline.from_points(b2, "b").frame()
+    return float(np.mean(np.linalg.norm(_nrm(a2, fa) - _nrm(b2, fb), axis=1)))
+
+
+def _mirror_check(a, b, a2, b2, info, *, names, count, use_position, mirror):
+    """Match against the other orientation of the target too; report when it keeps parts in
+    place much better (``mirror_ratio`` = its spread over this one's)."""
+    m2, n2 = match_contours(a, b if mirror else mirror_outline(b), count=count, names=names,
+                            use_position=use_position)
+    ratio = correspondence_spread(m2, n2) / max(correspondence_spread(a2, b2), 1e-300)
+    info["mirror_ratio"] = ratio
+    info["mirror_better"] = ratio < MIRROR_RATIO
+    if info["mirror_better"]:
+        what = "the target as given" if mirror else "the mirrored target"
+        info["message"] = (f"{names[0]} matches {what} much better (parts stay in place "
+                           f"{1.0 / ratio:.1f} times better): the shapes face opposite ways; "
+                           f"{'turn Mirror Target off' if mirror else 'use Mirror Target'}")
