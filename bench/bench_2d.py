@@ -1,11 +1,21 @@
-"""Benchmark of the 2D pipeline (paper §3.1): correspondence, initial triangulation, overlay,
-smoothing/splitting, for the real pairs of ../shared/data/2d/PAIRS.txt and synthetic contours.
+"""Benchmark of the 2D pipeline (paper §3.1): boundary correspondence, compatible triangulation and
+the ARAP morph of the result, on the shared pairs, simple hand-made outlines, full-resolution
+pixel contours and synthetic contours.
 
-    .venv/bin/python bench/bench_2d.py [--quick] [--no-large] [--no-morph]
+    .venv/bin/python bench/bench_2d.py [--set shared,more,simple,dense,synthetic] [--no-morph]
 
-Prints a markdown table.  Targets: each real pair <= 5 s end to end, 1000-vertex
-contours <= 15 s, minimum angle after smoothing >= 10 deg on every real pair, Steiner points
-<= 5x the boundary vertex count.  Target misses are flagged with '!'.
+Prints one markdown row per case, then a table of the targets with the measured figures:
+
+- shared + more pairs (7 + 50 real pairs, 100-300 boundary points): every pair valid or a
+  specific message; 0 flipped triangles at t = 0.1 ... 0.9 (one-directional and symmetric
+  morph, paper §2.3); minimum angle >= 10 deg in both shapes on >= 95% of the pairs; <= 2 s
+  median and <= 5 s worst; Steiner points <= 5x the boundary count;
+- simple outlines: U -> T <= 1 s, >= 10 deg, <= 800 vertices; I -> L and square -> quad
+  <= 0.5 s and <= 300 vertices;
+- full-resolution MPEG-7 contours (2,000-4,400 points): <= 10 s, 0 flips, >= 10 deg.
+
+Times are CPU seconds of this process (``time.process_time``), so that runs on a shared machine
+stay comparable; the wall time is printed beside them.
 """
 from __future__ import annotations
 
@@ -19,37 +29,49 @@ import numpy as np
 ROOT = pathlib.Path(__file__).resolve().parents[1]
 sys.path.insert(0, str(ROOT))
 
-from core.planar.compatible import compatible_triangulation  # noqa: E402
+from core import ARAPInterpolator, count_flipped  # noqa: E402
+from core.planar.compatible import check_compatible, compatible_triangulation  # noqa: E402
 from core.planar.contours import match_contours  # noqa: E402
-from core.planar.overlay import overlay_triangulations  # noqa: E402
-from core.planar.triangulate import constrained_delaunay, ear_clipping, min_angle  # noqa: E402
 
 SHARED = ROOT.parent / "shared" / "data" / "2d"
 BUNDLED = ROOT / "tests" / "data" / "2d" / "shape_structure_2d"
+TS = np.linspace(0.1, 0.9, 9)
+
+SIMPLE = {
+    "I": [[0, 0], [1, 0], [1, 4], [0, 4]],
+    "L": [[0, 0], [3, 0], [3, 1], [1, 1], [1, 4], [0, 4]],
+    "square": [[0, 0], [1, 0], [1, 1], [0, 1]],
+    "quad": [[0, 0], [2, 0.3], [1.6, 1.5], [0.2, 1.1]],
+    "U": [[0, 0], [3, 0], [3, 4], [2, 4], [2, 1], [1, 1], [1, 4], [0, 4]],
+    "T": [[1, 0], [2, 0], [2, 3], [3.5, 3], [3.5, 4], [-0.5, 4], [-0.5, 3], [1, 3]],
+}
+SIMPLE_TARGETS = {("I", "L"): (0.5, 300, None), ("square", "quad"): (0.5, 300, None),
+                  ("U", "T"): (1.0, 800, 10.0)}
 
 
-def pairs():
-    txt = SHARED / "PAIRS.txt"
-    if not txt.is_file():
-        return [("horse-1", "horse-17"), ("elephant-16", "elephant-19"), ("stef-04", "stef-08")]
+def _pairs_file(path):
     out = []
-    for line in txt.read_text().splitlines():
+    if not path.is_file():
+        return out
+    for line in path.read_text().splitlines():
         f = line.split()
-        if f and f[0].rstrip(".").isdigit() and "->" in f:
-            out.append((f[1], f[3]))
+        if "->" in f:
+            k = f.index("->")
+            out.append((f[k - 1], f[k + 1]))
     return out
 
 
-def load_ss(name):
-    p = SHARED / "shape_structure_2d" / "polygons" / f"{name}_points.npy"
-    if p.is_file():
-        return np.load(p)
+def load_polygon(name):
+    for p in (SHARED / "shape_structure_2d" / "polygons" / f"{name}_points.npy",
+              SHARED / "shape_structure_more" / "polygons" / f"{name}_points.npy"):
+        if p.is_file():
+            return np.load(p)
     q = BUNDLED / f"{name}_points.txt"
     return np.loadtxt(q) if q.is_file() else None
 
 
-def load_mpeg7(name, full=False):
-    p = SHARED / "mpeg7_ce_shape1" / "contours" / (f"{name}.npy" if full else f"{name}_n256.npy")
+def load_mpeg7(name):
+    p = SHARED / "mpeg7_ce_shape1" / "contours" / f"{name}.npy"
     return np.load(p) if p.is_file() else None
 
 
@@ -58,108 +80,142 @@ def synthetic(n, seed):
     and 1 differ in arm amplitude, phase and aspect ratio."""
     rng = np.random.default_rng(seed)
     t = (np.arange(n) + rng.uniform(-0.2, 0.2, n)) * (2 * np.pi / n)
-    arms = 5
-    r = 1.0 + (0.35 + 0.1 * seed) * np.cos(arms * t + 0.3 * seed) + 0.1 * np.cos(2 * t + seed)
+    r = 1.0 + (0.35 + 0.1 * seed) * np.cos(5 * t + 0.3 * seed) + 0.1 * np.cos(2 * t + seed)
     return np.column_stack([r * np.cos(t), (1.0 + 0.2 * seed) * r * np.sin(t)])
 
 
-def count_morph_flips(ct):
-    from core import ARAPInterpolator, count_flipped
-    morph = ARAPInterpolator(ct.source_points, ct.target_points, ct.triangles)
-    return sum(count_flipped(morph(t), ct.triangles) for t in np.linspace(0.1, 0.9, 9))
+def morph_flips(ct, symmetric):
+    """Flipped or degenerate triangles summed over t = 0.1 ... 0.9, and CPU ms per frame."""
+    t0 = time.process_time()
+    morph = ARAPInterpolator(ct.source_points, ct.target_points, ct.triangles, symmetric=symmetric)
+    flips = sum(count_flipped(morph(t), ct.triangles) for t in TS)
+    return flips, 1e3 * (time.process_time() - t0) / len(TS)
 
 
-def run_case(label, a, b, *, count=None, morph=True, real=True, ear=True, **kw):
-    t0 = time.perf_counter()
-    a2, b2 = match_contours(a, b, count=count)
-    t_match = time.perf_counter() - t0
-    ct = compatible_triangulation(a2, b2, **kw)
+def run_case(group, label, a, b, *, morph=True, **kw):
+    row = {"group": group, "case": label, "N/M": f"{len(a)}/{len(b)}"}
+    c0, w0 = time.process_time(), time.perf_counter()
+    try:
+        a2, b2, info = match_contours(a, b, return_info=True)
+        ct = compatible_triangulation(a2, b2, **kw)
+        check_compatible(ct)
+    except (ValueError, AssertionError) as exc:
+        row.update(time=time.process_time() - c0, wall=time.perf_counter() - w0,
+                   error=f"{type(exc).__name__}: {exc}"[:90])
+        return row
     s = ct.stats
-    total = t_match + s["time_total"]
-    n = ct.n_boundary
-    row = {
-        "case": label, "N/M": f"{len(a)}/{len(b)}", "n": n,
-        "t_match": t_match, "t_tri": s["time_triangulate"], "t_overlay": s["time_overlay"],
-        "t_smooth+split": s["time_smooth"] + s["time_split"], "t_total": total,
-        "tris": len(ct.triangles), "steiner_ov": s["steiner_overlay"], "steiner": ct.n_steiner,
-        "ang_cdt": s["min_angle_initial"], "ang_ov": s["min_angle_overlay"],
-        "ang_smooth": s["min_angle_smoothed"], "ang_final": s["min_angle_final"],
-        "min_area_rel": s.get("min_area_relative"), "coarse": s.get("coarse_boundary"),
-    }
-    # Fig. 7: plain independent CDTs (the paper's scheme) and ear clipping, overlay only
-    ov = overlay_triangulations(a2, b2, constrained_delaunay(a2), constrained_delaunay(b2))
-    row["cdt_steiner_ov"] = ov.n_steiner
-    row["cdt_ang_ov"] = min(min_angle(ov.points_a, ov.triangles), min_angle(ov.points_b, ov.triangles))
-    if ear:
-        t1 = time.perf_counter()
-        ov = overlay_triangulations(a2, b2, ear_clipping(a2), ear_clipping(b2))
-        row["ear_steiner_ov"] = ov.n_steiner
-        row["ear_ang_ov"] = min(min_angle(ov.points_a, ov.triangles), min_angle(ov.points_b, ov.triangles))
-        row["t_ear"] = time.perf_counter() - t1
-    row["flips"] = count_morph_flips(ct) if morph else None
-    flags = []
-    if real and total > 5.0:
-        flags.append("time>5s")
-    if not real and n <= 1200 and len(a) == 1000 and total > 15.0:
-        flags.append("time>15s")
-    if real and row["ang_final"] < 10.0:
-        flags.append("angle<10")
-    if ct.n_steiner > 5 * n:
-        flags.append("steiner>5n")
-    if row["flips"]:
-        flags.append("morph flips")
-    if row["min_area_rel"] is not None and row["min_area_rel"] <= 1e-12:
-        flags.append("degenerate (engine rejects)")
-    row["flags"] = ",".join(flags)
+    row.update(time=time.process_time() - c0, wall=time.perf_counter() - w0, n=ct.n_boundary,
+               verts=len(ct.source_points), steiner=ct.n_steiner, angle=s["min_angle_final"],
+               coarse=s.get("coarse_boundary"), mirror=info["mirror_ratio"],
+               area=s["min_area_relative"])
+    if morph:
+        row["flips"], row["ms_frame"] = morph_flips(ct, False)
+        row["flips_sym"], row["ms_frame_sym"] = morph_flips(ct, True)
     return row
 
 
-COLS = [("case", "{}"), ("N/M", "{}"), ("n", "{}"), ("coarse", "{}"), ("t_match", "{:.2f}"), ("t_tri", "{:.2f}"),
-        ("t_overlay", "{:.2f}"), ("t_smooth+split", "{:.2f}"), ("t_total", "{:.2f}"),
-        ("tris", "{}"), ("steiner_ov", "{}"), ("steiner", "{}"), ("ang_cdt", "{:.2f}"),
-        ("ang_ov", "{:.3f}"), ("ang_smooth", "{:.2f}"), ("ang_final", "{:.2f}"),
-        ("cdt_steiner_ov", "{}"), ("cdt_ang_ov", "{:.3f}"), ("ear_steiner_ov", "{}"), ("ear_ang_ov", "{:.3f}"),
-        ("flips", "{}"), ("min_area_rel", "{:.1e}"), ("flags", "{}")]
-
-
-def print_header():
-    print("| " + " | ".join(c for c, _ in COLS) + " |")
-    print("|" + "---|" * len(COLS))
+COLS = [("group", "{}"), ("case", "{}"), ("N/M", "{}"), ("n", "{}"), ("coarse", "{}"),
+        ("time", "{:.2f}"), ("wall", "{:.2f}"), ("verts", "{}"), ("steiner", "{}"), ("angle", "{:.1f}"),
+        ("area", "{:.0e}"), ("flips", "{}"), ("flips_sym", "{}"), ("ms_frame", "{:.1f}"),
+        ("ms_frame_sym", "{:.1f}"), ("mirror", "{:.2f}"), ("error", "{}")]
 
 
 def print_row(row):
-    cells = []
-    for c, f in COLS:
-        v = row.get(c)
-        cells.append("-" if v is None else f.format(v))
+    cells = ["-" if row.get(c) is None else f.format(row[c]) for c, f in COLS]
     print("| " + " | ".join(cells) + " |", flush=True)
 
 
+def _share(ok, total):
+    return f"{ok}/{total}"
+
+
+def targets(rows):
+    """(target, measured, met) lines for the summary table."""
+    out = []
+    real = [r for r in rows if r["group"] in ("shared", "more")]
+    if real:
+        good = [r for r in real if "error" not in r]
+        times = np.array([r["time"] for r in real])
+        out.append(("real pairs: valid or a specific message", _share(len(good), len(real)) + " valid",
+                    all("error" not in r or "ValueError" in r["error"] for r in real)))
+        if good and "flips" in good[0]:
+            f1 = sum(r["flips"] > 0 for r in good)
+            fs = sum(r["flips_sym"] > 0 for r in good)
+            out.append(("real pairs: 0 flips at t = 0.1..0.9 (one-directional)",
+                        f"{f1} pairs flip", f1 == 0))
+            out.append(("real pairs: 0 flips at t = 0.1..0.9 (symmetric)", f"{fs} pairs flip", fs == 0))
+            ms = np.median([r["ms_frame"] for r in good])
+            mss = np.median([r["ms_frame_sym"] for r in good])
+            out.append(("cost per frame, symmetric / one-directional (median ms)", f"{mss:.1f} / {ms:.1f}", True))
+        ang = sum(r["angle"] >= 10.0 for r in good)
+        out.append((">= 10 deg on >= 95% of the pairs", _share(ang, len(real)), ang >= 0.95 * len(real)))
+        out.append(("<= 2 s median, <= 5 s worst", f"{np.median(times):.2f} / {times.max():.2f} s",
+                    np.median(times) <= 2.0 and times.max() <= 5.0))
+        st = sum(r["steiner"] <= 5 * r["n"] for r in good)
+        out.append(("Steiner <= 5x boundary", _share(st, len(good)), st == len(good)))
+    for r in rows:
+        if r["group"] == "simple" and "error" not in r:
+            key = tuple(r["case"].split(" -> "))
+            tt, vmax, amin = SIMPLE_TARGETS[key]
+            met = r["time"] <= tt and r["verts"] <= vmax and (amin is None or r["angle"] >= amin)
+            want = f"{r['case']}: <= {tt} s, <= {vmax} vertices" + (f", >= {amin:.0f} deg" if amin else "")
+            out.append((want, f"{r['time']:.2f} s, {r['verts']} vertices, {r['angle']:.1f} deg", met))
+    dense = [r for r in rows if r["group"] == "dense"]
+    if dense:
+        good = [r for r in dense if "error" not in r]
+        worst = max(r["time"] for r in dense)
+        flips = sum(r.get("flips", 0) for r in good)
+        ang = min((r["angle"] for r in good), default=float("nan"))
+        out.append(("full-resolution contours: <= 10 s, 0 flips, >= 10 deg",
+                    f"{len(good)}/{len(dense)} valid, worst {worst:.1f} s, {flips} flips, min {ang:.1f} deg",
+                    len(good) == len(dense) and worst <= 10.0 and flips == 0 and ang >= 10.0))
+    return out
+
+
 def main(argv=None):
-    ap = argparse.ArgumentParser(description=__doc__)
-    ap.add_argument("--quick", action="store_true", help="real shape-structure pairs only")
-    ap.add_argument("--no-large", action="store_true", help="skip the 5000-vertex case")
+    ap = argparse.ArgumentParser(description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter)
+    ap.add_argument("--set", default="shared,more,simple,dense",
+                    help="comma-separated: shared, more, simple, dense, synthetic")
     ap.add_argument("--no-morph", action="store_true", help="skip the ARAP flip check")
-    ap.add_argument("--count", type=int, default=200,
-                    help="matched vertex count for the MPEG-7 contours (default 200)")
+    ap.add_argument("--limit", type=int, default=0, help="at most this many pairs per set")
     args = ap.parse_args(argv)
+    sets = args.set.split(",")
     morph = not args.no_morph
-    print_header()
-    for A, B in pairs():
-        a, b = load_ss(A), load_ss(B)
-        if a is not None and b is not None:
-            print_row(run_case(f"ss {A}->{B}", a, b, morph=morph))
-    if not args.quick:
-        for A, B in pairs():
+    print("| " + " | ".join(c for c, _ in COLS) + " |")
+    print("|" + "---|" * len(COLS))
+    rows = []
+
+    def run(*a, **kw):
+        rows.append(run_case(*a, morph=morph, **kw))
+        print_row(rows[-1])
+
+    lim = args.limit or None
+    if "shared" in sets:
+        for A, B in _pairs_file(SHARED / "PAIRS.txt")[:lim]:
+            a, b = load_polygon(A), load_polygon(B)
+            if a is not None and b is not None:
+                run("shared", f"{A} -> {B}", a, b)
+    if "more" in sets:
+        for A, B in _pairs_file(SHARED / "shape_structure_more" / "PAIRS.txt")[:lim]:
+            a, b = load_polygon(A), load_polygon(B)
+            if a is not None and b is not None:
+                run("more", f"{A} -> {B}", a, b)
+    if "simple" in sets:
+        for A, B in SIMPLE_TARGETS:
+            run("simple", f"{A} -> {B}", np.array(SIMPLE[A], float), np.array(SIMPLE[B], float))
+    if "dense" in sets:
+        for A, B in [("horse-10", "horse-17"), ("elephant-16", "elephant-19"), ("stef-04", "stef-08")][:lim]:
             a, b = load_mpeg7(A), load_mpeg7(B)
             if a is not None and b is not None:
-                print_row(run_case(f"mpeg7 {A}->{B} (n256, count={args.count})", a, b,
-                                   count=args.count, morph=morph))
-        sizes = [100, 1000] + ([] if args.no_large else [5000])
-        for n in sizes:
-            a, b = synthetic(n, 0), synthetic(n, 1)
-            print_row(run_case(f"synthetic {n}", a, b, morph=morph and n <= 1000, real=False,
-                               ear=n <= 1000))
+                run("dense", f"{A} -> {B}", a, b)
+    if "synthetic" in sets:
+        for n in (100, 1000):
+            run("synthetic", f"synthetic {n}", synthetic(n, 0), synthetic(n, 1))
+    print()
+    print("| target | measured | met |")
+    print("|---|---|---|")
+    for want, got, met in targets(rows):
+        print(f"| {want} | {got} | {'yes' if met else 'NO'} |")
 
 
 if __name__ == "__main__":

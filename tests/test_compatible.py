@@ -471,6 +471,54 @@ def test_dense_outlines(case):
     _assert_morph_ok(ct)
 
 
+def _pixel_contour(mask):
+    """Boundary of a 4-connected pixel blob traced along pixel edges (a staircase outline)."""
+    h, w = mask.shape
+    edges = {}
+    for y in range(h):
+        for x in range(w):
+            if not mask[y, x]:
+                continue
+            for (dx, dy), (p, q) in (((0, -1), ((x, y), (x + 1, y))), ((1, 0), ((x + 1, y), (x + 1, y + 1))),
+                                     ((0, 1), ((x + 1, y + 1), (x, y + 1))), ((-1, 0), ((x, y + 1), (x, y)))):
+                yy, xx = y + dy, x + dx
+                if not (0 <= yy < h and 0 <= xx < w and mask[yy, xx]):
+                    edges[p] = q
+    start = next(iter(edges))
+    out, p = [start], edges[start]
+    while p != start:
+        out.append(p)
+        p = edges[p]
+    return np.array(out, float)
+
+
+def test_pixel_staircases_fall_back_to_resampling():
+    """Full-resolution pixel contours: the coarse route cannot fan staircase chains in, so the
+    matched outlines are resampled (and said so) instead of overlaying thousands of points."""
+    yy, xx = np.mgrid[0:100, 0:100]
+    blob = (xx - 50) ** 2 / 45 ** 2 + (yy - 50) ** 2 / 28 ** 2 <= 1
+    star = np.hypot(xx - 50, yy - 50) <= 28 + 16 * np.cos(5 * np.arctan2(yy - 50, xx - 50))
+    a, b = _pixel_contour(blob), _pixel_contour(star)
+    a2, b2 = match_contours(a, b)
+    assert len(a2) > 300
+    ct = compatible_triangulation(a2, b2)
+    check_compatible(ct)
+    if "resampled_boundary" in ct.stats:
+        assert ct.n_boundary == ct.stats["resampled_boundary"] <= len(a2)
+        assert "resampled" in ct.stats["message"] and len(ct.input_vertices) == 0
+        # the resampled boundary lies on the input outlines
+        for X, p in ((ct.source_points[:ct.n_boundary], a2), (ct.target_points[:ct.n_boundary], b2)):
+            q, r = p, np.roll(p, -1, axis=0)
+            d = r - q
+            s = np.clip(((X[:, None] - q[None]) * d[None]).sum(2) / (d * d).sum(1)[None], 0, 1)
+            dist = np.linalg.norm(q[None] + s[..., None] * d[None] - X[:, None], axis=2).min(axis=1)
+            assert dist.max() < 1e-9
+    else:
+        assert ct.stats["coarse_boundary"] < len(a2) / 2
+    assert len(ct.source_points) <= 8 * ct.n_boundary
+    _assert_morph_ok(ct)
+
+
 def test_dense_coarsening_can_be_disabled_and_fans_are_valid_without_splitting():
     a2, b2 = match_contours(_blob(400), _star(400, ro=1.0, ri=0.7))
     ct = compatible_triangulation(a2, b2, max_edge=float("inf"))

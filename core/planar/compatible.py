@@ -28,7 +28,7 @@ import numpy as np
 from .boundary import fan_split_boundary, split_boundary
 from .compatible_mesh import CompatibleTriangulation, check_compatible, min_angles
 from .contours import find_self_intersection, match_contours, signed_area
-from .dense import dense_triangulation
+from .dense import dense_triangulation, resample_matched
 from .diagonals import common_diagonals, triangulate_with_chords
 from .overlay import overlay_triangulations
 from .refinement import collapse_bad_vertices, split_long_edges
@@ -193,6 +193,28 @@ _DENSE_N = 300      # boundary vertex count above which the interior is built fr
 _DENSE_VERTS = 8    # vertex cap relative to the boundary count for dense outlines
 
 
+def _resampled(a, b, bound_p, bound_q, names, opts, stats, t_start):
+    """Fallback of the dense route: the matched outlines resampled to ``_DENSE_N`` pairs, then the
+    regular pipeline.  The boundary is then the resampled outline (no input vertex is kept:
+    ``input_vertices`` is empty, ``stats['resampled_boundary']`` the new count)."""
+    res = resample_matched(a, b, _DENSE_N)
+    if res is None:
+        raise TriangulationDefect(
+            f"internal error of the 2D pipeline: {names[0]} and {names[1]} are too densely "
+            f"sampled for the coarse route and cannot be resampled to simple outlines; "
+            f"resample them to fewer points (match_contours(count=...))")
+    ct = compatible_triangulation(res[0], res[1], max_edge=(bound_p, bound_q), names=names,
+                                  options=dataclasses.replace(opts, coarsen=False))
+    ct.stats.update(reversed=stats["reversed"], n_input=stats["n_input"])
+    ct.stats["resampled_boundary"] = len(res[0])
+    ct.stats["message"] = (f"{names[0]} and {names[1]}: {stats['n_input']} boundary points are too "
+                           f"dense for the coarse route (pixel staircases?); the outlines were "
+                           f"resampled to {len(res[0])} points")
+    ct.stats["time_total"] = time.perf_counter() - t_start
+    ct.input_vertices = np.zeros(0, dtype=np.int64)
+    return ct
+
+
 def _bounds(a, b, max_edge, detail):
     """Source and target size bounds from ``max_edge`` (None, a float or a pair)."""
     if max_edge is None:
@@ -301,6 +323,8 @@ def compatible_triangulation(a, b, *, max_edge=None, names=("source", "target"),
             return compatible_triangulation(ac, bc, max_edge=(bound_p, bound_q), names=names,
                                             options=coarse_opts)
         dense = dense_triangulation(a2, b2, build)
+        if dense is None:
+            return _resampled(a2, b2, bound_p, bound_q, names, opts, stats, t_start)
     if dense is not None:
         P, Q, T, info = dense
         cs = info["coarse_stats"]

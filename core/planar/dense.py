@@ -10,21 +10,24 @@ from .compatible_mesh import min_angles
 from .contours import find_self_intersection
 from .triangulate import signed_areas, triangle_angles
 
-__all__ = ["coarse_indices", "dense_triangulation", "refine_coarse"]
+__all__ = ["coarse_indices", "dense_triangulation", "refine_coarse", "resample_matched"]
 
 
-def coarse_indices(a, b, target=100, max_dev=0.05, max_span=64):
+def coarse_indices(a, b, target=100, max_dev=0.05, abs_dev=1.0, max_span=64):
     """Subsequence K of the boundary indices (K[0] = 0) for the interior of a densely sampled
     outline: greedily, each coarse edge K[j] -> K[j+1] is the longest (up to ``max_span``
     vertices) that is at most perimeter/target long in both shapes and whose fine chain stays
-    within a band of ``max_dev`` times its length around the chord (in both shapes), so that the
-    chain can be fanned (or ear clipped) from the interior apex of the coarse boundary triangle.
-    Chains need not be monotone along the chord (pixel staircases)."""
+    within a band around the chord (in both shapes), so that the chain can be fanned (or ear
+    clipped) from the interior apex of the coarse boundary triangle.  The band's half-width is
+    ``max_dev`` times the chord length or ``abs_dev`` times the median fine edge length,
+    whichever is larger: pixel staircases deviate by about one pixel whatever the chord length.
+    Chains need not be monotone along the chord."""
     n = len(a)
-    lims = []
+    lims, tols = [], []
     for p in (a, b):
         seg = np.linalg.norm(np.roll(p, -1, axis=0) - p, axis=1)
         lims.append(seg.sum() / target)
+        tols.append(abs_dev * float(np.median(seg)))
     K = [0]
     i = 0
     while i < n:
@@ -33,7 +36,7 @@ def coarse_indices(a, b, target=100, max_dev=0.05, max_span=64):
             ok = True
             too_long = False
             idx = np.arange(i, j + 1) % n
-            for p, L in zip((a, b), lims):
+            for p, L, tol in zip((a, b), lims, tols):
                 c = p[idx]
                 d = c[-1] - c[0]
                 ln = float(np.hypot(d[0], d[1]))
@@ -47,8 +50,8 @@ def coarse_indices(a, b, target=100, max_dev=0.05, max_span=64):
                 rel = c - c[0]
                 s = rel @ u
                 h = rel[:, 0] * u[1] - rel[:, 1] * u[0]
-                if np.abs(h).max() > max_dev * ln or s.min() < -max_dev * ln or \
-                        s.max() > (1 + max_dev) * ln:
+                dev = max(max_dev * ln, tol)
+                if np.abs(h).max() > dev or s.min() < -dev or s.max() > ln + dev:
                     ok = False
                     break
             if too_long:
@@ -172,29 +175,46 @@ def refine_coarse(a, b, K, cP, cQ, cT):
     return P, Q, T, np.zeros(0, dtype=np.int64)
 
 
-def dense_triangulation(a, b, build, *, target=100):
+def _simple_coarse(a, b, K):
+    """Subdivide coarse edges until both coarse polygons a[K], b[K] are simple (None if a
+    crossing edge cannot be subdivided)."""
+    n = len(a)
+    for _ in range(200):
+        hit = find_self_intersection(a[K])
+        if hit is None:
+            hit = find_self_intersection(b[K])
+        if hit is None:
+            return K
+        K = _subdivide(K, hit, n)
+        if K is None:
+            return None
+    return None
+
+
+def _subdivide(K, edges, n):
+    """K with the chains of the coarse edges ``edges`` cut at their middle fine vertex (None if
+    none of them has an interior vertex)."""
+    nxt = np.append(K[1:], n)
+    add = [(K[j] + nxt[j]) // 2 for j in edges if nxt[j] - K[j] > 1]
+    if not add:
+        return None
+    return np.unique(np.concatenate([K, add])).astype(np.int64)
+
+
+def dense_triangulation(a, b, build, *, target=100, attempts=2):
     """Compatible triangulation of densely sampled matched outlines: the interior is built from a
     coarse subsequence of the boundary (far fewer overlay crossings) by ``build(a_coarse,
     b_coarse)`` (a :class:`CompatibleTriangulation`), the fine boundary chains are fanned in.
-    Returns (P, Q, T, info) or None when the coarse route fails."""
+
+    Every fan (or its compatible ear clipping) is checked, in both shapes, before anything else
+    is done with the mesh; coarse edges whose chain cannot be fanned in are subdivided and the
+    coarse mesh rebuilt, at most ``attempts`` times.  Returns (P, Q, T, info) or None when the
+    coarse route fails (typically pixel staircases whose chains no apex sees)."""
     n = len(a)
     K = coarse_indices(a, b, target=target)
-    for _attempt in range(6):
-        for _ in range(200):
-            # the coarse polygons must be simple: subdivide crossing coarse edges
-            hit = find_self_intersection(a[K])
-            if hit is None:
-                hit = find_self_intersection(b[K])
-            if hit is None:
-                break
-            nxt = np.append(K[1:], n)
-            add = [(K[j] + nxt[j]) // 2 for j in hit if nxt[j] - K[j] > 1]
-            if not add:
-                return None
-            K = np.unique(np.concatenate([K, add])).astype(np.int64)
-        else:
-            return None
-        if len(K) < 4 or len(K) > n // 2:
+    for _attempt in range(attempts):
+        K = _simple_coarse(a, b, K)
+        if K is None or len(K) < 4 or len(K) > n // 2:
             return None
         try:
             cc = build(a[K], b[K])
@@ -203,10 +223,31 @@ def dense_triangulation(a, b, build, *, target=100):
         P, Q, T, bad = refine_coarse(a, b, K, cc.source_points, cc.target_points, cc.triangles)
         if P is not None:
             return P, Q, T, {"coarse_boundary": len(K), "coarse_stats": cc.stats}
-        # subdivide the failing coarse edges at their chain midpoints and retry
-        nxt = np.append(K[1:], n)
-        add = [(K[j] + nxt[j]) // 2 for j in bad if nxt[j] - K[j] > 1]
-        if not add:
+        K = _subdivide(K, bad, n)
+        if K is None:
             return None
-        K = np.unique(np.concatenate([K, add])).astype(np.int64)
+    return None
+
+
+def resample_matched(a, b, count):
+    """``count`` matched pairs uniformly spaced along two matched outlines: at the same values of
+    the mean of the two normalised arc lengths (the common parameter of the correspondence),
+    each point on its own outline.  Doubles ``count`` (up to the input count) until both
+    resampled outlines are simple; None if they never are."""
+    n = len(a)
+    arcs = []
+    for p in (a, b):
+        seg = np.linalg.norm(np.roll(p, -1, axis=0) - p, axis=1)
+        arcs.append((np.concatenate([[0.0], np.cumsum(seg)]), float(seg.sum())))
+    t = 0.5 * (arcs[0][0] / arcs[0][1] + arcs[1][0] / arcs[1][1])     # (n + 1,), 0 .. 1
+    while count < n:
+        tk = np.arange(count) / count
+        out = []
+        for p, (s, L) in zip((a, b), arcs):
+            u = np.interp(tk, t, s)
+            pc = np.vstack([p, p[:1]])
+            out.append(np.column_stack([np.interp(u, s, pc[:, 0]), np.interp(u, s, pc[:, 1])]))
+        if find_self_intersection(out[0]) is None and find_self_intersection(out[1]) is None:
+            return out[0], out[1]
+        count *= 2
     return None
