@@ -20,6 +20,7 @@ stay comparable; the wall time is printed beside them.
 from __future__ import annotations
 
 import argparse
+import ast
 import pathlib
 import sys
 import time
@@ -178,15 +179,21 @@ def main(argv=None):
                     help="comma-separated: shared, more, simple, dense, synthetic")
     ap.add_argument("--no-morph", action="store_true", help="skip the ARAP flip check")
     ap.add_argument("--limit", type=int, default=0, help="at most this many pairs per set")
+    ap.add_argument("--option", action="append", default=[], metavar="NAME=VALUE",
+                    help="a compatible_triangulation option, e.g. collapse=True (repeatable)")
     args = ap.parse_args(argv)
+    options = {}
+    for item in args.option:
+        name, _, value = item.partition("=")
+        options[name] = ast.literal_eval(value)
     sets = args.set.split(",")
     morph = not args.no_morph
     print("| " + " | ".join(c for c, _ in COLS) + " |")
     print("|" + "---|" * len(COLS))
     rows = []
 
-    def run(*a, **kw):
-        rows.append(run_case(*a, morph=morph, **kw))
+    def run(*a):
+        rows.append(run_case(*a, morph=morph, **options))
         print_row(rows[-1])
 
     lim = args.limit or None

@@ -17,9 +17,10 @@ from core.planar.compatible import (
 from core.planar.contours import find_self_intersection, match_contours, resample_polygon, signed_area, turning_angles
 from core.planar.diagonals import common_diagonals
 from core.planar.diagonals import valid_diagonals as _valid_diagonals
+from core.planar.distortion import refit_interior, stretch, symmetric_dirichlet
 from core.planar.overlay import interior_chords as _chords
 from core.planar.overlay import overlay_triangulations
-from core.planar.triangulate import constrained_delaunay, ear_clipping, edge_adjacency
+from core.planar.triangulate import constrained_delaunay, ear_clipping, edge_adjacency, signed_areas
 
 BUNDLED = pathlib.Path(__file__).parent / "data" / "2d" / "shape_structure_2d"
 BUNDLED_PAIRS = [("horse-1", "horse-17"), ("elephant-16", "elephant-19"), ("stef-04", "stef-08")]
@@ -264,6 +265,21 @@ def test_unsmoothed_triangulation_is_valid_and_morphs(src, dst):
     check_compatible(ct)
     assert ct.stats["min_area_relative"] > 1e-10
     _assert_morph_ok(ct)
+
+
+def test_refit_lowers_distortion_without_inverting():
+    """The symmetric Dirichlet refit moves interior target vertices only, lowers the energy, and
+    keeps every triangle positive; as an option the result stays valid."""
+    a = np.loadtxt(BUNDLED / "stef-04_points.txt")
+    b = np.loadtxt(BUNDLED / "stef-08_points.txt")
+    ct = compatible_triangulation_from_contours(a, b)
+    P, Q, T, n = ct.source_points, ct.target_points, ct.triangles, ct.n_boundary
+    Q2, e0, e1 = refit_interior(P, Q, T, n)
+    assert e1 < 0.95 * e0 and np.isclose(e0, symmetric_dirichlet(P, Q, T)[0])
+    assert np.array_equal(Q2[:n], Q[:n]) and not np.array_equal(Q2[n:], Q[n:])
+    assert signed_areas(Q2, T).min() > 0
+    assert np.median(stretch(P, Q2, T)) < np.median(stretch(P, Q, T))
+    check_compatible(compatible_triangulation_from_contours(a, b, refit=True))
 
 
 def test_boundary_split_depends_only_on_the_edge():

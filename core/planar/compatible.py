@@ -30,6 +30,7 @@ from .compatible_mesh import CompatibleTriangulation, check_compatible, min_angl
 from .contours import find_self_intersection, match_contours, signed_area
 from .dense import dense_triangulation, resample_matched
 from .diagonals import common_diagonals, triangulate_with_chords
+from .distortion import refit_interior, stretch
 from .overlay import overlay_triangulations
 from .refinement import collapse_bad_vertices, split_long_edges
 from .smoothing import smooth_compatible
@@ -78,6 +79,11 @@ class CompatibleOptions:
     detail : float
         Default size bound: ``max_edge = sqrt(area_source) / detail`` (edges per square root of
         the area, whatever the vertex count of the outlines).
+    refit : bool
+        Default False: before splitting, lower the distortion of the map between the shapes by
+        a flip-free symmetric Dirichlet refit of the interior (:mod:`.distortion`), target then
+        source.  Measured on the real pairs it lowers the median stretch but costs minimum angle
+        on some of them, hence off.
     split_boundary : bool
         Default True: boundary edges longer than the size bound are cut (:mod:`.boundary`);
         False keeps exactly the input vertices on the boundary.
@@ -97,6 +103,7 @@ class CompatibleOptions:
     graded: bool = True
     detail: float = 8.0
     split_boundary: bool = True
+    refit: bool = False
     seed: int = 0
     coarsen: bool | None = None
 
@@ -300,7 +307,8 @@ def compatible_triangulation(a, b, *, max_edge=None, names=("source", "target"),
         ``min_angle_initial`` (the two initial triangulations), ``min_angle_overlay``,
         ``min_angle_smoothed`` (before splitting), ``min_angle_final`` (degrees) and
         ``min_area_relative`` (smallest triangle area / bounding-box diagonal^2 of both shapes;
-        ARAPInterpolator rejects <= 1e-12).
+        ARAPInterpolator rejects <= 1e-12), ``median_stretch`` (median singular value ratio of
+        the triangle maps), ``n_input`` (input vertex count; the boundary can have more).
     """
     t_start = time.perf_counter()
     opts = _options(options, tuning)
@@ -342,6 +350,9 @@ def compatible_triangulation(a, b, *, max_edge=None, names=("source", "target"),
     else:
         P, Q, T, t3 = _initial_overlay(a, b, stats, opts, t0)
         P, Q, T = fan_split_boundary(P, Q, T, n_input, a2, b2, corners)
+        if opts.refit:
+            Q, _, _ = refit_interior(P, Q, T, n)
+            P, _, _ = refit_interior(Q, P, T, n)
     smooth, seed = opts.smooth, opts.seed
     if split:
         max_vertices = opts.max_vertices
@@ -373,6 +384,7 @@ def compatible_triangulation(a, b, *, max_edge=None, names=("source", "target"),
     stats["time_split"] = t4 - t3
     stats["max_edge"] = bound_p if split else float("inf")
     stats["min_angle_final"] = _both_min_angle(P, Q, T)
+    stats["median_stretch"] = float(np.median(stretch(P, Q, T)))
     stats["time_total"] = t4 - t_start
     if rev:
         corners = corners[::-1]

@@ -1,0 +1,131 @@
+"""Distortion of the compatible maps, and a flip-free refit of the interior that lowers it.
+
+The ARAP morph interpolates each triangle's map A_f = J_f (paper §2.1, eq. 1); the more the
+compatible triangulation stretches triangles between the two shapes, the more the in-betweens
+(and above all the extrapolations) have to shear.  The overlay places Steiner points by their
+position on the circle, not by what keeps the maps close to rigid, so the interior of the target
+is refitted here: the symmetric Dirichlet energy
+
+    E(Q) = sum_f area_f (|J_f|^2 + |J_f^-1|^2),    J_f = D_f(Q) D_f(P)^-1,
+
+(minimal, 4 per unit area, for rotations; infinite when a triangle degenerates) is lowered over
+the interior vertices of Q with the boundary fixed, by Laplacian-preconditioned gradient steps
+whose length is capped below the first step that would make a triangle's determinant vanish, so
+no triangle ever inverts.
+"""
+from __future__ import annotations
+
+import numpy as np
+from scipy.sparse import coo_matrix
+from scipy.sparse.linalg import splu
+
+from .triangulate import signed_areas
+
+__all__ = ["refit_interior", "stretch", "symmetric_dirichlet"]
+
+
+def _frames(X, T):
+    """Edge matrices D_f = [x1 - x0, x2 - x0] (m, 2, 2), columns = edges."""
+    return np.stack([X[T[:, 1]] - X[T[:, 0]], X[T[:, 2]] - X[T[:, 0]]], axis=2)
+
+
+def _jacobians(P, Q, T):
+    Dp = _frames(P, T)
+    return _frames(Q, T) @ np.linalg.inv(Dp), Dp
+
+
+def stretch(P, Q, T):
+    """Per-triangle anisotropy of the map P -> Q: ratio of the singular values of J_f (>= 1)."""
+    J, _ = _jacobians(P, Q, T)
+    s = np.linalg.svd(J, compute_uv=False)
+    return s[:, 0] / np.maximum(s[:, 1], 1e-300)
+
+
+def symmetric_dirichlet(P, Q, T, *, area=None):
+    """Energy E(Q) (see the module docstring) per unit source area and its gradient (k, 2)
+    with respect to the positions Q.  inf if a triangle is not positive in Q."""
+    J, Dp = _jacobians(P, Q, T)
+    A = 0.5 * np.abs(np.linalg.det(Dp)) if area is None else area
+    d = np.linalg.det(J)
+    if np.any(d <= 0):
+        return np.inf, None
+    f2 = (J ** 2).sum(axis=(1, 2))
+    E = float((A * f2 * (1.0 + 1.0 / d ** 2)).sum() / A.sum())
+    Jit = np.linalg.inv(J).transpose(0, 2, 1)
+    dJ = 2.0 * J * (1.0 + 1.0 / d ** 2)[:, None, None] - (2.0 * f2 / d ** 2)[:, None, None] * Jit
+    G = (A[:, None, None] * dJ) @ np.linalg.inv(Dp).transpose(0, 2, 1) / A.sum()   # dE/dD_f(Q)
+    grad = np.zeros_like(Q)
+    np.add.at(grad, T[:, 1], G[:, :, 0])
+    np.add.at(grad, T[:, 2], G[:, :, 1])
+    np.add.at(grad, T[:, 0], -G[:, :, 0] - G[:, :, 1])
+    return E, grad
+
+
+def _max_step(Q, dQ, T, frac=0.8):
+    """Largest step s <= 1 such that every triangle keeps a positive determinant along Q + t dQ
+    for t in [0, s / frac] (the smallest positive root of the quadratic det(t))."""
+    D, dD = _frames(Q, T), _frames(dQ, T)
+    a = dD[:, 0, 0] * dD[:, 1, 1] - dD[:, 0, 1] * dD[:, 1, 0]
+    b = D[:, 0, 0] * dD[:, 1, 1] + dD[:, 0, 0] * D[:, 1, 1] - D[:, 0, 1] * dD[:, 1, 0] - dD[:, 0, 1] * D[:, 1, 0]
+    c = D[:, 0, 0] * D[:, 1, 1] - D[:, 0, 1] * D[:, 1, 0]
+    t = np.full(len(T), np.inf)
+    lin = np.abs(a) < 1e-300
+    with np.errstate(divide="ignore", invalid="ignore"):
+        tl = -c / b
+        t[lin & (b < 0)] = tl[lin & (b < 0)]
+        disc = b * b - 4 * a * c
+        sq = np.sqrt(np.maximum(disc, 0.0))
+        r1, r2 = (-b - sq) / (2 * a), (-b + sq) / (2 * a)
+    quad = ~lin & (disc >= 0)
+    for r in (r1, r2):
+        ok = quad & (r > 0)
+        t[ok] = np.minimum(t[ok], r[ok])
+    return min(1.0, frac * float(t.min()))
+
+
+def _laplacian(P, T, free):
+    """Uniform graph Laplacian of the mesh restricted to the free vertices (SPD), factored."""
+    e = np.concatenate([T[:, [0, 1]], T[:, [1, 2]], T[:, [2, 0]]])
+    e = np.unique(np.sort(e, axis=1), axis=0)
+    k = len(P)
+    W = coo_matrix((np.ones(2 * len(e)), (np.r_[e[:, 0], e[:, 1]], np.r_[e[:, 1], e[:, 0]])),
+                   shape=(k, k)).tocsr()
+    W.data[:] = 1.0
+    L = (coo_matrix((np.asarray(W.sum(axis=1)).ravel(), (np.arange(k), np.arange(k))), shape=(k, k))
+         - W).tocsc()
+    return splu(L[free][:, free].tocsc())
+
+
+def refit_interior(P, Q, T, n_boundary, *, iterations=30, tol=1e-4):
+    """Lower the symmetric Dirichlet energy of the map P -> Q over the interior vertices of Q
+    (index >= ``n_boundary``); every triangle stays positive in Q.  Returns (Q, E_before,
+    E_after)."""
+    free = np.arange(n_boundary, len(Q))
+    Q = Q.copy()
+    A = 0.5 * signed_areas(P, T)
+    E, g = symmetric_dirichlet(P, Q, T, area=A)
+    E0 = E
+    if len(free) == 0 or not np.isfinite(E):
+        return Q, E0, E
+    lu = _laplacian(P, T, free)
+    scale = float(A.sum())
+    for _ in range(iterations):
+        d = np.zeros_like(Q)
+        d[free] = -lu.solve(g[free]) * scale
+        slope = float((g * d).sum())
+        if slope >= 0:
+            break
+        s = _max_step(Q, d, T)
+        while s > 1e-8:
+            Qn = Q + s * d
+            En, gn = symmetric_dirichlet(P, Qn, T, area=A)
+            if En <= E + 1e-4 * s * slope:
+                break
+            s *= 0.5
+        else:
+            break
+        done = E - En < tol * E
+        Q, E, g = Qn, En, gn
+        if done:
+            break
+    return Q, E0, E
