@@ -10,6 +10,7 @@ import pytest
 from core import ARAPInterpolator, count_flipped
 from core.planar.boundary import split_boundary
 from core.planar.compatible import (
+    CompatibleOptions,
     check_compatible,
     compatible_triangulation,
     compatible_triangulation_from_contours,
@@ -363,6 +364,22 @@ def test_random_simple_polygons_valid_or_specific_error(family, seed):
 
 
 # ----------------------------------------------------------------------------- errors
+def test_options_record_and_errors():
+    a = np.array(L_SHAPE, float)
+    b = np.array(T_SHAPE[:6], float)
+    opts = CompatibleOptions(smooth=False, detail=4.0)
+    ct = compatible_triangulation(a, b, options=opts)
+    assert ct.stats["max_edge"] == pytest.approx(np.sqrt(signed_area(a)) / 4.0)
+    assert compatible_triangulation(a, b, options=opts, detail=8.0).stats["max_edge"] == \
+        pytest.approx(np.sqrt(signed_area(a)) / 8.0)                   # a keyword overrides
+    with pytest.raises(TypeError, match="unknown option.*smoothness"):
+        compatible_triangulation(a, b, smoothness=True)
+    with pytest.raises(ValueError, match="unknown method 'fan'"):
+        compatible_triangulation(a, b, method="fan")
+    with pytest.raises(ValueError, match="max_edge: both bounds must be positive"):
+        compatible_triangulation(a, b, max_edge=(0.3, 0.0))
+
+
 def test_error_different_counts():
     with pytest.raises(ValueError, match="same vertex count.*match_contours"):
         compatible_triangulation(np.array(L_SHAPE, float), np.array(T_SHAPE, float))
