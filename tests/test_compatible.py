@@ -460,6 +460,16 @@ def test_clockwise_matched_input_is_reversed_consistently():
     check_compatible(ct)
 
 
+def test_clockwise_input_with_split_boundary_maps_input_vertices():
+    a = np.array(L_SHAPE, float)[::-1]
+    b = np.array(T_SHAPE[:6], float)[::-1]
+    ct = compatible_triangulation(a, b)
+    assert ct.stats["reversed"] is True and ct.n_boundary > len(a)
+    assert np.array_equal(ct.source_points[ct.input_vertices], a)
+    assert np.array_equal(ct.target_points[ct.input_vertices], b)
+    check_compatible(ct)
+
+
 # --------------------------------------------------------------------------- dense outlines
 def _blob(n, rx=1.0, ry=0.7):
     a = 2 * np.pi * np.arange(n) / n
