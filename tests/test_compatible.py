@@ -283,6 +283,20 @@ def test_refit_lowers_distortion_without_inverting():
     check_compatible(compatible_triangulation_from_contours(a, b, refit=True))
 
 
+def test_splitter_stops_when_it_makes_no_progress():
+    """Without boundary splitting the triangles on the long boundary edges of U -> T can never
+    meet the size bound: the splitter gives up after a few rounds without progress instead of
+    running to its round cap while angles collapse."""
+    a2, b2 = match_contours(np.array(U_SHAPE, float), np.array(T_SHAPE, float))
+    ct = compatible_triangulation(a2, b2, split_boundary=False)
+    assert ct.stats["split_stop"] == "no progress" and ct.stats["split_rounds"] < 40
+    assert ct.n_boundary == len(a2)
+    check_compatible(ct)
+    full = compatible_triangulation(a2, b2)
+    assert full.stats["split_stop"] == "done"
+    assert full.stats["min_angle_final"] > ct.stats["min_angle_final"]
+
+
 def test_boundary_split_depends_only_on_the_edge():
     """A cut edge shared by two pieces (traversed in opposite directions) is split identically,
     bit for bit, whatever the rest of the polygons."""

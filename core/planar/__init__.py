@@ -4,18 +4,27 @@ of two simple polygons, so that the engine can morph the triangles.
 Modules, in pipeline order: ``contours`` (validation, :class:`Outline`, ``match_contours``) with
 ``alignment`` (its dynamic programming); ``triangulate`` (ear clipping, constrained Delaunay);
 ``diagonals`` (chords shared by both polygons); ``overlay`` (the common refinement on the circle);
-``smoothing`` and ``refinement`` (compatible smoothing, splits, collapses); ``dense`` (densely
+``boundary`` (boundary splitting); ``smoothing`` and ``refinement`` (compatible smoothing, splits,
+collapses); ``distortion`` (stretch of the maps, symmetric Dirichlet refit); ``dense`` (densely
 sampled outlines); ``compatible`` (the entry point and :class:`CompatibleOptions`);
 ``compatible_mesh`` (the result record and its validity check).
 """
 from .compatible import (
     CompatibleOptions,
     CompatibleTriangulation,
+    TriangulationDefect,
     check_compatible,
     compatible_triangulation,
     compatible_triangulation_from_contours,
 )
-from .contours import Outline, clean_polygon, find_self_intersection, match_contours, resample_polygon
+from .contours import (
+    Outline,
+    clean_polygon,
+    find_self_intersection,
+    match_contours,
+    mirror_outline,
+    resample_polygon,
+)
 from .overlay import overlay_triangulations
 from .triangulate import constrained_delaunay, ear_clipping, triangle_angles
 
@@ -23,6 +32,7 @@ __all__ = [
     "CompatibleOptions",
     "CompatibleTriangulation",
     "Outline",
+    "TriangulationDefect",
     "check_compatible",
     "clean_polygon",
     "compatible_triangulation",
@@ -31,6 +41,7 @@ __all__ = [
     "ear_clipping",
     "find_self_intersection",
     "match_contours",
+    "mirror_outline",
     "overlay_triangulations",
     "resample_polygon",
     "triangle_angles",

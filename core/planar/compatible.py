@@ -358,9 +358,11 @@ def compatible_triangulation(a, b, *, max_edge=None, names=("source", "target"),
         max_vertices = opts.max_vertices
         if max_vertices is None:
             max_vertices = max(30 * n, 3000) if dense is None else _DENSE_VERTS * n
+        report = {}
         P, Q, T = split_long_edges(P, Q, T, n, bound_p, bound_q,
                                    smooth=smooth, max_vertices=max_vertices, seed=seed,
-                                   graded=opts.graded)
+                                   graded=opts.graded, report=report)
+        stats["split_rounds"], stats["split_stop"] = report["rounds"], report["stop"]
         if smooth:
             if opts.collapse:
                 P, Q, T = collapse_bad_vertices(P, Q, T, n)

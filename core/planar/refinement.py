@@ -36,7 +36,7 @@ class EdgeSizing:
 
 def split_long_edges(P, Q, T, n_boundary, max_edge_p, max_edge_q, *, smooth=True,
                      min_angle=None, max_rounds=80, max_vertices=None, seed=0, graded=False,
-                     patience=4):
+                     patience=4, report=None):
     """Split interior edges at their midpoints in both meshes at once (paper §3.1, Fig. 8 third
     row): every edge longer than the bound (``max_edge_p`` in the source, ``max_edge_q`` in the
     target) and, if ``min_angle`` (degrees) is given, the longest interior edge of every triangle
@@ -47,8 +47,10 @@ def split_long_edges(P, Q, T, n_boundary, max_edge_p, max_edge_q, *, smooth=True
     Stops when nothing is left to split, at ``max_vertices``, or when ``patience`` rounds in a row
     made no progress: neither fewer edges to split nor a lower worst length ratio (the bound
     cannot be met there, e.g. at a sharp boundary corner, and further splits only collapse
-    angles)."""
+    angles).  ``report`` (a dict, optional) receives ``rounds`` and ``stop`` (``"done"``,
+    ``"no progress"``, ``"max_vertices"`` or ``"max_rounds"``)."""
     rng = np.random.default_rng(seed)
+    stop = "max_rounds"
     rounds = 0
     best = (np.inf, np.inf)
     stale = 0
@@ -60,6 +62,7 @@ def split_long_edges(P, Q, T, n_boundary, max_edge_p, max_edge_q, *, smooth=True
         rounds += 1
         t0, t1, a, b, c, d = interior_edges(T)
         if len(t0) == 0:
+            stop = "done"
             break
         if graded:
             ls = np.linalg.norm(P[a] - P[b], axis=1) / size_p(0.5 * (P[a] + P[b]))
@@ -85,6 +88,7 @@ def split_long_edges(P, Q, T, n_boundary, max_edge_p, max_edge_q, *, smooth=True
                 want[pick[pick >= 0]] = True
         cand = np.nonzero(want)[0]
         if len(cand) == 0:
+            stop = "done"
             break
         worst = float(r[cand].max())
         if len(cand) < best[0] or worst < 0.99 * best[1]:
@@ -93,8 +97,10 @@ def split_long_edges(P, Q, T, n_boundary, max_edge_p, max_edge_q, *, smooth=True
         else:
             stale += 1
             if stale >= patience:
+                stop = "no progress"
                 break
         if max_vertices is not None and len(P) >= max_vertices:
+            stop = "max_vertices"
             break
         sel = cand[independent_edges(t0[cand], t1[cand], r[cand], len(T))]
         if max_vertices is not None:
@@ -115,6 +121,8 @@ def split_long_edges(P, Q, T, n_boundary, max_edge_p, max_edge_q, *, smooth=True
             P = smooth_vertices(P, T, mov, rng, sweeps=4, other=Q)
             Q = smooth_vertices(Q, T, mov, rng, sweeps=4, other=P)
             T, _ = flip_pass(P, Q, T, max_rounds=10)
+    if report is not None:
+        report.update(rounds=rounds, stop=stop)
     return P, Q, T
 
 
