@@ -201,14 +201,15 @@ def _subdivide(K, edges, n):
     return np.unique(np.concatenate([K, add])).astype(np.int64)
 
 
-def dense_triangulation(a, b, build, *, target=100, attempts=2):
+def dense_triangulation(a, b, build, *, target=100, attempts=2, retry_share=0.02):
     """Compatible triangulation of densely sampled matched outlines: the interior is built from a
     coarse subsequence of the boundary (far fewer overlay crossings) by ``build(a_coarse,
     b_coarse)`` (a :class:`CompatibleTriangulation`), the fine boundary chains are fanned in.
 
     Every fan (or its compatible ear clipping) is checked, in both shapes, before anything else
     is done with the mesh; coarse edges whose chain cannot be fanned in are subdivided and the
-    coarse mesh rebuilt, at most ``attempts`` times.  Returns (P, Q, T, info) or None when the
+    coarse mesh rebuilt, at most ``attempts`` times, and only while at most ``retry_share`` of the
+    coarse edges fail.  Returns (P, Q, T, info) or None when the
     coarse route fails (typically pixel staircases whose chains no apex sees)."""
     n = len(a)
     K = coarse_indices(a, b, target=target)
@@ -223,6 +224,8 @@ def dense_triangulation(a, b, build, *, target=100, attempts=2):
         P, Q, T, bad = refine_coarse(a, b, K, cc.source_points, cc.target_points, cc.triangles)
         if P is not None:
             return P, Q, T, {"coarse_boundary": len(K), "coarse_stats": cc.stats}
+        if len(bad) > max(2, retry_share * len(K)):
+            return None        # many chains no apex sees: a staircase, rebuilding will not help
         K = _subdivide(K, bad, n)
         if K is None:
             return None
