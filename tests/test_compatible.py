@@ -1,22 +1,27 @@
 """Compatible triangulations of two polygons (paper §3.1): overlay, smoothing, splitting, and the
 ARAP morph of the result (no flipped triangle at t = 0.1 ... 0.9)."""
 import pathlib
+import re
+import warnings
 
 import numpy as np
 import pytest
 
 from core import ARAPInterpolator, count_flipped
+from core.planar.boundary import split_boundary
 from core.planar.compatible import (
+    CompatibleOptions,
     check_compatible,
     compatible_triangulation,
     compatible_triangulation_from_contours,
 )
-from core.planar.contours import match_contours, resample_polygon, signed_area, turning_angles
+from core.planar.contours import find_self_intersection, match_contours, resample_polygon, signed_area, turning_angles
 from core.planar.diagonals import common_diagonals
 from core.planar.diagonals import valid_diagonals as _valid_diagonals
+from core.planar.distortion import refit_interior, stretch, symmetric_dirichlet
 from core.planar.overlay import interior_chords as _chords
 from core.planar.overlay import overlay_triangulations
-from core.planar.triangulate import constrained_delaunay, ear_clipping, edge_adjacency
+from core.planar.triangulate import constrained_delaunay, ear_clipping, edge_adjacency, signed_areas
 
 BUNDLED = pathlib.Path(__file__).parent / "data" / "2d" / "shape_structure_2d"
 BUNDLED_PAIRS = [("horse-1", "horse-17"), ("elephant-16", "elephant-19"), ("stef-04", "stef-08")]
@@ -64,6 +69,22 @@ def _assert_result_shape(ct):
     assert ct.triangles.min() >= 0 and ct.triangles.max() == k - 1
 
 
+def _assert_on_input_edges(ct, a, b):
+    """The boundary between consecutive input vertices lies on the input edge, at the same
+    fractions in both shapes (split boundary edges keep the outlines and the correspondence)."""
+    iv = np.append(ct.input_vertices, ct.n_boundary)
+    for i in range(len(a)):
+        idx = np.arange(iv[i], iv[i + 1] + 1) % ct.n_boundary
+        fr = []
+        for X, p in ((ct.source_points, a), (ct.target_points, b)):
+            p0, p1 = p[i], p[(i + 1) % len(p)]
+            d = p1 - p0
+            rel = X[idx] - p0
+            assert np.abs(rel[:, 0] * d[1] - rel[:, 1] * d[0]).max() <= 1e-12 * (d @ d)
+            fr.append(rel @ d / (d @ d))
+        assert np.allclose(fr[0], fr[1], atol=1e-12) and np.all(np.diff(fr[0]) > 0)
+
+
 # ----------------------------------------------------------------------------- hand-made
 def test_convex_pair_matched():
     t = np.linspace(0, 2 * np.pi, 32, endpoint=False)
@@ -72,7 +93,10 @@ def test_convex_pair_matched():
     ct = compatible_triangulation(circle, square)
     _assert_result_shape(ct)
     check_compatible(ct)
-    assert np.allclose(ct.source_points[:32], circle) and np.allclose(ct.target_points[:32], square)
+    iv = ct.input_vertices
+    assert np.all(np.diff(iv) > 0) and iv[0] == 0
+    assert np.array_equal(ct.source_points[iv], circle) and np.array_equal(ct.target_points[iv], square)
+    _assert_on_input_edges(ct, circle, square)
     _assert_morph_ok(ct)
 
 
@@ -213,7 +237,163 @@ def test_split_bounds_interior_edges():
     assert ct.n_steiner > no_split.n_steiner
 
 
+I_SHAPE = [[0, 0], [1, 0], [1, 4], [0, 4]]
+SQUARE = [[0, 0], [1, 0], [1, 1], [0, 1]]
+QUAD = [[0, 0], [2, 0.3], [1.6, 1.5], [0.2, 1.1]]
+
+
+@pytest.mark.parametrize("src, dst, most", [(I_SHAPE, L_SHAPE, 300), (SQUARE, QUAD, 300), (U_SHAPE, T_SHAPE, 800)],
+                         ids=["I-L", "square-quad", "U-T"])
+def test_simple_outlines_give_light_meshes(src, dst, most):
+    """Detail follows the shape, not the vertex count: 4- to 8-point outlines give a few hundred
+    vertices; long boundary edges are split so the size bound can be met with good angles."""
+    a, b = np.array(src, float), np.array(dst, float)
+    ct = compatible_triangulation_from_contours(a, b)
+    assert len(ct.source_points) <= most
+    assert ct.n_boundary > len(a)                    # the long edges were split
+    assert check_compatible(ct) >= 10.0
+    a2, b2 = match_contours(a, b)
+    _assert_on_input_edges(compatible_triangulation(a2, b2), a2, b2)
+    _assert_morph_ok(ct)
+
+
+@pytest.mark.parametrize("src, dst", [(I_SHAPE, L_SHAPE), (SQUARE, QUAD), (U_SHAPE, T_SHAPE), (SPIKE, BUMP)],
+                         ids=["I-L", "square-quad", "U-T", "spike-bump"])
+def test_unsmoothed_triangulation_is_valid_and_morphs(src, dst):
+    """smooth=False (overlay, boundary and length splits only) still gives a mesh the engine
+    accepts, valid in both shapes."""
+    ct = compatible_triangulation_from_contours(np.array(src, float), np.array(dst, float), smooth=False)
+    check_compatible(ct)
+    assert ct.stats["min_area_relative"] > 1e-10
+    _assert_morph_ok(ct)
+
+
+def test_refit_lowers_distortion_without_inverting():
+    """The symmetric Dirichlet refit moves interior target vertices only, lowers the energy, and
+    keeps every triangle positive; as an option the result stays valid."""
+    a = np.loadtxt(BUNDLED / "stef-04_points.txt")
+    b = np.loadtxt(BUNDLED / "stef-08_points.txt")
+    ct = compatible_triangulation_from_contours(a, b)
+    P, Q, T, n = ct.source_points, ct.target_points, ct.triangles, ct.n_boundary
+    Q2, e0, e1 = refit_interior(P, Q, T, n)
+    assert e1 < 0.95 * e0 and np.isclose(e0, symmetric_dirichlet(P, Q, T)[0])
+    assert np.array_equal(Q2[:n], Q[:n]) and not np.array_equal(Q2[n:], Q[n:])
+    assert signed_areas(Q2, T).min() > 0
+    assert np.median(stretch(P, Q2, T)) < np.median(stretch(P, Q, T))
+    check_compatible(compatible_triangulation_from_contours(a, b, refit=True))
+
+
+def test_splitter_stops_when_it_makes_no_progress():
+    """Without boundary splitting the triangles on the long boundary edges of U -> T can never
+    meet the size bound: the splitter gives up after a few rounds without progress instead of
+    running to its round cap while angles collapse."""
+    a2, b2 = match_contours(np.array(U_SHAPE, float), np.array(T_SHAPE, float))
+    ct = compatible_triangulation(a2, b2, split_boundary=False)
+    assert ct.stats["split_stop"] == "no progress" and ct.stats["split_rounds"] < 40
+    assert ct.n_boundary == len(a2)
+    check_compatible(ct)
+    full = compatible_triangulation(a2, b2)
+    assert full.stats["split_stop"] == "done"
+    assert full.stats["min_angle_final"] > ct.stats["min_angle_final"]
+
+
+def test_boundary_split_depends_only_on_the_edge():
+    """A cut edge shared by two pieces (traversed in opposite directions) is split identically,
+    bit for bit, whatever the rest of the polygons."""
+    rng = np.random.default_rng(3)
+    p0, p1 = rng.normal(size=2), rng.normal(size=2) * 3
+    q0, q1 = rng.normal(size=2), rng.normal(size=2) * 2
+    a = np.array([p0, p1, [5.0, 5.0]])
+    b = np.array([q0, q1, [4.0, 6.0]])
+    c = np.array([p1, p0, [-3.0, 1.0], [-2.0, 7.0]])      # the edge p1 -> p0, other neighbours
+    d = np.array([q1, q0, [-1.0, 2.0], [-5.0, 3.0]])
+    a2, b2, ka = split_boundary(a, b, 0.3, 0.2)
+    c2, d2, kc = split_boundary(c, d, 0.3, 0.2)
+    first = a2[ka[0]:ka[1] + 1], b2[ka[0]:ka[1] + 1]
+    second = c2[kc[0]:kc[1] + 1][::-1], d2[kc[0]:kc[1] + 1][::-1]
+    assert len(first[0]) == len(second[0]) > 10
+    assert np.array_equal(first[0], second[0]) and np.array_equal(first[1], second[1])
+    assert np.array_equal(a2[ka], a) and np.array_equal(d2[kc], d)
+
+
+# ----------------------------------------------------------------------------- random polygons
+def _random_star(rng, n, power=1.0):
+    """Star-shaped about the origin: sorted random angles, radii uniform in [0.2, 1] raised to
+    ``power`` (spiky above 1).  An angular gap above pi makes it self-intersecting."""
+    th = np.sort(rng.uniform(0, 2 * np.pi, n))
+    r = rng.uniform(0.2, 1, n) ** power
+    return np.column_stack([r * np.cos(th), r * np.sin(th)])
+
+
+def _near_collinear(rng, n):
+    """A rectangle whose sides carry random points pushed off the side by ~1e-9 of its size."""
+    w, h = rng.uniform(0.5, 3, 2)
+    corners = np.array([[0, 0], [w, 0], [w, h], [0, h]])
+    out = []
+    for i in range(4):
+        p, q = corners[i], corners[(i + 1) % 4]
+        nrm = np.array([p[1] - q[1], q[0] - p[0]]) / np.linalg.norm(q - p)
+        s = np.sort(rng.uniform(0, 1, max(1, n // 4) - 1))
+        out += [p] + [p + (q - p) * x + nrm * rng.normal() * 1e-9 for x in s]
+    return np.array(out)
+
+
+def _random_pair(family, seed):
+    rng = np.random.default_rng(seed)
+    if family == "star":
+        return _random_star(rng, rng.integers(5, 17)), _random_star(rng, rng.integers(5, 17))
+    if family == "spiky":
+        return _random_star(rng, rng.integers(5, 17), 3.0), _random_star(rng, rng.integers(5, 17), 2.5)
+    if family == "near_collinear":
+        return _near_collinear(rng, rng.integers(8, 21)), _random_star(rng, rng.integers(5, 13))
+    a, b = _random_star(rng, rng.integers(5, 17), 2.0), _random_star(rng, rng.integers(5, 17))
+    return (a * 1e-6, b * 1e-6 + 3e-6) if family == "tiny" else (a * 1e6 + 1e7, b * 1e6 + 1e7)
+
+
+INPUT_ERRORS = r"self-intersecting outline|zero area|fewer than 3 distinct points"
+
+
+@pytest.mark.parametrize("family", ["star", "spiky", "near_collinear", "tiny", "huge"])
+@pytest.mark.parametrize("seed", range(2))
+def test_random_simple_polygons_valid_or_specific_error(family, seed):
+    """Property: any two outlines give a compatible triangulation with every triangle positive in
+    both shapes (above the engine's degeneracy threshold) and the input outlines kept, or a
+    ValueError naming what is wrong with the input - never a silent invalid mesh."""
+    a, b = _random_pair(family, seed)
+    try:
+        with warnings.catch_warnings():
+            warnings.simplefilter("error", RuntimeWarning)
+            ct = compatible_triangulation_from_contours(a, b)
+    except ValueError as exc:
+        assert re.search(INPUT_ERRORS, str(exc)), str(exc)
+        assert find_self_intersection(a) is not None or find_self_intersection(b) is not None
+        return
+    check_compatible(ct)
+    assert ct.stats["min_area_relative"] > 1e-12
+    for X, p in ((ct.source_points, a), (ct.target_points, b)):
+        # every input vertex is on the boundary (up to the merge of near-coincident ones)
+        d = np.linalg.norm(X[:ct.n_boundary][None] - p[:, None], axis=2).min(axis=1)
+        assert np.median(d) <= 1e-12 * np.ptp(p, axis=0).max()
+    ARAPInterpolator(ct.source_points, ct.target_points, ct.triangles)   # accepted by the engine
+
+
 # ----------------------------------------------------------------------------- errors
+def test_options_record_and_errors():
+    a = np.array(L_SHAPE, float)
+    b = np.array(T_SHAPE[:6], float)
+    opts = CompatibleOptions(smooth=False, detail=4.0)
+    ct = compatible_triangulation(a, b, options=opts)
+    assert ct.stats["max_edge"] == pytest.approx(np.sqrt(signed_area(a)) / 4.0)
+    assert compatible_triangulation(a, b, options=opts, detail=8.0).stats["max_edge"] == \
+        pytest.approx(np.sqrt(signed_area(a)) / 8.0)                   # a keyword overrides
+    with pytest.raises(TypeError, match="unknown option.*smoothness"):
+        compatible_triangulation(a, b, smoothness=True)
+    with pytest.raises(ValueError, match="unknown method 'fan'"):
+        compatible_triangulation(a, b, method="fan")
+    with pytest.raises(ValueError, match="max_edge: both bounds must be positive"):
+        compatible_triangulation(a, b, max_edge=(0.3, 0.0))
+
+
 def test_error_different_counts():
     with pytest.raises(ValueError, match="same vertex count.*match_contours"):
         compatible_triangulation(np.array(L_SHAPE, float), np.array(T_SHAPE, float))
@@ -294,6 +474,16 @@ def test_clockwise_matched_input_is_reversed_consistently():
     check_compatible(ct)
 
 
+def test_clockwise_input_with_split_boundary_maps_input_vertices():
+    a = np.array(L_SHAPE, float)[::-1]
+    b = np.array(T_SHAPE[:6], float)[::-1]
+    ct = compatible_triangulation(a, b)
+    assert ct.stats["reversed"] is True and ct.n_boundary > len(a)
+    assert np.array_equal(ct.source_points[ct.input_vertices], a)
+    assert np.array_equal(ct.target_points[ct.input_vertices], b)
+    check_compatible(ct)
+
+
 # --------------------------------------------------------------------------- dense outlines
 def _blob(n, rx=1.0, ry=0.7):
     a = 2 * np.pi * np.arange(n) / n
@@ -335,6 +525,54 @@ def test_dense_outlines(case):
     assert ct.stats["min_area_relative"] > 1e-10
     assert len(ct.source_points) <= 8 * n                # proportionate refinement
     assert ct.n_steiner <= 5 * n
+    _assert_morph_ok(ct)
+
+
+def _pixel_contour(mask):
+    """Boundary of a 4-connected pixel blob traced along pixel edges (a staircase outline)."""
+    h, w = mask.shape
+    edges = {}
+    for y in range(h):
+        for x in range(w):
+            if not mask[y, x]:
+                continue
+            for (dx, dy), (p, q) in (((0, -1), ((x, y), (x + 1, y))), ((1, 0), ((x + 1, y), (x + 1, y + 1))),
+                                     ((0, 1), ((x + 1, y + 1), (x, y + 1))), ((-1, 0), ((x, y + 1), (x, y)))):
+                yy, xx = y + dy, x + dx
+                if not (0 <= yy < h and 0 <= xx < w and mask[yy, xx]):
+                    edges[p] = q
+    start = next(iter(edges))
+    out, p = [start], edges[start]
+    while p != start:
+        out.append(p)
+        p = edges[p]
+    return np.array(out, float)
+
+
+def test_pixel_staircases_fall_back_to_resampling():
+    """Full-resolution pixel contours: the coarse route cannot fan staircase chains in, so the
+    matched outlines are resampled (and said so) instead of overlaying thousands of points."""
+    yy, xx = np.mgrid[0:100, 0:100]
+    blob = (xx - 50) ** 2 / 45 ** 2 + (yy - 50) ** 2 / 28 ** 2 <= 1
+    star = np.hypot(xx - 50, yy - 50) <= 28 + 16 * np.cos(5 * np.arctan2(yy - 50, xx - 50))
+    a, b = _pixel_contour(blob), _pixel_contour(star)
+    a2, b2 = match_contours(a, b)
+    assert len(a2) > 300
+    ct = compatible_triangulation(a2, b2)
+    check_compatible(ct)
+    if "resampled_boundary" in ct.stats:
+        assert ct.n_boundary == ct.stats["resampled_boundary"] <= len(a2)
+        assert "resampled" in ct.stats["message"] and len(ct.input_vertices) == 0
+        # the resampled boundary lies on the input outlines
+        for X, p in ((ct.source_points[:ct.n_boundary], a2), (ct.target_points[:ct.n_boundary], b2)):
+            q, r = p, np.roll(p, -1, axis=0)
+            d = r - q
+            s = np.clip(((X[:, None] - q[None]) * d[None]).sum(2) / (d * d).sum(1)[None], 0, 1)
+            dist = np.linalg.norm(q[None] + s[..., None] * d[None] - X[:, None], axis=2).min(axis=1)
+            assert dist.max() < 1e-9
+    else:
+        assert ct.stats["coarse_boundary"] < len(a2) / 2
+    assert len(ct.source_points) <= 8 * ct.n_boundary
     _assert_morph_ok(ct)
 
 

@@ -21,15 +21,16 @@ from __future__ import annotations
 
 import dataclasses
 import time
-import warnings
 from dataclasses import dataclass
 
 import numpy as np
 
+from .boundary import fan_split_boundary, split_boundary
 from .compatible_mesh import CompatibleTriangulation, check_compatible, min_angles
 from .contours import find_self_intersection, match_contours, signed_area
-from .dense import dense_triangulation
+from .dense import dense_triangulation, resample_matched
 from .diagonals import common_diagonals, triangulate_with_chords
+from .distortion import refit_interior, stretch
 from .overlay import overlay_triangulations
 from .refinement import collapse_bad_vertices, split_long_edges
 from .smoothing import smooth_compatible
@@ -38,6 +39,7 @@ from .triangulate import constrained_delaunay, ear_clipping, signed_areas
 __all__ = [
     "CompatibleOptions",
     "CompatibleTriangulation",
+    "TriangulationDefect",
     "check_compatible",
     "compatible_triangulation",
     "compatible_triangulation_from_contours",
@@ -74,6 +76,17 @@ class CompatibleOptions:
         ``min(max_edge, 2 * h_b + 0.5 * d)`` with h_b the local boundary edge length at the
         nearest boundary vertex and d the distance to it (in each shape), so fans onto short
         boundary edges get refined.  False: the uniform bound of Fig. 8.
+    detail : float
+        Default size bound: ``max_edge = sqrt(area_source) / detail`` (edges per square root of
+        the area, whatever the vertex count of the outlines).
+    refit : bool
+        Default False: before splitting, lower the distortion of the map between the shapes by
+        a flip-free symmetric Dirichlet refit of the interior (:mod:`.distortion`), target then
+        source.  Measured on the real pairs it lowers the median stretch but costs minimum angle
+        on some of them, hence off.
+    split_boundary : bool
+        Default True: boundary edges longer than the size bound are cut (:mod:`.boundary`);
+        False keeps exactly the input vertices on the boundary.
     seed : int
         Seed of the random independent sets used by the smoothing.
     coarsen : bool or None
@@ -88,6 +101,9 @@ class CompatibleOptions:
     collapse: bool = False
     quality_rounds: int = 20
     graded: bool = True
+    detail: float = 8.0
+    split_boundary: bool = True
+    refit: bool = False
     seed: int = 0
     coarsen: bool | None = None
 
@@ -184,6 +200,73 @@ _DENSE_N = 300      # boundary vertex count above which the interior is built fr
 _DENSE_VERTS = 8    # vertex cap relative to the boundary count for dense outlines
 
 
+def _resampled(a, b, bound_p, bound_q, names, opts, stats, t_start):
+    """Fallback of the dense route: the matched outlines resampled to ``_DENSE_N`` pairs, then the
+    regular pipeline.  The boundary is then the resampled outline (no input vertex is kept:
+    ``input_vertices`` is empty, ``stats['resampled_boundary']`` the new count)."""
+    res = resample_matched(a, b, _DENSE_N)
+    if res is None:
+        raise TriangulationDefect(
+            f"internal error of the 2D pipeline: {names[0]} and {names[1]} are too densely "
+            f"sampled for the coarse route and cannot be resampled to simple outlines; "
+            f"resample them to fewer points (match_contours(count=...))")
+    ct = compatible_triangulation(res[0], res[1], max_edge=(bound_p, bound_q), names=names,
+                                  options=dataclasses.replace(opts, coarsen=False))
+    ct.stats.update(reversed=stats["reversed"], n_input=stats["n_input"])
+    ct.stats["resampled_boundary"] = len(res[0])
+    ct.stats["message"] = (f"{names[0]} and {names[1]}: {stats['n_input']} boundary points are too "
+                           f"dense for the coarse route (pixel staircases?); the outlines were "
+                           f"resampled to {len(res[0])} points")
+    ct.stats["time_total"] = time.perf_counter() - t_start
+    ct.input_vertices = np.zeros(0, dtype=np.int64)
+    return ct
+
+
+def _bounds(a, b, max_edge, detail):
+    """Source and target size bounds from ``max_edge`` (None, a float or a pair)."""
+    if max_edge is None:
+        max_edge = np.sqrt(abs(signed_area(a))) / detail
+    if np.ndim(max_edge) == 0:
+        if not max_edge or not np.isfinite(max_edge):
+            return float("inf"), float("inf")
+        ratio = np.sqrt(abs(signed_area(b)) / abs(signed_area(a)))
+        return float(max_edge), float(max_edge) * ratio
+    p, q = (float(x) for x in max_edge)
+    if not (p > 0 and q > 0):
+        raise ValueError(f"max_edge: both bounds must be positive, got ({p}, {q})")
+    return p, q
+
+
+class TriangulationDefect(ValueError):
+    """The pipeline produced a triangle it cannot open (an internal defect, not bad input)."""
+
+
+_GUARD_AREA = 1e-10     # triangles below this area / diagonal^2 are merged away before morphing
+_ENGINE_AREA = 1e-12    # ARAPInterpolator's degeneracy threshold
+
+
+def _degeneracy_guard(P, Q, T, n, names):
+    """Guard against near-degenerate triangles before morphing: triangles whose area is below
+    ``_GUARD_AREA`` of the squared bounding-box diagonal (in either shape) are merged away by
+    compatible collapses; if one is still at the engine's threshold, raise
+    :class:`TriangulationDefect`.  Returns (P, Q, T, smallest relative area)."""
+    diag2 = float(np.sum(np.ptp(np.vstack([P, Q]), axis=0) ** 2))
+
+    def smallest():
+        return min(signed_areas(P, T).min(), signed_areas(Q, T).min()) / diag2
+    amin = smallest()
+    if amin <= _GUARD_AREA:
+        P, Q, T = collapse_bad_vertices(P, Q, T, n, max_passes=5, min_area=_GUARD_AREA)
+        amin = smallest()
+    if amin <= _ENGINE_AREA:
+        raise TriangulationDefect(
+            f"internal error of the 2D pipeline: the compatible triangulation of {names[0]} and "
+            f"{names[1]} has a degenerate triangle (area {amin:.1e} of the squared diagonal) "
+            f"that it could not remove; the outlines themselves are valid - please report it, "
+            f"and try another Detail or resample the outlines (match_contours(count=...))")
+    return P, Q, T, float(amin)
+
+
 def _both_min_angle(P, Q, T):
     """Smallest angle (degrees) of the triangles T in both shapes."""
     return float(np.degrees(min(min_angles(P, T).min(), min_angles(Q, T).min())))
@@ -201,11 +284,15 @@ def compatible_triangulation(a, b, *, max_edge=None, names=("source", "target"),
         both counter-clockwise; if clockwise both are reversed (the result is always
         counter-clockwise and ``stats['reversed']`` is True).  Use
         :func:`compatible_triangulation_from_contours` for unmatched outlines.
-    max_edge : float, optional
-        Interior edges longer than ``max_edge`` (source units; the target bound is scaled by
-        sqrt(area_target / area_source)) are split.  Default ``0.1 * sqrt(area_source)``;
-        ``float('inf')`` or 0 disables splitting.  Boundary edges are never split (the
-        boundary stays exactly the input polygon).
+    max_edge : float or (float, float), optional
+        Size bound: edges longer than ``max_edge`` (source units; the target bound is scaled by
+        sqrt(area_target / area_source), or given as the second value of a pair) are split.
+        Default ``sqrt(area_source) / detail``; ``float('inf')`` or 0 disables splitting.
+        Boundary edges longer than the bound are first cut into equal parts at the same
+        fractions in both shapes (:mod:`.boundary`; the outlines do not change, the output
+        boundary gets the extra collinear vertices, see ``input_vertices``).  Pass a pair to make
+        the split of a boundary edge independent of the rest of the polygon (pieces of one
+        shape sharing a cut edge).
     names : (str, str)
         How error messages call the two outlines.
     options : CompatibleOptions, optional
@@ -220,24 +307,32 @@ def compatible_triangulation(a, b, *, max_edge=None, names=("source", "target"),
         ``min_angle_initial`` (the two initial triangulations), ``min_angle_overlay``,
         ``min_angle_smoothed`` (before splitting), ``min_angle_final`` (degrees) and
         ``min_area_relative`` (smallest triangle area / bounding-box diagonal^2 of both shapes;
-        ARAPInterpolator rejects <= 1e-12).
+        ARAPInterpolator rejects <= 1e-12), ``median_stretch`` (median singular value ratio of
+        the triangle maps), ``n_input`` (input vertex count; the boundary can have more).
     """
     t_start = time.perf_counter()
     opts = _options(options, tuning)
     a, b, rev = _prepare_matched(a, b, names)
-    n = len(a)
-    stats = {"reversed": rev, "n_boundary": n}
+    n_input = len(a)
+    bound_p, bound_q = _bounds(a, b, max_edge, opts.detail)
+    split = np.isfinite(bound_p) and bound_p > 0
+    a2, b2, corners = a, b, np.arange(n_input)
+    if split and opts.split_boundary:
+        a2, b2, corners = split_boundary(a, b, bound_p, bound_q)
+    n = len(a2)
+    stats = {"reversed": rev, "n_boundary": n, "n_input": n_input}
     t0 = time.perf_counter()
-    if max_edge is None:
-        max_edge = 0.1 * np.sqrt(abs(signed_area(a)))
-    coarsen = n > _DENSE_N if opts.coarsen is None else opts.coarsen
+    coarsen = n_input > _DENSE_N if opts.coarsen is None else opts.coarsen
     dense = None
     if coarsen:
-        coarse_opts = dataclasses.replace(opts, coarsen=False, max_vertices=None)
+        coarse_opts = dataclasses.replace(opts, coarsen=False, max_vertices=None, split_boundary=False)
 
         def build(ac, bc):
-            return compatible_triangulation(ac, bc, max_edge=max_edge, names=names, options=coarse_opts)
-        dense = dense_triangulation(a, b, build)
+            return compatible_triangulation(ac, bc, max_edge=(bound_p, bound_q), names=names,
+                                            options=coarse_opts)
+        dense = dense_triangulation(a2, b2, build)
+        if dense is None:
+            return _resampled(a2, b2, bound_p, bound_q, names, opts, stats, t_start)
     if dense is not None:
         P, Q, T, info = dense
         cs = info["coarse_stats"]
@@ -254,15 +349,20 @@ def compatible_triangulation(a, b, *, max_edge=None, names=("source", "target"),
         stats["min_angle_smoothed"] = _both_min_angle(P, Q, T)
     else:
         P, Q, T, t3 = _initial_overlay(a, b, stats, opts, t0)
+        P, Q, T = fan_split_boundary(P, Q, T, n_input, a2, b2, corners)
+        if opts.refit:
+            Q, _, _ = refit_interior(P, Q, T, n)
+            P, _, _ = refit_interior(Q, P, T, n)
     smooth, seed = opts.smooth, opts.seed
-    if max_edge and np.isfinite(max_edge):
-        ratio = np.sqrt(abs(signed_area(b)) / abs(signed_area(a)))
+    if split:
         max_vertices = opts.max_vertices
         if max_vertices is None:
             max_vertices = max(30 * n, 3000) if dense is None else _DENSE_VERTS * n
-        P, Q, T = split_long_edges(P, Q, T, n, float(max_edge), float(max_edge) * ratio,
+        report = {}
+        P, Q, T = split_long_edges(P, Q, T, n, bound_p, bound_q,
                                    smooth=smooth, max_vertices=max_vertices, seed=seed,
-                                   graded=opts.graded)
+                                   graded=opts.graded, report=report)
+        stats["split_rounds"], stats["split_stop"] = report["rounds"], report["stop"]
         if smooth:
             if opts.collapse:
                 P, Q, T = collapse_bad_vertices(P, Q, T, n)
@@ -271,7 +371,7 @@ def compatible_triangulation(a, b, *, max_edge=None, names=("source", "target"),
         if smooth and opts.min_angle:
             # quality phase: split the longest edge of triangles below min_angle; kept only if
             # it raises the overall minimum angle
-            P2, Q2, T2 = split_long_edges(P, Q, T, n, float(max_edge), float(max_edge) * ratio,
+            P2, Q2, T2 = split_long_edges(P, Q, T, n, bound_p, bound_q,
                                           smooth=True, min_angle=opts.min_angle,
                                           max_vertices=max_vertices, seed=seed + 2,
                                           max_rounds=opts.quality_rounds)
@@ -281,33 +381,28 @@ def compatible_triangulation(a, b, *, max_edge=None, names=("source", "target"),
                 stats["quality_split"] = True
             else:
                 stats["quality_split"] = False
-    diag2 = float(np.sum(np.ptp(np.vstack([P, Q]), axis=0) ** 2))
-    amin = min(signed_areas(P, T).min(), signed_areas(Q, T).min()) / diag2
-    if amin <= 1e-11:
-        # near-degenerate overlay slivers that smoothing could not open: merge them away
-        P, Q, T = collapse_bad_vertices(P, Q, T, n, max_passes=5, min_area=1e-10)
-        amin = min(signed_areas(P, T).min(), signed_areas(Q, T).min()) / diag2
-    stats["min_area_relative"] = float(amin)
-    if amin <= 1e-12:
-        warnings.warn(f"compatible_triangulation: smallest triangle area is {amin:.2e} of the "
-                      f"squared diagonal (ARAPInterpolator rejects <= 1e-12); resample the "
-                      f"outlines to fewer vertices (match_contours(count=...))", RuntimeWarning)
+    P, Q, T, stats["min_area_relative"] = _degeneracy_guard(P, Q, T, n, names)
     t4 = time.perf_counter()
     stats["time_split"] = t4 - t3
-    stats["max_edge"] = float(max_edge) if max_edge else float("inf")
+    stats["max_edge"] = bound_p if split else float("inf")
     stats["min_angle_final"] = _both_min_angle(P, Q, T)
+    stats["median_stretch"] = float(np.median(stretch(P, Q, T)))
     stats["time_total"] = t4 - t_start
+    if rev:
+        corners = corners[::-1]
     return CompatibleTriangulation(source_points=P, target_points=Q, triangles=T,
-                                   boundary=np.arange(n), n_steiner=len(P) - n, stats=stats)
+                                   boundary=np.arange(n), n_steiner=len(P) - n, stats=stats,
+                                   input_vertices=corners)
 
 
-def compatible_triangulation_from_contours(a, b, *, anchors=None, count=None,
+def compatible_triangulation_from_contours(a, b, *, anchors=None, count=None, mirror=False,
                                            names=("source", "target"), **kwargs):
     """Convenience: :func:`.contours.match_contours` (any vertex counts, orientations and
-    starts) followed by :func:`compatible_triangulation` (``kwargs``: its keywords).
-    ``stats['time_match']`` is added."""
+    starts; ``mirror=True`` matches the mirror image of ``b``) followed by
+    :func:`compatible_triangulation` (``kwargs``: its keywords).  ``stats['time_match']`` is
+    added."""
     t0 = time.perf_counter()
-    a2, b2 = match_contours(a, b, anchors=anchors, count=count, names=names)
+    a2, b2 = match_contours(a, b, anchors=anchors, count=count, names=names, mirror=mirror)
     t1 = time.perf_counter()
     ct = compatible_triangulation(a2, b2, names=names, **kwargs)
     ct.stats["time_match"] = t1 - t0
