@@ -75,6 +75,11 @@ def stats(name, morph, linear, simplices, frame_fn, tet_counts=None):
     }
 
 
+def arap2_flips(morph):
+    """Flipped triangles at the extrapolated t = -0.5 and 1.5."""
+    return tuple(int(morph.flipped(t)) for t in (-0.5, 1.5))
+
+
 def print_table(rows):
     print()
     print("Per pair: simplices are triangles (2D) or tetrahedra (3D); flipped = most flipped simplices at any")
@@ -128,7 +133,8 @@ def curve_object(bpy, name, pts, location):
 
 
 def cigar_objects(bpy, location, quick):
-    """Fig. 14's cigar: a UV sphere stretched along x; the target bent 270 degrees by Simple Deform."""
+    """Fig. 14's cigar: a UV sphere stretched along x; the target bent 270 degrees by a Simple Deform
+    modifier, left unapplied: the morph ends at the target as the viewport shows it."""
     segs, rings = (16, 12) if quick else (24, 32)
     bpy.ops.mesh.primitive_uv_sphere_add(segments=segs, ring_count=rings, radius=1.0, location=(0, 0, 0),
                                          rotation=(0.0, np.pi / 2, 0.0))
@@ -145,8 +151,6 @@ def cigar_objects(bpy, location, quick):
     mod.deform_method = "BEND"
     mod.deform_axis = "Z"
     mod.angle = np.deg2rad(270.0)
-    with bpy.context.temp_override(active_object=tgt, object=tgt):
-        bpy.ops.object.modifier_apply(modifier=mod.name)
     for o in (src, tgt):
         o.location = location
     return src, tgt
@@ -166,10 +170,13 @@ def obj_objects(bpy, name, src_path, tgt_path, location):
     return objs
 
 
-def world_vertices(obj):
-    me = obj.data
+def world_vertices(bpy, obj):
+    """World positions of the object as the viewport shows it (modifiers, shape keys applied)."""
+    ev = obj.evaluated_get(bpy.context.evaluated_depsgraph_get())
+    me = ev.to_mesh()
     co = np.empty(3 * len(me.vertices), np.float32)
     me.vertices.foreach_get("co", co)
+    ev.to_mesh_clear()
     m = np.array(obj.matrix_world)
     return co.reshape(-1, 3).astype(np.float64) @ m[:3, :3].T + m[:3, 3]
 
@@ -186,7 +193,7 @@ def morph_3d_pair(bpy, step, key, label, src, tgt, mode, output, frame_end, out,
     """Core figures, the operator's bake and the filmstrip for one pair of mesh objects; returns the table row."""
     import demo_scene
 
-    p, q, f = world_vertices(src), world_vertices(tgt), triangles_of(src)
+    p, q, f = world_vertices(bpy, src), world_vertices(bpy, tgt), triangles_of(src)
     t0 = time.perf_counter()
     vm = VolumeMorph(p, q, f, mode=mode)
     pre = time.perf_counter() - t0
@@ -282,12 +289,16 @@ def main(argv=None):
     b = (b - b.mean(0)) @ np.array([[np.cos(g), np.sin(g)], [-np.sin(g), np.cos(g)]]) + b.mean(0)
     t0 = time.perf_counter()
     ct = compatible_triangulation_from_contours(a, b)
-    arap2 = ARAPInterpolator(ct.source_points, ct.target_points, ct.triangles)
+    arap2 = ct.interpolator()  # the operator's default: symmetric (paper §2.3), stretch "auto"
+    arap2_lin_stretch = ct.interpolator(stretch="linear")  # the paper's (1-t)I + tS also outside [0, 1]
     pre = time.perf_counter() - t0
     lin2 = ARAPInterpolator(ct.source_points, ct.target_points, ct.triangles, rotation="linear")
     row = stats(f"2D {PAIR_2D[0]}->{PAIR_2D[1]} rearing", arap2, lin2, ct.triangles, arap2)
     row["precompute_s"] = pre
     rows.append(row)
+    extrapolated = {"ARAP, linear stretch": arap2_flips(arap2_lin_stretch),
+                    "ARAP, log stretch (default)": arap2_flips(arap2),
+                    "linear blending": arap2_flips(lin2)}
     step("2D: baking shape keys with Morph Curves")
     ca = curve_object(bpy, "Elephant source", a - a.mean(0), centres[0])
     cb = curve_object(bpy, "Elephant target", b - b.mean(0), centres[0])
@@ -299,6 +310,7 @@ def main(argv=None):
     demo_scene.filmstrip(bpy, "Filmstrip 2D", [("linear", lin2.frames(TS)), ("ARAP", arap2.frames(TS))],
                          ct.triangles, TS, out / "filmstrip_2d.png", width=width, samples=samples, flat=True)
     demo_scene.filmstrip(bpy, "Extrapolation 2D", [("linear", lin2.frames(TS_EXTRA)),
+                                                   ("ARAP linear stretch", arap2_lin_stretch.frames(TS_EXTRA)),
                                                    ("ARAP", arap2.frames(TS_EXTRA))],
                          ct.triangles, TS_EXTRA, out / "extrapolation_2d.png", width=width * 4 // 5,
                          samples=samples, flat=True)
@@ -321,6 +333,9 @@ def main(argv=None):
     bpy.ops.wm.save_as_mainfile(filepath=str(blend))
     step("done")
     print_table(rows)
+    print("\n2D extrapolation: flipped triangles at t = -0.5 / 1.5")
+    for name, (lo, hi) in extrapolated.items():
+        print(f"  {name:<30} {lo:>5} / {hi}")
     print(f"\nWrote {blend.name}, {', '.join(sorted(p.name for p in out.glob('*.png')))}, "
           f"{', '.join(sorted(p.name for p in out.glob('*.pc2')))} in {out}")
     print("Open the .blend in Blender and press Play; or render: blender -b out/demo/arap_morph_demo.blend -a")
