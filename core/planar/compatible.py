@@ -272,6 +272,55 @@ def _both_min_angle(P, Q, T):
     return float(np.degrees(min(min_angles(P, T).min(), min_angles(Q, T).min())))
 
 
+def _dense_stats(dense, n, stats, t0):
+    """Unpack the dense route's result, copying the coarse build's figures into ``stats``."""
+    P, Q, T, info = dense
+    cs = info["coarse_stats"]
+    stats["coarse_boundary"] = info["coarse_boundary"]
+    for key in ("shared_diagonals", "steiner_overlay", "triangles_overlay",
+                "min_angle_initial", "min_angle_overlay"):
+        if key in cs:
+            stats[key] = cs[key]
+    t3 = time.perf_counter()
+    stats["time_triangulate"] = cs["time_triangulate"]
+    stats["time_overlay"] = cs["time_overlay"]
+    stats["time_smooth"] = t3 - t0 - cs["time_triangulate"] - cs["time_overlay"]
+    stats["steiner_smoothed"] = len(P) - n
+    stats["min_angle_smoothed"] = _both_min_angle(P, Q, T)
+    return P, Q, T, t3
+
+
+def _refine(P, Q, T, n, bounds, max_vertices, opts, stats):
+    """Edge splitting to the size bounds with smoothing (Fig. 8, third row), then the optional
+    collapses and quality splits."""
+    bound_p, bound_q = bounds
+    smooth, seed = opts.smooth, opts.seed
+    report = {}
+    P, Q, T = split_long_edges(P, Q, T, n, bound_p, bound_q,
+                               smooth=smooth, max_vertices=max_vertices, seed=seed,
+                               graded=opts.graded, report=report)
+    stats["split_rounds"], stats["split_stop"] = report["rounds"], report["stop"]
+    if smooth:
+        if opts.collapse:
+            P, Q, T = collapse_bad_vertices(P, Q, T, n)
+        P, Q, T = smooth_compatible(P, Q, T, n, seed=seed + 1)
+    stats["min_angle_length_split"] = _both_min_angle(P, Q, T)
+    if smooth and opts.min_angle:
+        # quality phase: split the longest edge of triangles below min_angle; kept only if
+        # it raises the overall minimum angle
+        P2, Q2, T2 = split_long_edges(P, Q, T, n, bound_p, bound_q,
+                                      smooth=True, min_angle=opts.min_angle,
+                                      max_vertices=max_vertices, seed=seed + 2,
+                                      max_rounds=opts.quality_rounds)
+        P2, Q2, T2 = smooth_compatible(P2, Q2, T2, n, seed=seed + 3)
+        if _both_min_angle(P2, Q2, T2) > stats["min_angle_length_split"]:
+            P, Q, T = P2, Q2, T2
+            stats["quality_split"] = True
+        else:
+            stats["quality_split"] = False
+    return P, Q, T
+
+
 def compatible_triangulation(a, b, *, max_edge=None, names=("source", "target"), options=None,
                              **tuning):
     """Compatible triangulations of two MATCHED polygons (paper §3.1).
@@ -334,53 +383,18 @@ def compatible_triangulation(a, b, *, max_edge=None, names=("source", "target"),
         if dense is None:
             return _resampled(a2, b2, bound_p, bound_q, names, opts, stats, t_start)
     if dense is not None:
-        P, Q, T, info = dense
-        cs = info["coarse_stats"]
-        stats["coarse_boundary"] = info["coarse_boundary"]
-        for key in ("shared_diagonals", "steiner_overlay", "triangles_overlay",
-                    "min_angle_initial", "min_angle_overlay"):
-            if key in cs:
-                stats[key] = cs[key]
-        t3 = time.perf_counter()
-        stats["time_triangulate"] = cs["time_triangulate"]
-        stats["time_overlay"] = cs["time_overlay"]
-        stats["time_smooth"] = t3 - t0 - cs["time_triangulate"] - cs["time_overlay"]
-        stats["steiner_smoothed"] = len(P) - n
-        stats["min_angle_smoothed"] = _both_min_angle(P, Q, T)
+        P, Q, T, t3 = _dense_stats(dense, n, stats, t0)
     else:
         P, Q, T, t3 = _initial_overlay(a, b, stats, opts, t0)
         P, Q, T = fan_split_boundary(P, Q, T, n_input, a2, b2, corners)
         if opts.refit:
             Q, _, _ = refit_interior(P, Q, T, n)
             P, _, _ = refit_interior(Q, P, T, n)
-    smooth, seed = opts.smooth, opts.seed
     if split:
         max_vertices = opts.max_vertices
         if max_vertices is None:
             max_vertices = max(30 * n, 3000) if dense is None else _DENSE_VERTS * n
-        report = {}
-        P, Q, T = split_long_edges(P, Q, T, n, bound_p, bound_q,
-                                   smooth=smooth, max_vertices=max_vertices, seed=seed,
-                                   graded=opts.graded, report=report)
-        stats["split_rounds"], stats["split_stop"] = report["rounds"], report["stop"]
-        if smooth:
-            if opts.collapse:
-                P, Q, T = collapse_bad_vertices(P, Q, T, n)
-            P, Q, T = smooth_compatible(P, Q, T, n, seed=seed + 1)
-        stats["min_angle_length_split"] = _both_min_angle(P, Q, T)
-        if smooth and opts.min_angle:
-            # quality phase: split the longest edge of triangles below min_angle; kept only if
-            # it raises the overall minimum angle
-            P2, Q2, T2 = split_long_edges(P, Q, T, n, bound_p, bound_q,
-                                          smooth=True, min_angle=opts.min_angle,
-                                          max_vertices=max_vertices, seed=seed + 2,
-                                          max_rounds=opts.quality_rounds)
-            P2, Q2, T2 = smooth_compatible(P2, Q2, T2, n, seed=seed + 3)
-            if _both_min_angle(P2, Q2, T2) > stats["min_angle_length_split"]:
-                P, Q, T = P2, Q2, T2
-                stats["quality_split"] = True
-            else:
-                stats["quality_split"] = False
+        P, Q, T = _refine(P, Q, T, n, (bound_p, bound_q), max_vertices, opts, stats)
     P, Q, T, stats["min_area_relative"] = _degeneracy_guard(P, Q, T, n, names)
     t4 = time.perf_counter()
     stats["time_split"] = t4 - t3
