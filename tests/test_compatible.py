@@ -283,6 +283,30 @@ def test_refit_lowers_distortion_without_inverting():
     check_compatible(compatible_triangulation_from_contours(a, b, refit=True))
 
 
+def test_pieces_sharing_a_cut_get_the_same_split_points():
+    """Two pieces of one shape (left and right of a cut), triangulated separately with the same
+    size bounds: the cut edge carries bit-identical boundary vertices in both results, in both
+    shapes, so the pieces can be welded into one mesh."""
+    left_a = np.array([[0, 0], [2.0, 0.1], [2.2, 3.0], [0, 2.5]])
+    right_a = np.array([[2.0, 0.1], [4, 0], [4, 3], [2.2, 3.0]])
+    left_b = np.array([[0, 0], [1.5, -0.2], [1.9, 2.0], [0.2, 2.2]]) * 1.3
+    right_b = np.array([[1.5, -0.2], [3.5, 0.3], [3.2, 2.6], [1.9, 2.0]]) * 1.3
+    bounds = (0.25, 0.3)
+    cl = compatible_triangulation(left_a, left_b, max_edge=bounds)
+    cr = compatible_triangulation(right_a, right_b, max_edge=bounds)
+
+    iv = cl.input_vertices                 # left piece: the cut runs from its vertex 1 to 2
+    idx = np.arange(iv[1], iv[2] + 1)
+    sl, tl = cl.source_points[idx], cl.target_points[idx]
+    iv = cr.input_vertices                 # right piece: from its vertex 3 back to 0, reversed
+    idx = np.append(np.arange(iv[3], cr.n_boundary), 0)[::-1]
+    sr, tr = cr.source_points[idx], cr.target_points[idx]
+    assert len(sl) > 10
+    assert np.array_equal(sl, sr) and np.array_equal(tl, tr)
+    check_compatible(cl)
+    check_compatible(cr)
+
+
 def test_splitter_stops_when_it_makes_no_progress():
     """Without boundary splitting the triangles on the long boundary edges of U -> T can never
     meet the size bound: the splitter gives up after a few rounds without progress instead of
