@@ -393,20 +393,20 @@ def _grid_lookups(lo, hi):
 def _candidate_pairs(g, lo, hi):
     """All pairs (a, b) of the look-ups g (numpy path): boxes overlap, each pair once, a < b."""
     n = g["count"]
-    a = np.repeat(g["q_face"], n)
-    b = g["o_face"][np.repeat(g["start"], n) + (np.arange(a.size) - np.repeat(np.cumsum(n) - n, n))]
-    entry = np.repeat(np.arange(n.size), n)
+    entry = np.repeat(np.arange(n.size, dtype=np.int32), n)  # int32: half the memory traffic
+    a = g["q_face"].astype(np.int32)[entry]
+    first = (g["start"] - (np.cumsum(n) - n)).astype(np.int32)
+    b = g["o_face"].astype(np.int32)[first[entry] + np.arange(a.size, dtype=np.int32)]
+    for k in range(3):  # boxes overlap: axis by axis on the survivors (1D gathers are cheap)
+        lk, hk = np.ascontiguousarray(lo[:, k]), np.ascontiguousarray(hi[:, k])
+        keep = (lk[a] <= hk[b]) & (lk[b] <= hk[a])
+        a, b, entry = a[keep], b[keep], entry[keep]
     # same-level pairs are seen from both faces: keep a < b; a face never pairs with itself
     keep = (g["level"][a] < g["q_level"][entry]) | (a < b)
     a, b, entry = a[keep], b[keep], entry[keep]
-    box = np.hstack([lo, hi])
-    ba, bb = box[a], box[b]
-    keep = np.all(ba[:, :3] <= bb[:, 3:], axis=1) & np.all(bb[:, :3] <= ba[:, 3:], axis=1)
-    a, b, entry = a[keep], b[keep], entry[keep]
-    corner = np.maximum(ba[keep, :3], bb[keep, :3])
-    c = np.floor((corner - g["origin"]) / g["q_h"][entry, None]).astype(np.int64)
+    c = np.floor((np.maximum(lo[a], lo[b]) - g["origin"]) / g["q_h"][entry, None]).astype(np.int64)
     keep = _key(c[:, 0], c[:, 1], c[:, 2]) == g["q_key"][entry]
-    a, b = a[keep], b[keep]
+    a, b = a[keep].astype(np.int64), b[keep].astype(np.int64)
     return np.minimum(a, b), np.maximum(a, b)
 
 
