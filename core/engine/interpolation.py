@@ -15,6 +15,14 @@ Written as least squares: B_f(t)^T = G_f^T V_f, with V_f the (d+1, d) vertex
 positions of f and G_f = C E_P^{-1} its constant (d+1, d) gradient operator, so
 E(t) = || W^{1/2} (K V - M(t)) ||^2 with a sparse (m d, n) matrix K,
 H = K^T W K (a cotangent-type Laplacian) and G(t) = -K^T W M(t).
+
+A frame is three steps, kept apart so that other callers (e.g. several key shapes) can feed
+their own rotations and stretches into steps 2 and 3:
+1. per-simplex factors R_f(t), S_f(t) (_MapInterpolation; the stretch path may also be
+   exp(t log S), core.engine.stretch);
+2. the right-hand side K^T W M(t): one compiled pass from t (core.engine.fused_rhs), or the numpy
+   path (maps, then a sparse product), or _Energy.rhs_from_factors for given factors;
+3. back-substitution and the translation gauge (ARAPInterpolator._back_substitute).
 """
 import math
 import time
