@@ -14,8 +14,22 @@ need to set BLENDER_USER_RESOURCES before bpy is first imported.
 def register():
     from . import arap_morph_addon, operators
 
+    _cache_compiled_kernels()
     operators.register()
     arap_morph_addon.register()
+
+
+def _cache_compiled_kernels():
+    """Compiled per-frame kernels (numba, when bundled) are cached in the extension's user folder, so
+    they are compiled once per machine rather than once per session."""
+    import bpy
+
+    from .core.engine import jit
+
+    try:
+        jit.configure(bpy.utils.extension_path_user(__package__, path="compiled_kernels", create=True))
+    except (OSError, ValueError) as exc:  # a read-only user folder: compile per session instead
+        print(f"ARAP Morph: compiled kernels are not cached on disk ({exc})")
 
 
 def unregister():

@@ -10,82 +10,14 @@ testable outside Blender. Four subpackages:
 
 The public API is re-exported here, so ``from core import ARAPInterpolator`` works.
 """
-from .engine import (
-    ARAPInterpolator,
-    ARAPSequence,
-    count_flipped,
-    flipped_simplices,
-    rigidity_error,
-    signed_volumes,
-    volume_ratio,
-)
-from .engine.linear_blend import InBetweens, LinearBlend, even_inbetweens, measure_midpoints, place_inbetweens
-from .io import PC2Writer, read_obj, read_pc2, write_obj, write_pc2
-from .planar import (
-    CompatibleTriangulation,
-    PlanarMorph,
-    PlaneFrame,
-    check_compatible,
-    clean_polygon,
-    compatible_triangulation,
-    compatible_triangulation_from_contours,
-    constrained_delaunay,
-    ear_clipping,
-    find_self_intersection,
-    match_contours,
-    overlay_triangulations,
-    plane_frame,
-    resample_polygon,
-    triangle_angles,
-)
-from .volume import MorphReport, TetMesh, VolumeMorph, VolumeSequence, tetrahedralize
+from . import engine, io, planar, volume
+from .engine import *  # noqa: F403
+from .io import *  # noqa: F403
+from .planar import *  # noqa: F403
+from .volume import *  # noqa: F403
 
 #: Version of the numerics. Precompute caches are keyed on it, so a cache written by
 #: another version of the engine or the pipelines is never reused.
-__version__ = "0.2.0"
+__version__ = "0.3.0"
 
-__all__ = [
-    "ARAPInterpolator",
-    "ARAPSequence",
-    "CompatibleTriangulation",
-    "InBetweens",
-    "LinearBlend",
-    "MorphReport",
-    "PC2Writer",
-    "PlanarMorph",
-    "PlaneFrame",
-    "TetMesh",
-    "VolumeMorph",
-    "VolumeSequence",
-    "__version__",
-    "check_compatible",
-    "clean_polygon",
-    "compatible_triangulation",
-    "compatible_triangulation_from_contours",
-    "constrained_delaunay",
-    "count_flipped",
-    "ear_clipping",
-    "even_inbetweens",
-    "find_self_intersection",
-    "flipped_simplices",
-    "match_contours",
-    "measure_midpoints",
-    "overlay_triangulations",
-    "place_inbetweens",
-    "plane_frame",
-    "read_obj",
-    "read_pc2",
-    "resample_polygon",
-    "rigidity_error",
-    "signed_volumes",
-    "tetrahedralize",
-    "triangle_angles",
-    "volume_ratio",
-    "write_obj",
-    "write_pc2",
-]
-
-# --- islands and holes: shapes made of several outlines (curve and text objects)
-from .planar import CompatibleIslands, IslandInfo, compatible_islands  # noqa: E402
-
-__all__ += ["CompatibleIslands", "IslandInfo", "compatible_islands"]
+__all__ = ["__version__", *engine.__all__, *planar.__all__, *volume.__all__, *io.__all__]

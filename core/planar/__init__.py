@@ -25,11 +25,15 @@ from .contours import (
     mirror_outline,
     resample_polygon,
 )
+from .islands import CompatibleIslands, IslandInfo, compatible_islands
 from .overlay import overlay_triangulations
 from .planar_morph import PlanarMorph, PlaneFrame, plane_frame
 from .triangulate import constrained_delaunay, ear_clipping, triangle_angles
 
 __all__ = [
+    "CompatibleIslands",
+    "IslandInfo",
+    "compatible_islands",
     "CompatibleOptions",
     "CompatibleTriangulation",
     "Outline",
@@ -50,8 +54,3 @@ __all__ = [
     "resample_polygon",
     "triangle_angles",
 ]
-
-# --- islands and holes: several outlines per shape (new modules; imported last, they use the names above)
-from .islands import CompatibleIslands, IslandInfo, compatible_islands  # noqa: E402
-
-__all__ += ["CompatibleIslands", "IslandInfo", "compatible_islands"]
