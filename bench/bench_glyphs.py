@@ -5,8 +5,9 @@
 
 Per pair: outlines and holes, boundary vertices of the matched outlines, mesh vertices and
 triangles, time of ``compatible_islands`` (classification, matching, cuts, triangulation,
-welding), the smallest angle in both shapes and the most flipped triangles of the ARAP morph
-at t = 0.1 ... 0.9.  Target: <= 2 s per pair and 0 flips (misses flagged with '!').
+welding) and the part of it spent in the single-polygon triangulation of the pieces, the
+smallest angle in both shapes and the most flipped triangles of the ARAP morph at
+t = 0.1 ... 0.9.  Target: <= 2 s per pair and 0 flips (misses flagged with '!').
 ``--baseline`` adds rows without the splitting of long outline edges (outlines passed to the
 piece triangulation as matched), measured in the same run.
 """
@@ -45,8 +46,8 @@ def run(a, b, res):
     nb = sum(len(lp) for isl in r.islands for lp in isl.loops)
     holes = sum(len(isl.source_holes) for isl in r.islands)
     return dict(outlines=f"{len(src)}/{len(tgt)}", islands=len(r.islands), holes=holes, boundary=nb,
-                vertices=len(r.source_points), triangles=len(r.triangles), time=dt, angle=r.min_angle(),
-                flips=flips)
+                vertices=len(r.source_points), triangles=len(r.triangles), time=dt,
+                pieces=r.stats["time_triangulate"], angle=r.min_angle(), flips=flips)
 
 
 def main(argv=None):
@@ -60,8 +61,8 @@ def main(argv=None):
     if args.baseline:
         variants.append(("as matched", lambda a, b, ha, hb: (a, b)))
     print("| pair | res | outlines | islands | holes | outline split | boundary | vertices | triangles | "
-          "time (s) | min angle | flips |")
-    print("|---|---|---|---|---|---|---|---|---|---|---|---|")
+          "time (s) | of it pieces (s) | min angle | flips |")
+    print("|---|---|---|---|---|---|---|---|---|---|---|---|---|")
     for res in (int(r) for r in args.resolutions.split(",")):
         for a, b in pairs:
             for label, fn in variants:
@@ -77,7 +78,7 @@ def main(argv=None):
                 f_flag = "!" if s["flips"] else ""
                 print(f"| {a} -> {b} | {res} | {s['outlines']} | {s['islands']} | {s['holes']} | {label} | "
                       f"{s['boundary']} | {s['vertices']} | {s['triangles']} | {s['time']:.2f}{t_flag} | "
-                      f"{s['angle']:.1f} | {s['flips']}{f_flag} |", flush=True)
+                      f"{s['pieces']:.2f} | {s['angle']:.1f} | {s['flips']}{f_flag} |", flush=True)
 
 
 if __name__ == "__main__":
