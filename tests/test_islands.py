@@ -295,6 +295,16 @@ def test_glyph_i_to_j_pairs_dot_with_dot():
         assert (np.ptp(S[:, 1]) < 0.2) == (np.ptp(G[:, 1]) < 0.2)
 
 
+def test_glyph_word_pairs_letters_in_place_whatever_the_spline_order():
+    s, si = classify_outlines(glyph_outlines("mix"))
+    t, ti = classify_outlines(glyph_outlines("nit")[::-1])          # splines listed last to first
+    assert [(p.source.outer, p.target.outer) for p in pair_islands(s, si, t, ti)] == [(0, 3), (1, 2), (2, 1), (3, 0)]
+    s, si = classify_outlines(glyph_outlines("bad")[::-1])
+    t, ti = classify_outlines(glyph_outlines("pod"))
+    got = [(p.source.outer, p.target.outer, p.source.holes, p.target.holes) for p in pair_islands(s, si, t, ti)]
+    assert sorted(got) == [(1, 4, [0], [5]), (3, 2, [2], [3]), (5, 0, [4], [1])]
+
+
 def test_glyph_island_count_mismatch():
     with pytest.raises(ValueError, match="text 'i' has 2 islands, text 'o' has 1 island"):
         compatible_islands(glyph_outlines("i"), glyph_outlines("o"), names=("text 'i'", "text 'o'"))
