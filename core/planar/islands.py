@@ -232,16 +232,18 @@ def compatible_islands(source, target, *, pairing="auto", max_edge=None, names=(
         t1 = time.perf_counter()
         ls, lt, area_s, area_t = _matched_loops(src, tgt, pair, names)
         h_s = float(max_edge)
+        bounds = h_s   # 0 or inf: no splitting
         if 0 < h_s < np.inf:
             h_t = h_s * np.sqrt(area_t / area_s)
             for k in range(len(ls)):
                 ls[k], lt[k] = _subdivide(ls[k], lt[k], h_s, h_t)
+            bounds = (h_s, h_t)  # the island's bounds in every piece, so shared cut edges split alike
         t2 = time.perf_counter()
         pcs = cut_island(ls, lt, name=what)
         t3 = time.perf_counter()
         tris = [(pcs.source_points, pcs.target_points, np.zeros((0, 3), dtype=np.int64))]
         for k, f in enumerate(pcs.pieces):
-            ct = compatible_triangulation(pcs.source_points[f], pcs.target_points[f], max_edge=h_s,
+            ct = compatible_triangulation(pcs.source_points[f], pcs.target_points[f], max_edge=bounds,
                                           names=(f"{names[0]} {what} piece {k}", f"{names[1]} {what} piece {k}"))
             tris.append((ct.source_points, ct.target_points, ct.triangles))
         t4 = time.perf_counter()
