@@ -7,7 +7,8 @@ ratios of one run mean something):
 * pair set-up: ARAPInterpolator(K_0, K_m);
 * maps per key: the per-key work a sequence adds (key_maps and key_parameters for one more key:
   maps from K_0, polar decomposition, rotation logarithms, branch choice);
-* sequence set-up: ARAPSequence(K_0..K_m), target <= 1.5 x pair + m x maps per key;
+* sequence set-up: ARAPSequence(K_0..K_m), target <= 1.5 x pair + m x maps per key (best of a few
+  constructions: a compiled pass is compiled once per process, in the first);
 * ms per frame, single calls (pair(t) against seq(t), best of a few calls per t, median over t)
   and batched (frames()), target <= 1.2 x pair.
 
@@ -122,7 +123,8 @@ def main():
         ok_setup = r["seq_setup"] <= r["setup_target"]
         ratio, batch_ratio = r["seq_frame"] / r["pair_frame"], r["seq_batch"] / r["pair_batch"]
         verdict = ("set-up met" if ok_setup else "set-up MISSED") + ", " + (
-            "frame met" if ratio <= 1.2 else "frame MISSED")
+            "frame met" if ratio <= 1.2 else "frame MISSED") + ", " + (
+            "batch met" if batch_ratio <= 1.2 else "batch MISSED")
         print(f"{name:14s} {r['n']:7d} {r['simplices']:7d} {r['m']:2d} {r['pair_setup']:7.2f} {r['maps']:10.2f} "
               f"{r['seq_setup']:7.2f} {r['setup_target']:8.2f}  {r['pair_frame']:7.1f} {r['seq_frame']:7.1f} "
               f"{ratio:5.2f}  {r['pair_batch']:10.1f} {r['seq_batch']:9.1f} {batch_ratio:5.2f} "
