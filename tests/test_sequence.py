@@ -290,6 +290,10 @@ def test_errors_name_the_key():
         ARAPSequence([p, q, p], t, times=[0, 2, 1])
     with pytest.raises(ValueError, match="interpolation must be one of"):
         ARAPSequence([p, q], t, interpolation="spline")
+    flat = p.copy()
+    flat[t[0]] = flat[t[0][0]] + [[0, 0], [1, 0], [2, 0]]  # triangle 0 collapsed onto a line
+    with pytest.raises(ValueError, match="key shape 0: simplices 0.* have zero area"):
+        ARAPSequence([flat, q], t)
     mirrored = q * [1.0, -1.0]
     with pytest.raises(ValueError, match="key shape 2: simplices 0, 1, 2, 3, 4, ... .40 in all. are flipped"):
         ARAPSequence([p, q, mirrored], t)

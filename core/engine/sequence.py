@@ -192,6 +192,37 @@ def _maps_transposed_3d(params, out):
     out[...] = np.transpose(at, (2, 0, 1))
 
 
+def _checked_key_maps(keys, simplices, allow_flipped):
+    """key_maps, the sign of every simplex of K_0 and the simplices of each key flipped relative to K_0.
+
+    Raises ValueError for degenerate simplices of K_0, and for flipped key simplices unless
+    allow_flipped. Sizes below 1e-12 diag^d (diag of all keys' points) count as degenerate.
+    """
+    k, _, d = keys.shape
+    diag = float(np.linalg.norm(np.ptp(keys.reshape(-1, d), axis=0)))
+    tiny = 1e-12 * max(diag, np.finfo(float).tiny) ** d
+    vol0 = signed_volumes(keys[0], simplices)
+    degenerate = np.flatnonzero(np.abs(vol0) <= tiny)
+    if len(degenerate):
+        kind = "area" if d == 2 else "volume"
+        raise ValueError(
+            f"key shape 0: simplices {first_indices(degenerate)} have zero {kind} "
+            f"(first: vertices {simplices[degenerate[0]].tolist()}); remove or repair them"
+        )
+    maps = key_maps(keys, simplices)
+    # vol_i sign(vol_0) = det(A_i) |vol_0|
+    flipped = [np.zeros(0, np.int64)] + [np.flatnonzero(batched_det(a) * np.abs(vol0) <= tiny) for a in maps]
+    bad = [i for i in range(1, k) if len(flipped[i])]
+    if bad and not allow_flipped:
+        i = bad[0]
+        raise ValueError(
+            f"key shape {i}: simplices {first_indices(flipped[i])} are flipped or degenerate relative to "
+            "key shape 0 (det A <= 0): the key is inverted there. Repair the key, or pass "
+            "allow_flipped=True to morph anyway without reflections"
+        )
+    return maps, np.sign(vol0), flipped
+
+
 def _key_array(shapes):
     """Stack the key shapes, (k, n, d), naming the first bad key in every error."""
     if isinstance(shapes, np.ndarray) and shapes.ndim == 3:
@@ -280,31 +311,7 @@ class ARAPSequence:
         self.times, self.interpolation = self.spline.times, interpolation
         self.weighting, self.anchor = weighting, anchor
 
-        diag = float(np.linalg.norm(np.ptp(keys.reshape(-1, d), axis=0)))
-        tiny = 1e-12 * max(diag, np.finfo(float).tiny) ** d
-        vol0 = signed_volumes(keys[0], s)
-        degenerate = np.flatnonzero(np.abs(vol0) <= tiny)
-        if len(degenerate):
-            kind = "area" if d == 2 else "volume"
-            raise ValueError(
-                f"key shape 0: simplices {first_indices(degenerate)} have zero {kind} "
-                f"(first: vertices {s[degenerate[0]].tolist()}); remove or repair them"
-            )
-        self._source_sign = np.sign(vol0)
-        maps = key_maps(keys, s)
-        # vol_i sign(vol_0) = det(A_i) |vol_0|
-        self.flipped_input = [np.zeros(0, np.int64)] + [
-            np.flatnonzero(batched_det(a) * np.abs(vol0) <= tiny) for a in maps
-        ]
-        bad = [i for i in range(1, k) if len(self.flipped_input[i])]
-        if bad and not allow_flipped:
-            i = bad[0]
-            raise ValueError(
-                f"key shape {i}: simplices {first_indices(self.flipped_input[i])} are flipped or degenerate "
-                "relative to key shape 0 (det A <= 0): the key is inverted there. Repair the key, or "
-                "pass allow_flipped=True to morph anyway without reflections"
-            )
-
+        maps, self._source_sign, self.flipped_input = _checked_key_maps(keys, s, allow_flipped)
         self._param_table = self.spline.table(key_parameters(maps, simplex_adjacency(s, n)))
         del maps  # free the key maps before the factorisation (its peak memory)
         self._system = ReferenceSystem(
@@ -313,12 +320,17 @@ class ARAPSequence:
         self._centroid_table = self.spline.table([self._system.centroids(x) for x in keys])  # centroids (ncomp, d)
         if isinstance(anchor, int):
             self._anchor_table = self.spline.table(keys[:, anchor])
+        self._setup_pass(kernel)
+
+    def _setup_pass(self, kernel):
+        """Choose the per-frame path (see the kernel parameter) and compile it now, on one simplex."""
+        s, n, d = self.simplices, len(self.keys[0]), self.dim
         compiled = kernel == "compiled" or (
             kernel == "auto" and compiled_pass_available() and len(s) >= COMPILE_THRESHOLD
         )
         self.kernel = "compiled" if compiled else "numpy"
         self._pass = _compiled_pass(d) if compiled else None
-        if compiled:  # compile now, on one simplex, not in the first frame
+        if compiled:
             start, w = self.spline.weights(float(self.times[0]))
             self._pass(np.ascontiguousarray(self._param_table[:, :, :1]), start, w, s[:1],
                        self._system.weighted_gradients[:1], np.empty((n, d)), 0)
