@@ -25,8 +25,8 @@ points is a line) the path equals the pair morph ARAPInterpolator(K_0, K_1) on [
 Translation gauge as for a pair: the mass-weighted centroid of each connected component
 (or the anchor vertex) follows the same spline through its key positions. Outside
 [t_0, t_m] every parameter continues linearly along its slope at the end key.
-Consecutive keys should turn every part by less than half a turn relative to each other:
-a larger turn between two keys is taken the short way round. In 3D the rotation vectors are
+Consecutive keys should turn every part by less than half a turn relative to each other;
+where one step turns more, neighbour consistency decides the branch as for a pair. In 3D the rotation vectors are
 splined component by component (as t r is for a pair), which is ill-conditioned where a
 sheared simplex has turned by nearly a whole turn (|r| near 2 pi, where a small change of the
 rotation moves its logarithm's axis far): where a part twists through about 360 degrees from
