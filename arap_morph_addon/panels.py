@@ -46,7 +46,7 @@ class ARAP_MORPH_PT_main(bpy.types.Panel):
             mode = s.mode if s.mode != 'DEFAULT' or prefs is None else prefs.default_mode
             if mode == 'VOLUME' and not volume_mode_available():
                 col.label(text="No pytetwild here: Surface mode will be used", icon='INFO')
-            if mode == 'VOLUME':
+            if mode in {'AUTO', 'VOLUME'}:
                 col.prop(s, "tet_detail")
             col.prop(s, "use_evaluated")
         else:

@@ -15,7 +15,7 @@ class ARAP_MORPH_AP_preferences(bpy.types.AddonPreferences):
         name="Default Mode",
         description="Mode used by Morph Meshes unless an explicit mode is given",
         items=MODE_ITEMS,
-        default='VOLUME',
+        default='AUTO',
     )
     cache_folder: StringProperty(
         name="Cache Folder",
@@ -30,8 +30,8 @@ class ARAP_MORPH_AP_preferences(bpy.types.AddonPreferences):
         layout.prop(self, "default_mode")
         layout.prop(self, "cache_folder")
         if not volume_mode_available():
-            layout.label(text="pytetwild is not available on this platform: Volume mode falls back "
-                              "to Surface mode", icon='ERROR')
+            layout.label(text="pytetwild is not available on this platform: Auto and Volume mode use "
+                              "Surface mode", icon='ERROR')
 
 
 classes = (ARAP_MORPH_AP_preferences,)

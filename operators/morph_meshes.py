@@ -24,6 +24,7 @@ from .common import (
 )
 from .errors import MorphError
 from .mesh_io import check_same_topology, matrix_np, new_mesh_object_from, read_mesh_object
+from .mode_report import mode_messages
 from .runner import BakeResult, Job, MorphOperatorBase, PrecomputeInfo, Work, compute_frames, morph_properties_draw
 from .selection import check_pair
 from .settings import MeshSettings
@@ -37,7 +38,7 @@ _MEMORY_CACHE_SIZE = 4
 class MeshWork(Work):
     """Two same-topology meshes read into numpy, and how to morph them."""
 
-    mode: str = 'SURFACE'                # 'VOLUME' or 'SURFACE' (resolved)
+    mode: str = 'SURFACE'                # 'AUTO', 'VOLUME' or 'SURFACE'; compute() resolves 'AUTO'
     evaluated: bool = False
     use_cache: bool = True
     source_co: np.ndarray | None = None  # (n, 3) in the chosen space
@@ -136,7 +137,7 @@ baking the animation on a new object"""
         """The Mode setting, 'DEFAULT' replaced by the preference (shown so in the redo panel)."""
         if self.mode == 'DEFAULT':
             prefs = get_prefs(context)
-            self.mode = prefs.default_mode if prefs is not None else 'VOLUME'
+            self.mode = prefs.default_mode if prefs is not None else 'AUTO'
         return self.mode
 
     def prepare(self, context) -> MeshWork:
@@ -161,7 +162,7 @@ baking the animation on a new object"""
             plan=plan, messages=messages, mode=mode, evaluated=self.use_evaluated,
             use_cache=self.use_precompute_cache, source_co=a.co, target_co=b.co, faces=a.triangles,
             # VolumeMorph takes the edge length relative to the bounding-box diagonal, like the UI
-            edge_length=self.tet_detail if (mode == 'VOLUME' and self.tet_detail > 0) else None,
+            edge_length=self.tet_detail if (mode in {'AUTO', 'VOLUME'} and self.tet_detail > 0) else None,
             cache_path=precompute_cache_path(context, src_obj.name, tgt_obj.name, "{key}"))
 
     @staticmethod
@@ -174,7 +175,7 @@ baking the animation on a new object"""
             edge_length=work.edge_length, names=(work.source_name, work.target_name), cache_path=work.cache_path,
             use_cache=work.use_cache, progress=scaled(progress, 0.02, 0.4))
         info.seconds = time.perf_counter() - t0
-        messages = []
+        messages = mode_messages(work, morph)
         report = morph.report
         if report is not None:
             messages += [('WARNING', str(w)) for w in report.warnings[:3]]

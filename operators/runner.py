@@ -236,7 +236,7 @@ def morph_properties_draw(op, layout, *, mesh=True):
     col.prop(op, "method")
     if mesh:
         col.prop(op, "mode")
-        if op.mode == 'VOLUME':
+        if op.mode in {'AUTO', 'VOLUME'}:
             col.prop(op, "tet_detail")
         col.prop(op, "use_evaluated")
     col.prop(op, "space")

@@ -17,6 +17,8 @@ METHOD_ITEMS = (
 )
 #: The modes a morph runs in; the Mode setting also offers 'DEFAULT' (the add-on preference).
 MODE_ITEMS = (
+    ('AUTO', "Auto", "Volume for closed surfaces; Surface for open ones and where the tetrahedralisation "
+                     "misses parts of the mesh (the report says which was used and why)"),
     ('VOLUME', "Volume", "Morph the tetrahedralised interior (paper §3.2); needs pytetwild"),
     ('SURFACE', "Surface", "Fast surface-only mode: one tetrahedron per triangle, no tetrahedralisation"),
 )
@@ -97,8 +99,9 @@ class MeshSettings:
 
     mode: EnumProperty(
         name="Mode",
-        description="Volume: morph the tetrahedralised interior; Surface: fast, no tetrahedralisation; "
-                    "Default: the add-on preference",
+        description="Auto: Volume where the mesh has an interior, else Surface; Volume: morph the "
+                    "tetrahedralised interior; Surface: fast, no tetrahedralisation; Default: the add-on "
+                    "preference",
         items=(DEFAULT_MODE_ITEM,) + MODE_ITEMS,
         default='DEFAULT',
         options={'SKIP_SAVE'},  # Default (the preference) again on the next run

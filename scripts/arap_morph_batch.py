@@ -49,8 +49,9 @@ def parse_args(argv):
                    help="frame range (default 1 48)")
     p.add_argument("--method", choices=("arap", "symmetric", "linear"), default="arap",
                    help="interpolation: ARAP (default), symmetric ARAP, or plain linear blending")
-    p.add_argument("--mode", choices=("volume", "surface"), default="volume",
-                   help="meshes: volume (tetrahedralised interior, default) or fast surface mode")
+    p.add_argument("--mode", choices=("auto", "volume", "surface"), default="auto",
+                   help="meshes: auto (default: volume for closed meshes, surface for open ones), volume "
+                        "(tetrahedralised interior) or surface (fast, no tetrahedralisation)")
     p.add_argument("--inbetweens", type=int, default=0,
                    help="shape keys: number of in-between keys (default 0 = one per frame)")
     p.add_argument("--t-range", nargs=2, type=float, default=(0.0, 1.0), metavar=("TMIN", "TMAX"),

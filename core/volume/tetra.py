@@ -25,6 +25,7 @@ from dataclasses import dataclass, field
 
 import numpy as np
 
+from .mode_choice import VolumeUnsuitable
 from .tetwild_import import load_ftetwild
 
 #: Default ideal edge length as a fraction of the source bounding-box diagonal.  Coarser than
@@ -145,7 +146,8 @@ def tetrahedralize(
     progress : optional ``progress(fraction, message)`` callback.  fTetWild is one blocking call,
         so only stage boundaries (0, 0.05, 0.9, 1.0) are reported.
 
-    Returns a positively oriented, cleaned :class:`TetMesh`.  ``info`` holds the options, raw
+    Returns a positively oriented, cleaned :class:`TetMesh`; raises
+    :class:`~core.volume.mode_choice.VolumeUnsuitable` when fTetWild finds no interior.  ``info`` holds the options, raw
     counts, the number of dropped slivers and the elapsed time.
     """
     V = np.ascontiguousarray(vertices, dtype=np.float64)
@@ -191,8 +193,9 @@ def tetrahedralize(
     pts = np.asarray(pts, dtype=np.float64)
     tets = np.asarray(tets, dtype=np.int64)
     if tets.shape[0] == 0:
-        raise RuntimeError(
-            "fTetWild produced no tetrahedra (is the surface closed enough to have an inside?)"
+        raise VolumeUnsuitable(
+            "the tetrahedraliser (fTetWild) found no interior: the surface is not closed enough to have "
+            "an inside (an open sheet?); use Surface or Auto mode"
         )
     if progress:
         progress(0.9, "orienting and cleaning tetrahedra")

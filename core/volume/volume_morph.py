@@ -22,6 +22,8 @@ of the paper's convexification/overlay construction of compatible dissections, w
 
 ``mode="surface"`` (:mod:`core.surface_tets`) skips steps 2-4: one tetrahedron per triangle with
 an apex offset along the normal (deformation-transfer style), apexes as extra unknowns.
+``mode="auto"`` (:mod:`core.volume.mode_choice`) runs Volume mode where the surface has an interior
+that fTetWild fills, Surface mode otherwise, and says which and why in ``mode_choice``.
 """
 from __future__ import annotations
 
@@ -35,11 +37,12 @@ from scipy.sparse.csgraph import connected_components
 from ..engine.interpolation import ARAPInterpolator
 from .embedding import Embedding, embed_points
 from .mesh_checks import MorphReport, mesh_warnings, validate_pair
+from .mode_choice import ModeChoice, VolumeUnsuitable, first_choice, outside_reason, surface_mode_warnings
 from .surface_tets import surface_tet_mesh
 from .tetra import TetMesh, clean_tets, load_tetmesh, tet_volumes, tetrahedralize
 from .volume_deform import DEFAULT_CONSTRAINT_WEIGHT, arap_deform
 
-_MODES = ("volume", "surface")
+_MODES = ("volume", "surface", "auto")
 _FORMAT = "arap_morph.volume_morph/1"
 
 
@@ -60,7 +63,10 @@ class VolumeMorph:
     ----------
     source_vertices, target_vertices : (n, 3) array_like; vertex i corresponds to vertex i.
     faces : (m, 3) int triangles shared by both meshes.
-    mode : "volume" (paper §3.2: tetrahedralised interior) or "surface" (one tet per triangle).
+    mode : "volume" (paper §3.2: tetrahedralised interior), "surface" (one tet per triangle) or
+        "auto" (volume where the surface has an interior that the tet mesh fits, surface otherwise;
+        :mod:`core.volume.mode_choice`).  ``self.mode`` is the mode used, ``self.mode_choice`` the
+        :class:`~core.volume.mode_choice.ModeChoice` of auto mode (None otherwise).
     edge_length : volume mode: ideal tet edge length relative to the source bounding-box
         diagonal (default :data:`core.tetra.DEFAULT_EDGE_LENGTH`).  The tet mesh size then does
         not grow with the surface density.  Surface mode: scale of the apex offset (default 1).
@@ -85,6 +91,9 @@ class VolumeMorph:
     tetmesh : the source :class:`core.tetra.TetMesh` (volume mode) or ``None``.
     embedding : the :class:`core.embedding.Embedding` (volume mode) or ``None``.
     report : :class:`core.mesh_checks.MorphReport` (warnings, inverted target tets, timings).
+
+    Volume mode raises :class:`~core.volume.mode_choice.VolumeUnsuitable` (a ``ValueError``) when
+    fTetWild finds no interior or the tet mesh misses most of the surface.
     """
 
     def __init__(
@@ -140,18 +149,20 @@ class VolumeMorph:
             warnings=warnings, mode=mode, n_vertices=self.n, n_faces=F.shape[0], topology=topo
         )
         self._emit(0.0, "validated input")
-        self.tetmesh = None
-        self.embedding = None
-        self._B = None
-        self.residual_source = self.residual_target = None
-        self._linear_vertices = np.zeros(0, dtype=np.int64)
+        self._reset_volume_state()
+        self.mode_choice = None
         if _state is not None:
             self._restore(_state)
+        elif mode == "auto":
+            self._build_auto(tetmesh, envelope, coarsen, threads, constraint_weight, iterations)
         elif mode == "volume":
             self._build_volume(tetmesh, edge_length, envelope, coarsen, threads,
                                constraint_weight, iterations)
         else:
             self._build_surface(edge_length)
+        if self.mode == "surface":
+            self.report.warnings = surface_mode_warnings(self.report.warnings)
+        self.report.mode = self.mode
         self._build_interpolator()
         self._emit(1.0, "ready")
 
@@ -160,7 +171,45 @@ class VolumeMorph:
         if self._progress:
             self._progress(float(fraction), message)
 
-    def _build_volume(self, tetmesh, edge_length, envelope, coarsen, threads, weight, iterations):
+    def _reset_volume_state(self):
+        self.tetmesh = None
+        self.embedding = None
+        self._B = None
+        self.residual_source = self.residual_target = None
+        self._linear_vertices = np.zeros(0, dtype=np.int64)
+
+    def _build_auto(self, tetmesh, envelope, coarsen, threads, weight, iterations):
+        """Volume mode where it works, Surface mode otherwise (:mod:`core.volume.mode_choice`)."""
+        edge_length = self.edge_length
+        available, why = True, ""
+        if tetmesh is None:
+            try:
+                from .tetwild_import import load_ftetwild
+                load_ftetwild()
+            except Exception as exc:  # ImportError, OSError (e.g. a too old macOS)
+                available, why = False, str(exc) or type(exc).__name__
+        choice = first_choice(self.report.topology, available, why)
+        if choice.mode == "volume":
+            warnings = list(self.report.warnings)
+            try:
+                self.mode = "volume"
+                self._build_volume(tetmesh, edge_length, envelope, coarsen, threads, weight, iterations,
+                                   max_outside=True)
+            except VolumeUnsuitable as exc:
+                choice = ModeChoice("surface", str(exc))
+                self.report.warnings = warnings
+                self._reset_volume_state()
+        if choice.mode == "surface":
+            # the edge length was meant for the tet mesh; Surface mode's apex scale stays at its default
+            self.mode, self.edge_length, self.options["edge_length"] = "surface", None, None
+            self._build_surface(None)
+        self.mode_choice = choice
+
+    def _build_volume(self, tetmesh, edge_length, envelope, coarsen, threads, weight, iterations,
+                      max_outside=False):
+        """Steps 2-4 of the module docstring.  ``max_outside``: raise VolumeUnsuitable as soon as
+        the embedding shows that the tet mesh misses parts of the surface (auto mode), before the
+        target deformation is computed."""
         timings = self.report.timings
         t0 = time.perf_counter()
         if tetmesh is None:
@@ -193,6 +242,9 @@ class VolumeMorph:
             dropped += n_lost
             emb = embed_points(self.source, P, tets)
         timings["embed"] = time.perf_counter() - t0
+        why = outside_reason(int(emb.clamped.sum()), self.n) if max_outside else None
+        if why:
+            raise VolumeUnsuitable(why)
         if emb.clamped.mean() > 0.5:
             raise ValueError(
                 f"the tet mesh does not fit the source surface: {int(emb.clamped.sum())} of "
@@ -208,8 +260,7 @@ class VolumeMorph:
             self.report.warnings.append(
                 f"{int(emb.clamped.sum())} surface vertices lie far outside the tet mesh (thin parts "
                 f"the tetrahedraliser dropped?): clamped embedding, weak constraints, they follow "
-                f"the nearest tet plus a linearly blended residual; try mode='surface' or a "
-                f"smaller envelope"
+                f"the nearest tet plus a linearly blended residual; Surface mode avoids this"
             )
         self.residual_source = self.source - self._B @ P
         self.report.max_embedding_residual = float(
@@ -351,6 +402,7 @@ class VolumeMorph:
             "tets": self.tets,
             "report": np.asarray(json.dumps(self.report.to_dict())),
             "options": np.asarray(json.dumps(self.options)),
+            "mode_choice": np.asarray(json.dumps(self.mode_choice.to_dict() if self.mode_choice else None)),
         }
         if self.mode == "volume":
             data.update(
@@ -386,6 +438,8 @@ class VolumeMorph:
 
     def _restore(self, d: dict) -> None:
         self.report = MorphReport.from_dict(json.loads(str(d["report"])))
+        choice = json.loads(str(d["mode_choice"])) if "mode_choice" in d else None
+        self.mode_choice = ModeChoice.from_dict(choice) if choice else None
         self.report.warnings = [w for w in self.report.warnings if "target tets are inverted" not in w]
         self.tet_source = np.asarray(d["tet_source"], dtype=np.float64)
         self.tet_target = np.asarray(d["tet_target"], dtype=np.float64)

@@ -39,7 +39,7 @@ def test_extension_is_the_built_one(blender):
     prefs_mod = sys.modules[mod.__name__ + ".arap_morph_addon.preferences"]
     assert prefs_mod.ARAP_MORPH_AP_preferences.bl_idname == mod.__name__
     prefs = bpy.context.preferences.addons[mod.__name__].preferences
-    assert prefs.default_mode in {'VOLUME', 'SURFACE'}
+    assert prefs.default_mode == 'AUTO'
     # core inside the extension never imports bpy
     ext_core = __import__(mod.__name__ + ".core", fromlist=["x"])
     assert "bpy" not in open(ext_core.__file__).read()
