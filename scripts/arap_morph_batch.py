@@ -13,11 +13,14 @@ or with the bpy module (pip install bpy==5.0.1):
 
 The installed ARAP Morph extension is used when Blender has it; otherwise the add-on is loaded from
 this source tree. Exit code: 0 success, 1 the morph failed (message on stderr), 2 bad arguments.
+Outputs are written under temporary names and renamed only when the whole run succeeded: a failed
+run leaves every existing file as it was.
 """
 from __future__ import annotations
 
 import argparse
 import importlib.util
+import math
 import os
 import pathlib
 import sys
@@ -64,6 +67,8 @@ def parse_args(argv):
     p.add_argument("--max-edge", type=float, default=0.0,
                    help="curves: longest triangle edge relative to the shape size (0 = automatic)")
     args = p.parse_args(argv)
+    for problem in number_problems(args) + output_problems(args):
+        p.error(problem)
     if args.blend and not args.objects:
         p.error("--blend needs --objects SOURCE TARGET")
     if args.obj and (args.objects or args.curves):
@@ -78,6 +83,62 @@ def parse_args(argv):
     if args.frames[1] <= args.frames[0]:
         p.error(f"--frames: END ({args.frames[1]}) must be after START ({args.frames[0]})")
     return args
+
+
+def number_problems(args) -> list[str]:
+    """Non-finite or out-of-range numbers (argparse's float() accepts "inf" and "nan")."""
+    out = []
+    if not all(math.isfinite(t) for t in args.t_range):
+        out.append(f"--t-range: TMIN and TMAX must be finite numbers, got {args.t_range[0]} {args.t_range[1]}")
+    elif args.t_range[0] == args.t_range[1]:
+        out.append(f"--t-range: TMIN and TMAX are equal ({args.t_range[0]}): nothing would move")
+    el = args.tet_edge_length
+    if not (el == 0 or (math.isfinite(el) and 1e-3 <= el <= 1)):
+        out.append(f"--tet-edge-length: 0 (automatic) or 0.001 to 1 (relative to the bounding-box "
+                   f"diagonal), got {el}")
+    if not (math.isfinite(args.max_edge) and 0 <= args.max_edge <= 1):
+        out.append(f"--max-edge: 0 (automatic) or up to 1 (relative to the shape size), got {args.max_edge}")
+    return out
+
+
+#: The output options and the file extension each must have.
+OUTPUTS = (("--output-blend", "output_blend", ".blend"), ("--pc2", "pc2", ".pc2"))
+
+
+def output_problems(args) -> list[str]:
+    """Outputs with the wrong extension, that are folders, or that would replace an input."""
+    inputs = {os.path.realpath(f): f for f in (args.obj or []) + ([args.blend] if args.blend else [])}
+    out = []
+    for option, attr, ext in OUTPUTS:
+        path = getattr(args, attr)
+        if not path:
+            continue
+        if not path.lower().endswith(ext):
+            out.append(f"{option} {path}: the file name must end with {ext}")
+        elif os.path.isdir(path):
+            out.append(f"{option} {path} is a folder; give a {ext} file name")
+        elif os.path.realpath(path) in inputs:
+            out.append(f"{option} {path} is an input file; write the result to another file")
+    return out
+
+
+class StagedOutput:
+    """An output file written under a temporary name in its folder and renamed over the real name
+    only when the whole run succeeded, so a failed run leaves every existing file as it was."""
+
+    def __init__(self, path: str):
+        self.path = os.path.abspath(path)
+        folder, name = os.path.split(self.path)
+        stem, ext = os.path.splitext(name)
+        self.temp = os.path.join(folder, f".{stem}.partial-{os.getpid()}{ext}")  # keeps the extension
+
+    def commit(self) -> None:
+        os.replace(self.temp, self.path)
+
+    def discard(self) -> None:
+        for path in (self.temp, self.temp + "1"):  # and the .blend1 backup of a second save
+            if os.path.lexists(path):
+                os.remove(path)
 
 
 def script_argv():
@@ -165,19 +226,39 @@ def run(bpy, args) -> int:
 
     scene = bpy.context.scene
     scene.frame_start, scene.frame_end = args.frames
-    had_backup = bool(args.output_blend) and os.path.isfile(os.path.abspath(args.output_blend) + "1")
-    if args.output_blend:
-        os.makedirs(os.path.dirname(os.path.abspath(args.output_blend)), exist_ok=True)
-        # saved first so that the point cache path can be stored relative to it (//...)
-        bpy.ops.wm.save_as_mainfile(filepath=os.path.abspath(args.output_blend))
+    blend_out = StagedOutput(args.output_blend) if args.output_blend else None
+    pc2_out = StagedOutput(args.pc2) if args.pc2 else None
+    staged = [o for o in (blend_out, pc2_out) if o is not None]
+    try:
+        new = morph_and_save(bpy, args, src_name, tgt_name, blend_out, pc2_out)
+        for output in staged:
+            output.commit()
+    finally:
+        for output in staged:
+            output.discard()
+    out = [f for f in (args.output_blend, args.pc2) if f]
+    kind = "point cache" if args.pc2 else f"{len(new.data.shape_keys.key_blocks) - 1} shape keys"
+    print(f"arap_morph_batch: '{src_name}' -> '{tgt_name}': object '{new.name}', {len(new.data.vertices)} "
+          f"vertices, frames {args.frames[0]}-{args.frames[1]}, {kind}; wrote {', '.join(out)} "
+          f"in {time.perf_counter() - t0:.2f} s")
+    return 0
 
+
+def morph_and_save(bpy, args, src_name: str, tgt_name: str, blend_out: StagedOutput | None,
+                   pc2_out: StagedOutput | None):
+    """Run the operator and write the outputs under their temporary names; returns the new object."""
+    for output in (blend_out, pc2_out):
+        if output is not None:
+            os.makedirs(os.path.dirname(output.path), exist_ok=True)
+    if blend_out is not None:
+        # saved first (in the output folder) so that the point cache path is stored relative to it
+        bpy.ops.wm.save_as_mainfile(filepath=blend_out.temp)
     method = {"arap": 'ARAP', "symmetric": 'ARAP_SYMMETRIC', "linear": 'LINEAR'}[args.method]
     kw = dict(source=src_name, target=tgt_name, frame_start=args.frames[0], frame_end=args.frames[1],
               method=method, t_min=args.t_range[0], t_max=args.t_range[1], space=args.space.upper(),
               inbetweens=args.inbetweens)
-    if args.pc2:
-        os.makedirs(os.path.dirname(os.path.abspath(args.pc2)), exist_ok=True)
-        kw.update(output='POINT_CACHE', cache_path=os.path.abspath(args.pc2), overwrite_cache=True)
+    if pc2_out is not None:
+        kw.update(output='POINT_CACHE', cache_path=pc2_out.temp)
     else:
         kw.update(output='SHAPE_KEYS')
     if args.curves:
@@ -196,17 +277,12 @@ def run(bpy, args) -> int:
     if result != {'FINISHED'}:
         fail(f"the morph did not finish ({', '.join(result)})", 1)
     new = bpy.context.view_layer.objects.active
-    if args.output_blend:
-        bpy.ops.wm.save_as_mainfile(filepath=os.path.abspath(args.output_blend))
-        backup = os.path.abspath(args.output_blend) + "1"
-        if os.path.isfile(backup) and not had_backup:
-            os.remove(backup)  # the .blend1 of our own first save
-    out = [f for f in (args.output_blend, args.pc2) if f]
-    kind = "point cache" if args.pc2 else f"{len(new.data.shape_keys.key_blocks) - 1} shape keys"
-    print(f"arap_morph_batch: '{src_name}' -> '{tgt_name}': object '{new.name}', {len(new.data.vertices)} "
-          f"vertices, frames {args.frames[0]}-{args.frames[1]}, {kind}; wrote {', '.join(out)} "
-          f"in {time.perf_counter() - t0:.2f} s")
-    return 0
+    if blend_out is not None:
+        for mod in new.modifiers:  # play the cache under its final name
+            if mod.type == 'MESH_CACHE' and pc2_out is not None:
+                mod.filepath = bpy.path.relpath(pc2_out.path)
+        bpy.ops.wm.save_mainfile()
+    return new
 
 
 if __name__ == "__main__":

@@ -136,3 +136,60 @@ def test_batch_replaces_its_own_pc2_output(blender, obj_pair):
               "--method", "linear", cwd=obj_pair)
     assert res.returncode == 0, res.stderr
     assert out.read_bytes()[:12] == b"POINTCACHE2\0"
+
+
+def test_failed_run_leaves_existing_outputs_byte_identical(blender, obj_pair):
+    """The morph fails (topology differs) after the .blend was first saved: both existing outputs
+    are exactly as they were, and no partial file is left behind."""
+    out = obj_pair / "out"
+    out.mkdir()
+    (out / "shot.blend").write_bytes(b"BLENDER-v500 the user's real scene")
+    (out / "shot.pc2").write_bytes(b"POINTCACHE2\0 the user's real cache")
+    before = {p.name: p.read_bytes() for p in out.iterdir()}
+    res = run(blender, "--obj", "rest.obj", "other.obj", "--output-blend", "out/shot.blend", "--pc2",
+              "out/shot.pc2", "--mode", "surface", cwd=obj_pair)
+    assert res.returncode == 1 and "Topology differs" in res.stderr
+    assert {p.name: p.read_bytes() for p in out.iterdir()} == before
+
+
+def test_successful_run_leaves_no_partial_files(blender, obj_pair):
+    for _ in range(2):  # the second run replaces the first run's outputs
+        res = run(blender, "--obj", "rest.obj", "twist.obj", "--output-blend", "res/m.blend", "--pc2", "res/m.pc2",
+                  "--frames", 1, 3, "--mode", "surface", cwd=obj_pair)
+        assert res.returncode == 0, res.stderr
+        assert sorted(p.name for p in (obj_pair / "res").iterdir()) == ["m.blend", "m.pc2"]
+
+
+@pytest.mark.parametrize("args, message", [
+    (("--pc2", "out/a.blend"), "--pc2 out/a.blend: the file name must end with .pc2"),
+    (("--output-blend", "out/a.pc2"), "--output-blend out/a.pc2: the file name must end with .blend"),
+    (("--pc2", "rest.pc2", "--t-range", 0, "inf"), "--t-range: TMIN and TMAX must be finite numbers, got 0.0 inf"),
+    (("--pc2", "rest.pc2", "--t-range", "nan", 1), "--t-range: TMIN and TMAX must be finite"),
+    (("--pc2", "rest.pc2", "--t-range", 0.5, 0.5), "TMIN and TMAX are equal"),
+    (("--pc2", "rest.pc2", "--tet-edge-length", -1), "--tet-edge-length: 0 (automatic) or 0.001 to 1"),
+    (("--pc2", "rest.pc2", "--tet-edge-length", "inf"), "--tet-edge-length: 0 (automatic) or 0.001 to 1"),
+    (("--pc2", "rest.pc2", "--max-edge", "nan"), "--max-edge: 0 (automatic) or up to 1"),
+    (("--pc2", "outdir.pc2"), "--pc2 outdir.pc2 is a folder"),
+])
+def test_batch_refuses_bad_outputs_and_numbers(blender, obj_pair, args, message):
+    (obj_pair / "outdir.pc2").mkdir()
+    before = sorted(p.name for p in obj_pair.rglob("*"))
+    res = run(blender, "--obj", "rest.obj", "twist.obj", *args, cwd=obj_pair)
+    assert res.returncode == 2, res.stderr
+    assert message in res.stderr and "Traceback" not in res.stderr
+    assert sorted(p.name for p in obj_pair.rglob("*")) == before
+
+
+def test_batch_refuses_to_write_over_its_input(blender, bpy, obj_pair):
+    from bhelpers import mesh_object
+    v, f = tube(rings=3, segments=6)
+    mesh_object(bpy, "A", v, f)
+    mesh_object(bpy, "B", v * 1.2, f)
+    scene_file = obj_pair / "scene.blend"
+    bpy.ops.wm.save_as_mainfile(filepath=str(scene_file))
+    bpy.ops.wm.read_homefile(use_empty=True)
+    original = scene_file.read_bytes()
+    res = run(blender, "--blend", "scene.blend", "--objects", "A", "B", "--output-blend", "./scene.blend",
+              cwd=obj_pair)
+    assert res.returncode == 2 and "--output-blend ./scene.blend is an input file" in res.stderr
+    assert scene_file.read_bytes() == original
