@@ -26,7 +26,7 @@ import bpy
 import numpy as np
 from bpy.props import BoolProperty, StringProperty
 
-from . import bake
+from . import bake, cache_ownership
 from .common import (
     Progress,
     ProgressCallback,
@@ -58,6 +58,7 @@ class OutputPlan:
     to_local: np.ndarray | None = None   # (4, 4) world -> the new object's local frame, or None
     cache_file: str | None = None        # the .pc2 to write (point cache)
     cache_note: str = ""                 # said after the path in the report
+    cache_id: str = ""                   # the run's id, in the file name and on the object (cache_ownership)
 
 
 @dataclass
@@ -119,48 +120,6 @@ class Job:
 Compute = Callable[[Job, ProgressCallback, Callable[[], bool]], BakeResult]
 
 
-#: .pc2 files this add-on wrote in this session (normalised absolute paths). Such a file may be
-#: written again once no Mesh Cache modifier uses it any more (e.g. after Undo or from the redo
-#: panel); any other existing file is never overwritten.
-_WRITTEN_CACHES: set[str] = set()
-
-
-def _norm(path: str) -> str:
-    return os.path.normcase(os.path.realpath(os.path.abspath(path)))
-
-
-def referenced_caches() -> set[str]:
-    """Normalised paths of the files that Mesh Cache modifiers in this .blend play."""
-    out = set()
-    for ob in bpy.data.objects:
-        for mod in ob.modifiers:
-            if mod.type == 'MESH_CACHE' and mod.filepath:
-                out.add(_norm(bpy.path.abspath(mod.filepath, library=ob.library)))
-    return out
-
-
-def cache_file_is_free(path: str, referenced=None) -> bool:
-    """True when writing ``path`` destroys nothing: it does not exist, or this session wrote it
-    and nothing in the .blend plays it any more."""
-    if not os.path.lexists(path):
-        return True
-    key = _norm(path)
-    if key not in _WRITTEN_CACHES:
-        return False
-    return key not in (referenced_caches() if referenced is None else referenced)
-
-
-def free_cache_path(folder: str, stem: str) -> str:
-    """``folder/stem.pc2``, or ``stem_001.pc2``, ``stem_002.pc2``... when that file is taken."""
-    referenced = referenced_caches()
-    path = os.path.join(folder, f"{stem}.pc2")
-    i = 1
-    while not cache_file_is_free(path, referenced):
-        path = os.path.join(folder, f"{stem}_{i:03d}.pc2")
-        i += 1
-    return path
-
-
 def discard_written_files(job: Job) -> None:
     """Remove the files a run wrote (its result is dropped: failure or cancel)."""
     for path in job.written_files:
@@ -168,7 +127,6 @@ def discard_written_files(job: Job) -> None:
             os.remove(path)
         except OSError:
             pass
-        _WRITTEN_CACHES.discard(_norm(path))
     job.written_files = []
 
 
@@ -222,7 +180,6 @@ def compute_frames(job: Job, morph, n_vertices: int, progress: ProgressCallback,
         reason = exc.strerror or str(exc)
         raise MorphError(f"Cannot write the point cache '{plan.cache_file}': {reason}") from exc
     job.written_files.append(plan.cache_file)
-    _WRITTEN_CACHES.add(_norm(plan.cache_file))
     return None
 
 
@@ -319,6 +276,12 @@ class MorphOperatorBase(MorphSettings):
         default=False,
         options={'SKIP_SAVE'},
     )
+    cache_id: StringProperty(
+        name="Cache Id",
+        description="Id of this bake in its point cache's file name (set by the run; kept for the redo panel)",
+        default="",
+        options={'HIDDEN', 'SKIP_SAVE'},
+    )
     use_precompute_cache: BoolProperty(
         name="Reuse Precompute",
         description="Reuse the cached tetrahedralisation/factorisation of this object pair",
@@ -351,16 +314,18 @@ class MorphOperatorBase(MorphSettings):
             note = ""
             if os.path.isdir(cache_file):
                 raise MorphError(f"Cache File '{cache_file}' is a folder; give a .pc2 file name")
-            if not self.overwrite_cache and not cache_file_is_free(cache_file):
+            cache_id = self.cache_id or cache_ownership.new_cache_id()
+            if not self.overwrite_cache and not cache_ownership.may_write(cache_file, cache_id):
                 raise MorphError(f"Cache File '{cache_file}' already exists; choose another name "
                                  "or enable Overwrite Cache File")
         else:
             folder, next_to_blend = cache_directory(context)
-            cache_file = free_cache_path(folder, safe_name(new_name))
+            cache_file, cache_id = cache_ownership.owned_cache_path(folder, safe_name(new_name), self.cache_id)
             note = "" if next_to_blend else \
-                (" (the .blend is unsaved, so it went to the cache folder;"
-                 " save and re-bake to keep it next to the .blend)")
-        return OutputPlan('POINT_CACHE', fs, fe, ts, frames, new_name, to_local, cache_file, note)
+                (" (the .blend is unsaved, so it is in the cache folder for now;"
+                 " saving the .blend moves it next to the .blend)")
+        self.cache_id = cache_id  # the redo panel repeats the run with its own file
+        return OutputPlan('POINT_CACHE', fs, fe, ts, frames, new_name, to_local, cache_file, note, cache_id)
 
     @staticmethod
     def bake_into(new_obj, job: Job) -> str:
@@ -369,6 +334,7 @@ class MorphOperatorBase(MorphSettings):
             bake.bake_shape_keys(new_obj, job.result.coords, plan.ts, plan.frames)
             return f"{len(plan.ts)} shape keys over frames {plan.frame_start}–{plan.frame_end}"
         bake.add_mesh_cache_modifier(new_obj, plan.cache_file, plan.frame_start)
+        cache_ownership.claim(new_obj, plan.cache_file, plan.cache_id)
         return f"point cache of {len(plan.ts)} frames written to {plan.cache_file}{plan.cache_note}"
 
     def adopt(self, new_obj) -> None:

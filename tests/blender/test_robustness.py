@@ -64,15 +64,23 @@ def test_existing_point_cache_is_never_overwritten(bpy, blender, pair, tmp_path)
         assert res == {'FINISHED'}
         assert precious.read_bytes() == b"someone else's cache"
         new = bpy.data.objects["A_ARAP_B"]
+        cache_id = new["arap_morph_cache"]["id"]
         path = bpy.path.abspath(new.modifiers[0].filepath)
-        assert os.path.basename(path) == "A_ARAP_B_001.pc2" and os.path.getsize(path) > 32
-        # undo / redo panel: the object is gone, so its own file may be written again
+        assert os.path.basename(path) == f"A_ARAP_B_{cache_id}.pc2" and os.path.getsize(path) > 32
+        # the redo panel repeats the run with its id: once the object is gone, its own file is rewritten
         mesh = new.data
         bpy.data.objects.remove(new)
         bpy.data.meshes.remove(mesh)
         assert bpy.ops.arap_morph.morph_meshes(source="A", target="B", mode='SURFACE', output='POINT_CACHE',
-                                               frame_start=1, frame_end=4) == {'FINISHED'}
-        assert bpy.path.abspath(bpy.data.objects["A_ARAP_B"].modifiers[0].filepath) == path
+                                               frame_start=1, frame_end=4, cache_id=cache_id) == {'FINISHED'}
+        again = bpy.data.objects["A_ARAP_B"]
+        assert bpy.path.abspath(again.modifiers[0].filepath) == path and again["arap_morph_cache"]["id"] == cache_id
+        # ... but not while an object still plays it
+        played = open(path, "rb").read()
+        assert bpy.ops.arap_morph.morph_meshes(source="A", target="B", mode='SURFACE', output='POINT_CACHE',
+                                               frame_start=1, frame_end=5, cache_id=cache_id) == {'FINISHED'}
+        third = bpy.context.view_layer.objects.active
+        assert bpy.path.abspath(third.modifiers[0].filepath) != path and open(path, "rb").read() == played
     finally:
         precious.unlink()
 
