@@ -4,12 +4,12 @@ from __future__ import annotations
 
 import os
 import time
-from collections import OrderedDict
 from dataclasses import dataclass
 
 import bpy
 import numpy as np
 
+from . import precompute_cache
 from .common import (
     frame_range,
     get_prefs,
@@ -29,10 +29,6 @@ from .runner import BakeResult, Job, MorphOperatorBase, PrecomputeInfo, Work, co
 from .selection import check_pair
 from .settings import MeshSettings
 
-#: In-memory cache of precomputed morphs (key -> morph); the .npz files survive restarts.
-_MEMORY_CACHE: "OrderedDict[str, object]" = OrderedDict()
-_MEMORY_CACHE_SIZE = 4
-
 
 @dataclass
 class MeshWork(Work):
@@ -48,22 +44,8 @@ class MeshWork(Work):
     cache_path: str = ""                 # precompute .npz path template with "{key}"
 
 
-def _memory_get(key):
-    morph = _MEMORY_CACHE.get(key)
-    if morph is not None:
-        _MEMORY_CACHE.move_to_end(key)
-    return morph
-
-
-def _memory_put(key, morph):
-    _MEMORY_CACHE[key] = morph
-    _MEMORY_CACHE.move_to_end(key)
-    while len(_MEMORY_CACHE) > _MEMORY_CACHE_SIZE:
-        _MEMORY_CACHE.popitem(last=False)
-
-
 def clear_caches():
-    _MEMORY_CACHE.clear()
+    precompute_cache.clear_memory()
 
 
 def precompute_cache_path(context, src_name, tgt_name, key) -> str:
@@ -88,10 +70,11 @@ def build_mesh_morph(src, tgt, faces, *, method, mode, edge_length, names, cache
     path = cache_path.replace("{key}", key)
     info.cache_file = path
     if use_cache:
-        morph = _memory_get(key)
+        morph = precompute_cache.memory_get(key)
         if morph is not None:
             info.cached = True
             return morph, info
+        precompute_cache.make_room(len(src), len(faces))
         if os.path.isfile(path):
             try:
                 morph = core.VolumeMorph.load(path)
@@ -99,7 +82,8 @@ def build_mesh_morph(src, tgt, faces, *, method, mode, edge_length, names, cache
                 print(f"ARAP Morph: ignoring unreadable cache {path}: {exc}")
             else:
                 info.cached = True
-                _memory_put(key, morph)
+                precompute_cache.touch(path)
+                precompute_cache.memory_put(key, morph)
                 return morph, info
     try:
         morph = core.VolumeMorph(src, tgt, faces, mode=mode.lower(), symmetric=symmetric, progress=progress,
@@ -109,10 +93,11 @@ def build_mesh_morph(src, tgt, faces, *, method, mode, edge_length, names, cache
     if use_cache:
         try:
             morph.save(path)
+            precompute_cache.prune_disk(os.path.dirname(path), keep=path)
         except Exception as exc:  # a read-only cache folder must not break the bake
             print(f"ARAP Morph: could not save the precompute cache {path}: {exc}")
             info.cache_file = None
-        _memory_put(key, morph)
+        precompute_cache.memory_put(key, morph)
     else:
         info.cache_file = None
     return morph, info
@@ -142,6 +127,7 @@ baking the animation on a new object"""
 
     def prepare(self, context) -> MeshWork:
         mode = self.resolved_mode(context)
+        precompute_cache.apply_preferences(get_prefs(context))
         src_obj, tgt_obj = check_pair(context, 'MESH', space=self.space, source_name=self.source,
                                       target_name=self.target, evaluated=self.use_evaluated).require()
         fs, fe = frame_range(self, context)
