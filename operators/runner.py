@@ -26,7 +26,7 @@ import bpy
 import numpy as np
 from bpy.props import BoolProperty, StringProperty
 
-from . import bake, cache_ownership
+from . import bake, cache_ownership, visibility
 from .common import (
     Progress,
     ProgressCallback,
@@ -354,12 +354,16 @@ class MorphOperatorBase(MorphSettings):
         """finish() with rollback: on failure the new object is removed."""
         self._new_obj = None
         try:
-            return self.finish(context, job)
+            what = self.finish(context, job)
         except BaseException:
             if self._new_obj is not None:
                 remove_object(self._new_obj)
                 self._new_obj = None
             raise
+        hidden = visibility.hidden_reason(context, self._new_obj)
+        if hidden:
+            self.report({'WARNING'}, hidden)
+        return what
 
     def _fail(self, job: Job | None, exc: BaseException) -> set:
         """Report a failure or cancel of the run; its files are removed, the scene is untouched."""

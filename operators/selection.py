@@ -101,10 +101,9 @@ def _find_pair(check: PairCheck, context, kind: str, source_name: str, target_na
 
 
 def _check_objects(src, tgt, kind: str, space: str, context, evaluated: bool) -> str:
-    what = WHAT[kind]
     for obj, role in ((src, "source"), (tgt, "target")):
         if obj.type != kind:
-            raise MorphError(f"The {role} '{obj.name}' is a {obj.type.lower()} object, not a {what}")
+            raise MorphError(wrong_type_message(obj, role, kind))
     if space == 'WORLD':
         check_scale(src, "source")
         check_scale(tgt, "target")
@@ -117,6 +116,27 @@ def _check_objects(src, tgt, kind: str, space: str, context, evaluated: bool) ->
     b = _mesh_of(tgt, depsgraph)
     check_counts((src.name, len(a.vertices), len(a.polygons)), (tgt.name, len(b.vertices), len(b.polygons)))
     return f"Ready: {len(a.vertices)} vertices, {len(a.polygons)} faces each"
+
+
+#: How Blender names object types in its UI (Add menu), where that differs from the type's id.
+TYPE_NAMES = {'FONT': "text", 'GPENCIL': "grease pencil", 'GREASEPENCIL': "grease pencil",
+              'CURVES': "hair curves", 'POINTCLOUD': "point cloud", 'LIGHT_PROBE': "light probe"}
+
+
+def wrong_type_message(obj, role: str, kind: str) -> str:
+    """'The source 'X' is an empty object, not a mesh', with a hint how to convert where there is one."""
+    what = WHAT[kind]
+    name = TYPE_NAMES.get(obj.type, obj.type.lower())
+    article = "an" if name[0] in "aeiou" else "a"
+    text = f"The {role} '{obj.name}' is {article} {name} object, not a {what}"
+    if obj.type == 'FONT':  # text is not morphed directly (yet): it converts to curves or a mesh
+        menu = "Curve" if kind == 'CURVE' else "Mesh"
+        return text + f"; convert it first with Object ▸ Convert ▸ {menu}"
+    if kind == 'MESH' and obj.type in {'CURVE', 'SURFACE', 'META'}:
+        return text + "; convert it with Object ▸ Convert ▸ Mesh, or use Morph Curves for two closed curves"
+    if kind == 'CURVE' and obj.type == 'MESH':
+        return text + "; use Morph Meshes for two meshes"
+    return text
 
 
 def check_counts(source: tuple[str, int, int], target: tuple[str, int, int]) -> None:

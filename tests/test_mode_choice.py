@@ -82,6 +82,16 @@ def test_auto_falls_back_when_the_tet_mesh_misses_a_thin_part():
     np.testing.assert_allclose(m(1.0), T, atol=1e-12)
 
 
+def test_explicit_volume_mode_warns_in_ui_terms_when_the_tet_mesh_misses_a_part():
+    V1, F1 = box_surface(np.zeros(3), np.ones(3), 6)
+    V2, F2 = box_surface(np.array([1.5, 0.0, 0.0]), np.array([2.0, 0.6, 0.002]), 4)  # < half the vertices
+    V, F = np.vstack([V1, V2]), np.vstack([F1, F2 + len(V1)])
+    m = VolumeMorph(V, V * [1.0, 1.0, 1.2], F, mode="volume", edge_length=0.1)
+    outside = [w for w in m.report.warnings if "far outside the tet mesh" in w]
+    assert len(outside) == 1 and outside[0].endswith("Surface mode avoids this")
+    assert not any("mode=" in w or "envelope" in w for w in m.report.warnings)
+
+
 def test_mode_choice_survives_save_and_load(tmp_path):
     V, F = sheet()
     m = VolumeMorph(V, V * [1.0, 1.0, 1.0] + [0.0, 0.0, 0.2], F, mode="auto")
