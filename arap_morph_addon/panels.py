@@ -44,7 +44,7 @@ class ARAP_MORPH_PT_main(bpy.types.Panel):
             col.prop(s, "mode")
             prefs = get_prefs(context)
             mode = s.mode if s.mode != 'DEFAULT' or prefs is None else prefs.default_mode
-            if mode == 'VOLUME' and not volume_mode_available():
+            if mode in {'AUTO', 'VOLUME'} and not volume_mode_available():
                 col.label(text="No pytetwild here: Surface mode will be used", icon='INFO')
             if mode in {'AUTO', 'VOLUME'}:
                 col.prop(s, "tet_detail")
