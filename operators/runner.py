@@ -38,9 +38,9 @@ from .common import (
     scaled,
 )
 from .errors import MorphCancelled, MorphError
+from .frame_blocks import frame_block
 from .settings import MorphSettings
 
-FRAME_BLOCK = 32
 #: Share of the progress bar for compute(); finish() (writing keys into Blender) takes the rest.
 COMPUTE_SHARE = 0.85
 
@@ -148,15 +148,17 @@ def unique_object_name(base: str) -> str:
 
 
 def evaluate_blocks(morph, ts, progress: ProgressCallback, is_cancelled: Callable[[], bool]):
-    """Yield (b, n, 3) blocks of morph frames for the t values ``ts`` (progress 0 → 1)."""
-    k = len(ts)
-    for i in range(0, k, FRAME_BLOCK):
+    """Yield (b, n, 3) blocks of morph frames for the t values ``ts`` (progress 0 → 1); the first
+    block is one frame, the others as many as fit the memory budget (:mod:`.frame_blocks`)."""
+    k, done, step = len(ts), 0, 1
+    while done < k:
         if is_cancelled():
             raise MorphCancelled()
-        block = np.asarray(morph.frames(ts[i:i + FRAME_BLOCK]), dtype=np.float64)
+        block = np.asarray(morph.frames(ts[done:done + step]), dtype=np.float64)
         if not np.all(np.isfinite(block)):
             raise MorphError("The morph produced non-finite coordinates (degenerate input?)")
-        done = min(i + FRAME_BLOCK, k)
+        done += len(block)
+        step = frame_block(block.shape[1])
         progress(done / k, f"frames {done}/{k}")
         yield block
 
