@@ -2,7 +2,8 @@
 
 Prints a table: tetrahedralisation, embedding, target deformation, factorisation, total
 precompute, per-frame time and peak memory (max RSS of a fresh process per case, so the C++
-fTetWild allocations are included).  Needs ../shared/data (Sumner & Popović meshes, not shipped).
+fTetWild allocations are included).  Auto mode (``horse:auto``, ``elephant:auto``) shows the mode
+it used.  Needs ../shared/data (Sumner & Popović meshes, not shipped).
 
     .venv/bin/python bench/bench_3d.py                 # all four cases
     .venv/bin/python bench/bench_3d.py --cases horse:volume elephant:surface
@@ -34,6 +35,8 @@ TARGETS = {  # (precompute s, ms per frame)
     ("horse", "surface"): (5.0, 40.0),
     ("elephant", "volume"): (180.0, 40.0),
     ("elephant", "surface"): (5.0, 40.0),
+    ("horse", "auto"): (60.0, 20.0),      # Volume mode expected (closed surface)
+    ("elephant", "auto"): (180.0, 40.0),  # Surface mode expected after tetrahedralising (ears dropped)
 }
 
 
@@ -48,7 +51,7 @@ def run_case(name: str, mode: str, edge_length, envelope, frames: int) -> dict:
     S, F = read_obj(src)
     T, _ = read_obj(tgt)
     t0 = time.perf_counter()
-    m = VolumeMorph(S, T, F, mode=mode, edge_length=edge_length if mode == "volume" else None,
+    m = VolumeMorph(S, T, F, mode=mode, edge_length=edge_length if mode != "surface" else None,
                     envelope=envelope)
     pre = time.perf_counter() - t0
     ts = np.linspace(0.0, 1.0, frames)
@@ -68,6 +71,7 @@ def run_case(name: str, mode: str, edge_length, envelope, frames: int) -> dict:
     return {
         "case": name,
         "mode": mode,
+        "used": m.mode,
         "vertices": int(S.shape[0]),
         "tet_vertices": int(m.tet_source.shape[0]),
         "tets": int(m.tets.shape[0]),
@@ -122,8 +126,9 @@ def main(argv=None):
     for r in rows:
         pre_t, frame_t = TARGETS[r["case"], r["mode"]]
         ok = r["precompute"] <= pre_t and r["ms_per_call"] <= frame_t
+        mode = r["mode"] + (f" → {r['used']}" if r["used"] != r["mode"] else "")
         lines.append(
-            f"| {r['case']} | {r['mode']} | {r['vertices']} | {r['tet_vertices']} | {r['tets']} | "
+            f"| {r['case']} | {mode} | {r['vertices']} | {r['tet_vertices']} | {r['tets']} | "
             f"{r['tetrahedralize']:.1f} | {r['embed']:.2f} | {r['target_deform']:.2f} | "
             f"{r['factorize']:.2f} | {r['precompute']:.1f} | {r['ms_per_call']:.1f} | "
             f"{r['ms_per_frame_batch']:.1f} | {r['peak_mb']:.0f} | {r['inverted_target']} | "

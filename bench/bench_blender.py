@@ -35,7 +35,10 @@ CASES = {
     "surface": dict(mode='SURFACE'),
     "auto": dict(),
     "surface-pc2": dict(mode='SURFACE', output='POINT_CACHE'),
+    # the point-cache case baked again after each of 3 small edits of the target
+    "rebake": dict(mode='SURFACE', output='POINT_CACHE'),
 }
+REBAKES = 3
 TARGET_BLEND_MB = 30.0
 TARGET_PEAK_MB = 1024.0
 
@@ -106,6 +109,15 @@ def run_case(case: str, workdir: pathlib.Path, levels: int) -> dict:
     if res != {'FINISHED'}:
         raise RuntimeError(f"the operator did not finish: {res}")
     new = bpy.context.view_layer.objects.active
+    rebake = {}
+    if case == "rebake":
+        for i in range(REBAKES):
+            tgt.data.vertices[i].co.z += 0.01
+            tgt.data.update()
+            res = bpy.ops.arap_morph.morph_meshes(source=src.name, target=tgt.name, **CASES[case])
+        new = bpy.context.view_layer.objects.active
+        npz = sum(p.stat().st_size for p in (workdir / "cache").glob("*.npz")) / 2**20
+        rebake = {"npz_mb": npz, "rss_mb": int(open("/proc/self/statm").read().split()[1]) * 4096 / 2**20}
     played = []
     for f in range(1, FRAMES + 1):
         t1 = time.perf_counter()
@@ -128,7 +140,7 @@ def run_case(case: str, workdir: pathlib.Path, levels: int) -> dict:
         worst = max(worst, float(np.linalg.norm(played_coords(bpy, np, new, f) - morph(t), axis=1).max()))
     return {"case": case, "vertices": len(src.data.vertices), "mode": info["mode"], "run_s": run_s,
             "scrub_ms": 1000 * float(np.median(played)), "peak_mb": peak_mb, "blend_mb": blend_mb,
-            "pc2_mb": pc2_mb, "deviation": worst / diag}
+            "pc2_mb": pc2_mb, "deviation": worst / diag, **rebake}
 
 
 def main():
@@ -160,7 +172,10 @@ def main():
         print(f"{case:12} {r['mode']:8} {r['vertices']:>7} {(pre[-1] if pre else '?'):>12} {r['run_s']:>10.1f} "
               f"{r['scrub_ms']:>8.1f} {r['peak_mb']:>8.0f} {r['blend_mb']:>9.1f} {r['pc2_mb']:>8.1f} "
               f"{100 * r['deviation']:>9.3g}%  {'met' if met else 'MISSED'}")
-        for line in proc.stdout.splitlines():
+        if "npz_mb" in r:
+            print(f"{'':12} after {REBAKES} re-bakes with small target edits: process memory {r['rss_mb']:.0f} MB, "
+                  f"precompute .npz files {r['npz_mb']:.1f} MB")
+        for line in sorted(set(proc.stdout.splitlines())):
             if line.startswith(("Info: Auto mode", "Warning:")):
                 print(f"{'':12} {line}")
 
