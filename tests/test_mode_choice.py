@@ -6,7 +6,14 @@ import pytest
 
 from core import VolumeMorph
 from core.engine.primitives import triangle_grid
-from core.volume.mode_choice import MAX_OUTSIDE_FRACTION, VolumeUnsuitable, first_choice, outside_reason
+from core.volume.mode_choice import (
+    MAX_HOLE_FRACTION,
+    MAX_OUTSIDE_FRACTION,
+    VolumeUnsuitable,
+    first_choice,
+    hole_fraction,
+    outside_reason,
+)
 
 
 def box_surface(center, size, n):
@@ -31,6 +38,18 @@ def box_surface(center, size, n):
     return uniq, inv.ravel()[F]
 
 
+def open_tube(rings=6, segments=12, radius=0.5, length=4.0):
+    """A tube along z without caps: two boundary loops of radius r, caps r / (2 length) of its area."""
+    ang = 2 * np.pi * np.arange(segments) / segments
+    V = np.array([(radius * np.cos(a), radius * np.sin(a), z) for z in np.linspace(0, length, rings) for a in ang])
+    F = []
+    for r in range(rings - 1):
+        for k in range(segments):
+            a, b = r * segments + k, r * segments + (k + 1) % segments
+            F += [(a, b, b + segments), (a, b + segments, a + segments)]
+    return V, np.array(F)
+
+
 def sheet():
     g, f = triangle_grid(10, 10)
     return np.column_stack([g, np.zeros(len(g))]), f
@@ -42,8 +61,8 @@ def test_auto_uses_surface_mode_for_an_open_sheet():
     m = VolumeMorph(V, T, F, mode="auto")
     assert m.mode == "surface" and m.report.mode == "surface" and m.tetmesh is None
     assert m.mode_choice.mode == "surface"
-    assert m.mode_choice.line() == ("Auto mode used Surface mode: the surface is open (36 boundary edges), "
-                                    "so it has no interior to tetrahedralise")
+    assert m.mode_choice.line() == ("Auto mode used Surface mode: the surface is open (36 boundary edges; closing "
+                                    "it would take 100% of its area), so it has no interior to tetrahedralise")
     np.testing.assert_allclose(m(0.0), V, atol=1e-12)
     np.testing.assert_allclose(m(1.0), T, atol=1e-12)
     # Surface mode tetrahedralises nothing: its warnings do not talk about the tetrahedraliser
@@ -66,6 +85,18 @@ def test_auto_uses_volume_mode_for_a_closed_surface():
     assert m.mode_choice.line() == "Auto mode used Volume mode: the surface is closed"
     assert m.edge_length == 0.2  # the tet edge length is used when Volume mode is chosen
     np.testing.assert_allclose(m(1.0), T, atol=1e-9)
+
+
+def test_auto_uses_volume_mode_for_a_tube_with_open_ends():
+    """Small holes (a tube's open ends) are closed by fTetWild: Volume mode, and the reason says so."""
+    V, F = open_tube()
+    caps = 2 * np.pi * 0.5**2 * np.sin(2 * np.pi / 12) * 12 / (2 * np.pi)  # two 12-gons of radius 0.5
+    side = 12 * 5 * 0.5 * 2 * np.sin(np.pi / 12) * 0.8  # 12 x 5 flat quads
+    assert hole_fraction(V, F) == pytest.approx(caps / side, rel=1e-9)
+    m = VolumeMorph(V, V * [1.0, 1.0, 1.3], F, mode="auto", edge_length=0.1)
+    assert m.mode == "volume"
+    assert m.mode_choice.reason.startswith("the surface is closed but for small holes (24 boundary edges, ")
+    np.testing.assert_allclose(m(1.0), V * [1.0, 1.0, 1.3], atol=1e-9)
 
 
 def test_auto_falls_back_when_the_tet_mesh_misses_a_thin_part():
@@ -106,10 +137,13 @@ def test_mode_choice_survives_save_and_load(tmp_path):
 
 def test_first_choice_and_outside_reason():
     closed = {"boundary_edges": 0, "nonmanifold_edges": 0}
-    assert first_choice(closed, True).mode == "volume"
-    no_tetwild = first_choice(closed, False, "no module named pytetwild")
+    assert first_choice(closed, 0.0, True).mode == "volume"
+    no_tetwild = first_choice(closed, 0.0, False, "no module named pytetwild")
     assert no_tetwild.mode == "surface" and "not available here (no module named pytetwild)" in no_tetwild.reason
-    assert "non-manifold (3 edges" in first_choice({"boundary_edges": 0, "nonmanifold_edges": 3}, True).reason
+    holes = {"boundary_edges": 8, "nonmanifold_edges": 0}
+    assert first_choice(holes, MAX_HOLE_FRACTION, True).mode == "volume"
+    assert first_choice(holes, 1.01 * MAX_HOLE_FRACTION, True).mode == "surface"
+    assert hole_fraction(*box_surface(np.zeros(3), np.ones(3), 3)) == 0.0
     n = 10_000
     assert outside_reason(int(MAX_OUTSIDE_FRACTION * n), n) is None
     assert "101 of 10000" in outside_reason(int(MAX_OUTSIDE_FRACTION * n) + 1, n)

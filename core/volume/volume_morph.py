@@ -37,7 +37,14 @@ from scipy.sparse.csgraph import connected_components
 from ..engine.interpolation import ARAPInterpolator
 from .embedding import Embedding, embed_points
 from .mesh_checks import MorphReport, mesh_warnings, validate_pair
-from .mode_choice import ModeChoice, VolumeUnsuitable, first_choice, outside_reason, surface_mode_warnings
+from .mode_choice import (
+    ModeChoice,
+    VolumeUnsuitable,
+    first_choice,
+    hole_fraction,
+    outside_reason,
+    surface_mode_warnings,
+)
 from .surface_tets import surface_tet_mesh
 from .tetra import TetMesh, clean_tets, load_tetmesh, tet_volumes, tetrahedralize
 from .volume_deform import DEFAULT_CONSTRAINT_WEIGHT, arap_deform
@@ -188,7 +195,8 @@ class VolumeMorph:
                 load_ftetwild()
             except Exception as exc:  # ImportError, OSError (e.g. a too old macOS)
                 available, why = False, str(exc) or type(exc).__name__
-        choice = first_choice(self.report.topology, available, why)
+        holes = hole_fraction(self.source, self.faces)
+        choice = first_choice(self.report.topology, holes, available, why)
         if choice.mode == "volume":
             warnings = list(self.report.warnings)
             try:

@@ -36,8 +36,8 @@ def test_auto_morphs_an_open_sheet_in_surface_mode_and_says_why(bpy, capfd):
     res = bpy.ops.arap_morph.morph_meshes(source="Sheet", target="SheetBent", frame_start=1, frame_end=5)
     assert res == {'FINISHED'}
     text = reports(capfd)
-    assert ("Auto mode used Surface mode: the surface is open (28 boundary edges), so it has no interior "
-            "to tetrahedralise") in text
+    assert ("Auto mode used Surface mode: the surface is open (28 boundary edges; closing it would take 100% "
+            "of its area), so it has no interior to tetrahedralise") in text
     assert "tetrahedraliser's" not in text and "Traceback" not in text
     new = bpy.data.objects["Sheet_ARAP_SheetBent"]
     assert new["arap_morph"]["mode"] == 'SURFACE'
