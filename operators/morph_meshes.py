@@ -4,12 +4,12 @@ from __future__ import annotations
 
 import os
 import time
-from collections import OrderedDict
 from dataclasses import dataclass
 
 import bpy
 import numpy as np
 
+from . import precompute_cache
 from .common import (
     frame_range,
     get_prefs,
@@ -24,6 +24,7 @@ from .common import (
 )
 from .errors import MorphError
 from .mesh_io import check_same_topology, matrix_np, new_mesh_object_from, read_mesh_object
+from .mode_report import mode_messages
 from .runner import (
     BakeResult,
     Job,
@@ -38,16 +39,12 @@ from .selection import check_pair
 from .settings import MeshSettings
 from .viewport_shapes import cages_shown, modifier_label, plan_shown_pair, shown_depsgraph
 
-#: In-memory cache of precomputed morphs (key -> morph); the .npz files survive restarts.
-_MEMORY_CACHE: "OrderedDict[str, object]" = OrderedDict()
-_MEMORY_CACHE_SIZE = 4
-
 
 @dataclass
 class MeshWork(Work):
     """Two same-topology meshes read into numpy, and how to morph them."""
 
-    mode: str = 'SURFACE'                # 'VOLUME' or 'SURFACE' (resolved)
+    mode: str = 'SURFACE'                # 'AUTO', 'VOLUME' or 'SURFACE'; compute() resolves 'AUTO'
     evaluated: bool = False
     use_cache: bool = True
     source_co: np.ndarray | None = None  # (n, 3) in the chosen space
@@ -60,22 +57,8 @@ class MeshWork(Work):
     result_from_evaluated: bool = False  # the result's mesh is the evaluated source (other topology)
 
 
-def _memory_get(key):
-    morph = _MEMORY_CACHE.get(key)
-    if morph is not None:
-        _MEMORY_CACHE.move_to_end(key)
-    return morph
-
-
-def _memory_put(key, morph):
-    _MEMORY_CACHE[key] = morph
-    _MEMORY_CACHE.move_to_end(key)
-    while len(_MEMORY_CACHE) > _MEMORY_CACHE_SIZE:
-        _MEMORY_CACHE.popitem(last=False)
-
-
 def clear_caches():
-    _MEMORY_CACHE.clear()
+    precompute_cache.clear_memory()
 
 
 def precompute_cache_path(context, src_name, tgt_name, key) -> str:
@@ -100,10 +83,11 @@ def build_mesh_morph(src, tgt, faces, *, method, mode, edge_length, names, cache
     path = cache_path.replace("{key}", key)
     info.cache_file = path
     if use_cache:
-        morph = _memory_get(key)
+        morph = precompute_cache.memory_get(key)
         if morph is not None:
             info.cached = True
             return morph, info
+        precompute_cache.make_room(len(src), len(faces))
         if os.path.isfile(path):
             try:
                 morph = core.VolumeMorph.load(path)
@@ -111,7 +95,8 @@ def build_mesh_morph(src, tgt, faces, *, method, mode, edge_length, names, cache
                 print(f"ARAP Morph: ignoring unreadable cache {path}: {exc}")
             else:
                 info.cached = True
-                _memory_put(key, morph)
+                precompute_cache.touch(path)
+                precompute_cache.memory_put(key, morph)
                 return morph, info
     try:
         morph = core.VolumeMorph(src, tgt, faces, mode=mode.lower(), symmetric=symmetric, progress=progress,
@@ -121,10 +106,11 @@ def build_mesh_morph(src, tgt, faces, *, method, mode, edge_length, names, cache
     if use_cache:
         try:
             morph.save(path)
+            precompute_cache.prune_disk(os.path.dirname(path), keep=path)
         except Exception as exc:  # a read-only cache folder must not break the bake
             print(f"ARAP Morph: could not save the precompute cache {path}: {exc}")
             info.cache_file = None
-        _memory_put(key, morph)
+        precompute_cache.memory_put(key, morph)
     else:
         info.cache_file = None
     return morph, info
@@ -149,11 +135,12 @@ baking the animation on a new object"""
         """The Mode setting, 'DEFAULT' replaced by the preference (shown so in the redo panel)."""
         if self.mode == 'DEFAULT':
             prefs = get_prefs(context)
-            self.mode = prefs.default_mode if prefs is not None else 'VOLUME'
+            self.mode = prefs.default_mode if prefs is not None else 'AUTO'
         return self.mode
 
     def prepare(self, context) -> MeshWork:
         mode = self.resolved_mode(context)
+        precompute_cache.apply_preferences(get_prefs(context))
         src_obj, tgt_obj = check_pair(context, 'MESH', space=self.space, source_name=self.source,
                                       target_name=self.target, evaluated=self.use_evaluated).require()
         fs, fe = frame_range(self, context)
@@ -187,7 +174,7 @@ baking the animation on a new object"""
             plan=plan, messages=messages, mode=mode, evaluated=self.use_evaluated,
             use_cache=self.use_precompute_cache, source_co=a.co, target_co=b.co, faces=a.triangles,
             # VolumeMorph takes the edge length relative to the bounding-box diagonal, like the UI
-            edge_length=self.tet_detail if (mode == 'VOLUME' and self.tet_detail > 0) else None,
+            edge_length=self.tet_detail if (mode in {'AUTO', 'VOLUME'} and self.tet_detail > 0) else None,
             cache_path=precompute_cache_path(context, src_obj.name, tgt_obj.name, "{key}"),
             base_co=a.local_co, keep_modifiers=keep, result_from_evaluated=from_evaluated)
 
@@ -201,7 +188,7 @@ baking the animation on a new object"""
             edge_length=work.edge_length, names=(work.source_name, work.target_name), cache_path=work.cache_path,
             use_cache=work.use_cache, progress=scaled(progress, 0.02, 0.4))
         info.seconds = time.perf_counter() - t0
-        messages = []
+        messages = mode_messages(work, morph)
         report = morph.report
         if report is not None:
             messages += [('WARNING', str(w)) for w in report.warnings[:3]]

@@ -26,7 +26,7 @@ import bpy
 import numpy as np
 from bpy.props import BoolProperty, StringProperty
 
-from . import bake
+from . import bake, cache_ownership, visibility
 from .common import (
     Progress,
     ProgressCallback,
@@ -39,9 +39,9 @@ from .common import (
     scaled,
 )
 from .errors import MorphCancelled, MorphError
+from .frame_blocks import frame_block
 from .settings import MorphSettings
 
-FRAME_BLOCK = 32
 #: Share of the progress bar for compute(); finish() (writing keys into Blender) takes the rest.
 COMPUTE_SHARE = 0.85
 
@@ -61,6 +61,7 @@ class OutputPlan:
     tolerance: float = 1e-3              # automatic placement: max deviation / bounding-box diagonal
     cache_file: str | None = None        # point cache: the .pc2 to write, one sample per frame
     cache_note: str = ""                 # said after the path in the report
+    cache_id: str = ""                   # the run's id, in the file name and on the object (cache_ownership)
 
     @property
     def cache_ts(self) -> np.ndarray:
@@ -130,48 +131,6 @@ class Job:
 Compute = Callable[[Job, ProgressCallback, Callable[[], bool]], BakeResult]
 
 
-#: .pc2 files this add-on wrote in this session (normalised absolute paths). Such a file may be
-#: written again once no Mesh Cache modifier uses it any more (e.g. after Undo or from the redo
-#: panel); any other existing file is never overwritten.
-_WRITTEN_CACHES: set[str] = set()
-
-
-def _norm(path: str) -> str:
-    return os.path.normcase(os.path.realpath(os.path.abspath(path)))
-
-
-def referenced_caches() -> set[str]:
-    """Normalised paths of the files that Mesh Cache modifiers in this .blend play."""
-    out = set()
-    for ob in bpy.data.objects:
-        for mod in ob.modifiers:
-            if mod.type == 'MESH_CACHE' and mod.filepath:
-                out.add(_norm(bpy.path.abspath(mod.filepath, library=ob.library)))
-    return out
-
-
-def cache_file_is_free(path: str, referenced=None) -> bool:
-    """True when writing ``path`` destroys nothing: it does not exist, or this session wrote it
-    and nothing in the .blend plays it any more."""
-    if not os.path.lexists(path):
-        return True
-    key = _norm(path)
-    if key not in _WRITTEN_CACHES:
-        return False
-    return key not in (referenced_caches() if referenced is None else referenced)
-
-
-def free_cache_path(folder: str, stem: str) -> str:
-    """``folder/stem.pc2``, or ``stem_001.pc2``, ``stem_002.pc2``... when that file is taken."""
-    referenced = referenced_caches()
-    path = os.path.join(folder, f"{stem}.pc2")
-    i = 1
-    while not cache_file_is_free(path, referenced):
-        path = os.path.join(folder, f"{stem}_{i:03d}.pc2")
-        i += 1
-    return path
-
-
 def discard_written_files(job: Job) -> None:
     """Remove the files a run wrote (its result is dropped: failure or cancel)."""
     for path in job.written_files:
@@ -179,7 +138,6 @@ def discard_written_files(job: Job) -> None:
             os.remove(path)
         except OSError:
             pass
-        _WRITTEN_CACHES.discard(_norm(path))
     job.written_files = []
 
 
@@ -201,15 +159,17 @@ def unique_object_name(base: str) -> str:
 
 
 def evaluate_blocks(morph, ts, progress: ProgressCallback, is_cancelled: Callable[[], bool]):
-    """Yield (b, n, 3) blocks of morph frames for the t values ``ts`` (progress 0 → 1)."""
-    k = len(ts)
-    for i in range(0, k, FRAME_BLOCK):
+    """Yield (b, n, 3) blocks of morph frames for the t values ``ts`` (progress 0 → 1); the first
+    block is one frame, the others as many as fit the memory budget (:mod:`.frame_blocks`)."""
+    k, done, step = len(ts), 0, 1
+    while done < k:
         if is_cancelled():
             raise MorphCancelled()
-        block = np.asarray(morph.frames(ts[i:i + FRAME_BLOCK]), dtype=np.float64)
+        block = np.asarray(morph.frames(ts[done:done + step]), dtype=np.float64)
         if not np.all(np.isfinite(block)):
             raise MorphError("The morph produced non-finite coordinates (degenerate input?)")
-        done = min(i + FRAME_BLOCK, k)
+        done += len(block)
+        step = frame_block(block.shape[1])
         progress(done / k, f"frames {done}/{k}")
         yield block
 
@@ -265,7 +225,6 @@ def compute_output(job: Job, morph, n_vertices: int, diagonal: float, progress: 
         reason = exc.strerror or str(exc)
         raise MorphError(f"Cannot write the point cache '{plan.cache_file}': {reason}") from exc
     job.written_files.append(plan.cache_file)
-    _WRITTEN_CACHES.add(_norm(plan.cache_file))
     deviation, measured = core.measure_midpoints(morph, ts, diagonal=diagonal, max_measured=8)
     progress(1.0, "measured the deviation")
     return Playback(ts, None, deviation, measured)
@@ -293,7 +252,7 @@ def morph_properties_draw(op, layout, *, mesh=True):
     col.prop(op, "method")
     if mesh:
         col.prop(op, "mode")
-        if op.mode == 'VOLUME':
+        if op.mode in {'AUTO', 'VOLUME'}:
             col.prop(op, "tet_detail")
         col.prop(op, "use_evaluated")
     col.prop(op, "space")
@@ -396,13 +355,18 @@ class MorphRunner:
         """finish() with rollback: on failure what it did so far is undone."""
         self._rollback = []
         try:
-            return self.finish(context, job)
+            what = self.finish(context, job)
         except BaseException:
             for undo in reversed(self._rollback):
                 undo()
             raise
         finally:
             self._rollback = []
+        self.warn_if_hidden(context)
+        return what
+
+    def warn_if_hidden(self, context) -> None:
+        """Report a result the user cannot see (the operators that make a new object check it)."""
 
     def _fail(self, job: Job | None, exc: BaseException) -> set:
         """Report a failure or cancel of the run; its files are removed, the scene is untouched."""
@@ -517,6 +481,13 @@ class MorphOperatorBase(MorphRunner, MorphSettings):
         default=False,
         options={'SKIP_SAVE'},
     )
+    cache_id: StringProperty(
+        name="Cache Id",
+        description="Id of this bake in its point cache's file name (set by the run; kept for the redo panel)",
+        default="",
+        options={'HIDDEN', 'SKIP_SAVE'},
+    )
+
     # -- shared pieces for prepare / finish ----------------------------------------------------
     def output_plan(self, context, fs: int, fe: int, base_name: str, to_local) -> OutputPlan:
         """Frames, t range, object name and (point cache) file path of the run."""
@@ -532,15 +503,18 @@ class MorphOperatorBase(MorphRunner, MorphSettings):
             plan.cache_file = os.path.abspath(bpy.path.abspath(self.cache_path))
             if os.path.isdir(plan.cache_file):
                 raise MorphError(f"Cache File '{plan.cache_file}' is a folder; give a .pc2 file name")
-            if not self.overwrite_cache and not cache_file_is_free(plan.cache_file):
+            plan.cache_id = self.cache_id or cache_ownership.new_cache_id()
+            if not self.overwrite_cache and not cache_ownership.may_write(plan.cache_file, plan.cache_id):
                 raise MorphError(f"Cache File '{plan.cache_file}' already exists; choose another name "
                                  "or enable Overwrite Cache File")
         else:
             folder, next_to_blend = cache_directory(context)
-            plan.cache_file = free_cache_path(folder, safe_name(new_name))
+            plan.cache_file, plan.cache_id = cache_ownership.owned_cache_path(folder, safe_name(new_name),
+                                                                              self.cache_id)
             plan.cache_note = "" if next_to_blend else \
-                (" (the .blend is unsaved, so it went to the cache folder;"
-                 " save and re-bake to keep it next to the .blend)")
+                (" (the .blend is unsaved, so it is in the cache folder for now;"
+                 " saving the .blend moves it next to the .blend)")
+        self.cache_id = plan.cache_id  # the redo panel repeats the run with its own file
         return plan
 
     @staticmethod
@@ -553,6 +527,7 @@ class MorphOperatorBase(MorphRunner, MorphSettings):
             bake.bake_shape_keys(new_obj, result.coords, result.ts)
             return f"{len(result.ts)} shape keys driven by t; {t_range}"
         bake.add_mesh_cache_modifier(new_obj, plan.cache_file, len(result.ts), plan.t_min, plan.t_max)
+        cache_ownership.claim(new_obj, plan.cache_file, plan.cache_id)
         return (f"point cache of {len(result.ts)} frames written to {plan.cache_file}{plan.cache_note}, "
                 f"played by t; {t_range}")
 
@@ -563,3 +538,8 @@ class MorphOperatorBase(MorphRunner, MorphSettings):
 
     def result_name(self) -> str:
         return self._new_obj.name
+
+    def warn_if_hidden(self, context) -> None:
+        hidden = visibility.hidden_reason(context, self._new_obj)
+        if hidden:
+            self.report({'WARNING'}, hidden)
