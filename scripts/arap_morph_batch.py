@@ -62,7 +62,9 @@ def parse_args(argv):
                    help="morph parameter at the first and last frame (default 0 1; e.g. -0.5 1.5 "
                         "extrapolates)")
     p.add_argument("--space", choices=("world", "local"), default="world")
-    p.add_argument("--evaluated", action="store_true", help="use the meshes with modifiers applied")
+    p.add_argument("--base-mesh", action="store_true",
+                   help="morph the base meshes (default: the meshes as the viewport shows them, with their "
+                        "modifiers, shape keys and armature poses)")
     p.add_argument("--tet-edge-length", type=float, default=0.0,
                    help="volume mode: tet edge length relative to the bounding-box diagonal (0 = auto)")
     p.add_argument("--max-edge", type=float, default=0.0,
@@ -267,7 +269,7 @@ def morph_and_save(bpy, args, src_name: str, tgt_name: str, blend_out: StagedOut
         kw.update(max_edge=args.max_edge)
     else:
         op = bpy.ops.arap_morph.morph_meshes
-        kw.update(mode=args.mode.upper(), use_evaluated=args.evaluated, tet_detail=args.tet_edge_length)
+        kw.update(mode=args.mode.upper(), use_evaluated=not args.base_mesh, tet_detail=args.tet_edge_length)
     try:
         result = op(**kw)
     except RuntimeError as exc:  # the operator's ERROR report

@@ -194,3 +194,28 @@ def test_batch_refuses_to_write_over_its_input(blender, bpy, obj_pair):
               cwd=obj_pair)
     assert res.returncode == 2 and "--output-blend ./scene.blend is an input file" in res.stderr
     assert scene_file.read_bytes() == original
+
+
+def test_batch_morphs_what_the_viewport_shows(blender, bpy, tmp_path):
+    """A target bent by an unapplied Simple Deform: the batch run ends at the bent shape, --base-mesh at
+    the straight base mesh."""
+    from bhelpers import mesh_object
+    v, f = tube()
+    mesh_object(bpy, "Rod", v, f)
+    bent = mesh_object(bpy, "RodBent", v, f, location=(2, 0, 0))
+    mod = bent.modifiers.new("bend", 'SIMPLE_DEFORM')
+    mod.deform_method, mod.deform_axis, mod.angle = 'BEND', 'X', 1.5
+    shown = evaluated_coords(bpy, bent, 1) + [2, 0, 0]
+    scene_file = tmp_path / "rods.blend"
+    bpy.ops.wm.save_as_mainfile(filepath=str(scene_file))
+    diag = np.linalg.norm(np.ptp(shown, axis=0))
+    for extra, expected in (((), shown), (("--base-mesh",), v + [2, 0, 0])):
+        out = tmp_path / f"morph{len(extra)}.blend"
+        res = run(blender, "--blend", scene_file, "--objects", "Rod", "RodBent", "--frames", 1, 10,
+                  "--mode", "surface", "--output-blend", out, *extra, cwd=tmp_path)
+        assert res.returncode == 0, res.stderr
+        bpy.ops.wm.open_mainfile(filepath=str(out))
+        new = bpy.data.objects["Rod_ARAP_RodBent"]
+        m = np.array(new.matrix_world)
+        last = evaluated_coords(bpy, new, 10) @ m[:3, :3].T + m[:3, 3]
+        assert np.abs(last - expected).max() < 1e-5 * diag, extra
