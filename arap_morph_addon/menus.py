@@ -12,6 +12,7 @@ def draw_animation_menu(self, context):
     layout.operator("arap_morph.morph_meshes", icon='MOD_SIMPLEDEFORM')
     layout.operator("arap_morph.morph_curves", icon='CURVE_BEZCIRCLE')
     layout.operator("arap_morph.morph_shape_keys", icon='SHAPEKEY_DATA')
+    layout.operator("arap_morph.morph_sequence", icon='SEQUENCE')
 
 
 def draw_shape_key_menu(self, context):

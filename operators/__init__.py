@@ -1,9 +1,9 @@
 # SPDX-License-Identifier: GPL-3.0-or-later
 """ARAP Morph operators: ``bpy.ops.arap_morph.morph_meshes``, ``.morph_curves``, ``.morph_shape_keys``
-(and ``.remove_shape_key_morph``)."""
-from . import morph_curves, morph_meshes, morph_shape_keys
+(and ``.remove_shape_key_morph``), ``.morph_sequence``."""
+from . import morph_curves, morph_meshes, morph_sequence, morph_shape_keys
 
-_modules = (morph_meshes, morph_curves, morph_shape_keys)
+_modules = (morph_meshes, morph_curves, morph_shape_keys, morph_sequence)
 
 
 def register():

@@ -169,6 +169,24 @@ class CurveSettings:
     )
 
 
+SPLINE_ITEMS = (
+    ('CUBIC', "Smooth", "Natural cubic spline through the keys: no velocity jump at a key"),
+    ('CATMULL_ROM', "Catmull-Rom", "Catmull-Rom spline: a key moves only its two neighbouring segments"),
+    ('LINEAR', "Piecewise", "Each pair of neighbouring keys morphed on its own (velocity jumps at the keys)"),
+)
+
+
+class SequenceSettings:
+    """Settings of Morph Sequence (with MorphSettings and MeshSettings)."""
+
+    key_spline: EnumProperty(
+        name="Between Keys",
+        description="How rotations and stretches move from key to key",
+        items=SPLINE_ITEMS,
+        default='CUBIC',
+    )
+
+
 def setting_names(*mixins) -> tuple[str, ...]:
     """The names of the settings the mixins declare (with their bases), in declaration order."""
     names = []
@@ -181,6 +199,7 @@ def setting_names(*mixins) -> tuple[str, ...]:
 MESH_SETTINGS = setting_names(MorphSettings, MeshSettings)
 SHAPE_KEY_SETTINGS = setting_names(PathSettings, VolumeSettings)
 CURVE_SETTINGS = setting_names(MorphSettings, CurveSettings)
+SEQUENCE_SETTINGS = setting_names(MorphSettings, MeshSettings, SequenceSettings)
 
 
 def copy_settings(settings, props, names, *, use_scene_range: bool) -> None:

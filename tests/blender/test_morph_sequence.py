@@ -1,0 +1,198 @@
+"""Morph Sequence: one ARAP path through several key meshes (or shape keys of one mesh), baked to one
+result played by one Morph control t, each key exact at its frame; the list, its order, and the
+messages for bad input."""
+import numpy as np
+import pytest
+from bhelpers import coords, data_dir, evaluated_coords, mesh_object, select, snapshot, triangles, tube
+
+core = pytest.importorskip("core")
+
+GALLOP = ("0001", "0003", "0005", "0007")
+
+
+def bent(v, angle):
+    """The tube bent about the y axis by ``angle`` over its length."""
+    if angle == 0:
+        return v.copy()
+    r = 4.0 / angle
+    theta = v[:, 2] / 4.0 * angle
+    return np.column_stack([r - (r - v[:, 0]) * np.cos(theta), v[:, 1], (r - v[:, 0]) * np.sin(theta)])
+
+
+def diag(v):
+    return float(np.linalg.norm(np.ptp(v, axis=0)))
+
+
+def tubes(bpy, angles=(0.0, 1.0, 2.0), rings=5, segments=6):
+    """One small tube object per bend angle, named K0, K1, ...; returns (objects, key vertex arrays, faces)."""
+    v, f = tube(rings=rings, segments=segments)
+    keys = [bent(v, a) for a in angles]
+    objs = [mesh_object(bpy, f"K{i}", k, f, location=(0, 0, 0)) for i, k in enumerate(keys)]
+    return objs, keys, f
+
+
+@pytest.mark.slow
+def test_horse_gallop_keys_exact_at_their_frames_and_the_core_path_between(bpy, shared_data):
+    folder = data_dir("3d", "sumner_horse_gallop_cragl")
+    if folder is None:
+        pytest.skip("shared horse gallop data not available")
+    keys, faces = [], None
+    for name in GALLOP:
+        v, f = core.read_obj(folder / f"{name}.obj")
+        keys.append(v)
+        faces = f if faces is None else faces
+        mesh_object(bpy, f"Horse{name}", v, f)
+    frames = [1, 3, 5, 7]
+    res = bpy.ops.arap_morph.morph_sequence(keys=[{"name": f"Horse{n}", "frame": fr} for n, fr in zip(GALLOP, frames)],
+                                            mode='SURFACE')
+    assert res == {'FINISHED'}
+    new = bpy.data.objects["Horse0001_ARAP_Sequence"]
+    assert list(new["arap_morph"]["keys"]) == [f"Horse{n}" for n in GALLOP]
+    d = diag(keys[0])
+    for key, frame in zip(keys, frames):
+        assert np.linalg.norm(evaluated_coords(bpy, new, frame) - key, axis=1).max() <= 1e-5 * d, frame
+    # between keys: the core sequence at the same t (frame 4 is t = 0.5), within Max Deviation
+    tris = triangles(bpy.data.objects["Horse0001"].data)
+    ref = core.VolumeSequence(keys, tris, [0.0, 1 / 3, 2 / 3, 1.0], mode="surface")
+    mid = evaluated_coords(bpy, new, 4)
+    assert np.linalg.norm(mid - ref(0.5), axis=1).max() <= 1.5e-3 * d
+    # ... which is not the linear blend of the two neighbouring keys
+    assert np.linalg.norm(mid - 0.5 * (keys[1] + keys[2]), axis=1).max() > 5e-3 * d
+    # the user's meshes are untouched
+    for name, key in zip(GALLOP, keys):
+        np.testing.assert_allclose(coords(bpy.data.objects[f"Horse{name}"].data), key, atol=1e-6)
+
+
+def test_objects_in_name_order_spread_over_the_range_one_control(bpy):
+    objs, keys, f = tubes(bpy, angles=(0.0, 0.9, 1.8, 2.4))
+    select(bpy, reversed(objs), objs[2])
+    before = {o.name: coords(o.data) for o in objs}
+    res = bpy.ops.arap_morph.morph_sequence(mode='SURFACE', frame_start=1, frame_end=31)
+    assert res == {'FINISHED'}
+    new = bpy.context.view_layer.objects.active
+    assert new.name == "K0_ARAP_Sequence"
+    assert list(new["arap_morph"]["keys"]) == ["K0", "K1", "K2", "K3"]
+    assert list(new["arap_morph"]["frames"]) == [1, 11, 21, 31]
+    # one control t, keyed at each key's frame with t_k = (f_k - f_0) / (f_m - f_0)
+    fcurves = list(new.animation_data.action.layers[0].strips[0].channelbags[0].fcurves)
+    assert [fc.data_path for fc in fcurves] == ['["arap_morph_t"]']
+    points = [(kp.co[0], kp.co[1]) for kp in fcurves[0].keyframe_points]
+    np.testing.assert_allclose(points, [(1, 0), (11, 1 / 3), (21, 2 / 3), (31, 1)], atol=1e-6)
+    drivers = new.data.shape_keys.animation_data.drivers
+    assert all(d.driver.is_simple_expression for d in drivers)
+    d = diag(keys[0])
+    for key, frame in zip(keys, (1, 11, 21, 31)):
+        assert np.linalg.norm(evaluated_coords(bpy, new, frame) - key, axis=1).max() <= 1e-5 * d
+    ref = core.VolumeSequence(keys, triangles(objs[0].data), [0, 1 / 3, 2 / 3, 1], mode="surface")
+    assert np.linalg.norm(evaluated_coords(bpy, new, 16) - ref(0.5), axis=1).max() <= 1.5e-3 * d
+    for o in objs:
+        np.testing.assert_allclose(coords(o.data), before[o.name])
+        assert o.data.shape_keys is None and o.animation_data is None
+
+
+def test_point_cache_output_exact_at_the_keys(bpy):
+    objs, keys, f = tubes(bpy)
+    res = bpy.ops.arap_morph.morph_sequence(keys=[{"name": "K0", "frame": 1}, {"name": "K1", "frame": 4},
+                                                  {"name": "K2", "frame": 10}], mode='SURFACE', output='POINT_CACHE')
+    assert res == {'FINISHED'}
+    new = bpy.data.objects["K0_ARAP_Sequence"]
+    assert new.modifiers[0].type == 'MESH_CACHE'
+    d = diag(keys[0])
+    for key, frame in zip(keys, (1, 4, 10)):  # key 1 at t = 1/3, on the cache's one-sample-per-frame grid
+        assert np.linalg.norm(evaluated_coords(bpy, new, frame) - key, axis=1).max() <= 1e-5 * d
+
+
+def test_the_list_order_is_the_frame_order_and_up_down_reorders(bpy):
+    objs, keys, f = tubes(bpy)
+    select(bpy, objs, objs[0])
+    seq = bpy.context.scene.arap_morph_sequence
+    bpy.context.scene.frame_start, bpy.context.scene.frame_end = 1, 9
+    assert bpy.ops.arap_morph.sequence_fill() == {'FINISHED'}
+    assert [(k.name, k.frame) for k in seq.keys] == [("K0", 1), ("K1", 5), ("K2", 9)]
+    seq.active = 2
+    assert bpy.ops.arap_morph.sequence_move(direction='UP') == {'FINISHED'}
+    assert [(k.name, k.frame) for k in seq.keys] == [("K0", 1), ("K2", 5), ("K1", 9)]  # frames stay in place
+    assert seq.active == 1
+    assert bpy.ops.arap_morph.sequence_move(direction='UP') == {'FINISHED'}
+    assert bpy.ops.arap_morph.sequence_move(direction='UP') == {'CANCELLED'}  # already first
+    assert [k.name for k in seq.keys] == ["K2", "K0", "K1"]
+    assert bpy.ops.arap_morph.morph_sequence(from_list=True, mode='SURFACE') == {'FINISHED'}
+    new = bpy.data.objects["K2_ARAP_Sequence"]
+    assert list(new["arap_morph"]["keys"]) == ["K2", "K0", "K1"]
+    d = diag(keys[0])
+    for key, frame in zip((keys[2], keys[0], keys[1]), (1, 5, 9)):
+        assert np.linalg.norm(evaluated_coords(bpy, new, frame) - key, axis=1).max() <= 1e-5 * d
+    # given frames order the keys (the list need not be sorted)
+    assert bpy.ops.arap_morph.morph_sequence(keys=[{"name": "K1", "frame": 20}, {"name": "K0", "frame": 2}],
+                                             mode='SURFACE', inbetweens=3) == {'FINISHED'}
+    assert list(bpy.context.view_layer.objects.active["arap_morph"]["keys"]) == ["K0", "K1"]
+    assert bpy.ops.arap_morph.sequence_remove() == {'FINISHED'}
+    assert len(seq.keys) == 2
+
+
+def test_shape_keys_of_one_mesh(bpy):
+    v, f = tube(rings=5, segments=6)
+    ob = mesh_object(bpy, "Arm", v, f)
+    ob.shape_key_add(name="Basis", from_mix=False)
+    poses = [bent(v, a) for a in (0.8, 1.6, 2.4)]
+    for i, p in enumerate(poses):
+        kb = ob.shape_key_add(name=f"Bend{i + 1}", from_mix=False)
+        kb.data.foreach_set("co", p.astype(np.float32).ravel())
+        kb.value = 0.0
+    names = ["Basis", "Bend1", "Bend2", "Bend3"]
+    frames = [1, 5, 13, 17]
+    res = bpy.ops.arap_morph.morph_sequence(key_source='SHAPE_KEYS', object="Arm", mode='SURFACE',
+                                            keys=[{"name": n, "frame": fr} for n, fr in zip(names, frames)])
+    assert res == {'FINISHED'}
+    blocks = ob.data.shape_keys.key_blocks
+    prefix = "ARAP Basis>Bend3 (4 keys)"
+    new = [k.name for k in blocks][4:]
+    assert new and all(n.startswith(prefix + " ") for n in new)
+    assert all(blocks[n].relative_key == blocks["Basis"] for n in new)
+    assert prefix in ob["arap_morph_shape_keys"]  # removable like Morph Shape Keys
+    fc = next(fc for fc in ob.animation_data.action.layers[0].strips[0].channelbags[0].fcurves
+              if fc.data_path == f'["{prefix}"]')
+    assert [kp.co[0] for kp in fc.keyframe_points] == frames
+    d = diag(v)
+    for key, frame in zip([v] + poses, frames):
+        assert np.linalg.norm(evaluated_coords(bpy, ob, frame) - key, axis=1).max() <= 1e-5 * d, frame
+    # the user's keys are unchanged
+    for n, p in zip(names[1:], poses):
+        co = np.empty(3 * len(v), np.float32)
+        blocks[n].data.foreach_get("co", co)
+        np.testing.assert_allclose(co.reshape(-1, 3), p, atol=1e-6)
+    assert bpy.ops.arap_morph.remove_shape_key_morph(object="Arm") == {'FINISHED'}
+    assert [k.name for k in blocks] == names
+
+
+@pytest.mark.parametrize("case, match", [
+    ("one key", r"needs at least two keys; got 1 \('K0'\)"),
+    ("topology", r"Topology differs: key 'Other' has 26 vertices, the first key 'K0' has 32"),
+    ("non-mesh", r"'Lamp' \(key 2\) is a light object, not a mesh"),
+    ("same frame", r"Keys 'K0' and 'K1' are both at frame 3"),
+    ("missing", r"No object named 'Nope' \(key 2 of the sequence\)"),
+    ("shape key", r"Mesh 'K0' needs at least two shape keys"),
+])
+def test_bad_input_gives_a_specific_message_and_changes_nothing(bpy, case, match):
+    objs, keys, f = tubes(bpy)
+    other = mesh_object(bpy, "Other", *tube(rings=4, segments=6))
+    lamp = bpy.data.objects.new("Lamp", bpy.data.lights.new("Lamp", 'POINT'))
+    bpy.context.scene.collection.objects.link(lamp)
+    kw = dict(mode='SURFACE')
+    if case == "one key":
+        select(bpy, [objs[0]], objs[0])
+    elif case == "topology":
+        kw["keys"] = [{"name": "K0", "frame": 1}, {"name": "Other", "frame": 5}]
+    elif case == "non-mesh":
+        select(bpy, [objs[0], lamp], objs[0])
+    elif case == "same frame":
+        kw["keys"] = [{"name": "K0", "frame": 3}, {"name": "K1", "frame": 3}]
+    elif case == "missing":
+        kw["keys"] = [{"name": "K0", "frame": 1}, {"name": "Nope", "frame": 5}]
+    else:
+        kw.update(key_source='SHAPE_KEYS', object="K0")
+    del other
+    before = snapshot(bpy)
+    with pytest.raises(RuntimeError, match=match):
+        bpy.ops.arap_morph.morph_sequence(**kw)
+    assert snapshot(bpy) == before
