@@ -341,10 +341,11 @@ keys of one mesh), each key at its frame, all played by one Morph control t"""
         names, frames = [n for n, _ in items], [f for _, f in items]
         check_t_range(self.t_min, self.t_max)
         check_inbetweens(self.inbetweens)
-        messages = []
-        if self.method == 'ARAP_SYMMETRIC':
+        messages, method = [], self.method
+        if method == 'ARAP_SYMMETRIC':
             messages.append(('INFO', "ARAP Symmetric is a pair method: the sequence uses As-Rigid-As-Possible"))
-        work = SequenceWork(source_name=names[0], target_name=names[-1], method=self.method, space='LOCAL',
+            method = 'ARAP'
+        work = SequenceWork(source_name=names[0], target_name=names[-1], method=method, space='LOCAL',
                             plan=None, messages=messages, kind=self.key_source, names=names, frames=frames,
                             times=key_times(frames), spline=SPLINES[self.key_spline],
                             use_cache=self.use_precompute_cache)

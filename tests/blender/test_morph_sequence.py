@@ -1,6 +1,8 @@
 """Morph Sequence: one ARAP path through several key meshes (or shape keys of one mesh), baked to one
 result played by one Morph control t, each key exact at its frame; the list, its order, and the
 messages for bad input."""
+import sys
+
 import numpy as np
 import pytest
 from bhelpers import coords, data_dir, evaluated_coords, mesh_object, select, snapshot, triangles, tube
@@ -58,6 +60,20 @@ def test_horse_gallop_keys_exact_at_their_frames_and_the_core_path_between(bpy, 
     assert np.linalg.norm(mid - ref(0.5), axis=1).max() <= 1.5e-3 * d
     # ... which is not the linear blend of the two neighbouring keys
     assert np.linalg.norm(mid - 0.5 * (keys[1] + keys[2]), axis=1).max() > 5e-3 * d
+    # a point cache holds one exact frame per frame: frame 2 (t = 1/6) is the core sequence itself
+    res = bpy.ops.arap_morph.morph_sequence(keys=[{"name": f"Horse{n}", "frame": fr} for n, fr in zip(GALLOP, frames)],
+                                            mode='SURFACE', output='POINT_CACHE')
+    assert res == {'FINISHED'}
+    cached = bpy.data.objects["Horse0001_ARAP_Sequence.001"]
+    assert np.linalg.norm(evaluated_coords(bpy, cached, 2) - ref(1 / 6), axis=1).max() <= 1e-5 * d
+
+    # between the keys the edges keep (within 1% on average) the key lengths blended by the same spline
+    def lengths(v):
+        return np.linalg.norm(v[tris[:, [1, 2, 0]]] - v[tris], axis=2)
+    key_lengths = np.array([lengths(v) for v in keys])
+    for obj, frame in ((cached, 2), (cached, 4), (cached, 6), (new, 4)):
+        blended = ref.tet_sequence.spline(key_lengths, (frame - 1) / 6)
+        assert np.mean(np.abs(lengths(evaluated_coords(bpy, obj, frame)) / blended - 1)) < 0.01, (obj.name, frame)
     # the user's meshes are untouched
     for name, key in zip(GALLOP, keys):
         np.testing.assert_allclose(coords(bpy.data.objects[f"Horse{name}"].data), key, atol=1e-6)
@@ -169,6 +185,7 @@ def test_shape_keys_of_one_mesh(bpy):
     ("one key", r"needs at least two keys; got 1 \('K0'\)"),
     ("topology", r"Topology differs: key 'Other' has 26 vertices, the first key 'K0' has 32"),
     ("non-mesh", r"'Lamp' \(key 2\) is a light object, not a mesh"),
+    ("vertex order", r"Topology differs: face 0 of key 'Shuffled' uses other vertices than in the first key 'K0'"),
     ("same frame", r"Keys 'K0' and 'K1' are both at frame 3"),
     ("missing", r"No object named 'Nope' \(key 2 of the sequence\)"),
     ("shape key", r"Mesh 'K0' needs at least two shape keys"),
@@ -176,6 +193,7 @@ def test_shape_keys_of_one_mesh(bpy):
 def test_bad_input_gives_a_specific_message_and_changes_nothing(bpy, case, match):
     objs, keys, f = tubes(bpy)
     other = mesh_object(bpy, "Other", *tube(rings=4, segments=6))
+    mesh_object(bpy, "Shuffled", keys[1], [tuple(face[1:]) + (face[0],) for face in f])
     lamp = bpy.data.objects.new("Lamp", bpy.data.lights.new("Lamp", 'POINT'))
     bpy.context.scene.collection.objects.link(lamp)
     kw = dict(mode='SURFACE')
@@ -183,6 +201,8 @@ def test_bad_input_gives_a_specific_message_and_changes_nothing(bpy, case, match
         select(bpy, [objs[0]], objs[0])
     elif case == "topology":
         kw["keys"] = [{"name": "K0", "frame": 1}, {"name": "Other", "frame": 5}]
+    elif case == "vertex order":
+        kw["keys"] = [{"name": "K0", "frame": 1}, {"name": "Shuffled", "frame": 5}]
     elif case == "non-mesh":
         select(bpy, [objs[0], lamp], objs[0])
     elif case == "same frame":
@@ -196,3 +216,99 @@ def test_bad_input_gives_a_specific_message_and_changes_nothing(bpy, case, match
     with pytest.raises(RuntimeError, match=match):
         bpy.ops.arap_morph.morph_sequence(**kw)
     assert snapshot(bpy) == before
+
+
+def shown_world(bpy, obj, frame):
+    co = evaluated_coords(bpy, obj, frame)
+    m = np.array(obj.matrix_world)
+    return co @ m[:3, :3].T + m[:3, 3]
+
+
+def test_keys_as_the_viewport_shows_them(bpy):
+    """A key with an unapplied Simple Deform and a moved, rotated key are morphed as shown; the result
+    (a copy of the first key without its deformers) shows each key at its frame in world space."""
+    v, f = tube(rings=5, segments=6)
+    k0 = mesh_object(bpy, "K0", v, f)
+    k1 = mesh_object(bpy, "K1", v, f, location=(2, 0, 0))
+    k1.rotation_euler = (0, 0, 0.4)
+    mod = k1.modifiers.new("Bend", 'SIMPLE_DEFORM')
+    mod.deform_method, mod.deform_axis, mod.angle = 'BEND', 'X', 1.2
+    k2 = mesh_object(bpy, "K2", bent(v, 1.5), f, location=(4, 0, 0))
+    k0.modifiers.new("Twist", 'SIMPLE_DEFORM').angle = 0.3  # the first key's deformer is in the morph, too
+    bpy.context.view_layer.update()
+    res = bpy.ops.arap_morph.morph_sequence(keys=[{"name": n, "frame": fr} for n, fr in (("K0", 1), ("K1", 6),
+                                                                                          ("K2", 11))],
+                                            mode='SURFACE')
+    assert res == {'FINISHED'}
+    new = bpy.data.objects["K0_ARAP_Sequence"]
+    assert [m.type for m in new.modifiers] == []  # the deformation is in the morph: not applied again
+    for obj, frame in ((k0, 1), (k1, 6), (k2, 11)):
+        want = shown_world(bpy, obj, frame)
+        assert np.abs(shown_world(bpy, new, frame) - want).max() <= 1e-5 * diag(want), obj.name
+    assert list(k1.modifiers) == [mod] and mod.show_viewport
+
+
+def test_subdivision_on_every_key_runs_on_the_cages_and_stays_on_the_result(bpy):
+    objs, keys, f = tubes(bpy)
+    for o in objs:
+        o.modifiers.new("Subdivision", 'SUBSURF').levels = 1
+    res = bpy.ops.arap_morph.morph_sequence(keys=[{"name": o.name, "frame": 1 + 4 * i} for i, o in enumerate(objs)],
+                                            mode='SURFACE')
+    assert res == {'FINISHED'}
+    new = bpy.data.objects["K0_ARAP_Sequence"]
+    assert [m.type for m in new.modifiers] == ['SUBSURF']
+    assert len(new.data.vertices) == len(keys[0])
+    for o, frame in zip(objs, (1, 5, 9)):
+        want = evaluated_coords(bpy, o, frame)
+        assert np.abs(evaluated_coords(bpy, new, frame) - want).max() <= 1e-5 * diag(want)
+    assert all(m.show_viewport for o in objs for m in o.modifiers)
+
+
+def test_subdivision_on_one_key_only_names_the_modifier(bpy):
+    objs, keys, f = tubes(bpy)
+    objs[1].modifiers.new("Subdivision", 'SUBSURF').levels = 1
+    before = snapshot(bpy)
+    with pytest.raises(RuntimeError, match=r"'Subdivision' modifier \(Subdivision Surface\) changes the topology"):
+        bpy.ops.arap_morph.morph_sequence(keys=[{"name": o.name, "frame": 1 + 4 * i} for i, o in enumerate(objs)],
+                                          mode='SURFACE')
+    assert snapshot(bpy) == before
+
+
+def test_volume_mode_exact_at_the_keys(bpy):
+    objs, keys, f = tubes(bpy, angles=(0.0, 1.2, 2.0))
+    res = bpy.ops.arap_morph.morph_sequence(keys=[{"name": o.name, "frame": 1 + 5 * i} for i, o in enumerate(objs)],
+                                            mode='VOLUME')
+    assert res == {'FINISHED'}
+    new = bpy.data.objects["K0_ARAP_Sequence"]
+    assert new["arap_morph"]["mode"] == 'VOLUME'
+    for key, frame in zip(keys, (1, 6, 11)):
+        assert np.linalg.norm(evaluated_coords(bpy, new, frame) - key, axis=1).max() <= 1e-5 * diag(key)
+
+
+def test_auto_mode_volume_for_closed_surface_for_open(blender):
+    seq = sys.modules[blender.module.__name__ + ".operators.morph_sequence"]
+    v, f = tube(rings=3, segments=6)
+    tris = np.array([t for q in f for t in ([(q[0], q[1], q[2]), (q[0], q[2], q[3])] if len(q) == 4 else [q])])
+    mode, why = seq.auto_mode(tris, len(v))
+    assert (mode, why) == ('VOLUME', "the surface is closed") or "not available" in why
+    open_tube = tris[:-12]  # without the two caps (the last 12 triangles)
+    assert seq.auto_mode(open_tube, len(v)) == ('SURFACE', "the surface is open (12 boundary edges)")
+
+
+def test_pair_only_method_is_replaced_and_said(bpy, capfd):
+    objs, keys, f = tubes(bpy)
+    select(bpy, objs, objs[0])
+    res = bpy.ops.arap_morph.morph_sequence(mode='SURFACE', method='ARAP_SYMMETRIC', frame_start=1, frame_end=9)
+    assert res == {'FINISHED'}
+    assert "ARAP Symmetric is a pair method: the sequence uses As-Rigid-As-Possible" in capfd.readouterr().out
+    assert bpy.data.objects["K0_ARAP_Sequence"]["arap_morph"]["method"] == 'ARAP'
+
+
+def test_linear_method_goes_straight_from_key_to_key(bpy):
+    objs, keys, f = tubes(bpy)
+    res = bpy.ops.arap_morph.morph_sequence(keys=[{"name": o.name, "frame": 1 + 4 * i} for i, o in enumerate(objs)],
+                                            method='LINEAR', inbetweens=5)
+    assert res == {'FINISHED'}
+    new = bpy.data.objects["K0_ARAP_Sequence"]
+    np.testing.assert_allclose(evaluated_coords(bpy, new, 3), 0.5 * (keys[0] + keys[1]), atol=1e-5)
+    np.testing.assert_allclose(evaluated_coords(bpy, new, 7), 0.5 * (keys[1] + keys[2]), atol=1e-5)
