@@ -179,6 +179,14 @@ def test_shape_keys_of_one_mesh(bpy):
         np.testing.assert_allclose(co.reshape(-1, 3), p, atol=1e-6)
     assert bpy.ops.arap_morph.remove_shape_key_morph(object="Arm") == {'FINISHED'}
     assert [k.name for k in blocks] == names
+    # every frame 0: spread evenly over Frame Start–End
+    res = bpy.ops.arap_morph.morph_sequence(key_source='SHAPE_KEYS', object="Arm", mode='SURFACE', frame_start=1,
+                                            frame_end=10, keys=[{"name": n, "frame": 0} for n in names])
+    assert res == {'FINISHED'}
+    fc = next(fc for fc in ob.animation_data.action.layers[0].strips[0].channelbags[0].fcurves
+              if fc.data_path == f'["{prefix}"]')
+    assert [kp.co[0] for kp in fc.keyframe_points] == [1, 4, 7, 10]
+    assert abs(np.linalg.norm(evaluated_coords(bpy, ob, 7) - poses[1], axis=1).max()) <= 1e-5 * d
 
 
 @pytest.mark.parametrize("case, match", [
@@ -312,3 +320,34 @@ def test_linear_method_goes_straight_from_key_to_key(bpy):
     new = bpy.data.objects["K0_ARAP_Sequence"]
     np.testing.assert_allclose(evaluated_coords(bpy, new, 3), 0.5 * (keys[0] + keys[1]), atol=1e-5)
     np.testing.assert_allclose(evaluated_coords(bpy, new, 7), 0.5 * (keys[1] + keys[2]), atol=1e-5)
+
+
+def test_sidebar_panel_lists_the_keys_and_runs_the_list(bpy, blender):
+    from test_morph_meshes import _Layout
+
+    class Layout(_Layout):
+        def _sub(self, *a, **k):
+            return Layout(self.bpy, self.log)
+        box = column = row = _sub
+
+        def template_list(self, list_type, list_id, data, prop, active_data, active_prop, **k):
+            assert prop in data.bl_rna.properties and active_prop in active_data.bl_rna.properties
+            self.log.append(("list", list_type, [item.name for item in getattr(data, prop)]))
+
+    objs, keys, f = tubes(bpy)
+    select(bpy, objs, objs[0])
+    assert bpy.ops.arap_morph.sequence_fill() == {'FINISHED'}
+    log = []
+    panel = type("P", (), {"layout": Layout(bpy, log)})()
+    with bpy.context.temp_override(active_object=objs[0], selected_objects=objs):
+        bpy.types.ARAP_MORPH_PT_sequence.draw(panel, bpy.context)
+    assert ("list", "ARAP_MORPH_UL_sequence_keys", ["K0", "K1", "K2"]) in log
+    assert ("set", "arap_morph.morph_sequence", "from_list", True) in log
+    assert ("set", "arap_morph.morph_sequence", "key_spline", 'CUBIC') in log
+    assert ("operator", "arap_morph.sequence_move") in log
+    # Object ▸ Animation offers it too
+    assert bpy.ops.arap_morph.morph_sequence(from_list=True, mode='SURFACE') == {'FINISHED'}
+    menus = sys.modules[blender.module.__name__ + ".arap_morph_addon.menus"]
+    log = []
+    menus.draw_animation_menu(type("M", (), {"layout": Layout(bpy, log)})(), bpy.context)
+    assert ("operator", "arap_morph.morph_sequence") in log
