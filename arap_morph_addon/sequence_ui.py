@@ -6,7 +6,13 @@ import bpy
 from bpy.props import CollectionProperty, EnumProperty, IntProperty, PointerProperty, StringProperty
 
 from ..operators.errors import MorphError
-from ..operators.morph_sequence import KEY_SOURCE_ITEMS, ARAP_MORPH_PG_sequence_key, default_keys, spread_frames
+from ..operators.morph_sequence import (
+    KEY_SOURCE_ITEMS,
+    ARAP_MORPH_PG_sequence_key,
+    default_keys,
+    sequence_status,
+    spread_frames,
+)
 from ..operators.settings import MESH_SETTINGS, SequenceSettings, copy_settings, setting_names
 
 
@@ -121,16 +127,16 @@ class ARAP_MORPH_PT_sequence(bpy.types.Panel):
         col.separator()
         col.operator("arap_morph.sequence_move", text="", icon='TRIA_UP').direction = 'UP'
         col.operator("arap_morph.sequence_move", text="", icon='TRIA_DOWN').direction = 'DOWN'
+        ok, message = sequence_status(context, seq, s.space, s.use_evaluated and seq.key_source == 'OBJECTS')
+        layout.label(text=message, icon='CHECKMARK' if ok else 'ERROR')
         layout.prop(seq, "key_spline")
         row = layout.row()
         row.scale_y = 1.4
-        row.enabled = len(seq.keys) >= 2
+        row.enabled = ok
         op = row.operator("arap_morph.morph_sequence", icon='SEQUENCE')
         copy_settings(s, op, MESH_SETTINGS, use_scene_range=s.use_scene_range)
         copy_settings(seq, op, setting_names(SequenceSettings), use_scene_range=s.use_scene_range)
         op.from_list = True
-        if len(seq.keys) < 2:
-            layout.label(text="Add two or more keys (select the meshes, then +)", icon='INFO')
 
 
 classes = (ARAP_MORPH_PG_sequence, ARAP_MORPH_UL_sequence_keys, ARAP_MORPH_OT_sequence_fill,

@@ -19,7 +19,7 @@ from dataclasses import dataclass, field
 
 import bpy
 import numpy as np
-from bpy.props import BoolProperty, CollectionProperty, EnumProperty, IntProperty, StringProperty
+from bpy.props import BoolProperty, BoolVectorProperty, CollectionProperty, EnumProperty, IntProperty, StringProperty
 
 from . import bake
 from .common import (
@@ -57,12 +57,23 @@ from .runner import (
 )
 from .selection import check_scale, selected_and_active
 from .settings import MeshSettings, MorphSettings, SequenceSettings
-from .viewport_shapes import ShownPair, cages_shown, modifier_label, plan_shown_pair, shown_depsgraph, topology_tail
+from .viewport_shapes import (
+    ShownPair,
+    cages_shown,
+    evaluated_counts,
+    modifier_label,
+    plan_shown_pair,
+    shown_depsgraph,
+    topology_message,
+    topology_tail,
+)
 
 KEY_SOURCE_ITEMS = (
     ('OBJECTS', "Objects", "Several mesh objects of one topology: the result is a new object"),
     ('SHAPE_KEYS', "Shape Keys", "Several shape keys of one mesh: in-between shape keys of that mesh"),
 )
+#: keys that get up/down buttons in the redo panel
+MOVABLE_KEYS = 32
 #: key_spline -> the core's interpolation name
 SPLINES = {'CUBIC': "cubic", 'CATMULL_ROM': "catmull-rom", 'LINEAR': "linear"}
 
@@ -122,6 +133,16 @@ def ordered_keys(items: list[tuple[str, int]]) -> list[tuple[str, int]]:
     return out
 
 
+def moved(items: list[tuple[str, int]], up: list[bool], down: list[bool]) -> list[tuple[str, int]]:
+    """The keys with the names of a pressed key and its neighbour swapped (the frames stay in place)."""
+    names, frames = [n for n, _ in items], [f for _, f in items]
+    for i in range(min(len(names), len(up))):
+        j = i - 1 if up[i] else i + 1 if down[i] else None
+        if j is not None and 0 <= j < len(names):
+            names[i], names[j] = names[j], names[i]
+    return list(zip(names, frames))
+
+
 def default_keys(context, kind: str, obj_name: str) -> list[str]:
     """The keys when none are given: the selected objects by name, or the shape keys of the object."""
     if kind == 'SHAPE_KEYS':
@@ -143,6 +164,16 @@ def shape_key_object(context, obj_name: str):
     return obj
 
 
+def shape_key_blocks(obj, names: list[str]):
+    """The key blocks of ``obj``, after checking that every name is one of them."""
+    blocks = obj.data.shape_keys.key_blocks
+    for name in names:
+        if blocks.get(name) is None:
+            raise MorphError(f"Mesh '{obj.name}' has no shape key named '{name}'; it has "
+                             + ", ".join(f"'{k.name}'" for k in blocks))
+    return blocks
+
+
 def key_objects(names: list[str], space: str) -> list:
     """The key objects, each a mesh (messages name the key and say what to do)."""
     objs = []
@@ -159,17 +190,29 @@ def key_objects(names: list[str], space: str) -> list:
     return objs
 
 
-def check_key_topology(first: MeshData, key: MeshData, shown_message=None) -> None:
-    """MorphError saying how ``key``'s mesh differs from the first key's, and what to do."""
-    todo = (f"every key must be the first key's mesh in another pose (same vertices and faces, in the same "
-            f"order); remove '{key.name}' from the sequence or give it that mesh")
-    for what, a, b in (("vertices", len(first.co), len(key.co)), ("faces", len(first.poly_sizes),
-                                                                   len(key.poly_sizes))):
-        if a != b:
-            if shown_message:
-                raise MorphError(shown_message)
-            raise MorphError(f"Topology differs: key '{key.name}' has {b} {what}, the first key '{first.name}' "
-                             f"has {a}; {todo}")
+def _todo(name: str) -> str:
+    return (f"every key must be the first key's mesh in another pose (same vertices and faces, in the same "
+            f"order); remove '{name}' from the sequence or give it that mesh")
+
+
+def check_key_counts(names: list[str], counts: list[tuple[int, int]], shown_message=None) -> None:
+    """MorphError unless every key (name, (vertices, faces)) has faces and the first key's counts.
+    ``shown_message(i)``: the message naming the modifier when key i shows another vertex count."""
+    for name, (nv, nf) in zip(names, counts):
+        if nv == 0:
+            raise MorphError(f"Mesh '{name}' is empty (no vertices)")
+        if nf == 0:
+            raise MorphError(f"Mesh '{name}' has no faces (only {nv} loose vertices/edges)")
+    for i, (name, count) in enumerate(zip(names[1:], counts[1:]), start=1):
+        for what, a, b in (("vertices", counts[0][0], count[0]), ("faces", counts[0][1], count[1])):
+            if a != b:
+                message = shown_message(i) if shown_message is not None else None
+                raise MorphError(message or f"Topology differs: key '{name}' has {b} {what}, the first key "
+                                            f"'{names[0]}' has {a}; {_todo(name)}")
+
+
+def check_key_topology(first: MeshData, key: MeshData) -> None:
+    """MorphError saying where ``key``'s faces (same counts) differ from the first key's."""
     if not (np.array_equal(first.poly_sizes, key.poly_sizes) and np.array_equal(first.corner_verts,
                                                                                   key.corner_verts)):
         starts = np.concatenate(([0], np.cumsum(first.poly_sizes)))
@@ -180,9 +223,41 @@ def check_key_topology(first: MeshData, key: MeshData, shown_message=None) -> No
             k = int(np.flatnonzero(first.corner_verts != key.corner_verts)[0])
             i = int(np.searchsorted(starts, k, side="right") - 1)
         raise MorphError(f"Topology differs: face {i} of key '{key.name}' uses other vertices than in the first "
-                         f"key '{first.name}'; {todo}")
+                         f"key '{first.name}'; {_todo(key.name)}")
     if not np.all(np.isfinite(key.co)):
         raise MorphError(f"Mesh '{key.name}' has non-finite vertex coordinates")
+
+
+def shown_key_counts(context, objs) -> list[tuple[int, int]]:
+    """(vertices, faces) of what the morph of the shown keys runs on (cheap: no mesh reading)."""
+    depsgraph = context.evaluated_depsgraph_get()
+    if plan_shown_keys(objs, depsgraph).on_cage:
+        return [(len(o.data.vertices), len(o.data.polygons)) for o in objs]
+    return [evaluated_counts(o, depsgraph) for o in objs]
+
+
+def shown_topology_message(objs, counts):
+    """shown_message for check_key_counts: the modifier that makes key i show another vertex count."""
+    return lambda i: topology_message(objs[0], objs[i], (counts[0][0], counts[i][0]))
+
+
+def sequence_status(context, seq, space: str, evaluated: bool) -> tuple[bool, str]:
+    """Whether the sidebar list ``seq`` qualifies, by the operator's own checks (the cheap ones:
+    names, types, frames, counts). Returns (ok, the problem or "Ready: ...")."""
+    try:
+        items = ordered_keys([(k.name, k.frame) for k in seq.keys])
+        names = [n for n, _ in items]
+        if seq.key_source == 'SHAPE_KEYS':
+            obj = shape_key_object(context, seq.object)
+            shape_key_blocks(obj, names)
+            return True, f"Ready: {len(names)} shape keys of '{obj.name}'"
+        objs = key_objects(names, space)
+        counts = shown_key_counts(context, objs) if evaluated else \
+            [(len(o.data.vertices), len(o.data.polygons)) for o in objs]
+        check_key_counts(names, counts, shown_topology_message(objs, counts) if evaluated else None)
+    except MorphError as exc:
+        return False, str(exc)
+    return True, f"Ready: {len(names)} keys, {counts[0][0]} vertices each"
 
 
 def plan_shown_keys(objs, depsgraph) -> ShownPair:
@@ -274,6 +349,11 @@ keys of one mesh), each key at its frame, all played by one Morph control t"""
                                          "or all shape keys, spread evenly over Frame Start to Frame End)")
     from_list: BoolProperty(name="From Sidebar List", default=False, options={'SKIP_SAVE'},
                             description="Take the keys from the sidebar's Morph Sequence list")
+    # the redo panel's up/down buttons: a pressed button is one True entry, applied once by the re-run
+    move_up: BoolVectorProperty(name="Move Up", size=MOVABLE_KEYS, options={'SKIP_SAVE', 'HIDDEN'},
+                                description="Move this key earlier (the frames stay in place)")
+    move_down: BoolVectorProperty(name="Move Down", size=MOVABLE_KEYS, options={'SKIP_SAVE', 'HIDDEN'},
+                                  description="Move this key later (the frames stay in place)")
 
     @classmethod
     def poll(cls, context):
@@ -287,10 +367,13 @@ keys of one mesh), each key at its frame, all played by one Morph control t"""
         if self.key_source == 'SHAPE_KEYS':
             layout.prop(self, "object")
         col = layout.column(align=True)
-        for item in self.keys:
+        for i, item in enumerate(self.keys):
             row = col.row(align=True)
             row.prop(item, "name", text="")
             row.prop(item, "frame", text="")
+            if i < MOVABLE_KEYS:
+                row.prop(self, "move_up", index=i, text="", icon='TRIA_UP', toggle=True)
+                row.prop(self, "move_down", index=i, text="", icon='TRIA_DOWN', toggle=True)
         col = layout.column()
         for name in ("method", "key_spline", "mode", "tet_detail", "use_evaluated", "space", "output",
                      "inbetweens", "max_deviation", "t_min", "t_max"):
@@ -310,7 +393,8 @@ keys of one mesh), each key at its frame, all played by one Morph control t"""
             for src in listed.keys:
                 item = self.keys.add()
                 item.name, item.frame = src.name, src.frame
-        items = [(k.name, k.frame) for k in self.keys]
+        items = moved([(k.name, k.frame) for k in self.keys], list(self.move_up), list(self.move_down))
+        self.move_up = self.move_down = (False,) * MOVABLE_KEYS
         if not items:
             items = [(name, 0) for name in default_keys(context, self.key_source, self.object)]
         if len(items) >= 2 and all(f == 0 for _, f in items):
@@ -360,11 +444,7 @@ keys of one mesh), each key at its frame, all played by one Morph control t"""
 
     def read_shape_keys(self, context, work: SequenceWork) -> None:
         obj = shape_key_object(context, self.object)
-        blocks = obj.data.shape_keys.key_blocks
-        for name in work.names:
-            if blocks.get(name) is None:
-                raise MorphError(f"Mesh '{obj.name}' has no shape key named '{name}'; it has "
-                                 + ", ".join(f"'{k.name}'" for k in blocks))
+        blocks = shape_key_blocks(obj, work.names)
         mesh = obj.data
         mesh.calc_loop_triangles()
         faces = np.empty(3 * len(mesh.loop_triangles), dtype=np.int32)
@@ -401,17 +481,10 @@ keys of one mesh), each key at its frame, all played by one Morph control t"""
         else:
             depsgraph = context.evaluated_depsgraph_get()
             meshes = [read_mesh_object(o, depsgraph, evaluated=False, space=self.space) for o in objs]
-        for m in meshes:
-            if len(m.co) == 0:
-                raise MorphError(f"Mesh '{m.name}' is empty (no vertices)")
-            if len(m.poly_sizes) == 0:
-                raise MorphError(f"Mesh '{m.name}' has no faces (only loose vertices/edges)")
-        for obj, m in zip(objs[1:], meshes[1:]):
-            shown_message = None
-            if self.use_evaluated and len(m.co) != len(meshes[0].co):
-                from .viewport_shapes import topology_message
-                shown_message = topology_message(objs[0], obj, (len(meshes[0].co), len(m.co)))
-            check_key_topology(meshes[0], m, shown_message)
+        counts = [(len(m.co), len(m.poly_sizes)) for m in meshes]
+        check_key_counts(work.names, counts, shown_topology_message(objs, counts) if self.use_evaluated else None)
+        for m in meshes[1:]:
+            check_key_topology(meshes[0], m)
         work.keys = np.stack([m.co for m in meshes])
         work.faces = meshes[0].triangles
         work.base_co = meshes[0].local_co

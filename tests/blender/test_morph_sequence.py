@@ -142,6 +142,14 @@ def test_the_list_order_is_the_frame_order_and_up_down_reorders(bpy):
     assert bpy.ops.arap_morph.morph_sequence(keys=[{"name": "K1", "frame": 20}, {"name": "K0", "frame": 2}],
                                              mode='SURFACE', inbetweens=3) == {'FINISHED'}
     assert list(bpy.context.view_layer.objects.active["arap_morph"]["keys"]) == ["K0", "K1"]
+    # the redo panel's up/down buttons: a pressed button swaps a key with its neighbour, frames in place
+    up = [False] * 32
+    up[1] = True
+    res = bpy.ops.arap_morph.morph_sequence(keys=[{"name": "K0", "frame": 2}, {"name": "K1", "frame": 7},
+                                                  {"name": "K2", "frame": 9}], move_up=up, mode='SURFACE')
+    assert res == {'FINISHED'}
+    new = bpy.context.view_layer.objects.active
+    assert list(new["arap_morph"]["keys"]) == ["K1", "K0", "K2"] and list(new["arap_morph"]["frames"]) == [2, 7, 9]
     assert bpy.ops.arap_morph.sequence_remove() == {'FINISHED'}
     assert len(seq.keys) == 2
 
@@ -345,6 +353,17 @@ def test_sidebar_panel_lists_the_keys_and_runs_the_list(bpy, blender):
     assert ("set", "arap_morph.morph_sequence", "from_list", True) in log
     assert ("set", "arap_morph.morph_sequence", "key_spline", 'CUBIC') in log
     assert ("operator", "arap_morph.sequence_move") in log
+    assert ("label", "Ready: 3 keys, 32 vertices each") in log
+    # the panel refuses with the operator's words
+    mesh_object(bpy, "Other", *tube(rings=4, segments=6))
+    bpy.context.scene.arap_morph_sequence.keys[2].name = "Other"
+    log.clear()
+    bpy.types.ARAP_MORPH_PT_sequence.draw(panel, bpy.context)
+    problem = "Topology differs: key 'Other' has 26 vertices, the first key 'K0' has 32"
+    assert any(e[0] == "label" and e[1].startswith(problem) for e in log)
+    with pytest.raises(RuntimeError, match=problem):
+        bpy.ops.arap_morph.morph_sequence(from_list=True, mode='SURFACE')
+    bpy.context.scene.arap_morph_sequence.keys[2].name = "K2"
     # Object ▸ Animation offers it too
     assert bpy.ops.arap_morph.morph_sequence(from_list=True, mode='SURFACE') == {'FINISHED'}
     menus = sys.modules[blender.module.__name__ + ".arap_morph_addon.menus"]
