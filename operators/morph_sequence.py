@@ -39,7 +39,7 @@ from .common import (
 )
 from .errors import MorphError
 from .mesh_io import MeshData, matrix_np, new_mesh_object_from, read_mesh_object
-from .morph_shape_keys import key_coords, remove_shape_key_morph, write_inbetweens
+from .morph_shape_keys import RECORD, key_coords, remove_shape_key_morph, write_inbetweens
 from .runner import (
     AUTO_SAMPLES,
     MAX_AUTO_INBETWEENS,
@@ -144,9 +144,12 @@ def moved(items: list[tuple[str, int]], up: list[bool], down: list[bool]) -> lis
 
 
 def default_keys(context, kind: str, obj_name: str) -> list[str]:
-    """The keys when none are given: the selected objects by name, or the shape keys of the object."""
+    """The keys when none are given: the selected objects by name, or the shape keys of the object
+    (without the in-betweens of earlier ARAP morphs)."""
     if kind == 'SHAPE_KEYS':
-        return [kb.name for kb in shape_key_object(context, obj_name).data.shape_keys.key_blocks]
+        obj = shape_key_object(context, obj_name)
+        ours = {name for entry in obj.get(RECORD, {}).values() for name in entry["keys"]}
+        return [kb.name for kb in obj.data.shape_keys.key_blocks if kb.name not in ours]
     selected, _ = selected_and_active(context)
     return sorted(o.name for o in selected)
 
@@ -393,6 +396,7 @@ keys of one mesh), each key at its frame, all played by one Morph control t"""
             for src in listed.keys:
                 item = self.keys.add()
                 item.name, item.frame = src.name, src.frame
+            self.from_list = False  # a redo uses the keys as the redo panel shows (and edits) them
         items = moved([(k.name, k.frame) for k in self.keys], list(self.move_up), list(self.move_down))
         self.move_up = self.move_down = (False,) * MOVABLE_KEYS
         if not items:

@@ -195,6 +195,13 @@ def test_shape_keys_of_one_mesh(bpy):
               if fc.data_path == f'["{prefix}"]')
     assert [kp.co[0] for kp in fc.keyframe_points] == [1, 4, 7, 10]
     assert abs(np.linalg.norm(evaluated_coords(bpy, ob, 7) - poses[1], axis=1).max()) <= 1e-5 * d
+    # no keys given: the object's own shape keys, not the in-betweens of the morph before (re-run replaces them)
+    count = len(blocks)
+    res = bpy.ops.arap_morph.morph_sequence(key_source='SHAPE_KEYS', object="Arm", mode='SURFACE', frame_start=1,
+                                            frame_end=10)
+    assert res == {'FINISHED'}
+    assert len(blocks) == count
+    assert abs(np.linalg.norm(evaluated_coords(bpy, ob, 10) - poses[2], axis=1).max()) <= 1e-5 * d
 
 
 @pytest.mark.parametrize("case, match", [
