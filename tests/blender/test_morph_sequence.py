@@ -212,6 +212,7 @@ def test_shape_keys_of_one_mesh(bpy):
     ("same frame", r"Keys 'K0' and 'K1' are both at frame 3"),
     ("missing", r"No object named 'Nope' \(key 2 of the sequence\)"),
     ("shape key", r"Mesh 'K0' needs at least two shape keys"),
+    ("mirrored", r"The key 2 'K1' has an unapplied negative scale"),
 ])
 def test_bad_input_gives_a_specific_message_and_changes_nothing(bpy, case, match):
     objs, keys, f = tubes(bpy)
@@ -232,6 +233,9 @@ def test_bad_input_gives_a_specific_message_and_changes_nothing(bpy, case, match
         kw["keys"] = [{"name": "K0", "frame": 3}, {"name": "K1", "frame": 3}]
     elif case == "missing":
         kw["keys"] = [{"name": "K0", "frame": 1}, {"name": "Nope", "frame": 5}]
+    elif case == "mirrored":
+        objs[1].scale = (-1, 1, 1)
+        kw["keys"] = [{"name": "K0", "frame": 1}, {"name": "K1", "frame": 5}]
     else:
         kw.update(key_source='SHAPE_KEYS', object="K0")
     del other
@@ -377,3 +381,25 @@ def test_sidebar_panel_lists_the_keys_and_runs_the_list(bpy, blender):
     log = []
     menus.draw_animation_menu(type("M", (), {"layout": Layout(bpy, log)})(), bpy.context)
     assert ("operator", "arap_morph.morph_sequence") in log
+
+
+def test_extrapolated_range_keeps_the_keys_exact(bpy):
+    objs, keys, f = tubes(bpy)
+    res = bpy.ops.arap_morph.morph_sequence(keys=[{"name": o.name, "frame": 1 + 4 * i} for i, o in enumerate(objs)],
+                                            mode='SURFACE', t_min=-0.25, t_max=1.25)
+    assert res == {'FINISHED'}
+    new = bpy.data.objects["K0_ARAP_Sequence"]
+    names = [k.name for k in new.data.shape_keys.key_blocks]
+    assert names[1].endswith("t=-0.250") and names[-1].endswith("t=1.250")
+    ui = new.id_properties_ui("arap_morph_t").as_dict()
+    assert (ui["soft_min"], ui["soft_max"]) == (-0.25, 1.25)
+    for key, frame in zip(keys, (1, 5, 9)):  # t is keyed 0 ... 1 over the keys' frames: the keys stay on them
+        assert np.linalg.norm(evaluated_coords(bpy, new, frame) - key, axis=1).max() <= 1e-5 * diag(key)
+    new.animation_data.action = None
+    new["arap_morph_t"] = 1.25  # overshoot, as an edited F-curve would
+    new.update_tag()
+    ref = core.VolumeSequence(keys, triangles(objs[0].data), [0, 0.5, 1], mode="surface")
+    bpy.context.view_layer.update()
+    dg = bpy.context.evaluated_depsgraph_get()
+    me = new.evaluated_get(dg).to_mesh()
+    assert np.linalg.norm(coords(me) - ref(1.25), axis=1).max() <= 1e-5 * diag(keys[0])
