@@ -97,6 +97,7 @@ class SequenceWork(Work):
     keys: np.ndarray | None = None                      # (k, n, 3) in the chosen space
     faces: np.ndarray | None = None                     # (m, 3) triangles
     mode: str = 'SURFACE'                               # 'VOLUME' or 'SURFACE' (resolved)
+    auto_reason: str | None = None                      # Mode Auto: why it chose ``mode`` (None: not Auto)
     spline: str = "cubic"
     edge_length: float | None = None
     use_cache: bool = True
@@ -285,6 +286,31 @@ def auto_mode(faces: np.ndarray, n: int) -> tuple[str, str]:
     return 'VOLUME', "the surface is closed"
 
 
+#: Mode Auto leaves Volume mode when more than this share of the surface vertices lie far outside the tet mesh
+AUTO_MAX_OUTSIDE = 0.01
+
+
+def build_auto(work: SequenceWork, progress):
+    """build_sequence(); for Mode Auto also the report line saying which mode was used and why:
+    Volume falls back to Surface when the tetrahedralisation fails or leaves more than
+    AUTO_MAX_OUTSIDE of the surface vertices far outside its tet mesh (a thin part it dropped)."""
+    if work.auto_reason is None:
+        return build_sequence(work, progress), []
+    reason = work.auto_reason
+    if work.mode == 'VOLUME':
+        try:
+            path, info = build_sequence(work, progress)
+        except MorphError as exc:
+            reason = f"Volume mode failed ({exc.__cause__ or exc})"
+        else:
+            n, outside = work.keys.shape[1], int(path.embedding.clamped.sum())
+            if outside <= AUTO_MAX_OUTSIDE * n:
+                return (path, info), [('INFO', f"Auto mode used Volume mode: {reason}")]
+            reason = f"the tetrahedraliser left {outside} of {n} surface vertices far outside its tet mesh"
+        work.mode, work.edge_length = 'SURFACE', None
+    return build_sequence(work, progress), [('INFO', f"Auto mode used Surface mode: {reason}")]
+
+
 #: The last sequence built (key -> morph): a redo with other playback settings reuses it.
 _LAST: dict[str, object] = {}
 
@@ -411,18 +437,20 @@ keys of one mesh), each key at its frame, all played by one Morph control t"""
             item.name, item.frame = name, frame
         return items
 
-    def resolved_mode(self, context, faces, n, messages) -> str:
+    def resolve_mode(self, context, work: SequenceWork) -> None:
+        """work.mode ('VOLUME' or 'SURFACE'), and for Mode Auto work.auto_reason; the Default mode is
+        the preference."""
         mode = self.mode
         if mode == 'DEFAULT':
             prefs = get_prefs(context)
             mode = prefs.default_mode if prefs is not None else 'VOLUME'
-        if mode == 'AUTO':
-            mode, why = auto_mode(faces, n)
-            messages.append(('INFO', f"Auto mode used {mode.capitalize()} mode: {why}"))
-        elif mode == 'VOLUME' and self.method != 'LINEAR' and not volume_mode_available():
-            messages.append(('WARNING', "pytetwild (fTetWild) is not available on this platform: using Surface mode"))
+        if mode == 'AUTO' and work.method != 'LINEAR':
+            mode, work.auto_reason = auto_mode(work.faces, work.keys.shape[1])
+        elif mode == 'VOLUME' and work.method != 'LINEAR' and not volume_mode_available():
+            work.messages.append(('WARNING', "pytetwild (fTetWild) is not available on this platform: "
+                                             "using Surface mode"))
             mode = 'SURFACE'
-        return mode
+        work.mode = 'SURFACE' if mode == 'AUTO' else mode
 
     def prepare(self, context) -> SequenceWork:
         items = self.resolve_keys(context)
@@ -441,7 +469,7 @@ keys of one mesh), each key at its frame, all played by one Morph control t"""
             self.read_shape_keys(context, work)
         else:
             self.read_objects(context, work)
-        work.mode = self.resolved_mode(context, work.faces, work.keys.shape[1], messages)
+        self.resolve_mode(context, work)
         work.edge_length = self.tet_detail if (work.mode == 'VOLUME' and self.tet_detail > 0) else None
         import_core()  # fail early, in the main thread, when the numerics cannot load
         return work
@@ -514,9 +542,9 @@ keys of one mesh), each key at its frame, all played by one Morph control t"""
         plan = work.plan
         t0 = time.perf_counter()
         progress(0.02, "precomputing the sequence (tetrahedralisation, key fits, factorisation)")
-        path, info = build_sequence(work, scaled(progress, 0.02, 0.4))
+        (path, info), messages = build_auto(work, scaled(progress, 0.02, 0.4))
         info.seconds = time.perf_counter() - t0
-        messages = [('WARNING', str(w)) for w in (path.report.warnings[:3] if path.report is not None else [])]
+        messages += [('WARNING', str(w)) for w in (path.report.warnings[:3] if path.report is not None else [])]
         n = work.keys.shape[1]
         diagonal = float(np.linalg.norm(np.ptp(work.keys[0], axis=0)))
         if plan.output == 'SHAPE_KEYS':

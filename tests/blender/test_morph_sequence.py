@@ -403,3 +403,24 @@ def test_extrapolated_range_keeps_the_keys_exact(bpy):
     dg = bpy.context.evaluated_depsgraph_get()
     me = new.evaluated_get(dg).to_mesh()
     assert np.linalg.norm(coords(me) - ref(1.25), axis=1).max() <= 1e-5 * diag(keys[0])
+
+
+def test_auto_mode_falls_back_to_surface_where_volume_fails(blender):
+    """Mode Auto (offered where the Mode setting has it) took Volume for a closed surface; where the
+    tetrahedraliser then makes nothing of the keys it goes on in Surface mode and says why."""
+    mod = sys.modules[blender.module.__name__ + ".operators.morph_sequence"]
+    runner = sys.modules[blender.module.__name__ + ".operators.runner"]
+    x, y = np.meshgrid(np.linspace(0, 1, 5), np.linspace(0, 1, 5))
+    flat = np.column_stack([x.ravel(), y.ravel(), np.zeros(25)])
+    quads = [(5 * r + c, 5 * r + c + 1, 5 * r + c + 6, 5 * r + c + 5) for r in range(4) for c in range(4)]
+    tris = np.array([t for a, b, c, d in quads for t in ((a, b, c), (a, c, d))])
+    keys = np.stack([flat, flat + [0, 0, 0.2] * flat[:, :1] ** 2, flat + [0, 0, 0.4] * flat[:, :1] ** 2])
+    plan = runner.OutputPlan('SHAPE_KEYS', 1, 9, 0.0, 1.0, "Sheet", inbetweens=3)
+    work = mod.SequenceWork(source_name="A", target_name="C", method='ARAP', space='LOCAL', plan=plan,
+                            names=["A", "B", "C"], frames=[1, 5, 9], times=np.array([0, 0.5, 1.0]), keys=keys,
+                            faces=tris, mode='VOLUME', auto_reason="the surface is closed", use_cache=False)
+    result = mod.ARAP_MORPH_OT_morph_sequence.compute(runner.Job(work=work), lambda f, m: None, lambda: False)
+    assert work.mode == 'SURFACE'
+    assert result.messages[0][1].startswith("Auto mode used Surface mode: Volume mode failed (fTetWild produced no "
+                                            "tetrahedra")
+    np.testing.assert_allclose(result.coords[[0, 1, 2]], keys, atol=1e-9)  # keys at t = 0, 0.5, 1: exact
