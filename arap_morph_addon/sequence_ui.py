@@ -6,13 +6,8 @@ import bpy
 from bpy.props import CollectionProperty, EnumProperty, IntProperty, PointerProperty, StringProperty
 
 from ..operators.errors import MorphError
-from ..operators.morph_sequence import (
-    KEY_SOURCE_ITEMS,
-    ARAP_MORPH_PG_sequence_key,
-    default_keys,
-    sequence_status,
-    spread_frames,
-)
+from ..operators.morph_sequence import KEY_SOURCE_ITEMS, ARAP_MORPH_PG_sequence_key
+from ..operators.sequence_keys import default_keys, sequence_status, spread_frames
 from ..operators.settings import MESH_SETTINGS, SequenceSettings, copy_settings, setting_names
 
 

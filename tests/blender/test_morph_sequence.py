@@ -313,7 +313,7 @@ def test_volume_mode_exact_at_the_keys(bpy):
 
 
 def test_auto_mode_volume_for_closed_surface_for_open(blender):
-    seq = sys.modules[blender.module.__name__ + ".operators.morph_sequence"]
+    seq = sys.modules[blender.module.__name__ + ".operators.sequence_build"]
     v, f = tube(rings=3, segments=6)
     tris = np.array([t for q in f for t in ([(q[0], q[1], q[2]), (q[0], q[2], q[3])] if len(q) == 4 else [q])])
     mode, why = seq.auto_mode(tris, len(v))
@@ -409,6 +409,7 @@ def test_auto_mode_falls_back_to_surface_where_volume_fails(blender):
     """Mode Auto (offered where the Mode setting has it) took Volume for a closed surface; where the
     tetrahedraliser then makes nothing of the keys it goes on in Surface mode and says why."""
     mod = sys.modules[blender.module.__name__ + ".operators.morph_sequence"]
+    build = sys.modules[blender.module.__name__ + ".operators.sequence_build"]
     runner = sys.modules[blender.module.__name__ + ".operators.runner"]
     x, y = np.meshgrid(np.linspace(0, 1, 5), np.linspace(0, 1, 5))
     flat = np.column_stack([x.ravel(), y.ravel(), np.zeros(25)])
@@ -416,7 +417,7 @@ def test_auto_mode_falls_back_to_surface_where_volume_fails(blender):
     tris = np.array([t for a, b, c, d in quads for t in ((a, b, c), (a, c, d))])
     keys = np.stack([flat, flat + [0, 0, 0.2] * flat[:, :1] ** 2, flat + [0, 0, 0.4] * flat[:, :1] ** 2])
     plan = runner.OutputPlan('SHAPE_KEYS', 1, 9, 0.0, 1.0, "Sheet", inbetweens=3)
-    work = mod.SequenceWork(source_name="A", target_name="C", method='ARAP', space='LOCAL', plan=plan,
+    work = build.SequenceWork(source_name="A", target_name="C", method='ARAP', space='LOCAL', plan=plan,
                             names=["A", "B", "C"], frames=[1, 5, 9], times=np.array([0, 0.5, 1.0]), keys=keys,
                             faces=tris, mode='VOLUME', auto_reason="the surface is closed", use_cache=False)
     result = mod.ARAP_MORPH_OT_morph_sequence.compute(runner.Job(work=work), lambda f, m: None, lambda: False)
