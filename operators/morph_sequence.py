@@ -116,9 +116,10 @@ keys of one mesh), each key at its frame, all played by one Morph control t"""
 
     key_source: EnumProperty(name="Keys From", items=KEY_SOURCE_ITEMS, default='OBJECTS',
                              description="Mesh objects, or shape keys of one mesh")
-    object: StringProperty(name="Object", default="",
+    # the keys are not remembered between runs: the next run starts from the selection again
+    object: StringProperty(name="Object", default="", options={'SKIP_SAVE'},
                            description="Shape Keys: the mesh object (empty = the active object)")
-    keys: CollectionProperty(type=ARAP_MORPH_PG_sequence_key, name="Keys",
+    keys: CollectionProperty(type=ARAP_MORPH_PG_sequence_key, name="Keys", options={'SKIP_SAVE'},
                              description="Keys in order with their frames (empty = the selected meshes by name, "
                                          "or all shape keys, spread evenly over Frame Start to Frame End)")
     from_list: BoolProperty(name="From Sidebar List", default=False, options={'SKIP_SAVE'},

@@ -375,6 +375,9 @@ def test_sidebar_panel_lists_the_keys_and_runs_the_list(bpy, blender):
     with pytest.raises(RuntimeError, match=problem):
         bpy.ops.arap_morph.morph_sequence(from_list=True, mode='SURFACE')
     bpy.context.scene.arap_morph_sequence.keys[2].name = "K2"
+    # a run from the menu starts from the selection again, not from the last run's keys
+    rna = bpy.ops.arap_morph.morph_sequence.get_rna_type().properties
+    assert rna["keys"].is_skip_save and rna["object"].is_skip_save
     # Object ▸ Animation offers it too
     assert bpy.ops.arap_morph.morph_sequence(from_list=True, mode='SURFACE') == {'FINISHED'}
     menus = sys.modules[blender.module.__name__ + ".arap_morph_addon.menus"]
