@@ -8,7 +8,7 @@ from bpy.props import CollectionProperty, EnumProperty, IntProperty, PointerProp
 from ..operators.errors import MorphError
 from ..operators.morph_sequence import KEY_SOURCE_ITEMS, ARAP_MORPH_PG_sequence_key
 from ..operators.sequence_keys import default_keys, sequence_status, spread_frames
-from ..operators.settings import MESH_SETTINGS, SequenceSettings, copy_settings, setting_names
+from ..operators.settings import MESH_SETTINGS, SEQUENCE_LIST_SETTINGS, SequenceSettings, copy_settings
 
 
 class ARAP_MORPH_PG_sequence(SequenceSettings, bpy.types.PropertyGroup):
@@ -130,7 +130,7 @@ class ARAP_MORPH_PT_sequence(bpy.types.Panel):
         row.enabled = ok
         op = row.operator("arap_morph.morph_sequence", icon='SEQUENCE')
         copy_settings(s, op, MESH_SETTINGS, use_scene_range=s.use_scene_range)
-        copy_settings(seq, op, setting_names(SequenceSettings), use_scene_range=s.use_scene_range)
+        copy_settings(seq, op, SEQUENCE_LIST_SETTINGS, use_scene_range=s.use_scene_range)
         op.from_list = True
 
 

@@ -199,7 +199,7 @@ def setting_names(*mixins) -> tuple[str, ...]:
 MESH_SETTINGS = setting_names(MorphSettings, MeshSettings)
 SHAPE_KEY_SETTINGS = setting_names(PathSettings, VolumeSettings)
 CURVE_SETTINGS = setting_names(MorphSettings, CurveSettings)
-SEQUENCE_SETTINGS = setting_names(MorphSettings, MeshSettings, SequenceSettings)
+SEQUENCE_LIST_SETTINGS = setting_names(SequenceSettings)  # on the sidebar's sequence list
 
 
 def copy_settings(settings, props, names, *, use_scene_range: bool) -> None:
