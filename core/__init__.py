@@ -89,3 +89,8 @@ __all__ = [
 from .planar import CompatibleIslands, IslandInfo, compatible_islands  # noqa: E402
 
 __all__ += ["CompatibleIslands", "IslandInfo", "compatible_islands"]
+
+# --- the flip-free default of the 2D morph
+from .planar import FlipFreeChoice, flip_free_interpolator  # noqa: E402
+
+__all__ += ["FlipFreeChoice", "flip_free_interpolator"]

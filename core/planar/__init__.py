@@ -55,3 +55,8 @@ __all__ = [
 from .islands import CompatibleIslands, IslandInfo, compatible_islands  # noqa: E402
 
 __all__ += ["CompatibleIslands", "IslandInfo", "compatible_islands"]
+
+# --- the flip-free default of the 2D morph (one-directional unless it flips, then symmetric)
+from .flip_free import FlipFreeChoice, flip_free_interpolator  # noqa: E402
+
+__all__ += ["FlipFreeChoice", "flip_free_interpolator"]

@@ -29,8 +29,8 @@ from .weld import weld_pieces
 
 __all__ = ["CompatibleIslands", "IslandInfo", "compatible_islands"]
 
-#: Default edge bound, relative to sqrt(area) of the largest island (as for a single polygon).
-_DETAIL = 0.1
+#: Default detail: edges per sqrt(area) of the largest island (the edge bound is sqrt(area) / detail).
+_DETAIL = 10.0
 
 
 @dataclass
@@ -148,7 +148,8 @@ def _check_mesh(S, G, T, loops, what):
     return out
 
 
-def compatible_islands(source, target, *, pairing="auto", max_edge=None, names=("source", "target")):
+def compatible_islands(source, target, *, pairing="auto", max_edge=None, detail=_DETAIL, options=None,
+                       names=("source", "target")):
     """Compatible triangulation of two shapes given as lists of closed outlines - the entry point
     for curve and text objects with several splines (islands and holes).
 
@@ -171,6 +172,12 @@ def compatible_islands(source, target, *, pairing="auto", max_edge=None, names=(
         split into equal collinear parts, at the same fractions in both shapes, so the outlines
         do not change.  0 or ``inf``: no splitting at all (outlines as matched, interior not
         refined).
+    detail : float
+        Default edge bound ``sqrt(area of the largest source island) / detail`` when ``max_edge``
+        is None (default 10).
+    options : CompatibleOptions, optional
+        Tuning of the piece triangulations (e.g. ``smooth``); its ``detail`` is not used (the
+        bound comes from ``max_edge`` / ``detail`` above, one density for all islands).
     names : (str, str)
         Shape names for error messages, e.g. ``("source curve 'Text'", "target curve 'Text.001'")``.
 
@@ -223,8 +230,11 @@ def compatible_islands(source, target, *, pairing="auto", max_edge=None, names=(
     stats = {"time_classify": time.perf_counter() - t0, "time_match": 0.0, "time_cuts": 0.0,
              "time_triangulate": 0.0}
     if max_edge is None:   # one density for the whole shape, from its largest island
-        max_edge = _DETAIL * np.sqrt(max(abs(polygon_area(src[p.source.outer]))
-                                         - sum(abs(polygon_area(src[h])) for h in p.source.holes) for p in pairs))
+        if not detail > 0:
+            raise ValueError(f"detail must be positive, got {detail}")
+        largest = max(abs(polygon_area(src[p.source.outer]))
+                      - sum(abs(polygon_area(src[h])) for h in p.source.holes) for p in pairs)
+        max_edge = np.sqrt(largest) / detail
     parts, infos = [], []
     n_vert = n_tri = 0
     for i, pair in enumerate(pairs):
@@ -241,7 +251,7 @@ def compatible_islands(source, target, *, pairing="auto", max_edge=None, names=(
         t3 = time.perf_counter()
         tris = [(pcs.source_points, pcs.target_points, np.zeros((0, 3), dtype=np.int64))]
         for k, f in enumerate(pcs.pieces):
-            ct = compatible_triangulation(pcs.source_points[f], pcs.target_points[f], max_edge=h_s,
+            ct = compatible_triangulation(pcs.source_points[f], pcs.target_points[f], max_edge=h_s, options=options,
                                           names=(f"{names[0]} {what} piece {k}", f"{names[1]} {what} piece {k}"))
             tris.append((ct.source_points, ct.target_points, ct.triangles))
         t4 = time.perf_counter()

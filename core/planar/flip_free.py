@@ -1,0 +1,56 @@
+"""The flip-free default of the 2D morph: the one-directional ARAP morph (paper §2.2) unless it
+flips triangles, then the symmetric variant (§2.3, "blending the optimization problems from both
+directions").
+
+The one-directional morph keeps the paper's method wherever it is already valid; when some
+in-between flips a triangle (pairs facing opposite ways, strongly distorted compatible maps) the
+symmetric energy usually flips none.  2D meshes are small, so the check (9 in-betweens) and the
+second factorisation cost a fraction of the compatible triangulation.  Pure numpy; no Blender.
+"""
+from __future__ import annotations
+
+from dataclasses import dataclass
+
+import numpy as np
+
+from ..engine import ARAPInterpolator
+
+#: The in-betweens checked for flipped triangles.
+CHECK_TS = tuple(np.arange(1, 10) / 10)
+
+
+@dataclass
+class FlipFreeChoice:
+    """Which variant :func:`flip_free_interpolator` chose and why: the most flipped triangles of
+    any checked in-between for the one-directional morph and (if it was built) the symmetric one."""
+    interpolator: ARAPInterpolator
+    symmetric: bool
+    one_way_flips: int
+    symmetric_flips: int | None = None
+
+    @property
+    def message(self) -> str:
+        """One sentence for the user, empty when the one-directional morph was kept."""
+        if not self.symmetric:
+            return ""
+        return (f"The one-directional ARAP morph flips up to {self.one_way_flips} triangles between t = 0.1 and "
+                f"0.9; the symmetric variant was used ({self.symmetric_flips} flipped)")
+
+
+def most_flipped(interpolator, ts=CHECK_TS) -> int:
+    """Most flipped triangles (relative to the source) over the in-betweens at ``ts``."""
+    return max(interpolator.flipped(v) for v in interpolator.frames(np.asarray(ts, dtype=np.float64)))
+
+
+def flip_free_interpolator(source, target, triangles, *, ts=CHECK_TS, **kwargs) -> FlipFreeChoice:
+    """ARAPInterpolator(source, target, triangles, **kwargs), one-directional when none of the
+    in-betweens at ``ts`` flips a triangle, else symmetric when that flips fewer."""
+    one_way = ARAPInterpolator(source, target, triangles, symmetric=False, **kwargs)
+    flips = most_flipped(one_way, ts)
+    if flips == 0:
+        return FlipFreeChoice(one_way, False, 0)
+    sym = ARAPInterpolator(source, target, triangles, symmetric=True, **kwargs)
+    sym_flips = most_flipped(sym, ts)
+    if sym_flips < flips:
+        return FlipFreeChoice(sym, True, flips, sym_flips)
+    return FlipFreeChoice(one_way, False, flips, sym_flips)

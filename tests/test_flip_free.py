@@ -1,0 +1,38 @@
+"""The flip-free default of the 2D morph: one-directional ARAP unless it flips, then symmetric."""
+import warnings
+
+import numpy as np
+import pytest
+from glyph_data import GLYPHS, glyph_outlines
+
+from core import ARAPInterpolator, compatible_islands, flip_free_interpolator
+from core.planar.flip_free import CHECK_TS, most_flipped
+
+pytestmark = pytest.mark.skipif(not GLYPHS.exists(), reason="glyph outlines not generated")
+
+
+def _mesh(a, b):
+    with warnings.catch_warnings():
+        warnings.simplefilter("ignore", RuntimeWarning)
+        r = compatible_islands(glyph_outlines(a, 4), glyph_outlines(b, 4), detail=4.0)
+    return r.source_points, r.target_points, r.triangles
+
+
+def test_keeps_the_one_directional_morph_when_it_does_not_flip():
+    P, Q, T = _mesh("i", "j")
+    choice = flip_free_interpolator(P, Q, T)
+    assert not choice.symmetric and choice.one_way_flips == 0 and choice.message == ""
+    np.testing.assert_allclose(choice.interpolator(0.4), ARAPInterpolator(P, Q, T)(0.4), atol=1e-12)
+
+
+def test_switches_to_the_symmetric_variant_when_the_one_directional_morph_flips():
+    """"e" -> "o": the one-directional morph flips triangles in between, the symmetric one none."""
+    P, Q, T = _mesh("e", "o")
+    assert most_flipped(ARAPInterpolator(P, Q, T)) > 0
+    choice = flip_free_interpolator(P, Q, T, stretch="log")
+    assert choice.symmetric and choice.interpolator.symmetric and choice.interpolator.stretch == "log"
+    assert choice.one_way_flips > 0 and choice.symmetric_flips == 0
+    assert all(choice.interpolator.flipped(t) == 0 for t in CHECK_TS)
+    assert "symmetric variant was used (0 flipped)" in choice.message
+    np.testing.assert_allclose(choice.interpolator(0.0), P, atol=1e-9)
+    np.testing.assert_allclose(choice.interpolator(1.0), Q, atol=1e-9)
