@@ -4,9 +4,10 @@ import bpy
 
 from ..operators.bake import T_PATH, T_PROPERTY, control_path
 from ..operators.common import get_prefs, volume_mode_available
+from ..operators.curve_outlines import CURVE_TYPES
 from ..operators.morph_shape_keys import RECORD
 from ..operators.selection import check_pair, selected_and_active
-from ..operators.settings import CURVE_SETTINGS, MESH_SETTINGS, SHAPE_KEY_SETTINGS, copy_settings
+from ..operators.settings import CURVE_SETTINGS, MESH_SETTINGS, SHAPE_KEY_SETTINGS, copy_settings, draw_curve_settings
 
 
 def selection_status(context, kind, space='WORLD', evaluated=False):
@@ -44,7 +45,7 @@ class ARAP_MORPH_PT_main(bpy.types.Panel):
         draw_morph_control(layout, context.active_object)
         selected, active = selected_and_active(context)
         others = [o for o in selected if o != active]
-        kind = 'CURVE' if active is not None and active.type == 'CURVE' else 'MESH'
+        kind = 'CURVE' if active is not None and active.type in CURVE_TYPES else 'MESH'
 
         box = layout.box()
         box.label(text=f"Source: {active.name}" if active else "Source: (none active)",
@@ -68,9 +69,7 @@ class ARAP_MORPH_PT_main(bpy.types.Panel):
                 col.prop(s, "tet_detail")
             col.prop(s, "use_evaluated")
         else:
-            col.prop(s, "use_anchors")
-            col.prop(s, "max_edge")
-            col.prop(s, "smooth")
+            draw_curve_settings(s, col)
         col.prop(s, "space")
         col.separator()
         col.prop(s, "output")

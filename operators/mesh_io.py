@@ -8,7 +8,7 @@ import bpy
 import numpy as np
 
 from .errors import MorphError
-from .selection import check_counts, check_curve
+from .selection import check_counts
 
 
 @dataclass
@@ -154,71 +154,3 @@ def add_uv_map(mesh, name: str, vertex_uv: np.ndarray):
     mesh.loops.foreach_get("vertex_index", corners)
     layer.data.foreach_set("uv", np.ascontiguousarray(vertex_uv[corners], dtype=np.float32).ravel())
     return layer
-
-
-# --------------------------------------------------------------------------------------------
-# Curves
-# --------------------------------------------------------------------------------------------
-
-def _bezier_samples(spline, resolution: int):
-    """Closed Bézier spline sampled like Blender does (``resolution`` points per segment).
-
-    Returns (points (k, 3), control_index (k,) or -1 for in-between samples)."""
-    bp = spline.bezier_points
-    n = len(bp)
-    co = np.empty(3 * n, dtype=np.float32)
-    hl = np.empty(3 * n, dtype=np.float32)
-    hr = np.empty(3 * n, dtype=np.float32)
-    bp.foreach_get("co", co)
-    bp.foreach_get("handle_left", hl)
-    bp.foreach_get("handle_right", hr)
-    co, hl, hr = (a.reshape(n, 3).astype(np.float64) for a in (co, hl, hr))
-    p0, p1 = co, hr
-    p2, p3 = np.roll(hl, -1, axis=0), np.roll(co, -1, axis=0)
-    s = np.arange(resolution, dtype=np.float64) / resolution
-    b0 = ((1 - s) ** 3)[None, :, None]
-    b1 = (3 * (1 - s) ** 2 * s)[None, :, None]
-    b2 = (3 * (1 - s) * s ** 2)[None, :, None]
-    b3 = (s ** 3)[None, :, None]
-    pts = b0 * p0[:, None] + b1 * p1[:, None] + b2 * p2[:, None] + b3 * p3[:, None]
-    ctrl = np.full((n, resolution), -1, dtype=np.int64)
-    ctrl[:, 0] = np.arange(n)
-    return pts.reshape(-1, 3), ctrl.ravel()
-
-
-def bezier_selected(spline) -> np.ndarray:
-    n = len(spline.bezier_points)
-    sel = np.zeros(n, dtype=bool)
-    spline.bezier_points.foreach_get("select_control_point", sel)
-    return sel
-
-
-def read_curve_outline(obj, space: str):
-    """The single closed outline of a curve object.
-
-    Returns (points (k, 3) in the requested space, control_index (k,), selected control indices).
-    Raises MorphError for open, multiple or unsupported splines.
-    """
-    check_curve(obj)
-    curve = obj.data
-    sp = curve.splines[0]
-    if sp.type == 'BEZIER':
-        res = max(int(sp.resolution_u or curve.resolution_u or 12), 1)
-        pts, ctrl = _bezier_samples(sp, res)
-        selected = np.flatnonzero(bezier_selected(sp))
-    else:  # 'POLY' (check_curve allows no other type)
-        n = len(sp.points)
-        co4 = np.empty(4 * n, dtype=np.float32)
-        sp.points.foreach_get("co", co4)
-        pts = co4.reshape(n, 4)[:, :3].astype(np.float64)
-        ctrl = np.arange(n)
-        sel = np.zeros(n, dtype=bool)
-        sp.points.foreach_get("select", sel)
-        selected = np.flatnonzero(sel)
-    if len(pts) < 3:
-        raise MorphError(f"Curve '{obj.name}' has fewer than 3 points")
-    if not np.all(np.isfinite(pts)):
-        raise MorphError(f"Curve '{obj.name}' has non-finite control point coordinates")
-    if space == 'WORLD':
-        pts = transform_points(pts, obj.matrix_world)
-    return pts, ctrl, selected

@@ -1,6 +1,8 @@
 # SPDX-License-Identifier: GPL-3.0-or-later
-"""Morph Curves: two closed planar outlines → a compatibly triangulated mesh morphing from the source
-shape into the target shape (paper §3.1), with UV maps from both shapes."""
+"""Morph Curves: two planar curve or text objects (closed outlines: separate parts, holes) → one
+compatibly triangulated mesh morphing from the source shape into the target shape (paper §3.1),
+with UV maps from both shapes.  The outlines are read by :mod:`.curve_outlines`; one outline each
+takes the single-polygon pipeline (with anchors), several take ``core.compatible_islands``."""
 from __future__ import annotations
 
 import time
@@ -10,8 +12,9 @@ import bpy
 import numpy as np
 
 from .common import frame_range, import_core, link_like, make_active, scaled
+from .curve_outlines import read_outlines, what
 from .errors import MorphCancelled, MorphError
-from .mesh_io import add_uv_map, matrix_np, new_mesh_object, read_curve_outline
+from .mesh_io import add_uv_map, matrix_np, new_mesh_object
 from .runner import (
     BakeResult,
     Job,
@@ -23,22 +26,28 @@ from .runner import (
     playback_message,
 )
 from .selection import check_pair
-from .settings import CurveSettings
+from .settings import CurveSettings, draw_curve_settings
 
 PLANARITY_TOLERANCE = 1e-4  # relative to the outline's bounding-box diagonal
+STRETCH = {'AUTO': "auto", 'LINEAR': "linear", 'LOG': "log"}
 
 
 @dataclass
 class CurveWork(Work):
-    """Two outlines in the source's plane, and how to triangulate and morph them."""
+    """The outlines of both shapes in the source's plane, and how to triangulate and morph them."""
 
-    source_xy: np.ndarray | None = None   # (k, 2) source outline in plane coordinates
-    target_xy: np.ndarray | None = None   # (l, 2) target outline
-    plane: object = None                  # core.PlaneFrame of the source outline
+    source_xy: list | None = None         # [(k, 2)] source outlines in plane coordinates
+    target_xy: list | None = None         # [(l, 2)] target outlines (the same plane frame)
+    plane: object = None                  # core.PlaneFrame of the source outlines
     offset: float = 0.0                   # distance of the target's plane along the normal
     anchors: list | None = None           # [(source sample, target sample)] from the selection
     max_edge: float = 0.0
+    detail: float = 8.0
     smooth: bool = True
+    mirror: bool = False
+    pairing: str = "auto"
+    stretch: str = "auto"
+    names: tuple = ("source", "target")   # how messages call the two shapes
 
 
 @dataclass
@@ -50,12 +59,10 @@ class CurveResult(BakeResult):
     target_points: np.ndarray | None = None
     base: np.ndarray | None = None            # (n, 3) the new mesh (source shape, local frame)
     n_boundary: int = 0
+    n_islands: int = 1
+    n_holes: int = 0
+    symmetric: bool = False                   # the symmetric variant was used
     flipped: dict = field(default_factory=dict)  # t -> flipped or degenerate triangles
-
-
-def _dedup(points: np.ndarray, ctrl: np.ndarray, eps: float):
-    keep = np.linalg.norm(points - np.roll(points, -1, axis=0), axis=1) > eps
-    return points[keep], ctrl[keep]
 
 
 def _anchor_samples(ctrl: np.ndarray, selected: np.ndarray) -> list[int]:
@@ -67,9 +74,44 @@ def _anchor_samples(ctrl: np.ndarray, selected: np.ndarray) -> list[int]:
     return out
 
 
+def _check_plane(src_obj, tgt_obj, pa: np.ndarray, pb: np.ndarray, core):
+    """The plane of the source outlines; MorphError unless both shapes are planar, enclose area and
+    lie in parallel planes."""
+    diag = float(np.linalg.norm(np.ptp(np.vstack([pa, pb]), axis=0)))
+    tol = PLANARITY_TOLERANCE * max(diag, 1e-12)
+    plane_a, plane_b = core.plane_frame(pa), core.plane_frame(pb)
+    for ob, plane in ((src_obj, plane_a), (tgt_obj, plane_b)):
+        if plane.flatness < 1e-9:
+            raise MorphError(f"{what(ob)} '{ob.name}' encloses no area (its points lie on a line or coincide)")
+    for ob, plane in ((src_obj, plane_a), (tgt_obj, plane_b)):
+        if plane.deviation > tol:
+            raise MorphError(f"{what(ob)} '{ob.name}' is not planar (points up to {plane.deviation:.4g} off "
+                             "its plane); flatten it, e.g. scale by 0 along its normal")
+    cos_angle = abs(float(plane_a.n @ plane_b.n))
+    if cos_angle < 1 - 1e-6:
+        angle = np.degrees(np.arccos(min(1.0, cos_angle)))
+        raise MorphError(f"{what(src_obj)} '{src_obj.name}' and {what(tgt_obj).lower()} '{tgt_obj.name}' lie in "
+                         f"planes {angle:.1f}° apart; they must be parallel")
+    return plane_a
+
+
+def _mirrored(outlines: list) -> list:
+    """The outlines flipped left to right about the middle of their bounding box (in place)."""
+    lo, hi = np.min([o.min(axis=0) for o in outlines], axis=0), np.max([o.max(axis=0) for o in outlines], axis=0)
+    cx = 0.5 * (lo[0] + hi[0])
+    return [np.column_stack([2.0 * cx - o[:, 0], o[:, 1]]) for o in outlines]
+
+
+def _largest(outlines: list) -> np.ndarray:
+    def area(p):
+        return 0.5 * abs(float(np.sum(p[:, 0] * np.roll(p[:, 1], -1) - np.roll(p[:, 0], -1) * p[:, 1])))
+    return max(outlines, key=area)
+
+
 class ARAP_MORPH_OT_morph_curves(MorphOperatorBase, CurveSettings, bpy.types.Operator):
-    """Morph the active closed planar curve into the other selected one: a new mesh (the source's \
-compatible triangulation) animated as rigidly as possible, with UV maps of both shapes"""
+    """Morph the active planar curve or text into the other selected one (closed outlines, with holes \
+and separate parts): a new mesh (a compatible triangulation) animated as rigidly as possible, with UV maps \
+of both shapes"""
 
     bl_idname = "arap_morph.morph_curves"
     bl_label = "Morph Curves (ARAP)"
@@ -81,80 +123,96 @@ compatible triangulation) animated as rigidly as possible, with UV maps of both 
 
     def draw(self, context):
         morph_properties_draw(self, self.layout, mesh=False)
-        col = self.layout.column()
-        col.prop(self, "use_anchors")
-        col.prop(self, "max_edge")
-        col.prop(self, "smooth")
+        draw_curve_settings(self, self.layout.column())
 
     def prepare(self, context) -> CurveWork:
         core = import_core()
         src_obj, tgt_obj = check_pair(context, 'CURVE', space=self.space, source_name=self.source,
                                       target_name=self.target).require()
         fs, fe = frame_range(self, context)
-        pa, ca, sel_a = read_curve_outline(src_obj, self.space)
-        pb, cb, sel_b = read_curve_outline(tgt_obj, self.space)
-        diag = float(np.linalg.norm(np.ptp(np.vstack([pa, pb]), axis=0)))
-        tol = PLANARITY_TOLERANCE * max(diag, 1e-12)
-        plane_a, plane_b = core.plane_frame(pa), core.plane_frame(pb)
-        for ob, plane in ((src_obj, plane_a), (tgt_obj, plane_b)):
-            if plane.flatness < 1e-9:
-                raise MorphError(f"Curve '{ob.name}' encloses no area (its points lie on a line or "
-                                 "coincide)")
-        for ob, plane in ((src_obj, plane_a), (tgt_obj, plane_b)):
-            if plane.deviation > tol:
-                raise MorphError(f"Curve '{ob.name}' is not planar (points up to {plane.deviation:.4g} off "
-                                 "its plane); flatten it, e.g. scale by 0 along its normal")
-        cos_angle = abs(float(plane_a.n @ plane_b.n))
-        if cos_angle < 1 - 1e-6:
-            angle = np.degrees(np.arccos(min(1.0, cos_angle)))
-            raise MorphError(f"Curves '{src_obj.name}' and '{tgt_obj.name}' lie in planes {angle:.1f}° "
-                             "apart; they must be parallel")
-        eps = 1e-9 * max(diag, 1e-12)
-        pa, ca = _dedup(pa, ca, eps)
-        pb, cb = _dedup(pb, cb, eps)
+        depsgraph = context.evaluated_depsgraph_get()
+        sa = read_outlines(src_obj, depsgraph, self.space)
+        sb = read_outlines(tgt_obj, depsgraph, self.space)
+        plane = _check_plane(src_obj, tgt_obj, np.vstack([o.points for o in sa]),
+                             np.vstack([o.points for o in sb]), core)
         anchors = None
         if self.use_anchors:
-            ia, ib = _anchor_samples(ca, sel_a), _anchor_samples(cb, sel_b)
+            if len(sa) != 1 or len(sb) != 1:
+                raise MorphError(f"Anchors from Selection needs one outline on each side (source '{src_obj.name}' "
+                                 f"has {len(sa)}, target '{tgt_obj.name}' has {len(sb)}); turn it off")
+            ia, ib = _anchor_samples(sa[0].control, sa[0].selected), _anchor_samples(sb[0].control, sb[0].selected)
             if len(ia) != len(ib):
                 raise MorphError(f"Anchors: select the same number of control points on both curves "
                                  f"(source '{src_obj.name}': {len(ia)}, target '{tgt_obj.name}': {len(ib)})")
             anchors = list(zip(ia, ib)) or None
         to_local = np.linalg.inv(matrix_np(src_obj.matrix_world)) if self.space == 'WORLD' else None
         plan = self.output_plan(context, fs, fe, f"{src_obj.name}_ARAP_{tgt_obj.name}", to_local)
+        pb = np.vstack([o.points for o in sb])
         return CurveWork(
             source_name=src_obj.name, target_name=tgt_obj.name, method=self.method, space=self.space,
-            plan=plan, source_xy=plane_a.to_plane(pa), target_xy=plane_a.to_plane(pb), plane=plane_a,
-            offset=float(np.mean(plane_a.height(pb))), anchors=anchors, max_edge=self.max_edge,
-            smooth=self.smooth)
+            plan=plan, source_xy=[plane.to_plane(o.points) for o in sa],
+            target_xy=[plane.to_plane(o.points) for o in sb], plane=plane,
+            offset=float(np.mean(plane.height(pb))), anchors=anchors, max_edge=self.max_edge,
+            detail=self.detail, smooth=self.smooth, mirror=self.mirror_target, pairing=self.pairing.lower(),
+            stretch=STRETCH[self.stretch],
+            names=(f"source {what(src_obj).lower()} '{src_obj.name}'", f"target {what(tgt_obj).lower()} "
+                                                                        f"'{tgt_obj.name}'"))
+
+    @staticmethod
+    def triangulate(work: CurveWork, core):
+        """The compatible triangulation: (source points, target points, triangles, boundary count,
+        islands, holes, the mirror check's message)."""
+        names = work.names
+        size = float(np.linalg.norm(np.ptp(np.vstack(work.source_xy), axis=0)))
+        max_edge = work.max_edge * size if work.max_edge > 0 else None
+        if len(work.source_xy) == 1 and len(work.target_xy) == 1:   # one outline each: the §3.1 pipeline
+            a3, b3, info = core.match_contours(work.source_xy[0], work.target_xy[0], anchors=work.anchors,
+                                               names=names, mirror=work.mirror, return_info=True)
+            ct = core.compatible_triangulation(a3, b3, max_edge=max_edge, names=names, smooth=work.smooth,
+                                               detail=work.detail)
+            return ct.source_points, ct.target_points, ct.triangles, int(ct.n_boundary), 1, 0, info["message"]
+        targets = _mirrored(work.target_xy) if work.mirror else work.target_xy
+        res = core.compatible_islands(work.source_xy, targets, pairing=work.pairing, max_edge=max_edge,
+                                      detail=work.detail, options=core.planar.CompatibleOptions(smooth=work.smooth),
+                                      names=names)
+        # the mirror check on the largest outlines (facing does not depend on where the mirror is)
+        _, _, info = core.match_contours(_largest(work.source_xy), _largest(work.target_xy), names=names,
+                                         mirror=work.mirror, return_info=True)
+        n_boundary = sum(len(lp) for isl in res.islands for lp in isl.loops)
+        holes = sum(len(isl.source_holes) for isl in res.islands)
+        return res.source_points, res.target_points, res.triangles, n_boundary, len(res.islands), holes, \
+            info["message"]
 
     @staticmethod
     def compute(job: Job, progress, is_cancelled) -> CurveResult:
         work: CurveWork = job.work
         core = import_core()
         t0 = time.perf_counter()
-        names = (f"source curve '{work.source_name}'", f"target curve '{work.target_name}'")
-        progress(0.02, "boundary correspondence")
+        progress(0.02, "compatible triangulation")
         try:
-            a3, b3 = core.match_contours(work.source_xy, work.target_xy, anchors=work.anchors, names=names)
-            progress(0.08, "compatible triangulation")
-            size2 = float(np.linalg.norm(np.ptp(work.source_xy, axis=0)))
-            max_edge = work.max_edge * size2 if work.max_edge > 0 else None
-            ct = core.compatible_triangulation(a3, b3, max_edge=max_edge, smooth=work.smooth, names=names)
-        except ValueError as exc:
+            sp, tp, triangles, n_boundary, n_islands, n_holes, mirror_message = \
+                ARAP_MORPH_OT_morph_curves.triangulate(work, core)
+        except (ValueError, RuntimeError) as exc:
             raise MorphError(str(exc)) from exc
         if is_cancelled():
             raise MorphCancelled()
-        sp = np.asarray(ct.source_points, dtype=np.float64)
-        tp = np.asarray(ct.target_points, dtype=np.float64)
-        triangles = np.asarray(ct.triangles, dtype=np.int64)
+        sp, tp = np.asarray(sp, dtype=np.float64), np.asarray(tp, dtype=np.float64)
+        triangles = np.asarray(triangles, dtype=np.int64)
+        messages = [('WARNING', mirror_message)] if mirror_message else []
         progress(0.45, "factorising")
-        if work.method == 'LINEAR':
-            morph2d = core.LinearBlend(sp, tp)
-        else:
-            try:
-                morph2d = core.ARAPInterpolator(sp, tp, triangles, symmetric=work.method == 'ARAP_SYMMETRIC')
-            except ValueError as exc:
-                raise MorphError(f"Cannot morph the triangulation: {exc}") from exc
+        symmetric = work.method == 'ARAP_SYMMETRIC'
+        try:
+            if work.method == 'LINEAR':
+                morph2d = core.LinearBlend(sp, tp)
+            elif symmetric:
+                morph2d = core.ARAPInterpolator(sp, tp, triangles, symmetric=True, stretch=work.stretch)
+            else:
+                choice = core.flip_free_interpolator(sp, tp, triangles, stretch=work.stretch)
+                morph2d, symmetric = choice.interpolator, choice.symmetric
+                if choice.message:
+                    messages.append(('INFO', choice.message))
+        except ValueError as exc:
+            raise MorphError(f"Cannot morph the triangulation: {exc}") from exc
         morph = core.PlanarMorph(morph2d, work.plane, work.offset, triangles=triangles)
         base = morph.lift(sp[None], [0.0])[0]
         inv = work.plan.to_local
@@ -162,17 +220,18 @@ compatible triangulation) animated as rigidly as possible, with UV maps of both 
         info = PrecomputeInfo(seconds=time.perf_counter() - t0)
         diagonal = float(np.linalg.norm(np.ptp(sp, axis=0)))
         playback = compute_output(job, morph, len(sp), diagonal, scaled(progress, 0.5, 0.5), is_cancelled)
-        messages = [playback_message(work.plan, playback)]
+        messages.insert(0, playback_message(work.plan, playback))
         if morph.flipped:
             worst_t = max(morph.flipped, key=morph.flipped.get)
-            hint = "" if work.method == 'LINEAR' else "; try a larger Max Edge or a lower curve resolution"
+            hint = "" if work.method == 'LINEAR' else "; try another Detail, Mirror Target or Pairing"
             messages.append(('WARNING', f"{len(morph.flipped)} of the {morph.evaluated} shapes evaluated along the "
                                         f"path (baked and checked) have flipped or degenerate triangles (up to "
                                         f"{morph.flipped[worst_t]} at t = {worst_t:.3f}){hint}"))
         return CurveResult(n_vertices=len(sp), ts=playback.ts, coords=playback.coords, deviation=playback.deviation,
                            measured=playback.measured, precompute=info, messages=messages,
                            triangles=triangles, source_points=sp, target_points=tp, base=base,
-                           n_boundary=int(len(a3)), flipped=dict(morph.flipped))
+                           n_boundary=n_boundary, n_islands=n_islands, n_holes=n_holes, symmetric=symmetric,
+                           flipped=dict(morph.flipped))
 
     def finish(self, context, job: Job) -> str:
         work: CurveWork = job.work
@@ -199,10 +258,14 @@ compatible triangulation) animated as rigidly as possible, with UV maps of both 
             "source": work.source_name, "target": work.target_name, "method": work.method,
             "t_min": self.t_min, "t_max": self.t_max, "frame_start": plan.frame_start, "frame_end": plan.frame_end,
             "space": work.space, "boundary_vertices": result.n_boundary, "flipped_shapes": len(result.flipped),
+            "islands": result.n_islands, "holes": result.n_holes, "symmetric": result.symmetric,
+            "mirror_target": work.mirror,
         }
         what = self.bake_into(new_obj, job)
         make_active(context, new_obj)
-        return f"{result.n_vertices} vertices, {len(result.triangles)} triangles; {what}"
+        parts = f"{result.n_islands} part{'s' * (result.n_islands != 1)}, {result.n_holes} " \
+                f"hole{'s' * (result.n_holes != 1)}"
+        return f"{parts}: {result.n_vertices} vertices, {len(result.triangles)} triangles; {what}"
 
 
 classes = (ARAP_MORPH_OT_morph_curves,)

@@ -15,10 +15,12 @@ from dataclasses import dataclass
 import bpy
 import numpy as np
 
+from .curve_outlines import CURVE_TYPES, check_curve
 from .errors import MorphError
 from .viewport_shapes import check_shown_topology, shown_counts
 
 WHAT = {'MESH': "mesh", 'CURVE': "curve"}
+TYPES = {'MESH': {'MESH'}, 'CURVE': CURVE_TYPES}  # a text object morphs as the curves it shows
 
 
 @dataclass
@@ -104,15 +106,16 @@ def _find_pair(check: PairCheck, context, kind: str, source_name: str, target_na
 def _check_objects(src, tgt, kind: str, space: str, context, evaluated: bool) -> str:
     what = WHAT[kind]
     for obj, role in ((src, "source"), (tgt, "target")):
-        if obj.type != kind:
-            raise MorphError(f"The {role} '{obj.name}' is a {obj.type.lower()} object, not a {what}")
+        if obj.type not in TYPES[kind]:
+            raise MorphError(f"The {role} '{obj.name}' is a {obj.type.lower()} object, not a {what}"
+                             + (" or text" if kind == 'CURVE' else ""))
     if space == 'WORLD':
         check_scale(src, "source")
         check_scale(tgt, "target")
     if kind == 'CURVE':
         check_curve(src)
         check_curve(tgt)
-        return "Ready: two closed outlines"
+        return "Ready: two planar shapes of closed outlines"
     if evaluated:
         check_shown_topology(context, src, tgt)
         (nva, nfa), (nvb, nfb) = shown_counts(context, src, tgt)
@@ -145,19 +148,3 @@ def check_scale(obj, role: str) -> None:
                          "apply the scale first (Ctrl+A ▸ Scale)")
     if abs(det) < 1e-12:
         raise MorphError(f"The {role} '{obj.name}' has a zero scale")
-
-
-def check_curve(obj) -> None:
-    """MorphError unless the curve is one closed Bézier or Poly spline."""
-    splines = list(obj.data.splines)
-    if not splines:
-        raise MorphError(f"Curve '{obj.name}' has no splines")
-    if len(splines) != 1:
-        raise MorphError(f"Curve '{obj.name}' has {len(splines)} splines; it needs exactly one closed "
-                         "outline (holes are not supported)")
-    spline = splines[0]
-    if not spline.use_cyclic_u:
-        raise MorphError(f"Curve '{obj.name}' is open; close it first (Curve ▸ Toggle Cyclic, Alt+C)")
-    if spline.type not in {'BEZIER', 'POLY'}:
-        raise MorphError(f"Curve '{obj.name}' is a {spline.type} spline; use Bézier or Poly "
-                         "(Curve ▸ Set Spline Type)")

@@ -11,7 +11,8 @@ annotations, and :func:`setting_names` reads their names.)
 from bpy.props import BoolProperty, EnumProperty, FloatProperty, IntProperty
 
 METHOD_ITEMS = (
-    ('ARAP', "As-Rigid-As-Possible", "Closed-form ARAP vertex paths (paper §2.2)"),
+    ('ARAP', "As-Rigid-As-Possible", "Closed-form ARAP vertex paths (paper §2.2); Morph Curves uses the "
+                                     "symmetric variant instead when these flip triangles in between"),
     ('ARAP_SYMMETRIC', "ARAP Symmetric", "Symmetric variant (paper §2.3): P→Q at t equals Q→P at 1−t"),
     ('LINEAR', "Linear", "Plain linear vertex blending, for comparison"),
 )
@@ -153,10 +154,19 @@ class CurveSettings:
                      "of the source ↔ the k-th of the target); between them the matching is automatic"),
         default=False,
     )
+    detail: FloatProperty(
+        name="Detail",
+        description="Triangle density: edges per square root of the area of the largest part of the "
+                    "source (the mesh follows the shape, not its point count; higher = finer, slower)",
+        default=8.0,
+        min=1.0,
+        soft_max=40.0,
+        precision=1,
+    )
     max_edge: FloatProperty(
         name="Max Edge",
         description="Longest triangle edge relative to the shape's bounding-box diagonal "
-                    "(0 = automatic)",
+                    "(0 = from Detail); overrides Detail",
         default=0.0,
         min=0.0,
         soft_max=0.5,
@@ -167,6 +177,36 @@ class CurveSettings:
         description="Compatible mesh smoothing (better triangle shapes, slower)",
         default=True,
     )
+    mirror_target: BoolProperty(
+        name="Mirror Target",
+        description="Morph into the mirror image of the target (flipped left to right in place): for "
+                    "shapes that face opposite ways, whose outlines otherwise match heads to tails",
+        default=False,
+    )
+    pairing: EnumProperty(
+        name="Pairing",
+        description="How the separate parts and holes of the two shapes are paired",
+        items=(('AUTO', "By Position", "Parts and holes at the same place and of similar size (after fitting "
+                                       "the two shapes' bounding boxes onto each other)"),
+               ('ORDER', "In Order", "The k-th part (and hole) of the source with the k-th of the target, in "
+                                     "spline order (text: letter order)")),
+        default='AUTO',
+    )
+    stretch: EnumProperty(
+        name="Stretch",
+        description="How the stretch part of every triangle is interpolated (matters for extrapolation, "
+                    "T Min below 0 or T Max above 1)",
+        items=(('AUTO', "Auto", "Linear between source and target, logarithmic outside (never folds)"),
+               ('LINEAR', "Linear", "(1 - t) I + t S, the paper's eq. 5, also outside [0, 1]"),
+               ('LOG', "Log", "exp(t log S): positive for every t")),
+        default='AUTO',
+    )
+
+
+def draw_curve_settings(props, col) -> None:
+    """The Morph Curves settings of ``props`` (the scene's or an operator's) in ``col``."""
+    for name in ("detail", "max_edge", "smooth", "mirror_target", "pairing", "stretch", "use_anchors"):
+        col.prop(props, name)
 
 
 def setting_names(*mixins) -> tuple[str, ...]:

@@ -99,7 +99,7 @@ def test_poly_outlines_point_cache_and_anchors(bpy):
     ("open", "Curve 'A' is open"),
     ("nonplanar", "Curve 'A' is not planar"),
     ("selfintersecting", "source curve 'A'"),
-    ("two_splines", "Curve 'A' has 2 splines"),
+    ("two_splines", "source curve 'A' outline 1: fewer than 3 distinct points"),
     ("tilted", "lie in planes 90.0° apart"),
     ("anchors", r"same number of control points on both curves \(source 'A': 1, target 'B': 0\)"),
 ])

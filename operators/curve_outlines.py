@@ -1,0 +1,158 @@
+# SPDX-License-Identifier: GPL-3.0-or-later
+"""The closed outlines of a curve or text object, sampled into numpy (one array per spline).
+
+A curve object's splines are read from its data (Bézier and Poly control points also give the
+anchors of Anchors from Selection); a text object is read as Blender evaluates it, through the
+depsgraph (``Object.to_curve``): the glyph outlines as Bézier splines, in the object's frame.
+Bézier splines are sampled as Blender draws them (``resolution_u`` points per segment, the first
+at the control point), cyclic NURBS splines as rational B-splines with uniform periodic knots
+(``resolution_u`` points per span), Poly splines at their points.
+"""
+from __future__ import annotations
+
+from dataclasses import dataclass, field
+
+import numpy as np
+
+from .errors import MorphError
+
+CURVE_TYPES = {'CURVE', 'FONT'}
+SPLINE_TYPES = {'BEZIER', 'POLY', 'NURBS'}
+
+
+@dataclass
+class SplineOutline:
+    """One closed spline, sampled: ``points`` (k, 3) in the requested space, ``control`` (k,) the
+    control point index of each sample (-1 between control points), ``selected`` the indices of
+    the selected control points."""
+
+    points: np.ndarray
+    control: np.ndarray
+    selected: np.ndarray = field(default_factory=lambda: np.zeros(0, dtype=np.int64))
+
+
+def what(obj) -> str:
+    """'Text' or 'Curve', for messages."""
+    return "Text" if obj.type == 'FONT' else "Curve"
+
+
+def check_curve(obj) -> None:
+    """MorphError unless a curve object's splines are all closed Bézier, Poly or NURBS splines (a
+    text object is checked when it is read: its outlines are made by the depsgraph)."""
+    if obj.type == 'FONT':
+        if not obj.data.body.strip():
+            raise MorphError(f"Text '{obj.name}' is empty; type some text first")
+        return
+    splines = list(obj.data.splines)
+    if not splines:
+        raise MorphError(f"Curve '{obj.name}' has no splines")
+    for k, spline in enumerate(splines):
+        which = f"Curve '{obj.name}'" if len(splines) == 1 else f"Spline {k} of curve '{obj.name}'"
+        if not spline.use_cyclic_u:
+            raise MorphError(f"{which} is open; close it first (Curve ▸ Toggle Cyclic, Alt+C)")
+        if spline.type not in SPLINE_TYPES:
+            raise MorphError(f"{which} is a {spline.type} spline; use Bézier, Poly or NURBS "
+                             "(Curve ▸ Set Spline Type)")
+
+
+# --------------------------------------------------------------------------------------------
+# sampling
+# --------------------------------------------------------------------------------------------
+
+def _get(collection, key: str, width: int, dtype=np.float64) -> np.ndarray:
+    buf = np.empty(width * len(collection), dtype=dtype)
+    collection.foreach_get(key, buf)
+    return buf.reshape(len(collection), width) if width > 1 else buf
+
+
+def bezier_samples(spline, resolution: int):
+    """Closed Bézier spline sampled like Blender draws it: (points (k, 3), control index (k,))."""
+    bp = spline.bezier_points
+    co, hl, hr = (_get(bp, key, 3) for key in ("co", "handle_left", "handle_right"))
+    p0, p1, p2, p3 = co, hr, np.roll(hl, -1, axis=0), np.roll(co, -1, axis=0)
+    s = (np.arange(resolution, dtype=np.float64) / resolution)[None, :, None]
+    pts = ((1 - s) ** 3 * p0[:, None] + 3 * (1 - s) ** 2 * s * p1[:, None]
+           + 3 * (1 - s) * s ** 2 * p2[:, None] + s ** 3 * p3[:, None])
+    ctrl = np.full((len(bp), resolution), -1, dtype=np.int64)
+    ctrl[:, 0] = np.arange(len(bp))
+    return pts.reshape(-1, 3), ctrl.ravel()
+
+
+def _cardinal_bspline(x: np.ndarray, degree: int) -> np.ndarray:
+    """The uniform B-spline of ``degree`` on [0, degree + 1] (Cox-de Boor recursion)."""
+    if degree == 0:
+        return ((x >= 0) & (x < 1)).astype(np.float64)
+    return (x * _cardinal_bspline(x, degree - 1)
+            + (degree + 1 - x) * _cardinal_bspline(x - 1, degree - 1)) / degree
+
+
+def nurbs_samples(spline, resolution: int) -> np.ndarray:
+    """Closed NURBS spline (uniform periodic knots, weights from the 4th coordinate) sampled with
+    ``resolution`` points per span: (k, 3)."""
+    co4 = _get(spline.points, "co", 4)
+    n = len(co4)
+    degree = max(1, min(int(spline.order_u), n) - 1)
+    s = np.arange(resolution, dtype=np.float64) / resolution
+    # span j covers control points j .. j + degree (cyclically); basis N_i(s) = B(s + degree - i)
+    basis = np.stack([_cardinal_bspline(s + degree - i, degree) for i in range(degree + 1)], axis=1)
+    idx = (np.arange(n)[:, None] + np.arange(degree + 1)[None, :]) % n          # (n, degree + 1)
+    w = co4[:, 3]
+    hom = np.concatenate([co4[:, :3] * w[:, None], w[:, None]], axis=1)         # homogeneous points
+    pts = np.einsum("rk,jkc->jrc", basis, hom[idx]).reshape(-1, 4)
+    if np.any(pts[:, 3] <= 0):
+        raise MorphError("a NURBS spline has non-positive weights")
+    return pts[:, :3] / pts[:, 3:]
+
+
+def sample_spline(spline, default_resolution: int) -> SplineOutline:
+    """One closed spline sampled (see the module docstring)."""
+    res = max(int(spline.resolution_u or default_resolution or 12), 1)
+    if spline.type == 'BEZIER':
+        pts, ctrl = bezier_samples(spline, res)
+        selected = np.flatnonzero(_get(spline.bezier_points, "select_control_point", 1, bool))
+    elif spline.type == 'NURBS':
+        pts = nurbs_samples(spline, res)
+        ctrl = np.full(len(pts), -1, dtype=np.int64)
+        selected = np.zeros(0, dtype=np.int64)
+    else:  # 'POLY'
+        pts = _get(spline.points, "co", 4)[:, :3]
+        ctrl = np.arange(len(pts))
+        selected = np.flatnonzero(_get(spline.points, "select", 1, bool))
+    return SplineOutline(pts, ctrl, selected)
+
+
+def _dedup(out: SplineOutline, eps: float) -> SplineOutline:
+    """Drop samples equal to the next one (zero-length segments)."""
+    keep = np.linalg.norm(out.points - np.roll(out.points, -1, axis=0), axis=1) > eps
+    return SplineOutline(out.points[keep], out.control[keep], out.selected)
+
+
+def read_outlines(obj, depsgraph, space: str) -> list[SplineOutline]:
+    """Every closed outline of a curve or text object, in ``space`` ('WORLD' or 'LOCAL').
+
+    MorphError for open or unsupported splines, too few points or non-finite coordinates."""
+    check_curve(obj)
+    if obj.type == 'FONT':
+        evaluated = obj.evaluated_get(depsgraph)
+        curve = evaluated.to_curve(depsgraph)
+        try:
+            outlines = [sample_spline(sp, curve.resolution_u) for sp in curve.splines if sp.use_cyclic_u]
+        finally:
+            evaluated.to_curve_clear()
+        if not outlines:
+            raise MorphError(f"Text '{obj.name}' has no closed outlines (only spaces?)")
+    else:
+        outlines = [sample_spline(sp, obj.data.resolution_u) for sp in obj.data.splines]
+    for k, out in enumerate(outlines):
+        which = f"{what(obj)} '{obj.name}'" + (f" (outline {k})" if len(outlines) > 1 else "")
+        if not np.all(np.isfinite(out.points)):
+            raise MorphError(f"{which} has non-finite control point coordinates")
+        if len(out.points) < 3:
+            raise MorphError(f"{which} has fewer than 3 points")
+    if space == 'WORLD':
+        m = np.array(obj.matrix_world, dtype=np.float64)
+        for out in outlines:
+            out.points = out.points @ m[:3, :3].T + m[:3, 3]
+    allp = np.vstack([o.points for o in outlines])
+    eps = 1e-9 * max(float(np.linalg.norm(np.ptp(allp, axis=0))), 1e-12)
+    return [_dedup(o, eps) for o in outlines]
