@@ -44,10 +44,23 @@ class CurveWork(Work):
     max_edge: float = 0.0
     detail: float = 8.0
     smooth: bool = True
-    mirror: bool = False
+    mirror: bool = False                  # target_xy is the mirror image of the target
     pairing: str = "auto"
     stretch: str = "auto"
     names: tuple = ("source", "target")   # how messages call the two shapes
+
+
+@dataclass
+class CurveMesh:
+    """The compatible triangulation of the two shapes, and what the report says about it."""
+
+    source_points: np.ndarray   # (n, 2)
+    target_points: np.ndarray   # (n, 2)
+    triangles: np.ndarray       # (m, 3), counter-clockwise in both
+    n_boundary: int
+    n_islands: int = 1
+    n_holes: int = 0
+    mirror_note: str = ""       # the mirror check's report line, if any
 
 
 @dataclass
@@ -102,10 +115,24 @@ def _mirrored(outlines: list) -> list:
     return [np.column_stack([2.0 * cx - o[:, 0], o[:, 1]]) for o in outlines]
 
 
-def _largest(outlines: list) -> np.ndarray:
+def mirror_message(info: dict, names: tuple, mirror: bool) -> str:
+    """The report line of the mirror check (``match_contours(..., return_info=True)`` on the
+    target as morphed), empty when the target as morphed keeps parts in place well enough."""
+    if not info["mirror_better"]:
+        return ""
+    better = f"{1.0 / info['mirror_ratio']:.1f} times better"
+    if mirror:
+        return (f"The {names[0]} matches the {names[1]} as given much better than its mirror image (parts "
+                f"stay in place {better}): turn Mirror Target off")
+    return (f"The {names[0]} matches the mirror image of the {names[1]} much better (parts stay in place "
+            f"{better}): the shapes face opposite ways; try Mirror Target")
+
+
+def _largest(outlines: list, items: list):
+    """The item of the outline of largest area."""
     def area(p):
         return 0.5 * abs(float(np.sum(p[:, 0] * np.roll(p[:, 1], -1) - np.roll(p[:, 0], -1) * p[:, 1])))
-    return max(outlines, key=area)
+    return items[int(np.argmax([area(p) for p in outlines]))]
 
 
 class ARAP_MORPH_OT_morph_curves(MorphOperatorBase, CurveSettings, bpy.types.Operator):
@@ -148,10 +175,11 @@ of both shapes"""
         to_local = np.linalg.inv(matrix_np(src_obj.matrix_world)) if self.space == 'WORLD' else None
         plan = self.output_plan(context, fs, fe, f"{src_obj.name}_ARAP_{tgt_obj.name}", to_local)
         pb = np.vstack([o.points for o in sb])
+        target_xy = [plane.to_plane(o.points) for o in sb]
         return CurveWork(
             source_name=src_obj.name, target_name=tgt_obj.name, method=self.method, space=self.space,
             plan=plan, source_xy=[plane.to_plane(o.points) for o in sa],
-            target_xy=[plane.to_plane(o.points) for o in sb], plane=plane,
+            target_xy=_mirrored(target_xy) if self.mirror_target else target_xy, plane=plane,
             offset=float(np.mean(plane.height(pb))), anchors=anchors, max_edge=self.max_edge,
             detail=self.detail, smooth=self.smooth, mirror=self.mirror_target, pairing=self.pairing.lower(),
             stretch=STRETCH[self.stretch],
@@ -159,29 +187,31 @@ of both shapes"""
                                                                         f"'{tgt_obj.name}'"))
 
     @staticmethod
-    def triangulate(work: CurveWork, core):
-        """The compatible triangulation: (source points, target points, triangles, boundary count,
-        islands, holes, the mirror check's message)."""
+    def triangulate(work: CurveWork, core) -> CurveMesh:
+        """The compatible triangulation: one outline each by the single-polygon pipeline (anchors),
+        else by ``compatible_islands``; with the mirror check."""
         names = work.names
         size = float(np.linalg.norm(np.ptp(np.vstack(work.source_xy), axis=0)))
         max_edge = work.max_edge * size if work.max_edge > 0 else None
         if len(work.source_xy) == 1 and len(work.target_xy) == 1:   # one outline each: the §3.1 pipeline
             a3, b3, info = core.match_contours(work.source_xy[0], work.target_xy[0], anchors=work.anchors,
-                                               names=names, mirror=work.mirror, return_info=True)
+                                               names=names, return_info=True)
             ct = core.compatible_triangulation(a3, b3, max_edge=max_edge, names=names, smooth=work.smooth,
                                                detail=work.detail)
-            return ct.source_points, ct.target_points, ct.triangles, int(ct.n_boundary), 1, 0, info["message"]
-        targets = _mirrored(work.target_xy) if work.mirror else work.target_xy
-        res = core.compatible_islands(work.source_xy, targets, pairing=work.pairing, max_edge=max_edge,
+            return CurveMesh(ct.source_points, ct.target_points, ct.triangles, int(ct.n_boundary),
+                             mirror_note=mirror_message(info, names, work.mirror))
+        res = core.compatible_islands(work.source_xy, work.target_xy, pairing=work.pairing, max_edge=max_edge,
                                       detail=work.detail, options=core.planar.CompatibleOptions(smooth=work.smooth),
                                       names=names)
-        # the mirror check on the largest outlines (facing does not depend on where the mirror is)
-        _, _, info = core.match_contours(_largest(work.source_xy), _largest(work.target_xy), names=names,
-                                         mirror=work.mirror, return_info=True)
+        # the mirror check on the outer outline of the largest island, as cleaned and matched
+        loops = [isl.loops[0] for isl in res.islands]
+        outer = _largest([res.source_points[lp] for lp in loops], loops)
+        _, _, info = core.match_contours(res.source_points[outer], res.target_points[outer], names=names,
+                                         return_info=True)
         n_boundary = sum(len(lp) for isl in res.islands for lp in isl.loops)
         holes = sum(len(isl.source_holes) for isl in res.islands)
-        return res.source_points, res.target_points, res.triangles, n_boundary, len(res.islands), holes, \
-            info["message"]
+        return CurveMesh(res.source_points, res.target_points, res.triangles, n_boundary, len(res.islands), holes,
+                         mirror_message(info, names, work.mirror))
 
     @staticmethod
     def compute(job: Job, progress, is_cancelled) -> CurveResult:
@@ -190,15 +220,14 @@ of both shapes"""
         t0 = time.perf_counter()
         progress(0.02, "compatible triangulation")
         try:
-            sp, tp, triangles, n_boundary, n_islands, n_holes, mirror_message = \
-                ARAP_MORPH_OT_morph_curves.triangulate(work, core)
+            cm = ARAP_MORPH_OT_morph_curves.triangulate(work, core)
         except (ValueError, RuntimeError) as exc:
             raise MorphError(str(exc)) from exc
         if is_cancelled():
             raise MorphCancelled()
-        sp, tp = np.asarray(sp, dtype=np.float64), np.asarray(tp, dtype=np.float64)
-        triangles = np.asarray(triangles, dtype=np.int64)
-        messages = [('WARNING', mirror_message)] if mirror_message else []
+        sp, tp = np.asarray(cm.source_points, dtype=np.float64), np.asarray(cm.target_points, dtype=np.float64)
+        triangles = np.asarray(cm.triangles, dtype=np.int64)
+        messages = [('WARNING', cm.mirror_note)] if cm.mirror_note else []
         progress(0.45, "factorising")
         symmetric = work.method == 'ARAP_SYMMETRIC'
         try:
@@ -230,7 +259,7 @@ of both shapes"""
         return CurveResult(n_vertices=len(sp), ts=playback.ts, coords=playback.coords, deviation=playback.deviation,
                            measured=playback.measured, precompute=info, messages=messages,
                            triangles=triangles, source_points=sp, target_points=tp, base=base,
-                           n_boundary=n_boundary, n_islands=n_islands, n_holes=n_holes, symmetric=symmetric,
+                           n_boundary=cm.n_boundary, n_islands=cm.n_islands, n_holes=cm.n_holes, symmetric=symmetric,
                            flipped=dict(morph.flipped))
 
     def finish(self, context, job: Job) -> str:
