@@ -260,3 +260,56 @@ def test_open_spline_of_several(bpy):
     text_object(bpy, "B", "i", location=(5, 0, 0))
     with pytest.raises(RuntimeError, match=r"Spline 1 of curve 'A' is open"):
         bpy.ops.arap_morph.morph_curves(source="A", target="B", **KW)
+
+
+def test_panel_settings_and_status_for_text(bpy, blender):
+    """The sidebar: text objects qualify, the curve settings are the scene's with the operator's
+    defaults, and the panel's button passes them on."""
+    import sys
+    panels = sys.modules[blender.module.__name__ + ".arap_morph_addon.panels"]
+    settings = sys.modules[blender.module.__name__ + ".operators.settings"]
+    src, tgt = text_object(bpy, "Src", "i"), text_object(bpy, "Tgt", "j", location=(2, 0, 0))
+    with bpy.context.temp_override(active_object=src, selected_objects=[src, tgt]):
+        ok, s, t, msg = panels.selection_status(bpy.context, 'CURVE')
+    assert ok and (s, t) == (src, tgt) and msg.startswith("Ready")
+    scene = bpy.context.scene.arap_morph
+    assert (scene.detail, scene.mirror_target, scene.pairing, scene.stretch) == (8.0, False, 'AUTO', 'AUTO')
+    for name in ("detail", "mirror_target", "pairing", "stretch"):
+        assert name in settings.CURVE_SETTINGS
+    scene.detail, scene.mirror_target, scene.pairing, scene.stretch = 5.0, True, 'ORDER', 'LOG'
+
+    class Props:
+        pass
+    props = Props()
+    settings.copy_settings(scene, props, settings.CURVE_SETTINGS, use_scene_range=True)
+    assert (props.detail, props.mirror_target, props.pairing, props.stretch) == (5.0, True, 'ORDER', 'LOG')
+
+
+def test_converted_text_morphs_like_the_text(bpy):
+    """Text converted to a curve (Object ▸ Convert ▸ Curve) is a curve object with the same outlines:
+    the morph of the converted copy has the same mesh as the morph of the text itself."""
+    text = text_object(bpy, "B", "B")
+    text_object(bpy, "Eight", "8", location=(2, 0, 0))
+    conv = text.copy()
+    conv.data = text.data.copy()
+    conv.name = "Bconv"
+    bpy.context.scene.collection.objects.link(conv)
+    with bpy.context.temp_override(active_object=conv, selected_objects=[conv], selected_editable_objects=[conv]):
+        assert bpy.ops.object.convert(target='CURVE') == {'FINISHED'}
+    conv = bpy.data.objects["Bconv"]
+    assert conv.type == 'CURVE' and len(conv.data.splines) == 3
+    shapes = {}
+    for name in ("B", "Bconv"):
+        assert bpy.ops.arap_morph.morph_curves(source=name, target="Eight", **KW) == {'FINISHED'}
+        new = bpy.context.view_layer.objects.active
+        shapes[name] = world_frames(bpy, new, (1, 6, 11))
+    for f in (1, 6, 11):
+        np.testing.assert_allclose(shapes["Bconv"][f], shapes["B"][f], atol=1e-6)
+
+
+def test_anchors_need_one_outline_each(bpy):
+    text_object(bpy, "Src", "i")
+    text_object(bpy, "Tgt", "j", location=(2, 0, 0))
+    with pytest.raises(RuntimeError, match=r"Anchors from Selection needs one outline on each side \(source 'Src' "
+                                           r"has 2, target 'Tgt' has 2\)"):
+        bpy.ops.arap_morph.morph_curves(source="Src", target="Tgt", use_anchors=True, **KW)
