@@ -201,10 +201,11 @@ def compatible_islands(source, target, *, pairing="auto", max_edge=None, detail=
 
     Examples
     --------
-    What the Morph Curves operator should do for a text object or a curve with several splines
-    (for a text object read the splines of ``obj.evaluated_get(depsgraph).to_curve(depsgraph)``):
-    sample every closed spline as for a single outline, project all points of both objects into
-    the common plane of the morph, and pass one list per object::
+    What the Morph Curves operator does (operators/curve_outlines.py, operators/morph_curves.py)
+    for a text object or a curve with several splines (for a text object it reads the splines of
+    ``obj.evaluated_get(depsgraph).to_curve(depsgraph)``): sample every closed spline as for a
+    single outline, project all points of both objects into the common plane of the morph, and
+    pass one list per object::
 
         res = compatible_islands([outline_2d(sp) for sp in src_splines],
                                  [outline_2d(sp) for sp in tgt_splines],
