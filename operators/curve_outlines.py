@@ -31,7 +31,7 @@ class SplineOutline:
     selected: np.ndarray = field(default_factory=lambda: np.zeros(0, dtype=np.int64))
 
 
-def what(obj) -> str:
+def object_word(obj) -> str:
     """'Text' or 'Curve', for messages."""
     return "Text" if obj.type == 'FONT' else "Curve"
 
@@ -144,7 +144,7 @@ def read_outlines(obj, depsgraph, space: str) -> list[SplineOutline]:
     else:
         outlines = [sample_spline(sp, obj.data.resolution_u) for sp in obj.data.splines]
     for k, out in enumerate(outlines):
-        which = f"{what(obj)} '{obj.name}'" + (f" (outline {k})" if len(outlines) > 1 else "")
+        which = f"{object_word(obj)} '{obj.name}'" + (f" (outline {k})" if len(outlines) > 1 else "")
         if not np.all(np.isfinite(out.points)):
             raise MorphError(f"{which} has non-finite control point coordinates")
         if len(out.points) < 3:

@@ -12,7 +12,7 @@ import bpy
 import numpy as np
 
 from .common import frame_range, import_core, link_like, make_active, scaled
-from .curve_outlines import read_outlines, what
+from .curve_outlines import object_word, read_outlines
 from .errors import MorphCancelled, MorphError
 from .mesh_io import add_uv_map, matrix_np, new_mesh_object
 from .runner import (
@@ -95,16 +95,16 @@ def _check_plane(src_obj, tgt_obj, pa: np.ndarray, pb: np.ndarray, core):
     plane_a, plane_b = core.plane_frame(pa), core.plane_frame(pb)
     for ob, plane in ((src_obj, plane_a), (tgt_obj, plane_b)):
         if plane.flatness < 1e-9:
-            raise MorphError(f"{what(ob)} '{ob.name}' encloses no area (its points lie on a line or coincide)")
+            raise MorphError(f"{object_word(ob)} '{ob.name}' encloses no area (its points lie on a line or coincide)")
     for ob, plane in ((src_obj, plane_a), (tgt_obj, plane_b)):
         if plane.deviation > tol:
-            raise MorphError(f"{what(ob)} '{ob.name}' is not planar (points up to {plane.deviation:.4g} off "
+            raise MorphError(f"{object_word(ob)} '{ob.name}' is not planar (points up to {plane.deviation:.4g} off "
                              "its plane); flatten it, e.g. scale by 0 along its normal")
     cos_angle = abs(float(plane_a.n @ plane_b.n))
     if cos_angle < 1 - 1e-6:
         angle = np.degrees(np.arccos(min(1.0, cos_angle)))
-        raise MorphError(f"{what(src_obj)} '{src_obj.name}' and {what(tgt_obj).lower()} '{tgt_obj.name}' lie in "
-                         f"planes {angle:.1f}° apart; they must be parallel")
+        raise MorphError(f"{object_word(src_obj)} '{src_obj.name}' and {object_word(tgt_obj).lower()} "
+                         f"'{tgt_obj.name}' lie in planes {angle:.1f}° apart; they must be parallel")
     return plane_a
 
 
@@ -183,8 +183,8 @@ of both shapes"""
             offset=float(np.mean(plane.height(pb))), anchors=anchors, max_edge=self.max_edge,
             detail=self.detail, smooth=self.smooth, mirror=self.mirror_target, pairing=self.pairing.lower(),
             stretch=STRETCH[self.stretch],
-            names=(f"source {what(src_obj).lower()} '{src_obj.name}'", f"target {what(tgt_obj).lower()} "
-                                                                        f"'{tgt_obj.name}'"))
+            names=(f"source {object_word(src_obj).lower()} '{src_obj.name}'",
+                   f"target {object_word(tgt_obj).lower()} '{tgt_obj.name}'"))
 
     @staticmethod
     def triangulate(work: CurveWork, core) -> CurveMesh:
