@@ -15,10 +15,12 @@ from dataclasses import dataclass
 import bpy
 import numpy as np
 
+from .curve_outlines import CURVE_TYPES, check_curve
 from .errors import MorphError
 from .viewport_shapes import check_shown_topology, shown_counts
 
 WHAT = {'MESH': "mesh", 'CURVE': "curve"}
+TYPES = {'MESH': {'MESH'}, 'CURVE': CURVE_TYPES}  # a text object morphs as the curves it shows
 
 
 @dataclass
@@ -103,7 +105,7 @@ def _find_pair(check: PairCheck, context, kind: str, source_name: str, target_na
 
 def _check_objects(src, tgt, kind: str, space: str, context, evaluated: bool) -> str:
     for obj, role in ((src, "source"), (tgt, "target")):
-        if obj.type != kind:
+        if obj.type not in TYPES[kind]:
             raise MorphError(wrong_type_message(obj, role, kind))
     if space == 'WORLD':
         check_scale(src, "source")
@@ -111,7 +113,7 @@ def _check_objects(src, tgt, kind: str, space: str, context, evaluated: bool) ->
     if kind == 'CURVE':
         check_curve(src)
         check_curve(tgt)
-        return "Ready: two closed outlines"
+        return "Ready: two planar shapes of closed outlines"
     if evaluated:
         check_shown_topology(context, src, tgt)
         (nva, nfa), (nvb, nfb) = shown_counts(context, src, tgt)
@@ -133,9 +135,8 @@ def wrong_type_message(obj, role: str, kind: str) -> str:
     name = TYPE_NAMES.get(obj.type, obj.type.lower())
     article = "an" if name[0] in "aeiou" else "a"
     text = f"The {role} '{obj.name}' is {article} {name} object, not a {what}"
-    if obj.type == 'FONT':  # text is not morphed directly (yet): it converts to curves or a mesh
-        menu = "Curve" if kind == 'CURVE' else "Mesh"
-        return text + f"; convert it first with Object ▸ Convert ▸ {menu}"
+    if obj.type == 'FONT':  # Morph Curves takes text directly (kind 'CURVE' never gets here)
+        return text + "; use Morph Curves for two text objects, or convert it with Object ▸ Convert ▸ Mesh"
     if kind == 'MESH' and obj.type in {'CURVE', 'SURFACE', 'META'}:
         return text + "; convert it with Object ▸ Convert ▸ Mesh, or use Morph Curves for two closed curves"
     if kind == 'CURVE' and obj.type == 'MESH':
@@ -165,19 +166,3 @@ def check_scale(obj, role: str) -> None:
                          "apply the scale first (Ctrl+A ▸ Scale)")
     if abs(det) < 1e-12:
         raise MorphError(f"The {role} '{obj.name}' has a zero scale")
-
-
-def check_curve(obj) -> None:
-    """MorphError unless the curve is one closed Bézier or Poly spline."""
-    splines = list(obj.data.splines)
-    if not splines:
-        raise MorphError(f"Curve '{obj.name}' has no splines")
-    if len(splines) != 1:
-        raise MorphError(f"Curve '{obj.name}' has {len(splines)} splines; it needs exactly one closed "
-                         "outline (holes are not supported)")
-    spline = splines[0]
-    if not spline.use_cyclic_u:
-        raise MorphError(f"Curve '{obj.name}' is open; close it first (Curve ▸ Toggle Cyclic, Alt+C)")
-    if spline.type not in {'BEZIER', 'POLY'}:
-        raise MorphError(f"Curve '{obj.name}' is a {spline.type} spline; use Bézier or Poly "
-                         "(Curve ▸ Set Spline Type)")

@@ -25,6 +25,7 @@ from .contours import (
     mirror_outline,
     resample_polygon,
 )
+from .flip_free import FlipFreeChoice, flip_free_interpolator
 from .islands import CompatibleIslands, IslandInfo, compatible_islands
 from .overlay import overlay_triangulations
 from .planar_morph import PlanarMorph, PlaneFrame, plane_frame
@@ -32,6 +33,8 @@ from .triangulate import constrained_delaunay, ear_clipping, triangle_angles
 
 __all__ = [
     "CompatibleIslands",
+    "FlipFreeChoice",
+    "flip_free_interpolator",
     "IslandInfo",
     "compatible_islands",
     "CompatibleOptions",

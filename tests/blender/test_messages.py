@@ -29,17 +29,13 @@ def test_wrong_object_types_read_well(bpy, pair):
         assert not re.search(r"\ba [aeiou]", m) and "meshe " not in m
 
 
-def test_text_objects_get_a_conversion_hint(bpy, pair):
+def test_text_objects_given_to_morph_meshes_get_a_hint(bpy, pair):
     text = bpy.data.objects.new("Title", bpy.data.curves.new("Title", 'FONT'))
     bpy.context.scene.collection.objects.link(text)
-    from bhelpers import bezier_outline, blob
-    bezier_outline(bpy, "Blob", blob())
-    msg = refused(bpy, bpy.ops.arap_morph.morph_curves, source="Title", target="Blob")
-    assert ("The source 'Title' is a text object, not a curve; convert it first with Object ▸ Convert ▸ Curve"
-            in msg)
-    assert "font" not in msg
     msg = refused(bpy, bpy.ops.arap_morph.morph_meshes, source="A", target="Title")
-    assert "is a text object, not a mesh; convert it first with Object ▸ Convert ▸ Mesh" in msg
+    assert ("The target 'Title' is a text object, not a mesh; use Morph Curves for two text objects, "
+            "or convert it with Object ▸ Convert ▸ Mesh") in msg
+    assert "font" not in msg
 
 
 @pytest.mark.parametrize("how, expected", [
