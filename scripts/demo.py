@@ -8,7 +8,10 @@ BLENDER_USER_RESOURCES, enabled) on three sample pairs:
   with Object > Animation > Morph Curves (ARAP);
 * 3D: the paper's bent "cigar" (Fig. 14), a Blender UV sphere stretched along x and
   bent with a Simple Deform modifier, morphed through its tetrahedralised interior;
-* 3D: the cragl cylinder (MIT), straight -> bent at two joints, baked to a point cache.
+* 3D: the cragl cylinder (MIT) through three poses (straight, bent, bent the other way), one smooth
+  path with Morph Sequence, baked to a point cache;
+* text: the word "ARAP" typed into "ROAD" (two text objects of Blender's built-in font: four letters
+  with one hole each), morphed with Morph Curves.
 
 Writes into the output folder (default out/demo): arap_morph_demo.blend with the
 baked morphs ready to play (camera, light, frame range), the .pc2 point cache, and
@@ -29,10 +32,18 @@ ROOT = HERE.parent
 sys.path.insert(0, str(ROOT))
 sys.path.insert(0, str(HERE))
 
-from core import ARAPInterpolator, VolumeMorph, compatible_triangulation_from_contours, read_obj  # noqa: E402
+from core import (  # noqa: E402
+    ARAPInterpolator,
+    VolumeMorph,
+    VolumeSequence,
+    compatible_triangulation_from_contours,
+    read_obj,
+)
+from core.engine.sequence_playback import PiecewiseLinearPath  # noqa: E402
 
 TS = (0.0, 0.25, 0.5, 0.75, 1.0)
 TS_EXTRA = (-0.5, 0.0, 1.0, 1.5)
+WORDS = ("ARAP", "ROAD")
 POLYGONS = ROOT / "tests" / "data" / "2d" / "shape_structure_2d"
 CYLINDER = ROOT / "tests" / "data" / "3d" / "cragl_cylinder"
 PAIR_2D = ("elephant-16", "elephant-19")  # trunk hanging -> trunk raised and curled
@@ -69,7 +80,7 @@ def stats(name, morph, linear, simplices, frame_fn, tet_counts=None):
     ra = [morph.rigidity(t) for t in inner]
     rl = [morph.rigidity(linear(t)) for t in inner]
     return {
-        "pair": name, "vertices": len(morph.source), "simplices": len(simplices),
+        "pair": name, "vertices": morph(0.0).shape[0], "simplices": len(simplices),
         "frame_ms": per_frame * 1e3, "flip_arap": max(fa), "flip_lin": max(fl),
         "rig_arap": float(np.mean(ra)), "rig_lin": float(np.mean(rl)),
     }
@@ -156,13 +167,14 @@ def cigar_objects(bpy, location, quick):
     return src, tgt
 
 
-def obj_objects(bpy, name, src_path, tgt_path, location):
+def obj_objects(bpy, name, paths, location):
+    """One mesh object per OBJ file, named '<name> key <i>'."""
     import demo_scene
 
     objs = []
-    for label, path in (("source", src_path), ("target", tgt_path)):
+    for i, path in enumerate(paths):
         v, f = read_obj(path)
-        me = demo_scene.mesh_from_arrays(bpy, f"{name} {label}", v, f)
+        me = demo_scene.mesh_from_arrays(bpy, f"{name} key {i}", v, f)
         ob = bpy.data.objects.new(me.name, me)
         ob.location = location
         bpy.context.scene.collection.objects.link(ob)
@@ -179,6 +191,18 @@ def world_vertices(bpy, obj):
     ev.to_mesh_clear()
     m = np.array(obj.matrix_world)
     return co.reshape(-1, 3).astype(np.float64) @ m[:3, :3].T + m[:3, 3]
+
+
+def shown_at(bpy, obj, ts, frame_end):
+    """World positions of a baked result as Blender plays it at the morph parameters ``ts`` (the
+    Morph control t is keyed 0 at frame 1 and 1 at ``frame_end``)."""
+    scene, out = bpy.context.scene, []
+    for t in ts:
+        f = 1.0 + t * (frame_end - 1)
+        scene.frame_set(int(np.floor(f)), subframe=float(f - np.floor(f)))
+        out.append(world_vertices(bpy, obj))
+    scene.frame_set(1)
+    return np.array(out)
 
 
 def triangles_of(obj):
@@ -213,6 +237,84 @@ def morph_3d_pair(bpy, step, key, label, src, tgt, mode, output, frame_end, out,
     return row
 
 
+class PiecewiseLinear(PiecewiseLinearPath):
+    """Linear vertex blending between neighbouring keys, measured like the sequence (flips from K_0)."""
+
+    def __init__(self, sequence, keys, times):
+        super().__init__(keys, times)
+        self.sequence = sequence
+
+    def flipped(self, t):
+        return self.sequence.flipped(self(t))
+
+
+def sequence_exhibit(bpy, step, keys, mode, frame_end, out, width, samples):
+    """Morph Sequence through the key objects (point cache); table row and filmstrip against the
+    piecewise-linear blend through the same keys."""
+    import demo_scene
+
+    P = np.array([world_vertices(bpy, k) for k in keys])
+    f = triangles_of(keys[0])
+    times = np.linspace(0.0, 1.0, len(keys))
+    t0 = time.perf_counter()
+    seq = VolumeSequence(list(P), f, times, mode=mode)
+    pre = time.perf_counter() - t0
+    lin = PiecewiseLinear(seq.tet_sequence, seq.tet_keys, times)
+    row = stats("3D cylinder, 3-pose sequence", seq.tet_sequence, lin, seq.tets, seq)
+    row["precompute_s"] = pre
+    step("3D cylinder: baking a point cache with Morph Sequence")
+    select_only(bpy, keys, keys[0])
+    run_operator(bpy, bpy.ops.arap_morph.morph_sequence, mode=mode.upper(), output="POINT_CACHE",
+                 frame_start=1, frame_end=frame_end)
+    result = bpy.context.view_layer.objects.active
+    hide(keys)
+    step("3D cylinder: rendering the filmstrip")
+    piecewise = np.array([np.interp(t, times, np.arange(len(times))) for t in TS])
+    lo = np.minimum(np.floor(piecewise).astype(int), len(keys) - 2)
+    lin_surface = np.array([(1 - (u - i)) * P[i] + (u - i) * P[i + 1] for u, i in zip(piecewise, lo)])
+    demo_scene.filmstrip(bpy, "Filmstrip cylinder", [("linear", lin_surface), ("ARAP", shown_at(bpy, result, TS,
+                                                                                                 frame_end))],
+                         f, TS, out / "filmstrip_cylinder.png", width=width, samples=samples)
+    return row
+
+
+def text_exhibit(bpy, step, location, frame_end, out, width, samples):
+    """Two text objects morphed with Morph Curves (letters paired by position, holes cut); table row
+    and filmstrip against linear blending of the same compatible mesh."""
+    import demo_scene
+
+    texts = []
+    for i, word in enumerate(WORDS):
+        cu = bpy.data.curves.new(f"Word {word}", "FONT")
+        cu.body = word
+        cu.align_x, cu.align_y = "CENTER", "CENTER"
+        ob = bpy.data.objects.new(f"Word {word}", cu)
+        ob.location = location
+        ob.scale = (2.5, 2.5, 2.5)
+        bpy.context.scene.collection.objects.link(ob)
+        texts.append(ob)
+    select_only(bpy, texts, texts[0])
+    t0 = time.perf_counter()
+    run_operator(bpy, bpy.ops.arap_morph.morph_curves, source=texts[0].name, target=texts[1].name,
+                 output="SHAPE_KEYS", frame_start=1, frame_end=frame_end)
+    pre = time.perf_counter() - t0
+    result = bpy.context.view_layer.objects.active
+    hide(texts)
+    shown = shown_at(bpy, result, (0.0, 1.0), frame_end)
+    f = triangles_of(result)
+    m = np.array(result.matrix_world)
+    plane = np.linalg.inv(m[:3, :3])  # the words lie in the result's local xy plane
+    src2, tgt2 = (((x - m[:3, 3]) @ plane.T)[:, :2] for x in shown)
+    morph = ARAPInterpolator(src2, tgt2, f, symmetric=bool(result["arap_morph"].get("symmetric", False)))
+    lin = ARAPInterpolator(src2, tgt2, f, rotation="linear", allow_flipped=True)
+    row = stats(f"text '{WORDS[0]}'->'{WORDS[1]}'", morph, lin, f, morph)
+    row["precompute_s"] = pre
+    step("text: rendering the filmstrip")
+    demo_scene.filmstrip(bpy, "Filmstrip text", [("linear", lin.frames(TS)), ("ARAP", morph.frames(TS))], f, TS,
+                         out / "filmstrip_text.png", width=width, samples=samples, flat=True)
+    return row
+
+
 def setup_main_scene(bpy, frame_end, centres):
     """Frame range, camera, sun, a studio world and a colour for the baked morph objects."""
     import demo_scene
@@ -227,7 +329,8 @@ def setup_main_scene(bpy, frame_end, centres):
     cam = bpy.data.cameras.new("Demo camera")
     cam.lens = 30
     cam_ob = bpy.data.objects.new("Demo camera", cam)
-    cam_ob.location = mid + [0.0, -21.0, 13.0]
+    span = max(xs) - min(xs) + 9.0
+    cam_ob.location = mid + [0.0, -0.9 * span, 0.55 * span]
     direction = mid - np.array(cam_ob.location)  # aim at the middle of the row
     cam_ob.rotation_euler = mathutils.Vector(direction.tolist()).to_track_quat("-Z", "Y").to_euler()
     scene.collection.objects.link(cam_ob)
@@ -265,7 +368,7 @@ def main(argv=None):
     samples = args.samples or (4 if quick else 24)
     width = args.width or (480 if quick else 1600)
     frame_end = 24 if quick else 72
-    step = Progress(13)
+    step = Progress(16)
     print(f"ARAP Morph demo -> {out}{' (quick mode)' if quick else ''}")
 
     from extension_env import start_blender
@@ -280,7 +383,7 @@ def main(argv=None):
     blend = out / "arap_morph_demo.blend"
     bpy.ops.wm.save_as_mainfile(filepath=str(blend))  # so that // paths (point cache) land in out/
     rows = []
-    centres = [(-9.0, 0.0, 0.0), (0.0, 0.0, 0.0), (9.0, 0.0, 0.0)]
+    centres = [(-13.5, 0.0, 0.0), (-4.5, 0.0, 0.0), (4.5, 0.0, 0.0), (13.5, 0.0, 0.0)]
 
     # ---- 2D pair ------------------------------------------------------------------
     step(f"2D: {PAIR_2D[0]} -> {PAIR_2D[1]}: correspondence and compatible triangulation")
@@ -321,11 +424,14 @@ def main(argv=None):
     src, tgt = cigar_objects(bpy, centres[1], quick)
     rows.append(morph_3d_pair(bpy, step, "cigar", "3D cigar bent 270 deg", src, tgt, mode, "SHAPE_KEYS",
                               frame_end, out, width, samples))
-    step(f"3D: cragl cylinder, straight -> bent at two joints, {mode} mode")
-    src, tgt = obj_objects(bpy, "Cylinder", CYLINDER / "cylinder.obj", CYLINDER / "poses-2" / "cylinder-2.obj",
-                           centres[2])
-    rows.append(morph_3d_pair(bpy, step, "cylinder", "3D cylinder bent", src, tgt, mode, "POINT_CACHE",
-                              frame_end, out, width, samples))
+    step(f"3D: cragl cylinder through three poses (Morph Sequence), {mode} mode")
+    poses = [CYLINDER / "cylinder.obj", *(CYLINDER / "poses-2" / f"cylinder-{i}.obj" for i in (2, 4))]
+    keys = obj_objects(bpy, "Cylinder", poses, centres[2])
+    rows.append(sequence_exhibit(bpy, step, keys, mode, frame_end, out, width, samples))
+
+    # ---- text ------------------------------------------------------------------------
+    step(f"text: '{WORDS[0]}' -> '{WORDS[1]}' with Morph Curves")
+    rows.append(text_exhibit(bpy, step, centres[3], frame_end, out, width, samples))
 
     # ---- the .blend -----------------------------------------------------------------
     step("saving the .blend (camera, light, frame range set)")

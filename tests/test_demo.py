@@ -20,6 +20,7 @@ PICTURES = {
     "extrapolation_2d.png": QUICK_WIDTH * 4 // 5,
     "filmstrip_cigar.png": QUICK_WIDTH,
     "filmstrip_cylinder.png": QUICK_WIDTH,
+    "filmstrip_text.png": QUICK_WIDTH,
 }
 
 INSPECT = r"""
@@ -75,7 +76,7 @@ def demo_output(tmp_path_factory):
 def test_demo_prints_a_table_per_pair_and_progress(demo_output):
     _, stdout = demo_output
     assert "[ 1/" in stdout and "done" in stdout
-    for pair in ("2D elephant-16->elephant-19", "3D cigar", "3D cylinder"):
+    for pair in ("2D elephant-16->elephant-19", "3D cigar", "3D cylinder, 3-pose sequence", "text 'ARAP'->'ROAD'"):
         line = next(ln for ln in stdout.splitlines() if ln.startswith(pair))
         cols = line.split("|")
         flips_arap = int(cols[1].split()[0])
@@ -105,16 +106,29 @@ def test_blend_opens_with_the_baked_morphs_and_pictures_are_real(demo_output):
     assert info["camera"] and info["lights"]
     assert info["frame_range"] == [1, 24]
     morphs = info["morphs"]
-    assert len(morphs) == 3, morphs
+    assert len(morphs) == 4, morphs
     keyed = [m for m in morphs.values() if m.get("animated")]
     cached = [m for m in morphs.values() if m["mesh_cache"]]
     # basis + a few in-betweens driven by the Morph control t, which is keyed over the frame range
-    assert len(keyed) == 2 and all(3 <= m["keys"] <= 1 + 48 and m["t_keyed"] for m in keyed)
+    assert len(keyed) == 3 and all(3 <= m["keys"] <= 1 + 48 and m["t_keyed"] for m in keyed)
     assert len(cached) == 1 and cached[0]["mesh_cache"][0].startswith("//")
     assert all(m["moves"] > 0.1 and not m["hidden"] for m in morphs.values())
     for path, im in info["images"].items():
         name = pathlib.Path(path).name
         w, h = im["size"]
-        assert w == PICTURES[name] and 0.15 < h / w < 0.8, (name, im)
+        assert w == PICTURES[name] and 0.1 < h / w < 0.8, (name, im)
         assert im["std"] > 0.05, (name, im)  # not blank
         assert 0.03 < im["ink"] < 0.8, (name, im)  # shapes drawn on a white background
+
+
+def test_default_stretch_extrapolates_with_fewer_flips(demo_output):
+    """The extrapolation picture's rows: the default (log stretch outside [0, 1]) folds less than the
+    paper's linear stretch at t = -0.5 and 1.5."""
+    _, stdout = demo_output
+    flips = {}
+    for name in ("ARAP, linear stretch", "ARAP, log stretch (default)"):
+        line = next(ln for ln in stdout.splitlines() if ln.strip().startswith(name))
+        lo, hi = line[len(line.split("  ")[0]) + 2:].replace("/", " ").split()[-2:]
+        flips[name] = (int(lo), int(hi))
+    default, paper = flips["ARAP, log stretch (default)"], flips["ARAP, linear stretch"]
+    assert default[0] < paper[0] and default[1] < paper[1], flips
