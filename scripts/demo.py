@@ -413,7 +413,7 @@ def main(argv=None):
     demo_scene.filmstrip(bpy, "Filmstrip 2D", [("linear", lin2.frames(TS)), ("ARAP", arap2.frames(TS))],
                          ct.triangles, TS, out / "filmstrip_2d.png", width=width, samples=samples, flat=True)
     demo_scene.filmstrip(bpy, "Extrapolation 2D", [("linear", lin2.frames(TS_EXTRA)),
-                                                   ("ARAP linear stretch", arap2_lin_stretch.frames(TS_EXTRA)),
+                                                   ("linear S", arap2_lin_stretch.frames(TS_EXTRA)),
                                                    ("ARAP", arap2.frames(TS_EXTRA))],
                          ct.triangles, TS_EXTRA, out / "extrapolation_2d.png", width=width * 4 // 5,
                          samples=samples, flat=True)

@@ -7,7 +7,7 @@ with Cycles on the CPU.
 import numpy as np
 
 ROW_COLOURS = {"linear": (0.85, 0.33, 0.25, 1.0), "ARAP": (0.20, 0.45, 0.80, 1.0),
-               "ARAP linear stretch": (0.55, 0.45, 0.75, 1.0)}
+               "linear S": (0.55, 0.45, 0.75, 1.0)}
 
 
 def mesh_from_arrays(bpy, name, verts, faces):
