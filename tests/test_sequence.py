@@ -252,9 +252,9 @@ def test_a_key_step_over_half_a_turn_does_not_tear_the_rotations():
 @pytest.mark.parametrize("kind", KINDS)
 @pytest.mark.parametrize("dim", (2, 3))
 def test_compiled_pass_matches_the_numpy_path(kind, dim):
-    from core.engine.sequence import compiled_pass_available
+    from core.engine import jit
 
-    if not compiled_pass_available():
+    if not jit.available():
         pytest.skip("numba is not installed")
     if dim == 2:
         p, t = strip_2d()

@@ -19,6 +19,7 @@ __all__ = [
     "rotation_from_vector",
     "rodrigues_terms",
     "consistent_branches",
+    "nearest_branch",
 ]
 
 TWO_PI = 2.0 * np.pi
@@ -90,19 +91,25 @@ def rotation_from_vector(rotvec):
     return np.eye(3) + np.sin(theta)[:, None, None] * k + (1 - np.cos(theta))[:, None, None] * k2
 
 
-def _best_branch(value, parent):
-    """Branch value + 2 pi k (2D angles) or n (theta + 2 pi k) (3D) nearest to the parent's."""
-    if value.ndim == 1:
-        return value + TWO_PI * np.round((parent - value) / TWO_PI)
-    theta = np.linalg.norm(value, axis=1)
-    n = np.zeros_like(value)
+def nearest_branch(values, reference):
+    """The 2 pi branch of each rotation nearest to a reference rotation parameter.
+
+    values, reference: (m,) angles (2D) or (m, 3) rotation vectors (3D). An angle gamma has the
+    branches gamma + 2 pi k; a 3D rotation with axis n and angle theta has the logarithms
+    n (theta + 2 pi k), and the one nearest to the reference p has theta + 2 pi k closest to n . p.
+    An (almost) identity rotation has no axis of its own and borrows the reference's.
+    Used between neighbouring simplices (consistent_branches) and between consecutive key shapes.
+    """
+    if values.ndim == 1:
+        return values + TWO_PI * np.round((reference - values) / TWO_PI)
+    theta = np.linalg.norm(values, axis=1)
+    n = np.zeros_like(values)
     nz = theta > 1e-12
-    n[nz] = value[nz] / theta[nz, None]
-    # an (almost) identity rotation has no axis of its own: borrow the parent's
-    pn = np.linalg.norm(parent, axis=1)
+    n[nz] = values[nz] / theta[nz, None]
+    pn = np.linalg.norm(reference, axis=1)
     borrow = (~nz) & (pn > 0)
-    n[borrow] = parent[borrow] / pn[borrow, None]
-    k = np.round((np.einsum("ij,ij->i", n, parent) - theta) / TWO_PI)
+    n[borrow] = reference[borrow] / pn[borrow, None]
+    k = np.round((np.einsum("ij,ij->i", n, reference) - theta) / TWO_PI)
     return n * (theta + TWO_PI * k)[:, None]
 
 
@@ -154,5 +161,5 @@ def consistent_branches(values, adjacency):
     out = values.copy()
     cuts = np.flatnonzero(np.diff(d)) + 1
     for level in np.split(bfs, cuts)[1:]:  # level 1 = the roots, kept as they are
-        out[level] = _best_branch(values[level], out[pred[level]])
+        out[level] = nearest_branch(values[level], out[pred[level]])
     return out

@@ -33,58 +33,20 @@ rotation moves its logarithm's axis far): where a part twists through about 360 
 K_0, simplices may fold between the keys around that turn. Splitting the run there (a new
 sequence starting at the key before the full turn) keeps the rotations small.
 """
-import importlib.util
-
 import numpy as np
 
+from . import jit
 from .affine import batched_det, batched_inv, edge_matrices, polar_decomposition
 from .key_splines import KeySpline
 from .quality import count_flipped, rigidity_error, signed_volumes
 from .reference_system import ReferenceSystem
-from .rotations import consistent_branches, rotation_angle_2d, rotation_vector
+from .rotations import consistent_branches, nearest_branch, rotation_angle_2d, rotation_vector
 from .topology import simplex_adjacency
 from .validation import first_indices, validate_simplicial_pair
 
-__all__ = ["ARAPSequence", "nearest_branch"]
+__all__ = ["ARAPSequence"]
 
-TWO_PI = 2.0 * np.pi
 KERNELS = ("auto", "compiled", "numpy")
-#: "auto" compiles (1-3 s once per process) only from this many simplices
-COMPILE_THRESHOLD = 20_000
-
-
-def compiled_pass_available():
-    """Is numba importable here (for the compiled per-frame pass, core.engine.sequence_rhs)?"""
-    return importlib.util.find_spec("numba") is not None
-
-
-def _compiled_pass(dim):
-    """The compiled per-frame pass for dim (imported on first use)."""
-    from . import sequence_rhs
-
-    return sequence_rhs.sequence_rhs_2d if dim == 2 else sequence_rhs.sequence_rhs_3d
-
-
-def nearest_branch(values, reference):
-    """The 2 pi branch of each rotation nearest to a reference rotation parameter.
-
-    values, reference: (m,) angles (2D) or (m, 3) rotation vectors (3D). A 3D rotation with
-    axis n and angle theta has the logarithms n (theta + 2 pi k); the one nearest to the
-    reference p has theta + 2 pi k closest to n . p. An (almost) identity rotation has no axis
-    of its own and borrows the reference's. (Same rule as the engine's breadth-first branch
-    choice between neighbouring simplices, here applied between consecutive keys.)
-    """
-    if values.ndim == 1:
-        return values + TWO_PI * np.round((reference - values) / TWO_PI)
-    theta = np.linalg.norm(values, axis=1)
-    n = np.zeros_like(values)
-    nz = theta > 1e-12
-    n[nz] = values[nz] / theta[nz, None]
-    pn = np.linalg.norm(reference, axis=1)
-    borrow = (~nz) & (pn > 0)
-    n[borrow] = reference[borrow] / pn[borrow, None]
-    k = np.round((np.einsum("ij,ij->i", n, reference) - theta) / TWO_PI)
-    return n * (theta + TWO_PI * k)[:, None]
 
 
 def key_maps(keys, simplices):
@@ -268,8 +230,9 @@ class ARAPSequence:
     kernel : "auto" (default), "compiled" or "numpy"
         How a frame builds its right-hand side: "compiled" = one numba pass from the key table
         (core.engine.sequence_rhs; needs numba, compiled in the constructor), "numpy" = the
-        vectorised path (same numbers to round-off). "auto": compiled when numba is installed
-        and there are at least COMPILE_THRESHOLD simplices.
+        vectorised path (same numbers to round-off). "auto" as for ARAPInterpolator: compiled
+        when numba is installed and either a disk cache is configured (core.engine.jit.configure)
+        or there are at least jit.COMPILE_THRESHOLD simplices.
 
     Examples
     --------
@@ -293,7 +256,7 @@ class ARAPSequence:
     ):
         if kernel not in KERNELS:
             raise ValueError(f"kernel must be one of {KERNELS}, got {kernel!r}")
-        if kernel == "compiled" and not compiled_pass_available():
+        if kernel == "compiled" and not jit.available():
             raise ValueError("kernel='compiled' needs numba, which is not installed here; use kernel='auto'")
         keys = _key_array(shapes)
         k, n, d = keys.shape
@@ -325,11 +288,12 @@ class ARAPSequence:
     def _setup_pass(self, kernel):
         """Choose the per-frame path (see the kernel parameter) and compile it now, on one simplex."""
         s, n, d = self.simplices, len(self.keys[0]), self.dim
-        compiled = kernel == "compiled" or (
-            kernel == "auto" and compiled_pass_available() and len(s) >= COMPILE_THRESHOLD
-        )
+        compiled = kernel == "compiled" or (kernel == "auto" and jit.worth_compiling(len(s)))
         self.kernel = "compiled" if compiled else "numpy"
-        self._pass = _compiled_pass(d) if compiled else None
+        self._pass = None
+        if compiled:
+            k = jit.kernels("engine.sequence_rhs")
+            self._pass = k.sequence_rhs_2d if d == 2 else k.sequence_rhs_3d
         if compiled:
             start, w = self.spline.weights(float(self.times[0]))
             self._pass(np.ascontiguousarray(self._param_table[:, :, :1]), start, w, s[:1],

@@ -1,8 +1,10 @@
 """One compiled pass per frame of a pose sequence, from the key table to the right-hand side of eq. 10.
 
 Loops over simplices compiled by numba (optional: without it ARAPSequence runs its numpy path,
-which gives the same numbers to round-off). Each kernel compiles on its first call; ARAPSequence
-makes that call in its constructor, on a one-simplex slice, so that no frame pays for it.
+which gives the same numbers to round-off); import this module through core.engine.jit.kernels()
+(which sets the disk cache first). Each kernel compiles on its first call (or loads from the disk
+cache); ARAPSequence makes that call in its constructor, on a one-simplex slice, so that no frame
+pays for it.
 
 For every simplex f the pass reads its parameters at t from the spline table,
 p_f(t) = sum_j w_j table[start + j, :, f] (key_splines.KeySpline.weights), builds
@@ -16,9 +18,11 @@ import math
 import numba
 import numpy as np
 
+from .jit import cache_enabled
+
 __all__ = ["sequence_rhs_2d", "sequence_rhs_3d"]
 
-_jit = numba.njit(nogil=True)
+_jit = numba.njit(cache=cache_enabled(), nogil=True)
 
 
 @_jit

@@ -24,6 +24,8 @@ import time
 from dataclasses import dataclass, field
 
 import numpy as np
+import scipy.sparse as sp
+from scipy.sparse.csgraph import connected_components
 
 from .tetwild_import import load_ftetwild
 
@@ -98,6 +100,16 @@ def clean_tets(points: np.ndarray, tets: np.ndarray, rel_volume_tol: float = 1e-
     used[T.ravel()] = True
     remap = np.cumsum(used) - 1
     return P[used].copy(), remap[T], n_dropped
+
+
+def tet_components(n_points: int, tets: np.ndarray) -> np.ndarray:
+    """Connected-component label of every tetrahedron, (m,): tets sharing a vertex are connected."""
+    m = tets.shape[0]
+    inc = sp.coo_matrix(
+        (np.ones(4 * m), (np.repeat(np.arange(m), 4), tets.ravel())), shape=(m, n_points)
+    ).tocsr()
+    _, labels = connected_components(inc @ inc.T, directed=False)
+    return labels
 
 
 @contextlib.contextmanager

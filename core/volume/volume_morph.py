@@ -29,28 +29,16 @@ import json
 import time
 
 import numpy as np
-import scipy.sparse as sp
-from scipy.sparse.csgraph import connected_components
 
 from ..engine.interpolation import ARAPInterpolator
 from .embedding import Embedding, embed_points
 from .mesh_checks import MorphReport, mesh_warnings, validate_pair
 from .surface_tets import surface_tet_mesh
-from .tetra import TetMesh, clean_tets, load_tetmesh, tet_volumes, tetrahedralize
+from .tetra import TetMesh, clean_tets, load_tetmesh, tet_components, tet_volumes, tetrahedralize
 from .volume_deform import DEFAULT_CONSTRAINT_WEIGHT, arap_deform
 
 _MODES = ("volume", "surface")
 _FORMAT = "arap_morph.volume_morph/1"
-
-
-def _tet_components(n_points: int, tets: np.ndarray) -> np.ndarray:
-    """Connected-component label of every tet (tets sharing a vertex are connected)."""
-    m = tets.shape[0]
-    inc = sp.coo_matrix(
-        (np.ones(4 * m), (np.repeat(np.arange(m), 4), tets.ravel())), shape=(m, n_points)
-    ).tocsr()
-    _, labels = connected_components(inc @ inc.T, directed=False)
-    return labels
 
 
 class VolumeMorph:
@@ -180,7 +168,7 @@ class VolumeMorph:
         P, tets, dropped = clean_tets(P, tets)
         emb = embed_points(self.source, P, tets)
         # tet components that carry no surface point cannot be constrained: drop them
-        labels = _tet_components(P.shape[0], tets)
+        labels = tet_components(P.shape[0], tets)
         used = np.unique(labels[emb.tet_index])
         if used.size < np.unique(labels).size:
             keep = np.isin(labels, used)

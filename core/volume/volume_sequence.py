@@ -30,9 +30,8 @@ from ..engine.sequence import ARAPSequence
 from .embedding import Embedding, embed_points
 from .mesh_checks import MorphReport, face_areas, mesh_warnings, self_intersections, validate_pair
 from .surface_tets import surface_tet_mesh
-from .tetra import TetMesh, clean_tets, load_tetmesh, tet_volumes, tetrahedralize
+from .tetra import TetMesh, clean_tets, load_tetmesh, tet_components, tet_volumes, tetrahedralize
 from .volume_deform import DEFAULT_CONSTRAINT_WEIGHT, arap_deform
-from .volume_morph import _tet_components
 
 __all__ = ["VolumeSequence"]
 
@@ -188,7 +187,7 @@ class VolumeSequence:
         t0 = time.perf_counter()
         P, tets, _ = clean_tets(tetmesh.points, tetmesh.tets)
         emb = embed_points(self.keys[0], P, tets)
-        labels = _tet_components(P.shape[0], tets)
+        labels = tet_components(P.shape[0], tets)
         used = np.unique(labels[emb.tet_index])
         if used.size < np.unique(labels).size:  # tet components without a surface vertex: unconstrained
             P, tets, _ = clean_tets(P, tets[np.isin(labels, used)])
