@@ -88,17 +88,17 @@ def run_case(kind, size, frames):
             continue
         t0 = time.perf_counter()
         morphs[config] = ARAPInterpolator(p, q, t, kernel=kernel, solver=solver, allow_flipped=True)
-        res[config] = {"setup": time.perf_counter() - t0, "backend": morphs[config]._factor.backend,
+        res[config] = {"setup": time.perf_counter() - t0, "backend": morphs[config]._system.factor.backend,
                        "rhs": [], "solve": [], "frame": [], "loop": [], "frames": []}
     ts = np.linspace(0.05, 0.95, frames)
-    rhs = {c: m._rhs_forward(0.3)[m._free_idx] for c, m in morphs.items()}
+    rhs = {c: m._rhs_forward(0.3)[m._system.free] for c, m in morphs.items()}
     for x in ts:
         for c, m in morphs.items():
             r = res[c]
             t0 = time.perf_counter()
             m._rhs_forward(x)
             t1 = time.perf_counter()
-            m._factor.solve(rhs[c])
+            m._system.factor.solve(rhs[c])
             t2 = time.perf_counter()
             m(x)
             t3 = time.perf_counter()

@@ -73,7 +73,7 @@ def main():
             continue
         p, q, t = build(kind, size)
         m = ARAPInterpolator(p, q, t, allow_flipped=True, kernel="numpy")
-        h = m._fwd_energy.h[m._free_idx][:, m._free_idx].tocsc()
+        h = m._system.free_block(m._fwd_energy.h).tocsc()
         b = np.random.default_rng(0).normal(size=(h.shape[0], p.shape[1]))
         rows = []
         for backend in available_backends():

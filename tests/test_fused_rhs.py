@@ -111,7 +111,7 @@ def test_frames_match_single_frames_whatever_the_block_width():
     ts = np.linspace(-0.2, 1.2, 23)
     loop = np.array([m(x) for x in ts])
     first = m.frames(ts)
-    assert 1 <= m._block_frames <= max(1, m._factor.preferred_columns // 3)
+    assert 1 <= m._block_frames <= max(1, m._system.block_columns // 3)
     diag = np.linalg.norm(np.ptp(np.vstack([p, q]), axis=0))
     assert np.abs(first - loop).max() < 1e-12 * diag
     for width in (1, 5):

@@ -107,15 +107,47 @@ def test_two_keys_equal_the_pair_morph(dim, kind):
         assert np.abs(seq(x) - pair(x)).max() <= tol, x
     assert np.abs(seq.frames(ts) - pair.frames(ts)).max() <= tol
     np.testing.assert_allclose(seq.rotations[1], pair.rotations, atol=1e-12)
-    # outside the keys: the paper's rule continued, A(t) = R(t log R) ((1 - t) I + t S)
+    # outside the keys with stretch="linear": the paper's rule continued, A(t) = R(t log R) ((1 - t) I + t S)
     r, stretch = polar_decomposition(affine_maps(p, q, t))
-    turn = seq.rotations[1]
+    linear = ARAPSequence([p, q], t, interpolation=kind, stretch="linear")
+    turn = linear.rotations[1]
     for x in (-0.5, 1.7):
         rot = rotation_2d(x * turn) if dim == 2 else rotation_from_vector(x * turn)
         expected = rot @ ((1 - x) * np.eye(dim) + x * stretch)
-        np.testing.assert_allclose(seq.target_maps(x), expected, atol=1e-12)
+        np.testing.assert_allclose(linear.target_maps(x), expected, atol=1e-12)
     anchored = ARAPSequence([p, q], t, interpolation=kind, anchor=5)
     assert np.abs(anchored(0.4) - ARAPInterpolator(p, q, t, anchor=5)(0.4)).max() <= tol
+
+
+@pytest.mark.parametrize("dim", (2, 3))
+@pytest.mark.parametrize("stretch", ("auto", "linear", "log"))
+def test_two_key_linear_sequence_equals_the_pair_inside_and_outside(dim, stretch):
+    """Same stretch option, same default: the pair's log path outside [0, 1] is the sequence's too."""
+    if dim == 2:
+        p, t = strip_2d()
+        q = bend(p * [1.0, 1.6], np.deg2rad(120))  # stretched: linear and log paths differ outside
+    else:
+        p, t = bar_3d()
+        q = bend(twist(p * [1.5, 1, 0.7], np.deg2rad(90)), np.deg2rad(60))
+    kwargs = {} if stretch == "auto" else {"stretch": stretch}
+    pair = ARAPInterpolator(p, q, t, **kwargs)
+    seq = ARAPSequence([p, q], t, interpolation="linear", **kwargs)
+    tol = 1e-9 * diag(np.vstack([p, q]))
+    ts = (-0.5, 0.5, 1.5)
+    for x in ts:
+        np.testing.assert_allclose(seq.target_maps(x), pair.target_maps(x), atol=1e-9)
+        assert np.abs(seq(x) - pair(x)).max() <= tol, x
+    assert np.abs(seq.frames(ts) - pair.frames(ts)).max() <= tol
+    if stretch == "auto":  # outside the keys the default is not the linear stretch
+        linear = ARAPSequence([p, q], t, interpolation="linear", stretch="linear")
+        assert np.abs(linear(1.5) - seq(1.5)).max() > 1e3 * tol
+        assert np.abs(linear(0.5) - seq(0.5)).max() <= tol
+
+
+def test_unknown_stretch_is_a_clear_error():
+    p, t = strip_2d()
+    with pytest.raises(ValueError, match="stretch must be one of"):
+        ARAPSequence([p, bend(p, 1.0)], t, stretch="cubic")
 
 
 # ---------------------------------------------------------------------------- exactness

@@ -11,25 +11,21 @@ where B_f(t) is the linear part of the map source simplex -> simplex of V(t)
 is factored once and every t costs one right-hand side G(t) and a
 back-substitution for all coordinates together (eqs. 10, 11).
 
-Written as least squares: B_f(t)^T = G_f^T V_f, with V_f the (d+1, d) vertex
-positions of f and G_f = C E_P^{-1} its constant (d+1, d) gradient operator, so
-E(t) = || W^{1/2} (K V - M(t)) ||^2 with a sparse (m d, n) matrix K,
-H = K^T W K (a cotangent-type Laplacian) and G(t) = -K^T W M(t).
+Written as least squares, E(t) = || W^{1/2} (K V - M(t)) ||^2 with H = K^T W K and
+G(t) = -K^T W M(t): the energy, its factor and the translation gauge of the source shape are
+core.engine.reference_system (shared with the pose sequence, core.engine.sequence).
 
 A frame is three steps, kept apart so that other callers (e.g. several key shapes) can feed
 their own rotations and stretches into steps 2 and 3:
 1. per-simplex factors R_f(t), S_f(t) (_MapInterpolation; the stretch path may also be
    exp(t log S), core.engine.stretch);
 2. the right-hand side K^T W M(t): one compiled pass from t (core.engine.fused_rhs), or the numpy
-   path (maps, then a sparse product), or _Energy.rhs_from_factors for given factors;
-3. back-substitution and the translation gauge (ARAPInterpolator._back_substitute).
+   path (maps, then a sparse product), or ReferenceEnergy.rhs_from_factors for given factors;
+3. back-substitution and the translation gauge (ReferenceSystem.positions).
 """
 import math
-import time
 
 import numpy as np
-import scipy.sparse as sp
-from scipy.sparse.csgraph import connected_components
 
 from . import jit
 from .affine import (
@@ -41,8 +37,10 @@ from .affine import (
     proper_svd,
     rotation_2d,
 )
+from .frame_blocks import frames_in_blocks
 from .linear_solve import SPDFactor
 from .quality import count_flipped, rigidity_error
+from .reference_system import WEIGHTINGS, Placement, ReferenceEnergy, ReferenceSystem
 from .rotations import consistent_branches, rotation_angle_2d, rotation_from_vector, rotation_vector
 from .stretch import STRETCH_MODES, eigen_powers, eigen_stretch, stretch_at, uses_log
 from .topology import simplex_adjacency
@@ -51,7 +49,6 @@ from .validation import first_indices, validate_simplicial_pair
 __all__ = ["ARAPInterpolator"]
 
 _ROTATIONS = ("polar", "svd", "linear")
-_WEIGHTINGS = ("area", "uniform")
 _KERNELS = ("auto", "compiled", "numpy")
 
 
@@ -59,9 +56,9 @@ class _MapInterpolation:
     """A_f(t) = R_f(t) S_f(t) for all simplices of one direction (source -> target), eq. 5.
 
     Step 1 of a frame ("per-simplex maps"): the per-simplex factors at t, from which the
-    right-hand side is built (step 2, _Energy / core.engine.fused_rhs) and back-substituted
-    (step 3, ARAPInterpolator._back_substitute). Callers that interpolate several keys can
-    produce their own rotations_at / stretches_at and feed them to _Energy.rhs_from_factors.
+    right-hand side is built (step 2, ReferenceEnergy / core.engine.fused_rhs) and back-substituted
+    (step 3, ReferenceSystem.positions). Callers with their own rotation and stretch paths
+    feed them to ReferenceEnergy.rhs_from_factors.
 
     polar (eq. 5): R(t) = R_{t gamma} (2D) or exp(t r) (3D, Rodrigues), S(t) by the stretch
     mode (core.engine.stretch). svd (eq. 4): A(t) = R_{t alpha} D(t) R_{t beta}.
@@ -160,83 +157,16 @@ class _MapInterpolation:
         return np.swapaxes(ra @ mid @ rb, -1, -2)
 
 
-def maps_from_factors(rotations, stretches):
-    """A_f = R_f S_f from angles (m,) (2D) or rotation vectors (m, 3) (3D) and stretches (m, d, d)."""
-    r = rotation_2d(rotations) if np.ndim(rotations) == 1 else rotation_from_vector(rotations)
-    return r @ stretches
-
-
-class _Energy:
-    """The quadratic form of eq. 8 for one reference shape: K^T W and H = K^T W K (eq. 9).
-
-    Step 2 of a frame: the right-hand side K^T W M (eq. 10) from per-simplex maps, by the
-    numpy path (rhs: a sparse product) or the compiled pass (rhs_from_factors, and
-    ARAPInterpolator's fused pass from t).
-    """
-
-    def __init__(self, inv_edges, volumes, simplices, weighting):
-        """inv_edges: E_f^{-1} of the reference simplices (m, d, d); volumes: their sizes (m,)."""
-        m, d, _ = inv_edges.shape
-        n = int(simplices.max()) + 1
-        c = np.vstack([-np.ones((1, d)), np.eye(d)])  # (d+1, d): E = V_f^T C
-        grad = c[None] @ inv_edges  # G_f, (m, d+1, d)
-        self.volumes = volumes
-        self.weights = self.volumes if weighting == "area" else np.ones(m)
-        self.simplices = np.ascontiguousarray(simplices)
-        self.n = n
-        vals = grad * self.weights[:, None, None]
-        self.wg = np.ascontiguousarray(vals)  # w_f G_f, (m, d+1, d), for the compiled pass
-        self._ktw = None
-        # H = K^T W K assembled from the element matrices w_f G_f G_f^T, (m, d+1, d+1)
-        local = np.einsum("mij,mkj->mik", vals, grad)
-        hr = np.repeat(simplices, d + 1, axis=1).ravel()
-        hc = np.tile(simplices, (1, d + 1)).ravel()
-        self.h = sp.csc_matrix((local.ravel(), (hr, hc)), shape=(n, n))
-        # lumped vertex masses for the centroid gauge
-        self.masses = np.bincount(simplices.ravel(), np.repeat(self.volumes, d + 1), minlength=n) / (d + 1)
-
-    @property
-    def ktw(self):
-        """K^T W as an (n, m d) CSR matrix (numpy path; built on first use): rhs = K^T W M(t)."""
-        if self._ktw is None:
-            m, k, d = self.wg.shape
-            rows = np.repeat(np.arange(m * d).reshape(m, 1, d), k, axis=1)  # row f*d + j
-            cols = np.repeat(self.simplices[:, :, None], d, axis=2)
-            self._ktw = sp.csr_matrix((self.wg.ravel(), (cols.ravel(), rows.ravel())), shape=(self.n, m * d))
-        return self._ktw
-
-    def rhs(self, mt):
-        """K^T W M(t) for M(t) given as (m, d, d) stacked A_f(t)^T (numpy path)."""
-        m, d, _ = mt.shape
-        return self.ktw @ mt.reshape(m * d, d)
-
-    def rhs_from_factors(self, rotations, stretches, compiled=True):
-        """K^T W M for A_f = R_f S_f given per simplex: angles (m,) / rotation vectors (m, 3), S (m, d, d).
-
-        The seam for callers with their own rotation and stretch paths; (n, d). compiled=False
-        (or no numba) runs the numpy path.
-        """
-        if not (compiled and jit.available()):
-            return self.rhs(np.swapaxes(maps_from_factors(rotations, stretches), -1, -2))
-        d = self.wg.shape[-1]
-        out = np.empty((self.n, d))
-        k = jit.kernels()
-        fn = k.rhs_factors_2d if d == 2 else k.rhs_factors_3d
-        fn(np.ascontiguousarray(rotations, dtype=np.float64), np.ascontiguousarray(stretches, dtype=np.float64),
-           self.simplices, self.wg, out, 0)
-        return out
-
-
-def _fused_rhs(maps, energy, t, out, col):
-    """out[:, col:col+d] = K^T W M(t) in one compiled pass from t (polar rotations)."""
+def _fused_rhs(maps, simplices, wg, t, out, col):
+    """out[:, col:col+d] = K^T W M(t) in one compiled pass from t (polar rotations); wg = w_f G_f."""
     log = uses_log(maps.stretch_mode, t)
     k = jit.kernels()
     if maps.dim == 2:
         eig = maps.eigen()[0] if log else _NO_EIG_2D
-        k.rhs_polar_2d(t, log, energy.simplices, energy.wg, maps.angle, maps.sym, eig, out, col)
+        k.rhs_polar_2d(t, log, simplices, wg, maps.angle, maps.sym, eig, out, col)
     else:
         lam, vec = maps.eigen() if log else _NO_EIG_3D
-        k.rhs_polar_3d(t, log, energy.simplices, energy.wg, maps.theta, maps.axis, maps.sym, lam, vec, out, col)
+        k.rhs_polar_3d(t, log, simplices, wg, maps.theta, maps.axis, maps.sym, lam, vec, out, col)
 
 
 _NO_EIG_2D = np.empty((0, 4))
@@ -314,8 +244,8 @@ class ARAPInterpolator:
             raise ValueError("kernel='compiled' needs numba, which is not installed here; use kernel='auto'")
         if rotation not in _ROTATIONS:
             raise ValueError(f"rotation must be one of {_ROTATIONS}, got {rotation!r}")
-        if weighting not in _WEIGHTINGS:
-            raise ValueError(f"weighting must be one of {_WEIGHTINGS}, got {weighting!r}")
+        if weighting not in WEIGHTINGS:
+            raise ValueError(f"weighting must be one of {WEIGHTINGS}, got {weighting!r}")
         p, q, s = validate_simplicial_pair(source, target, simplices)
         n, d = p.shape
         if not (isinstance(anchor, str) and anchor == "centroid"):
@@ -361,9 +291,11 @@ class ARAPInterpolator:
 
         adjacency = simplex_adjacency(s, n)
         inv_p = batched_inv(e_p)
-        self._fwd_energy = _Energy(inv_p, np.abs(vol_p), s, weighting)
+        self._fwd_energy = ReferenceEnergy(inv_p, np.abs(vol_p), s, weighting)
         self._fwd = _MapInterpolation(e_q @ inv_p, adjacency, rotation, stretch)  # eq. 1: A = E_Q E_P^-1
-        self._setup_gauge(self._fwd_energy.h)
+        self._system = ReferenceSystem(self._fwd_energy, anchor=None if anchor == "centroid" else anchor,
+                                       solver=solver, factor=not self.symmetric)
+        self._ends = (self._system.centroids(p), self._system.centroids(q))
         if self.symmetric:
             if np.any(np.abs(vol_q) <= tiny):
                 raise ValueError(
@@ -371,18 +303,14 @@ class ARAPInterpolator:
                     "zero size: the symmetric variant needs non-degenerate target simplices"
                 )
             inv_q = batched_inv(e_q)
-            self._bwd_energy = _Energy(inv_q, np.abs(vol_q), s, weighting)
+            self._bwd_energy = ReferenceEnergy(inv_q, np.abs(vol_q), s, weighting)
             self._bwd = _MapInterpolation(e_p @ inv_q, adjacency, rotation, stretch)
-        else:
-            self._factor = SPDFactor(self._fwd_energy.h[self._free_idx][:, self._free_idx], backend=solver)
         if self.kernel == "compiled":
             self._warm_up()
 
     def _warm_up(self):
         """Compile the fused pass now (on one simplex), not in the first frame."""
         e, f = self._fwd_energy, self._fwd
-        one = _Energy.__new__(_Energy)
-        one.simplices, one.wg = e.simplices[:1], e.wg[:1]
         head = _MapInterpolation.__new__(_MapInterpolation)
         head.dim, head.stretch_mode = f.dim, "linear"
         head.sym = f.sym[:1]
@@ -390,65 +318,25 @@ class ARAPInterpolator:
             head.angle = f.angle[:1]
         else:
             head.theta, head.axis = f.theta[:1], f.axis[:1]
-        _fused_rhs(head, one, 0.0, np.zeros((len(self.source), f.dim)), 0)
+        _fused_rhs(head, e.simplices[:1], e.weighted_gradients[:1], 0.0, np.zeros((len(self.source), f.dim)), 0)
 
     # ------------------------------------------------------------------ gauge
-    def _setup_gauge(self, h):
-        n = len(self.source)
-        ncomp, labels = connected_components(h, directed=False)
-        # pinned vertex per component: the anchor in its component, else its last vertex, so
-        # that for one component the free unknowns are the prefix 0..n-2 (slices, no gathers)
-        last = np.full(ncomp, -1)
-        np.maximum.at(last, labels, np.arange(n))
+    def _placement(self, t, masses=None):
+        """Where the solution at t goes: each component's centroid (by masses, default the source's
+        lumped masses) and the anchor vertex move linearly from source to target."""
+        sys_ = self._system
+        c_p, c_q = self._ends if masses is None else (sys_.centroids(self.source, masses),
+                                                       sys_.centroids(self.target, masses))
+        anchor = None
         if isinstance(self.anchor, int):
-            last[labels[self.anchor]] = self.anchor
-        self._labels, self._ncomp, self._pinned = labels, ncomp, last
-        free = np.ones(n, bool)
-        free[last] = False
-        self._free_idx = np.flatnonzero(free)
-        if np.array_equal(self._free_idx, np.arange(len(self._free_idx))):
-            self._free_idx = slice(0, len(self._free_idx))
-        m0 = self._fwd_energy.masses
-        self._ends = (self._centroids(self.source, m0), self._centroids(self.target, m0))
-
-    def _expand(self, x_free):
-        """Full (n, d) solution from the free unknowns, pinned vertices at 0."""
-        x = np.empty((len(self.source), x_free.shape[1]))
-        x[self._pinned] = 0.0
-        x[self._free_idx] = x_free
-        return x
-
-    def _centroids(self, x, masses):
-        """Mass-weighted centroid of every connected component, (ncomp, d)."""
-        if self._ncomp == 1:
-            # einsum, not BLAS: a threaded gemv costs milliseconds of thread wake-up per frame
-            return np.einsum("i,ij->j", masses, x)[None] / masses.sum()
-        tot = np.bincount(self._labels, masses, minlength=self._ncomp)
-        return np.stack(
-            [np.bincount(self._labels, masses * x[:, j], minlength=self._ncomp) for j in range(x.shape[1])],
-            axis=1,
-        ) / tot[:, None]
-
-    def _apply_gauge(self, x, t, masses, ends=None):
-        """Translate each component of a solution (pinned vertex at 0) to its place at t, in place.
-
-        ends: precomputed centroids (source, target) for these masses.
-        """
-        if ends is None:
-            ends = (self._centroids(self.source, masses), self._centroids(self.target, masses))
-        c_p, c_q = ends
-        shift = (1.0 - t) * c_p + t * c_q - self._centroids(x, masses)
-        if isinstance(self.anchor, int):
-            a = self.anchor
-            shift[self._labels[a]] = (1.0 - t) * self.source[a] + t * self.target[a] - x[a]
-        x += shift[0] if self._ncomp == 1 else shift[self._labels]
-        return x
+            anchor = (1.0 - t) * self.source[self.anchor] + t * self.target[self.anchor]
+        return Placement((1.0 - t) * c_p + t * c_q, anchor)
 
     # ---------------------------------------------------------------- solving
     def _rhs_into(self, maps, energy, t, out, col=0):
         """Step 2: out[:, col:col+d] = K^T W M(t), (n, ...) C-contiguous, by the compiled or numpy path."""
         if self.kernel == "compiled":
-            _fused_rhs(maps, energy, t, out, col)
+            _fused_rhs(maps, energy.simplices, energy.weighted_gradients, t, out, col)
         else:
             out[:, col : col + self.dim] = energy.rhs(maps.maps_transposed(t))
 
@@ -459,13 +347,7 @@ class ARAPInterpolator:
 
     def _back_substitute(self, b_free, ts):
         """Step 3: positions (k, n, d) from free right-hand sides (n_free, k d), one solver call."""
-        sol = self._factor.solve(b_free)
-        d = self.dim
-        out = np.empty((len(ts), len(self.source), d))
-        for i, t in enumerate(ts):
-            x = self._expand(sol[:, i * d : (i + 1) * d])
-            out[i] = self._apply_gauge(x, t, self._fwd_energy.masses, self._ends)
-        return out
+        return self._system.positions(b_free, [self._placement(t) for t in ts])
 
     def _solve_symmetric(self, t):
         lam = float(np.clip(t, 0.0, 1.0))
@@ -473,9 +355,10 @@ class ARAPInterpolator:
         b_bwd = np.empty_like(self.source)
         self._rhs_into(self._bwd, self._bwd_energy, 1.0 - t, b_bwd)
         b = (1.0 - lam) * self._rhs_forward(t) + lam * b_bwd
-        x = self._expand(SPDFactor(h[self._free_idx][:, self._free_idx], backend=self.solver).solve(b[self._free_idx]))
+        system = self._system
+        x = system.expand(SPDFactor(system.free_block(h), backend=self.solver).solve(b[system.free]))
         masses = (1.0 - lam) * self._fwd_energy.masses + lam * self._bwd_energy.masses
-        return self._apply_gauge(x, t, masses)
+        return system.place(x, self._placement(t, masses), masses)
 
     def __call__(self, t):
         """Vertex positions V(t), (n, d) float64, for any real t (eq. 11)."""
@@ -486,7 +369,7 @@ class ARAPInterpolator:
             return (1.0 - t) * self.source + t * self.target
         if self.symmetric:
             return self._solve_symmetric(t)
-        return self._back_substitute(self._rhs_forward(t)[self._free_idx], [t])[0]
+        return self._back_substitute(self._rhs_forward(t)[self._system.free], [t])[0]
 
     morph = __call__  # morph.morph(t) == morph(t), the name ARAPSequence shares
 
@@ -496,17 +379,14 @@ class ARAPInterpolator:
         b = np.empty((len(self.source), len(ts) * d))
         for i, t in enumerate(ts):
             self._rhs_into(self._fwd, self._fwd_energy, float(t), b, i * d)
-        return self._back_substitute(np.ascontiguousarray(b[self._free_idx]), ts)
+        return self._back_substitute(np.ascontiguousarray(b[self._system.free]), ts)
 
     def frames(self, ts):
         """V(t) for every t in ts, (k, n, d).
 
-        Non-symmetric morphs may back-substitute several frames per solver call. Whether that
-        pays depends on the factorisation and the machine, so the first long enough call
-        measures it on its own frames: two frames alone, then blocks of 2, 4, ... frames (up to
-        the factor's preferred width) for as long as each is clearly (>= 20%) cheaper per frame
-        than the best so far. Later calls use the width found (1: a loop of morph(t)). A block
-        that loses costs at most as much as the frames it holds.
+        Non-symmetric morphs may back-substitute several frames per solver call: the first long
+        enough call measures whether that pays (core.engine.frame_blocks), later calls use the
+        width found (1: a loop of morph(t)).
         """
         ts = np.asarray(ts, dtype=np.float64).ravel()
         n, d = self.source.shape
@@ -515,27 +395,8 @@ class ARAPInterpolator:
         if self.rotation == "linear" or self.symmetric or len(ts) == 0:
             return np.array([self(t) for t in ts]).reshape(len(ts), n, d)
         out = np.empty((len(ts), n, d))
-        widest = max(1, self._factor.preferred_columns // d)
-        if widest == 1:
-            self._block_frames = 1
-        trial = [1, 1, 2] if self._block_frames is None else []  # the measurement, extended while blocks win
-        start, best, best_width = 0, np.inf, 1
-        while start < len(ts):
-            width = trial.pop(0) if trial else (self._block_frames or best_width)
-            chunk = ts[start : start + width]
-            t0 = time.perf_counter()
-            out[start : start + len(chunk)] = self._solve_block(chunk)
-            per_frame = (time.perf_counter() - t0) / len(chunk)
-            if self._block_frames is None and len(chunk) == width:
-                if width == 1:
-                    best = min(best, per_frame)
-                elif per_frame < 0.8 * best:  # a block must win clearly: noise must not pick it
-                    best, best_width = per_frame, width
-                    if 2 * width <= widest:
-                        trial = [2 * width]
-                if not trial:
-                    self._block_frames = best_width
-            start += len(chunk)
+        widest = max(1, self._system.block_columns // d)
+        self._block_frames = frames_in_blocks(ts, self._solve_block, out, widest, self._block_frames)
         return out
 
     # ----------------------------------------------------------- diagnostics

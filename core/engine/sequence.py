@@ -24,7 +24,11 @@ points is a line) the path equals the pair morph ARAPInterpolator(K_0, K_1) on [
 
 Translation gauge as for a pair: the mass-weighted centroid of each connected component
 (or the anchor vertex) follows the same spline through its key positions. Outside
-[t_0, t_m] every parameter continues linearly along its slope at the end key.
+[t_0, t_m] every parameter continues linearly along its slope at the end key -- except the
+stretch, which by default (stretch="auto", as for a pair, core.engine.stretch) continues in
+log space there: the spline of L_i = log S_i continued linearly and S(t) = exp(L(t)), positive
+definite for every t, so extrapolated frames do not fold. For two keys that is the pair's
+exp(t log S) outside [0, 1], and the sequence equals the pair morph for every t.
 Consecutive keys should turn every part by less than half a turn relative to each other;
 where one step turns more, neighbour consistency decides the branch as for a pair. In 3D the rotation vectors are
 splined component by component (as t r is for a pair), which is ill-conditioned where a
@@ -37,10 +41,12 @@ import numpy as np
 
 from . import jit
 from .affine import batched_det, batched_inv, edge_matrices, polar_decomposition
+from .frame_blocks import frames_in_blocks
 from .key_splines import KeySpline
 from .quality import count_flipped, rigidity_error, signed_volumes
-from .reference_system import ReferenceSystem
+from .reference_system import Placement, ReferenceEnergy, ReferenceSystem
 from .rotations import consistent_branches, nearest_branch, rotation_angle_2d, rotation_vector
+from .stretch import STRETCH_MODES, exp_stretch, log_stretch
 from .topology import simplex_adjacency
 from .validation import first_indices, validate_simplicial_pair
 
@@ -227,6 +233,13 @@ class ARAPSequence:
     weighting, anchor, allow_flipped, solver : as for ARAPInterpolator. A key simplex
         flipped relative to K_0 raises ValueError unless allow_flipped=True; the flipped
         simplices of key i are listed in flipped_input[i].
+    stretch : "auto" (default), "linear" or "log"
+        Path of the stretches, as for ARAPInterpolator (core.engine.stretch): "linear" splines
+        S itself (eq. 5's (1 - t) I + t S for two keys), "log" splines log S and takes
+        S(t) = exp(log S(t)) (positive definite for every t), "auto" linear inside
+        [t_0, t_m] and log outside, so that extrapolated frames do not fold. For two keys every
+        mode equals the pair morph with the same stretch, inside and outside the keys. A frame
+        on the log path costs one symmetric eigen-decomposition per simplex more.
     kernel : "auto" (default), "compiled" or "numpy"
         How a frame builds its right-hand side: "compiled" = one numba pass from the key table
         (core.engine.sequence_rhs; needs numba, compiled in the constructor), "numpy" = the
@@ -252,8 +265,11 @@ class ARAPSequence:
         anchor="centroid",
         allow_flipped=False,
         solver="auto",
+        stretch="auto",
         kernel="auto",
     ):
+        if stretch not in STRETCH_MODES:
+            raise ValueError(f"stretch must be one of {STRETCH_MODES}, got {stretch!r}")
         if kernel not in KERNELS:
             raise ValueError(f"kernel must be one of {KERNELS}, got {kernel!r}")
         if kernel == "compiled" and not jit.available():
@@ -272,17 +288,18 @@ class ARAPSequence:
             anchor = int(anchor)
         self.keys, self.simplices, self.dim = keys, s, d
         self.times, self.interpolation = self.spline.times, interpolation
-        self.weighting, self.anchor = weighting, anchor
+        self.weighting, self.anchor, self.stretch = weighting, anchor, stretch
 
         maps, self._source_sign, self.flipped_input = _checked_key_maps(keys, s, allow_flipped)
         self._param_table = self.spline.table(key_parameters(maps, simplex_adjacency(s, n)))
         del maps  # free the key maps before the factorisation (its peak memory)
-        self._system = ReferenceSystem(
-            keys[0], s, weighting=weighting, anchor=None if anchor == "centroid" else anchor, solver=solver
-        )
+        self._log_table = None  # the spline of log S, built on the first frame on the log path
+        energy = ReferenceEnergy.from_shape(keys[0], s, weighting)
+        self._system = ReferenceSystem(energy, anchor=None if anchor == "centroid" else anchor, solver=solver)
         self._centroid_table = self.spline.table([self._system.centroids(x) for x in keys])  # centroids (ncomp, d)
         if isinstance(anchor, int):
             self._anchor_table = self.spline.table(keys[:, anchor])
+        self._block_frames = None  # frames per solver call, measured by frames()
         self._setup_pass(kernel)
 
     def _setup_pass(self, kernel):
@@ -294,55 +311,98 @@ class ARAPSequence:
         if compiled:
             k = jit.kernels("engine.sequence_rhs")
             self._pass = k.sequence_rhs_2d if d == 2 else k.sequence_rhs_3d
-        if compiled:
             start, w = self.spline.weights(float(self.times[0]))
             self._pass(np.ascontiguousarray(self._param_table[:, :, :1]), start, w, s[:1],
-                       self._system.weighted_gradients[:1], np.empty((n, d)), 0)
+                       self._system.energy.weighted_gradients[:1], np.empty((n, d)), 0)
 
     # ---------------------------------------------------------------- solving
+    def _uses_log(self, t):
+        """Does the stretch take the log path at t (the stretch parameter)?"""
+        inside = self.times[0] <= t <= self.times[-1]
+        return self.stretch == "log" or (self.stretch == "auto" and not inside)
+
+    def _log_stretches(self, t):
+        """exp(L(t)) for the spline L(t) of log S_i through the keys, upper triangles (q, m).
+
+        Simplices with a non-positive stretch eigenvalue at some key (flipped keys, allow_flipped)
+        have no logarithm there and keep the linear spline of S.
+        """
+        d, rdim = self.dim, 1 if self.dim == 2 else 3
+        upper = np.triu_indices(d)
+        if self._log_table is None:
+            keys = self.spline.key_values(self._param_table)[:, rdim:]  # (k, q, m)
+            k, _, m = keys.shape
+            full = np.empty((k, m, d, d))
+            full[:, :, upper[0], upper[1]] = np.moveaxis(keys, 1, 2)
+            full[:, :, upper[1], upper[0]] = np.moveaxis(keys, 1, 2)
+            full = full.reshape(k * m, d, d)
+            positive = (np.linalg.eigvalsh(full).min(axis=1) > 0).reshape(k, m).all(axis=0)
+            logs = np.zeros_like(full)
+            ok = np.tile(positive, k)
+            logs[ok] = log_stretch(full[ok])
+            self._log_table = self.spline.table(np.moveaxis(logs.reshape(k, m, d, d)[:, :, upper[0], upper[1]], 1, 2))
+            self._log_positive = positive
+        logs = self.spline.evaluate(self._log_table, t)  # (q, m)
+        m = logs.shape[1]
+        full = np.empty((m, d, d))
+        full[:, upper[0], upper[1]] = logs.T
+        full[:, upper[1], upper[0]] = logs.T
+        return exp_stretch(full)[:, upper[0], upper[1]].T
+
     def parameters(self, t):
         """Per-simplex rotation and stretch parameters at t, component-major (p, m) as in key_parameters."""
-        return self.spline.evaluate(self._param_table, t)
+        params = self.spline.evaluate(self._param_table, t)
+        if self._uses_log(t):
+            rdim = 1 if self.dim == 2 else 3
+            logs = self._log_stretches(t)
+            ok = self._log_positive
+            params[rdim:, ok] = logs[:, ok]
+        return params
 
     def target_maps(self, t):
         """The ideal per-simplex maps A_f(t) from K_0, (m, d, d)."""
         return np.swapaxes(maps_transposed(self.parameters(float(t))), -1, -2)
 
-    def _place(self, x, t):
+    def _placement(self, t):
         anchor = self.spline.evaluate(self._anchor_table, t) if isinstance(self.anchor, int) else None
-        return self._system.place(x, self.spline.evaluate(self._centroid_table, t), anchor)
+        return Placement(self.spline.evaluate(self._centroid_table, t), anchor)
 
     def _rhs(self, ts):
         """Right-hand sides of the frames ts side by side, free rows only: (n_free, d len(ts))."""
         system, d = self._system, self.dim
+        energy = system.energy
         if self._pass is None:
-            return np.concatenate([system.rhs(maps_transposed(self.parameters(t))) for t in ts], axis=1)
+            return np.concatenate([energy.rhs(maps_transposed(self.parameters(t))) for t in ts], axis=1)[system.free]
         out = np.empty((system.n, d * len(ts)))
         for i, t in enumerate(ts):
-            start, w = self.spline.weights(float(t))
-            self._pass(self._param_table, start, w, self.simplices, system.weighted_gradients, out, i * d)
+            t = float(t)
+            if self._uses_log(t):  # the parameters at t as a one-row table
+                table, start, w = np.ascontiguousarray(self.parameters(t)[None]), 0, np.ones(1)
+            else:
+                table, (start, w) = self._param_table, self.spline.weights(t)
+            self._pass(table, start, w, self.simplices, energy.weighted_gradients, out, i * d)
         return out[system.free]
+
+    def _solve_block(self, ts):
+        return self._system.positions(self._rhs(ts), [self._placement(t) for t in ts])
 
     def __call__(self, t):
         """Vertex positions V(t), (n, d) float64, for any real t."""
         t = float(t)
         if not np.isfinite(t):
             raise ValueError(f"t must be a finite number, got {t}")
-        return self._place(self._system.solve(self._rhs([t])), t)
+        return self._solve_block([t])[0]
 
     def frames(self, ts):
-        """V(t) for every t in ts, (len(ts), n, d); several frames share one solver call."""
+        """V(t) for every t in ts, (len(ts), n, d); several frames may share one solver call
+        (measured on the first long enough call, as for ARAPInterpolator.frames)."""
         ts = np.asarray(ts, dtype=np.float64).ravel()
         if not np.all(np.isfinite(ts)):
             raise ValueError("every t must be a finite number")
         n, d = self.keys.shape[1:]
         out = np.empty((len(ts), n, d))
-        block = max(1, self._system.block_columns // d)
-        for start in range(0, len(ts), block):
-            chunk = ts[start : start + block]
-            sol = self._system.solve(self._rhs(chunk))
-            for i, t in enumerate(chunk):
-                out[start + i] = self._place(sol[:, i * d : (i + 1) * d], t)
+        widest = max(1, self._system.block_columns // d)
+        self._block_frames = frames_in_blocks(ts, self._solve_block, out, widest, self._block_frames)
         return out
 
     # ----------------------------------------------------------- diagnostics

@@ -11,11 +11,14 @@ eigenvalue keeps the linear path (1 - t) + t lambda, so its simplex still passes
 size as it must.
 
 Modes: "linear", "log", and "auto" (linear for t in [0, 1], log outside).
+
+For several key shapes (core.engine.sequence) the log path splines L = log S over the key times
+and takes S(t) = exp(L(t)) (log_stretch, exp_stretch); for two keys that is exp(t log S) again.
 2x2: eigen-decomposition in closed form; 3x3: batched symmetric eigensolver.
 """
 import numpy as np
 
-__all__ = ["STRETCH_MODES", "uses_log", "eigen_stretch", "eigen_powers", "stretch_at"]
+__all__ = ["STRETCH_MODES", "uses_log", "eigen_stretch", "eigen_powers", "stretch_at", "log_stretch", "exp_stretch"]
 
 STRETCH_MODES = ("auto", "linear", "log")
 
@@ -61,14 +64,39 @@ def stretch_at(s, t, mode, eig=None):
         return (1.0 - t) * np.eye(d) + t * s
     eig = eigen_stretch(s) if eig is None else eig
     if s.shape[-1] == 2:
-        g1 = eigen_powers(eig[:, 0], t, True)
-        g2 = eigen_powers(eig[:, 1], t, True)
-        mean, half = 0.5 * (g1 + g2), 0.5 * (g1 - g2)
-        out = np.empty((len(g1), 2, 2))
-        out[:, 0, 0] = mean + half * eig[:, 2]
-        out[:, 1, 1] = mean - half * eig[:, 2]
-        out[:, 0, 1] = out[:, 1, 0] = half * eig[:, 3]
-        return out
+        return _compose_2d(eigen_powers(eig[:, 0], t, True), eigen_powers(eig[:, 1], t, True), eig)
     lam, q = eig
-    g = eigen_powers(lam, t, True)
+    return _compose_3d(eigen_powers(lam, t, True), q)
+
+
+def _compose_2d(g1, g2, eig):
+    """R_phi diag(g1, g2) R_phi^T with the axes of eigen_stretch rows eig, (m, 2, 2)."""
+    mean, half = 0.5 * (g1 + g2), 0.5 * (g1 - g2)
+    out = np.empty((len(g1), 2, 2))
+    out[:, 0, 0] = mean + half * eig[:, 2]
+    out[:, 1, 1] = mean - half * eig[:, 2]
+    out[:, 0, 1] = out[:, 1, 0] = half * eig[:, 3]
+    return out
+
+
+def _compose_3d(g, q):
+    """Q diag(g) Q^T, (m, 3, 3)."""
     return np.einsum("mij,mj,mkj->mik", q, g, q)
+
+
+def _symmetric_function(s, fn):
+    """fn applied to the eigenvalues of symmetric matrices s (m, d, d)."""
+    eig = eigen_stretch(s)
+    if s.shape[-1] == 2:
+        return _compose_2d(fn(eig[:, 0]), fn(eig[:, 1]), eig)
+    return _compose_3d(fn(eig[0]), eig[1])
+
+
+def log_stretch(s):
+    """Matrix logarithm of positive definite symmetric stretches s (m, d, d)."""
+    return _symmetric_function(s, np.log)
+
+
+def exp_stretch(log_s):
+    """Matrix exponential of symmetric matrices (m, d, d): positive definite stretches."""
+    return _symmetric_function(log_s, np.exp)

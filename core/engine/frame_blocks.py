@@ -1,0 +1,43 @@
+"""How many frames share one back-substitution (paper §2.2: H is factored once, each frame is
+one right-hand side): measured, because whether solving several right-hand sides per call pays
+depends on the factorisation and the machine.
+
+Used by ARAPInterpolator.frames and ARAPSequence.frames.
+"""
+import time
+
+import numpy as np
+
+__all__ = ["frames_in_blocks"]
+
+
+def frames_in_blocks(ts, solve_block, out, widest, width=None):
+    """Fill out[i] = V(ts[i]) with solve_block(chunk) -> (len(chunk), n, d); return the block width.
+
+    width: the frames per call found by an earlier call, or None: measure it on these frames --
+    two frames alone, then blocks of 2, 4, ... frames (up to `widest`) for as long as each is
+    clearly (>= 20%) cheaper per frame than the best so far. Returns the width found (1: a loop
+    of single frames), or None while too few frames came to decide. A block that loses costs at
+    most as much as the frames it holds.
+    """
+    if widest <= 1:
+        width = 1
+    trial = [1, 1, 2] if width is None else []  # the measurement, extended while blocks win
+    start, best, best_width = 0, np.inf, 1
+    while start < len(ts):
+        w = trial.pop(0) if trial else (width or best_width)
+        chunk = ts[start : start + w]
+        t0 = time.perf_counter()
+        out[start : start + len(chunk)] = solve_block(chunk)
+        per_frame = (time.perf_counter() - t0) / len(chunk)
+        if width is None and len(chunk) == w:
+            if w == 1:
+                best = min(best, per_frame)
+            elif per_frame < 0.8 * best:  # a block must win clearly: noise must not pick it
+                best, best_width = per_frame, w
+                if 2 * w <= widest:
+                    trial = [2 * w]
+            if not trial:
+                width = best_width
+        start += len(chunk)
+    return width
