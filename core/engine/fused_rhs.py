@@ -39,9 +39,7 @@ def _power(lam, t, use_log):
 @_jit
 def rhs_polar_2d(t, use_log, simplices, wg, angle, sym, eig, out, col):
     """2D: out[:, col:col+2] = K^T W M(t); sym rows (s00, s01, s11), eig rows of eigen_stretch."""
-    for v in range(out.shape[0]):
-        out[v, col] = 0.0
-        out[v, col + 1] = 0.0
+    zero_columns(out, col, 2)
     omt = 1.0 - t
     for f in range(simplices.shape[0]):
         ang = t * angle[f]
@@ -63,16 +61,31 @@ def rhs_polar_2d(t, use_log, simplices, wg, angle, sym, eig, out, col):
         a01 = c * t01 - s * t11
         a10 = s * t00 + c * t01
         a11 = s * t01 + c * t11
-        for i in range(3):
-            v = simplices[f, i]
-            w0 = wg[f, i, 0]
-            w1 = wg[f, i, 1]
-            out[v, col] += w0 * a00 + w1 * a01
-            out[v, col + 1] += w0 * a10 + w1 * a11
+        scatter_2d(f, a00, a01, a10, a11, simplices, wg, out, col)
 
 
 @_jit
-def _scatter_3d(f, a, simplices, wg, out, col):
+def zero_columns(out, col, d):
+    """out[:, col:col+d] = 0."""
+    for v in range(out.shape[0]):
+        for k in range(d):
+            out[v, col + k] = 0.0
+
+
+@_jit
+def scatter_2d(f, a00, a01, a10, a11, simplices, wg, out, col):
+    """Add w_f G_f A_f^T of triangle f to the rows of its 3 vertices (A_f given entry by entry)."""
+    for i in range(3):
+        v = simplices[f, i]
+        w0 = wg[f, i, 0]
+        w1 = wg[f, i, 1]
+        out[v, col] += w0 * a00 + w1 * a01
+        out[v, col + 1] += w0 * a10 + w1 * a11
+
+
+@_jit
+def scatter_3d(f, a, simplices, wg, out, col):
+    """Add w_f G_f A_f^T of tetrahedron f to the rows of its 4 vertices."""
     for i in range(4):
         v = simplices[f, i]
         w0 = wg[f, i, 0]
@@ -83,9 +96,9 @@ def _scatter_3d(f, a, simplices, wg, out, col):
 
 
 @_jit
-def _rodrigues(c, s, n0, n1, n2, r):
-    """r = cos I + sin [n]x + (1 - cos) n n^T."""
-    u = 1.0 - c
+def rodrigues(c, s, u, n0, n1, n2, r):
+    """r = c I + s [n]x + u n n^T: Rodrigues' formula with c = cos, s = sin, u = 1 - cos for a unit
+    axis n, or c = cos, s = sinc, u = (1 - cos) / theta^2 for a rotation vector n = theta axis."""
     r[0, 0] = c + u * n0 * n0
     r[1, 1] = c + u * n1 * n1
     r[2, 2] = c + u * n2 * n2
@@ -98,18 +111,25 @@ def _rodrigues(c, s, n0, n1, n2, r):
 
 
 @_jit
+def product_3d(r, st, a):
+    """a = r st for 3x3 matrices."""
+    for i in range(3):
+        for j in range(3):
+            a[i, j] = r[i, 0] * st[0, j] + r[i, 1] * st[1, j] + r[i, 2] * st[2, j]
+
+
+@_jit
 def rhs_polar_3d(t, use_log, simplices, wg, theta, axis, sym, lam, vec, out, col):
     """3D: out[:, col:col+3] = K^T W M(t); sym rows (s00, s01, s02, s11, s12, s22), S = vec diag(lam) vec^T."""
-    for v in range(out.shape[0]):
-        for k in range(3):
-            out[v, col + k] = 0.0
+    zero_columns(out, col, 3)
     omt = 1.0 - t
     r = np.empty((3, 3))
     st = np.empty((3, 3))
     a = np.empty((3, 3))
     for f in range(simplices.shape[0]):
         ang = t * theta[f]
-        _rodrigues(math.cos(ang), math.sin(ang), axis[f, 0], axis[f, 1], axis[f, 2], r)
+        c = math.cos(ang)
+        rodrigues(c, math.sin(ang), 1.0 - c, axis[f, 0], axis[f, 1], axis[f, 2], r)
         if use_log:
             g0 = _power(lam[f, 0], t, True)
             g1 = _power(lam[f, 1], t, True)
@@ -127,18 +147,14 @@ def rhs_polar_3d(t, use_log, simplices, wg, theta, axis, sym, lam, vec, out, col
             st[0, 1] = st[1, 0] = t * sym[f, 1]
             st[0, 2] = st[2, 0] = t * sym[f, 2]
             st[1, 2] = st[2, 1] = t * sym[f, 4]
-        for i in range(3):
-            for j in range(3):
-                a[i, j] = r[i, 0] * st[0, j] + r[i, 1] * st[1, j] + r[i, 2] * st[2, j]
-        _scatter_3d(f, a, simplices, wg, out, col)
+        product_3d(r, st, a)
+        scatter_3d(f, a, simplices, wg, out, col)
 
 
 @_jit
 def rhs_factors_2d(angle, stretch, simplices, wg, out, col):
     """2D seam: out[:, col:col+2] = K^T W M for A_f = R_{angle_f} stretch_f."""
-    for v in range(out.shape[0]):
-        out[v, col] = 0.0
-        out[v, col + 1] = 0.0
+    zero_columns(out, col, 2)
     for f in range(simplices.shape[0]):
         c = math.cos(angle[f])
         s = math.sin(angle[f])
@@ -146,30 +162,22 @@ def rhs_factors_2d(angle, stretch, simplices, wg, out, col):
         a01 = c * stretch[f, 0, 1] - s * stretch[f, 1, 1]
         a10 = s * stretch[f, 0, 0] + c * stretch[f, 1, 0]
         a11 = s * stretch[f, 0, 1] + c * stretch[f, 1, 1]
-        for i in range(3):
-            v = simplices[f, i]
-            w0 = wg[f, i, 0]
-            w1 = wg[f, i, 1]
-            out[v, col] += w0 * a00 + w1 * a01
-            out[v, col + 1] += w0 * a10 + w1 * a11
+        scatter_2d(f, a00, a01, a10, a11, simplices, wg, out, col)
 
 
 @_jit
 def rhs_factors_3d(rotvec, stretch, simplices, wg, out, col):
     """3D seam: out[:, col:col+3] = K^T W M for A_f = exp([rotvec_f]x) stretch_f."""
-    for v in range(out.shape[0]):
-        for k in range(3):
-            out[v, col + k] = 0.0
+    zero_columns(out, col, 3)
     r = np.empty((3, 3))
     a = np.empty((3, 3))
     for f in range(simplices.shape[0]):
         x, y, z = rotvec[f, 0], rotvec[f, 1], rotvec[f, 2]
         th = math.sqrt(x * x + y * y + z * z)
         if th > 0.0:
-            _rodrigues(math.cos(th), math.sin(th), x / th, y / th, z / th, r)
+            c = math.cos(th)
+            rodrigues(c, math.sin(th), 1.0 - c, x / th, y / th, z / th, r)
         else:
-            _rodrigues(1.0, 0.0, 0.0, 0.0, 0.0, r)
-        for i in range(3):
-            for j in range(3):
-                a[i, j] = r[i, 0] * stretch[f, 0, j] + r[i, 1] * stretch[f, 1, j] + r[i, 2] * stretch[f, 2, j]
-        _scatter_3d(f, a, simplices, wg, out, col)
+            rodrigues(1.0, 0.0, 0.0, 0.0, 0.0, 0.0, r)
+        product_3d(r, stretch[f], a)
+        scatter_3d(f, a, simplices, wg, out, col)

@@ -18,6 +18,7 @@ import math
 import numba
 import numpy as np
 
+from .fused_rhs import product_3d, rodrigues, scatter_2d, scatter_3d, zero_columns
 from .jit import cache_enabled
 
 __all__ = ["sequence_rhs_2d", "sequence_rhs_3d"]
@@ -36,9 +37,7 @@ def _parameter(table, start, w, k, f):
 @_jit
 def sequence_rhs_2d(table, start, w, simplices, wg, out, col):
     """2D: out[:, col:col+2] = K^T W M(t); table rows (gamma, s00, s01, s11) per key (and slope)."""
-    for v in range(out.shape[0]):
-        out[v, col] = 0.0
-        out[v, col + 1] = 0.0
+    zero_columns(out, col, 2)
     for f in range(simplices.shape[0]):
         g = _parameter(table, start, w, 0, f)
         s00 = _parameter(table, start, w, 1, f)
@@ -50,20 +49,13 @@ def sequence_rhs_2d(table, start, w, simplices, wg, out, col):
         a01 = c * s01 - s * s11
         a10 = s * s00 + c * s01
         a11 = s * s01 + c * s11
-        for i in range(3):
-            v = simplices[f, i]
-            w0 = wg[f, i, 0]
-            w1 = wg[f, i, 1]
-            out[v, col] += w0 * a00 + w1 * a01
-            out[v, col + 1] += w0 * a10 + w1 * a11
+        scatter_2d(f, a00, a01, a10, a11, simplices, wg, out, col)
 
 
 @_jit
 def sequence_rhs_3d(table, start, w, simplices, wg, out, col):
     """3D: out[:, col:col+3] = K^T W M(t); table rows (r_x, r_y, r_z, s00, s01, s02, s11, s12, s22)."""
-    for v in range(out.shape[0]):
-        for k in range(3):
-            out[v, col + k] = 0.0
+    zero_columns(out, col, 3)
     p = np.empty(9)
     r = np.empty((3, 3))
     st = np.empty((3, 3))
@@ -79,29 +71,12 @@ def sequence_rhs_3d(table, start, w, simplices, wg, out, col):
         cos = 1.0 - 2.0 * sh * sh
         sinc = 2.0 * h * ch
         vers = 2.0 * h * h
-        # R = cos I + sinc [r]x + vers r r^T
-        r[0, 0] = cos + vers * x * x
-        r[1, 1] = cos + vers * y * y
-        r[2, 2] = cos + vers * z * z
-        r[0, 1] = vers * x * y - sinc * z
-        r[1, 0] = vers * x * y + sinc * z
-        r[0, 2] = vers * x * z + sinc * y
-        r[2, 0] = vers * x * z - sinc * y
-        r[1, 2] = vers * y * z - sinc * x
-        r[2, 1] = vers * y * z + sinc * x
+        rodrigues(cos, sinc, vers, x, y, z, r)  # R = cos I + sinc [r]x + vers r r^T
         st[0, 0] = p[3]
         st[0, 1] = st[1, 0] = p[4]
         st[0, 2] = st[2, 0] = p[5]
         st[1, 1] = p[6]
         st[1, 2] = st[2, 1] = p[7]
         st[2, 2] = p[8]
-        for i in range(3):
-            for j in range(3):
-                a[i, j] = r[i, 0] * st[0, j] + r[i, 1] * st[1, j] + r[i, 2] * st[2, j]
-        for i in range(4):
-            v = simplices[f, i]
-            w0 = wg[f, i, 0]
-            w1 = wg[f, i, 1]
-            w2 = wg[f, i, 2]
-            for k in range(3):
-                out[v, col + k] += w0 * a[k, 0] + w1 * a[k, 1] + w2 * a[k, 2]
+        product_3d(r, st, a)
+        scatter_3d(f, a, simplices, wg, out, col)
