@@ -42,14 +42,13 @@ from .linear_solve import SPDFactor
 from .quality import count_flipped, rigidity_error
 from .reference_system import WEIGHTINGS, Placement, ReferenceEnergy, ReferenceSystem
 from .rotations import consistent_branches, rotation_angle_2d, rotation_from_vector, rotation_vector
-from .stretch import STRETCH_MODES, eigen_powers, eigen_stretch, stretch_at, uses_log
+from .stretch import eigen_powers, eigen_stretch, stretch_at, uses_log
 from .topology import simplex_adjacency
-from .validation import first_indices, validate_simplicial_pair
+from .validation import first_indices, validate_paths, validate_simplicial_pair, validated_anchor
 
 __all__ = ["ARAPInterpolator"]
 
 _ROTATIONS = ("polar", "svd", "linear")
-_KERNELS = ("auto", "compiled", "numpy")
 
 
 class _MapInterpolation:
@@ -236,24 +235,14 @@ class ARAPInterpolator:
         stretch="auto",
         kernel="auto",
     ):
-        if stretch not in STRETCH_MODES:
-            raise ValueError(f"stretch must be one of {STRETCH_MODES}, got {stretch!r}")
-        if kernel not in _KERNELS:
-            raise ValueError(f"kernel must be one of {_KERNELS}, got {kernel!r}")
-        if kernel == "compiled" and not jit.available():
-            raise ValueError("kernel='compiled' needs numba, which is not installed here; use kernel='auto'")
+        validate_paths(stretch, kernel)
         if rotation not in _ROTATIONS:
             raise ValueError(f"rotation must be one of {_ROTATIONS}, got {rotation!r}")
         if weighting not in WEIGHTINGS:
             raise ValueError(f"weighting must be one of {WEIGHTINGS}, got {weighting!r}")
         p, q, s = validate_simplicial_pair(source, target, simplices)
         n, d = p.shape
-        if not (isinstance(anchor, str) and anchor == "centroid"):
-            if isinstance(anchor, (bool, np.bool_)) or not isinstance(anchor, (int, np.integer)):
-                raise ValueError(f"anchor must be 'centroid' or a vertex index, got {anchor!r}")
-            if not 0 <= int(anchor) < n:
-                raise ValueError(f"anchor vertex {anchor} is out of range [0, {n})")
-            anchor = int(anchor)
+        anchor = validated_anchor(anchor, n)
         self.source, self.target, self.simplices = p, q, s
         self.dim = d
         self.symmetric = bool(symmetric)

@@ -17,11 +17,14 @@ import importlib.util
 import os
 import threading
 
-__all__ = ["available", "configure", "cache_enabled", "worth_compiling", "kernels", "COMPILE_THRESHOLD"]
+__all__ = ["available", "configure", "cache_enabled", "worth_compiling", "kernels", "COMPILE_THRESHOLD", "KERNELS"]
 
 #: Without a disk cache, compiling a kernel costs 1-3 s once per process; below this many
 #: elements (simplices, faces) the numpy path is cheaper than that, so "auto" does not compile.
 COMPILE_THRESHOLD = 20_000
+
+#: the engines' `kernel` option: "auto" (compiled when worth_compiling), "compiled" or "numpy"
+KERNELS = ("auto", "compiled", "numpy")
 
 _lock = threading.Lock()
 _modules = {}

@@ -46,13 +46,12 @@ from .key_splines import KeySpline
 from .quality import count_flipped, rigidity_error, signed_volumes
 from .reference_system import Placement, ReferenceEnergy, ReferenceSystem
 from .rotations import consistent_branches, nearest_branch, rotation_angle_2d, rotation_vector
-from .stretch import STRETCH_MODES, exp_stretch, log_stretch
+from .stretch import exp_stretch, log_stretch
 from .topology import simplex_adjacency
-from .validation import first_indices, validate_simplicial_pair
+from .validation import first_indices, validate_paths, validate_simplicial_pair, validated_anchor
 
 __all__ = ["ARAPSequence"]
 
-KERNELS = ("auto", "compiled", "numpy")
 
 
 def key_maps(keys, simplices):
@@ -268,24 +267,14 @@ class ARAPSequence:
         stretch="auto",
         kernel="auto",
     ):
-        if stretch not in STRETCH_MODES:
-            raise ValueError(f"stretch must be one of {STRETCH_MODES}, got {stretch!r}")
-        if kernel not in KERNELS:
-            raise ValueError(f"kernel must be one of {KERNELS}, got {kernel!r}")
-        if kernel == "compiled" and not jit.available():
-            raise ValueError("kernel='compiled' needs numba, which is not installed here; use kernel='auto'")
+        validate_paths(stretch, kernel)
         keys = _key_array(shapes)
         k, n, d = keys.shape
         self.spline = KeySpline(np.arange(k, dtype=np.float64) if times is None else times, interpolation)
         if len(self.spline.times) != k:
             raise ValueError(f"got {k} key shapes but {len(self.spline.times)} key times")
         _, _, s = validate_simplicial_pair(keys[0], keys[0], simplices)
-        if not (isinstance(anchor, str) and anchor == "centroid"):
-            if isinstance(anchor, (bool, np.bool_)) or not isinstance(anchor, (int, np.integer)):
-                raise ValueError(f"anchor must be 'centroid' or a vertex index, got {anchor!r}")
-            if not 0 <= int(anchor) < n:
-                raise ValueError(f"anchor vertex {anchor} is out of range [0, {n})")
-            anchor = int(anchor)
+        anchor = validated_anchor(anchor, n)
         self.keys, self.simplices, self.dim = keys, s, d
         self.times, self.interpolation = self.spline.times, interpolation
         self.weighting, self.anchor, self.stretch = weighting, anchor, stretch

@@ -1,7 +1,10 @@
 """Input validation for simplicial morphs: every error names the problem and the first offenders."""
 import numpy as np
 
-__all__ = ["validate_simplicial_pair", "first_indices"]
+from . import jit
+from .stretch import STRETCH_MODES
+
+__all__ = ["validate_simplicial_pair", "first_indices", "validate_paths", "validated_anchor"]
 
 
 def first_indices(idx, k=5):
@@ -75,3 +78,24 @@ def validate_simplicial_pair(source, target, simplices):
             "(their path would be undetermined)"
         )
     return p, q, s
+
+
+def validate_paths(stretch, kernel):
+    """Check the stretch path (core.engine.stretch) and the per-frame kernel (core.engine.jit) options."""
+    if stretch not in STRETCH_MODES:
+        raise ValueError(f"stretch must be one of {STRETCH_MODES}, got {stretch!r}")
+    if kernel not in jit.KERNELS:
+        raise ValueError(f"kernel must be one of {jit.KERNELS}, got {kernel!r}")
+    if kernel == "compiled" and not jit.available():
+        raise ValueError("kernel='compiled' needs numba, which is not installed here; use kernel='auto'")
+
+
+def validated_anchor(anchor, n):
+    """The translation gauge option: "centroid" or a vertex index in [0, n), returned as an int."""
+    if isinstance(anchor, str) and anchor == "centroid":
+        return anchor
+    if isinstance(anchor, (bool, np.bool_)) or not isinstance(anchor, (int, np.integer)):
+        raise ValueError(f"anchor must be 'centroid' or a vertex index, got {anchor!r}")
+    if not 0 <= int(anchor) < n:
+        raise ValueError(f"anchor vertex {anchor} is out of range [0, {n})")
+    return int(anchor)
