@@ -1,10 +1,16 @@
 """Pose sequences: ARAPSequence through several key shapes, its key splines, and the surface path."""
+import os
+import subprocess
+import sys
+from pathlib import Path
+
 import numpy as np
 import pytest
 from scipy.interpolate import CubicSpline
 from scipy.spatial.transform import Rotation
 
 from core import ARAPInterpolator, ARAPSequence, count_flipped
+from core.engine import jit
 from core.engine.affine import affine_maps, polar_decomposition, rotation_2d
 from core.engine.key_splines import KeySpline
 from core.engine.primitives import bend, tetra_box, triangle_grid, twist
@@ -281,11 +287,45 @@ def test_a_key_step_over_half_a_turn_does_not_tear_the_rotations():
     assert all(seq.flipped(x) == 0 for x in np.linspace(0, 2, 21))
 
 
+def test_auto_kernel_follows_the_engine_threshold_and_disk_cache(monkeypatch):
+    """The sequence decides like the pair (jit.worth_compiling): from jit.COMPILE_THRESHOLD or with a cache."""
+    if not jit.available():
+        pytest.skip("numba is not installed")
+    p, t = strip_2d()
+    keys = [p, bend(p, 1.0)]
+    monkeypatch.setattr(jit, "cache_enabled", lambda: False)
+    monkeypatch.setattr(jit, "COMPILE_THRESHOLD", 10**9)
+    assert ARAPSequence(keys, t).kernel == "numpy"
+    monkeypatch.setattr(jit, "cache_enabled", lambda: True)
+    assert ARAPSequence(keys, t).kernel == "compiled"
+    monkeypatch.setattr(jit, "cache_enabled", lambda: False)
+    monkeypatch.setattr(jit, "COMPILE_THRESHOLD", len(t))
+    assert ARAPSequence(keys, t).kernel == "compiled"
+
+
+def test_sequence_kernels_go_to_the_configured_disk_cache(tmp_path):
+    """A fresh process with jit.configure(folder): the sequence pass's machine code lands in that folder."""
+    if not jit.available():
+        pytest.skip("numba is not installed")
+    root = Path(__file__).resolve().parents[1]
+    cache = tmp_path / "kernels"
+    code = (
+        f"import sys; sys.path.insert(0, {str(root)!r})\n"
+        "from core.engine import jit\n"
+        f"jit.configure({str(cache)!r})\n"
+        "from core import ARAPSequence\n"
+        "from core.engine.primitives import triangle_grid\n"
+        "p, t = triangle_grid(4, 3)\n"
+        "ARAPSequence([p, p * [1.5, 1.0], p * [2.0, 1.2]], t, kernel='compiled')(0.5)\n"
+    )
+    env = {k: v for k, v in os.environ.items() if k != "NUMBA_CACHE_DIR"}
+    subprocess.run([sys.executable, "-c", code], check=True, env=env)
+    assert any(f.suffix == ".nbi" and f.name.startswith("sequence_rhs") for f in cache.rglob("*"))
+
+
 @pytest.mark.parametrize("kind", KINDS)
 @pytest.mark.parametrize("dim", (2, 3))
 def test_compiled_pass_matches_the_numpy_path(kind, dim):
-    from core.engine import jit
-
     if not jit.available():
         pytest.skip("numba is not installed")
     if dim == 2:

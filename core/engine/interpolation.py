@@ -313,9 +313,9 @@ class ARAPInterpolator:
     def _placement(self, t, masses=None):
         """Where the solution at t goes: each component's centroid (by masses, default the source's
         lumped masses) and the anchor vertex move linearly from source to target."""
-        sys_ = self._system
-        c_p, c_q = self._ends if masses is None else (sys_.centroids(self.source, masses),
-                                                       sys_.centroids(self.target, masses))
+        system = self._system
+        c_p, c_q = self._ends if masses is None else (system.centroids(self.source, masses),
+                                                       system.centroids(self.target, masses))
         anchor = None
         if isinstance(self.anchor, int):
             anchor = (1.0 - t) * self.source[self.anchor] + t * self.target[self.anchor]
