@@ -293,6 +293,7 @@ def test_auto_kernel_follows_the_engine_threshold_and_disk_cache(monkeypatch):
         pytest.skip("numba is not installed")
     p, t = strip_2d()
     keys = [p, bend(p, 1.0)]
+    jit.kernels("engine.sequence_rhs")  # imported (decorated) with the real cache setting, not the patched one
     monkeypatch.setattr(jit, "cache_enabled", lambda: False)
     monkeypatch.setattr(jit, "COMPILE_THRESHOLD", 10**9)
     assert ARAPSequence(keys, t).kernel == "numpy"
