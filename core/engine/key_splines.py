@@ -132,7 +132,8 @@ class KeySpline:
         """p(t) from a table (see table()): one product of the weights with consecutive rows."""
         start, w = self.weights(float(t))
         block = table[start : start + len(w)]
-        return (w @ block.reshape(len(w), -1)).reshape(block.shape[1:])
+        # einsum, not BLAS: a threaded gemv costs milliseconds of thread wake-up per frame
+        return np.einsum("j,jk->k", w, block.reshape(len(w), -1)).reshape(block.shape[1:])
 
     def __call__(self, values, t):
         """p(t) for values (k, ...) (convenience: builds the table on every call)."""
