@@ -38,16 +38,29 @@ def _natural_slopes(times):
     diff = np.zeros((k - 1, k))  # delta = diff @ p
     diff[np.arange(k - 1), np.arange(k - 1)] = -1.0 / h
     diff[np.arange(k - 1), np.arange(1, k)] = 1.0 / h
-    lhs = np.zeros((k, k))
+    sub, main, sup = np.zeros(k), np.zeros(k), np.zeros(k)  # the tridiagonal left-hand side
     rhs = np.zeros((k, k))
-    lhs[0, :2] = 2.0, 1.0
-    rhs[0] = 3.0 * diff[0]
-    lhs[-1, -2:] = 1.0, 2.0
-    rhs[-1] = 3.0 * diff[-1]
-    for i in range(1, k - 1):  # k keys, not vertices: a handful of rows
-        lhs[i, i - 1 : i + 2] = h[i], 2.0 * (h[i - 1] + h[i]), h[i - 1]
-        rhs[i] = 3.0 * (h[i] * diff[i - 1] + h[i - 1] * diff[i])
-    return np.linalg.solve(lhs, rhs)
+    main[0], sup[0], rhs[0] = 2.0, 1.0, 3.0 * diff[0]
+    sub[-1], main[-1], rhs[-1] = 1.0, 2.0, 3.0 * diff[-1]
+    sub[1:-1], main[1:-1], sup[1:-1] = h[1:], 2.0 * (h[:-1] + h[1:]), h[:-1]
+    rhs[1:-1] = 3.0 * (h[1:, None] * diff[:-1] + h[:-1, None] * diff[1:])
+    return _solve_tridiagonal(sub, main, sup, rhs)
+
+
+def _solve_tridiagonal(sub, main, sup, rhs):
+    """Thomas' algorithm (diagonally dominant rows), over the k keys: a handful of rows.
+
+    Not LAPACK: a threaded BLAS wakes threads that spin on for a while after so tiny a call."""
+    k = len(main)
+    c, d = np.zeros(k), rhs.astype(np.float64).copy()
+    c[0], d[0] = sup[0] / main[0], d[0] / main[0]
+    for i in range(1, k):
+        den = main[i] - sub[i] * c[i - 1]
+        c[i] = sup[i] / den
+        d[i] = (d[i] - sub[i] * d[i - 1]) / den
+    for i in range(k - 2, -1, -1):
+        d[i] -= c[i] * d[i + 1]
+    return d
 
 
 def _catmull_rom_slopes(times):
@@ -94,7 +107,9 @@ class KeySpline:
         """Knot slopes D = G p for values (k, ...), or None for "linear"."""
         if self.slope_matrix is None:
             return None
-        return np.tensordot(self.slope_matrix, values, axes=1)
+        # einsum, not BLAS: a threaded product wakes threads that spin on past it
+        flat = values.reshape(len(values), -1)
+        return np.einsum("ij,jk->ik", self.slope_matrix, flat).reshape(values.shape)
 
     def table(self, values):
         """What a frame reads: the values (k, ...) with their knot slopes interleaved,
