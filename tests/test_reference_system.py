@@ -1,0 +1,76 @@
+"""The shared least-squares system of one reference shape: energy, factor, gauge, back-substitution."""
+import numpy as np
+import pytest
+
+from core.engine.affine import rotation_2d
+from core.engine.frame_blocks import frames_in_blocks
+from core.engine.primitives import triangle_grid
+from core.engine.reference_system import Placement, ReferenceEnergy, ReferenceSystem, maps_from_factors
+
+
+def _grid():
+    p, t = triangle_grid(7, 4, 3.0, 1.5)
+    return p, t
+
+
+def test_rigid_maps_give_the_rotated_reference_at_its_placement():
+    """Maps A_f = R for every simplex: E = 0 at V = R P (eq. 8), placed by the requested centroid."""
+    p, t = _grid()
+    system = ReferenceSystem(ReferenceEnergy.from_shape(p, t))
+    r = rotation_2d(np.array([0.7]))[0]
+    target = p @ r.T + [2.0, -1.0]
+    maps_t = np.repeat(r.T[None], len(t), axis=0)  # rows of M: A_f^T
+    b = system.energy.rhs(maps_t)[system.free]
+    v = system.positions(b, [Placement(system.centroids(target))])[0]
+    assert np.abs(v - target).max() < 1e-10
+
+
+def test_anchor_and_centroids_place_each_component():
+    """Two separate strips: the anchor's strip by the anchor vertex, the other by its centroid."""
+    p, t = _grid()
+    p2, t2 = p + [10.0, 0.0], t + len(p)
+    pts, tris = np.vstack([p, p2]), np.vstack([t, t2])
+    system = ReferenceSystem(ReferenceEnergy.from_shape(pts, tris), anchor=3)
+    assert system.ncomp == 2
+    x = system.solve(system.energy.rhs(np.repeat(np.eye(2)[None], len(tris), axis=0))[system.free])
+    goal = system.centroids(pts) + [[0.0, 0.0], [1.0, 2.0]]
+    placed = system.place(x, Placement(goal, anchor=np.array([5.0, 5.0])))
+    np.testing.assert_allclose(placed[3], [5.0, 5.0], atol=1e-12)
+    np.testing.assert_allclose(placed[len(p):] - pts[len(p):], np.tile([1.0, 2.0], (len(p2), 1)), atol=1e-10)
+    np.testing.assert_allclose(placed[: len(p)] - pts[: len(p)], np.tile(placed[3] - pts[3], (len(p), 1)), atol=1e-10)
+
+
+def test_right_hand_side_from_factors_equals_the_one_from_maps():
+    p, t = _grid()
+    energy = ReferenceEnergy.from_shape(p, t, weighting="uniform")
+    rng = np.random.default_rng(1)
+    angles = rng.uniform(-3, 3, len(t))
+    s = rng.uniform(0.5, 1.5, (len(t), 2, 2))
+    s = 0.5 * (s + np.swapaxes(s, 1, 2))
+    expected = energy.rhs(np.swapaxes(maps_from_factors(angles, s), 1, 2))
+    np.testing.assert_allclose(energy.rhs_from_factors(angles, s, compiled=False), expected, atol=1e-12)
+
+
+def test_unknown_weighting_is_a_clear_error():
+    p, t = _grid()
+    with pytest.raises(ValueError, match="weighting must be one of"):
+        ReferenceEnergy.from_shape(p, t, weighting="cotan")
+
+
+@pytest.mark.parametrize("widest", (1, 4))
+def test_frame_blocks_fill_every_frame_and_decide_a_width(widest):
+    calls = []
+
+    def solve_block(chunk):
+        calls.append(len(chunk))
+        return np.asarray(chunk)[:, None, None] * np.ones((1, 3, 2))
+
+    ts = np.linspace(0, 1, 11)
+    out = np.empty((len(ts), 3, 2))
+    width = frames_in_blocks(ts, solve_block, out, widest)
+    np.testing.assert_array_equal(out[:, 0, 0], ts)
+    assert sum(calls) == len(ts) and max(calls) <= widest
+    assert 1 <= width <= widest
+    calls.clear()
+    assert frames_in_blocks(ts, solve_block, out, widest, width) == width and set(calls) <= {width, len(ts) % width}
+    assert frames_in_blocks(ts[:1], solve_block, out[:1], 4) is None  # too few frames to decide
