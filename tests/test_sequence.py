@@ -373,6 +373,12 @@ def test_errors_name_the_key():
     seq = ARAPSequence([p, q, mirrored], t, allow_flipped=True)
     assert len(seq.flipped_input[2]) == len(t) and len(seq.flipped_input[1]) == 0
     assert np.all(np.isfinite(seq(1.5)))
+    # a mirrored key (every simplex flipped) has no stretch logarithm: outside the keys every simplex
+    # keeps the linear spline of S (with keys 0 and 1 alone the default would take the log path)
+    outside = ARAPSequence([p, q, mirrored], t, allow_flipped=True, stretch="linear")
+    assert np.all(np.isfinite(seq(2.5)))
+    np.testing.assert_allclose(seq.parameters(2.5)[1:], outside.parameters(2.5)[1:], atol=1e-12)
+    np.testing.assert_allclose(seq.parameters(-0.5)[1:], outside.parameters(-0.5)[1:], atol=1e-12)
     with pytest.raises(ValueError, match="finite"):
         seq(np.inf)
     with pytest.raises(ValueError, match="anchor vertex 99 is out of range"):
