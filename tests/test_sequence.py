@@ -1,10 +1,16 @@
 """Pose sequences: ARAPSequence through several key shapes, its key splines, and the surface path."""
+import os
+import subprocess
+import sys
+from pathlib import Path
+
 import numpy as np
 import pytest
 from scipy.interpolate import CubicSpline
 from scipy.spatial.transform import Rotation
 
 from core import ARAPInterpolator, ARAPSequence, count_flipped
+from core.engine import jit
 from core.engine.affine import affine_maps, polar_decomposition, rotation_2d
 from core.engine.key_splines import KeySpline
 from core.engine.primitives import bend, tetra_box, triangle_grid, twist
@@ -107,15 +113,47 @@ def test_two_keys_equal_the_pair_morph(dim, kind):
         assert np.abs(seq(x) - pair(x)).max() <= tol, x
     assert np.abs(seq.frames(ts) - pair.frames(ts)).max() <= tol
     np.testing.assert_allclose(seq.rotations[1], pair.rotations, atol=1e-12)
-    # outside the keys: the paper's rule continued, A(t) = R(t log R) ((1 - t) I + t S)
+    # outside the keys with stretch="linear": the paper's rule continued, A(t) = R(t log R) ((1 - t) I + t S)
     r, stretch = polar_decomposition(affine_maps(p, q, t))
-    turn = seq.rotations[1]
+    linear = ARAPSequence([p, q], t, interpolation=kind, stretch="linear")
+    turn = linear.rotations[1]
     for x in (-0.5, 1.7):
         rot = rotation_2d(x * turn) if dim == 2 else rotation_from_vector(x * turn)
         expected = rot @ ((1 - x) * np.eye(dim) + x * stretch)
-        np.testing.assert_allclose(seq.target_maps(x), expected, atol=1e-12)
+        np.testing.assert_allclose(linear.target_maps(x), expected, atol=1e-12)
     anchored = ARAPSequence([p, q], t, interpolation=kind, anchor=5)
     assert np.abs(anchored(0.4) - ARAPInterpolator(p, q, t, anchor=5)(0.4)).max() <= tol
+
+
+@pytest.mark.parametrize("dim", (2, 3))
+@pytest.mark.parametrize("stretch", ("auto", "linear", "log"))
+def test_two_key_linear_sequence_equals_the_pair_inside_and_outside(dim, stretch):
+    """Same stretch option, same default: the pair's log path outside [0, 1] is the sequence's too."""
+    if dim == 2:
+        p, t = strip_2d()
+        q = bend(p * [1.0, 1.6], np.deg2rad(120))  # stretched: linear and log paths differ outside
+    else:
+        p, t = bar_3d()
+        q = bend(twist(p * [1.5, 1, 0.7], np.deg2rad(90)), np.deg2rad(60))
+    kwargs = {} if stretch == "auto" else {"stretch": stretch}
+    pair = ARAPInterpolator(p, q, t, **kwargs)
+    seq = ARAPSequence([p, q], t, interpolation="linear", **kwargs)
+    tol = 1e-9 * diag(np.vstack([p, q]))
+    ts = (-0.5, 0.5, 1.5)
+    for x in ts:
+        np.testing.assert_allclose(seq.target_maps(x), pair.target_maps(x), atol=1e-9)
+        assert np.abs(seq(x) - pair(x)).max() <= tol, x
+    assert np.abs(seq.frames(ts) - pair.frames(ts)).max() <= tol
+    if stretch == "auto":  # outside the keys the default is not the linear stretch
+        linear = ARAPSequence([p, q], t, interpolation="linear", stretch="linear")
+        assert np.abs(linear(1.5) - seq(1.5)).max() > 1e3 * tol
+        assert np.abs(linear(0.5) - seq(0.5)).max() <= tol
+
+
+def test_unknown_stretch_is_a_clear_error():
+    p, t = strip_2d()
+    with pytest.raises(ValueError, match="stretch must be one of"):
+        ARAPSequence([p, bend(p, 1.0)], t, stretch="cubic")
 
 
 # ---------------------------------------------------------------------------- exactness
@@ -249,12 +287,47 @@ def test_a_key_step_over_half_a_turn_does_not_tear_the_rotations():
     assert all(seq.flipped(x) == 0 for x in np.linspace(0, 2, 21))
 
 
+def test_auto_kernel_follows_the_engine_threshold_and_disk_cache(monkeypatch):
+    """The sequence decides like the pair (jit.worth_compiling): from jit.COMPILE_THRESHOLD or with a cache."""
+    if not jit.available():
+        pytest.skip("numba is not installed")
+    p, t = strip_2d()
+    keys = [p, bend(p, 1.0)]
+    jit.kernels("engine.sequence_rhs")  # imported (decorated) with the real cache setting, not the patched one
+    monkeypatch.setattr(jit, "cache_enabled", lambda: False)
+    monkeypatch.setattr(jit, "COMPILE_THRESHOLD", 10**9)
+    assert ARAPSequence(keys, t).kernel == "numpy"
+    monkeypatch.setattr(jit, "cache_enabled", lambda: True)
+    assert ARAPSequence(keys, t).kernel == "compiled"
+    monkeypatch.setattr(jit, "cache_enabled", lambda: False)
+    monkeypatch.setattr(jit, "COMPILE_THRESHOLD", len(t))
+    assert ARAPSequence(keys, t).kernel == "compiled"
+
+
+def test_sequence_kernels_go_to_the_configured_disk_cache(tmp_path):
+    """A fresh process with jit.configure(folder): the sequence pass's machine code lands in that folder."""
+    if not jit.available():
+        pytest.skip("numba is not installed")
+    root = Path(__file__).resolve().parents[1]
+    cache = tmp_path / "kernels"
+    code = (
+        f"import sys; sys.path.insert(0, {str(root)!r})\n"
+        "from core.engine import jit\n"
+        f"jit.configure({str(cache)!r})\n"
+        "from core import ARAPSequence\n"
+        "from core.engine.primitives import triangle_grid\n"
+        "p, t = triangle_grid(4, 3)\n"
+        "ARAPSequence([p, p * [1.5, 1.0], p * [2.0, 1.2]], t, kernel='compiled')(0.5)\n"
+    )
+    env = {k: v for k, v in os.environ.items() if k != "NUMBA_CACHE_DIR"}
+    subprocess.run([sys.executable, "-c", code], check=True, env=env)
+    assert any(f.suffix == ".nbi" and f.name.startswith("sequence_rhs") for f in cache.rglob("*"))
+
+
 @pytest.mark.parametrize("kind", KINDS)
 @pytest.mark.parametrize("dim", (2, 3))
 def test_compiled_pass_matches_the_numpy_path(kind, dim):
-    from core.engine.sequence import compiled_pass_available
-
-    if not compiled_pass_available():
+    if not jit.available():
         pytest.skip("numba is not installed")
     if dim == 2:
         p, t = strip_2d()
@@ -300,6 +373,12 @@ def test_errors_name_the_key():
     seq = ARAPSequence([p, q, mirrored], t, allow_flipped=True)
     assert len(seq.flipped_input[2]) == len(t) and len(seq.flipped_input[1]) == 0
     assert np.all(np.isfinite(seq(1.5)))
+    # a mirrored key (every simplex flipped) has no stretch logarithm: outside the keys every simplex
+    # keeps the linear spline of S (with keys 0 and 1 alone the default would take the log path)
+    outside = ARAPSequence([p, q, mirrored], t, allow_flipped=True, stretch="linear")
+    assert np.all(np.isfinite(seq(2.5)))
+    np.testing.assert_allclose(seq.parameters(2.5)[1:], outside.parameters(2.5)[1:], atol=1e-12)
+    np.testing.assert_allclose(seq.parameters(-0.5)[1:], outside.parameters(-0.5)[1:], atol=1e-12)
     with pytest.raises(ValueError, match="finite"):
         seq(np.inf)
     with pytest.raises(ValueError, match="anchor vertex 99 is out of range"):
