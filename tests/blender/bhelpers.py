@@ -1,6 +1,7 @@
 """Helpers shared by the Blender tests (bpy is passed in; never imported here)."""
 from __future__ import annotations
 
+import contextlib
 import pathlib
 
 import numpy as np
@@ -31,16 +32,26 @@ def triangles(mesh) -> np.ndarray:
     return t.reshape(-1, 3)
 
 
+@contextlib.contextmanager
+def shown_mesh(bpy, obj):
+    """The mesh of ``obj`` as the depsgraph evaluates it now (freed on exit)."""
+    ob = obj.evaluated_get(bpy.context.evaluated_depsgraph_get())
+    try:
+        yield ob.to_mesh()
+    finally:
+        ob.to_mesh_clear()
+
+
+def shown_coords(bpy, obj) -> np.ndarray:
+    """Local vertex coordinates of ``obj`` as the viewport shows it now."""
+    with shown_mesh(bpy, obj) as me:
+        return coords(me)
+
+
 def evaluated_coords(bpy, obj, frame) -> np.ndarray:
     """Local vertex coordinates of ``obj`` as the depsgraph evaluates them at ``frame``."""
     bpy.context.scene.frame_set(frame)
-    dg = bpy.context.evaluated_depsgraph_get()
-    ob = obj.evaluated_get(dg)
-    me = ob.to_mesh()
-    try:
-        return coords(me)
-    finally:
-        ob.to_mesh_clear()
+    return shown_coords(bpy, obj)
 
 
 def mesh_object(bpy, name, verts, faces, location=(0, 0, 0)):

@@ -6,7 +6,7 @@ import re
 
 import numpy as np
 import pytest
-from bhelpers import coords, mesh_object, triangles, tube, world_coords
+from bhelpers import mesh_object, shown_coords, triangles, tube, world_coords
 
 core = pytest.importorskip("core")
 
@@ -30,13 +30,7 @@ def shown_at_t(bpy, obj, t):
     obj.animation_data.action = None
     obj[T] = float(t)
     obj.update_tag()
-    dg = bpy.context.evaluated_depsgraph_get()
-    ob = obj.evaluated_get(dg)
-    me = ob.to_mesh()
-    try:
-        return coords(me)
-    finally:
-        ob.to_mesh_clear()
+    return shown_coords(bpy, obj)
 
 
 def twisted_pair(bpy, turns=0.5):

@@ -3,7 +3,18 @@ import math
 
 import numpy as np
 import pytest
-from bhelpers import coords, data_dir, evaluated_coords, mesh_object, select, snapshot, triangles, tube, world_coords
+from bhelpers import (
+    coords,
+    data_dir,
+    evaluated_coords,
+    mesh_object,
+    select,
+    shown_coords,
+    snapshot,
+    triangles,
+    tube,
+    world_coords,
+)
 
 core = pytest.importorskip("core")
 
@@ -72,13 +83,7 @@ def test_shape_keys_match_core_morph(bpy):
         np.testing.assert_allclose(evaluated_coords(bpy, new, frame), ref(t), atol=2e-5)
     # between keys (a subframe) the blend is linear between the neighbouring exact keys
     bpy.context.scene.frame_set(3, subframe=0.25)
-    dg = bpy.context.evaluated_depsgraph_get()
-    ob = new.evaluated_get(dg)
-    me = ob.to_mesh()
-    try:
-        got = coords(me)
-    finally:
-        ob.to_mesh_clear()
+    got = shown_coords(bpy, new)
     np.testing.assert_allclose(got, 0.75 * ref(0.2) + 0.25 * ref(0.3), atol=2e-5)
 
 

@@ -6,7 +6,7 @@ import sys
 
 import numpy as np
 import pytest
-from bhelpers import coords, evaluated_coords, mesh_object, select, snapshot, triangles, tube
+from bhelpers import evaluated_coords, mesh_object, select, shown_coords, snapshot, triangles, tube
 
 core = pytest.importorskip("core")
 
@@ -86,13 +86,7 @@ def coords_of(kb):
 
 
 def evaluated_coords_now(bpy, ob):
-    dg = bpy.context.evaluated_depsgraph_get()
-    e = ob.evaluated_get(dg)
-    me = e.to_mesh()
-    try:
-        return coords(me)
-    finally:
-        e.to_mesh_clear()
+    return shown_coords(bpy, ob)
 
 
 def test_defaults_rerun_and_remove(bpy):

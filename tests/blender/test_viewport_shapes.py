@@ -6,7 +6,7 @@ import math
 
 import numpy as np
 import pytest
-from bhelpers import evaluated_coords, mesh_object, select, snapshot, triangles, tube
+from bhelpers import evaluated_coords, mesh_object, select, shown_mesh, snapshot, triangles, tube
 
 core = pytest.importorskip("core")
 
@@ -23,13 +23,8 @@ def diagonal(co):
 
 
 def shown_triangles(bpy, obj):
-    dg = bpy.context.evaluated_depsgraph_get()
-    ob = obj.evaluated_get(dg)
-    me = ob.to_mesh()
-    try:
+    with shown_mesh(bpy, obj) as me:
         return triangles(me)
-    finally:
-        ob.to_mesh_clear()
 
 
 def assert_ends_match(bpy, new, src, tgt, fs, fe, tol=1e-5):
