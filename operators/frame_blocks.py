@@ -6,6 +6,10 @@ block of 32 frames of a 126k-vertex Surface-mode morph adds ~550 MB to the peak.
 from the vertex count so that their temporaries stay within :data:`BLOCK_BUDGET`; small meshes keep
 blocks of :data:`MAX_BLOCK` (one multi-column back-substitution for many frames).
 """
+from __future__ import annotations
+
+import numpy as np
+
 MAX_BLOCK = 32
 BLOCK_BUDGET = 96 << 20
 #: Peak bytes per surface vertex and frame in one block (measured: ~35 MB per frame at 126k
@@ -16,3 +20,28 @@ BYTES_PER_VERTEX_FRAME = 300
 def frame_block(n_vertices: int) -> int:
     """Frames per evaluation call for a morph of ``n_vertices`` surface vertices."""
     return max(1, min(MAX_BLOCK, BLOCK_BUDGET // max(1, BYTES_PER_VERTEX_FRAME * n_vertices)))
+
+
+class BlockedFrames:
+    """A morph whose ``frames(ts)`` evaluates at most :func:`frame_block` frames per call of the
+    wrapped morph's, into one (k, n, d) array: callers that ask for many frames at once (the
+    in-between placement, the deviation check) stay within the memory budget too. Same numbers."""
+
+    def __init__(self, morph, n_vertices: int):
+        self.morph = morph
+        self.step = frame_block(n_vertices)
+
+    def __call__(self, t) -> np.ndarray:
+        return self.morph(t)
+
+    def frames(self, ts) -> np.ndarray:
+        ts = np.asarray(ts, dtype=np.float64).ravel()
+        if len(ts) <= self.step:
+            return self.morph.frames(ts)
+        first = np.asarray(self.morph.frames(ts[:self.step]), dtype=np.float64)
+        out = np.empty((len(ts),) + first.shape[1:])
+        out[:self.step] = first
+        del first
+        for i in range(self.step, len(ts), self.step):
+            out[i:i + self.step] = self.morph.frames(ts[i:i + self.step])
+        return out

@@ -23,6 +23,7 @@ from .common import (
     volume_mode_available,
 )
 from .errors import MorphError
+from .heap import release_free_memory
 from .mesh_io import check_same_topology, matrix_np, new_mesh_object_from, read_mesh_object
 from .mode_report import mode_messages
 from .runner import (
@@ -98,9 +99,12 @@ def build_mesh_morph(src, tgt, faces, *, method, mode, edge_length, names, cache
                 precompute_cache.touch(path)
                 precompute_cache.memory_put(key, morph)
                 return morph, info
+    def progress_and_trim(fraction, message):  # between the precompute's steps: free their temporaries
+        release_free_memory()
+        progress(fraction, message)
     try:
-        morph = core.VolumeMorph(src, tgt, faces, mode=mode.lower(), symmetric=symmetric, progress=progress,
-                                 edge_length=edge_length)
+        morph = core.VolumeMorph(src, tgt, faces, mode=mode.lower(), symmetric=symmetric,
+                                 progress=progress_and_trim, edge_length=edge_length)
     except ValueError as exc:
         raise MorphError(f"Cannot morph these meshes: {exc}") from exc
     if use_cache:

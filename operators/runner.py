@@ -39,7 +39,8 @@ from .common import (
     scaled,
 )
 from .errors import MorphCancelled, MorphError
-from .frame_blocks import frame_block
+from .frame_blocks import BlockedFrames, frame_block
+from .heap import release_free_memory
 from .settings import MorphSettings
 
 #: Share of the progress bar for compute(); finish() (writing keys into Blender) takes the rest.
@@ -201,20 +202,23 @@ def compute_output(job: Job, morph, n_vertices: int, diagonal: float, progress: 
     core = import_core()
     plan = job.work.plan
     inv = plan.to_local
+    release_free_memory()  # the precompute's temporaries: the frames need the room
+    blocked = BlockedFrames(morph, n_vertices)  # the in-betweens and the check ask for many frames at once
 
     def local(c):
         return c if inv is None else c @ inv[:3, :3].T + inv[:3, 3]
     if plan.output == 'SHAPE_KEYS':
         try:
             if plan.inbetweens == 0:
-                ib = core.place_inbetweens(morph, plan.t_min, plan.t_max, tolerance=plan.tolerance,
+                ib = core.place_inbetweens(blocked, plan.t_min, plan.t_max, tolerance=plan.tolerance,
                                            diagonal=diagonal, samples=AUTO_SAMPLES,
                                            max_keys=MAX_AUTO_INBETWEENS, progress=progress)
             else:
-                ib = core.even_inbetweens(morph, np.linspace(plan.t_min, plan.t_max, plan.inbetweens),
+                ib = core.even_inbetweens(blocked, np.linspace(plan.t_min, plan.t_max, plan.inbetweens),
                                           diagonal=diagonal, progress=progress)
         except ValueError as exc:
             raise MorphError(f"The morph produced unusable coordinates ({exc}; degenerate input?)") from exc
+        release_free_memory()  # the evaluated samples: writing the keys needs the room
         return Playback(ib.ts, local(np.asarray(ib.shapes, dtype=np.float64)), ib.deviation, ib.measured)
     ts = plan.cache_ts
     blocks = (local(b) for b in evaluate_blocks(morph, ts, scaled(progress, 0.0, 0.9), is_cancelled))
@@ -225,7 +229,8 @@ def compute_output(job: Job, morph, n_vertices: int, diagonal: float, progress: 
         reason = exc.strerror or str(exc)
         raise MorphError(f"Cannot write the point cache '{plan.cache_file}': {reason}") from exc
     job.written_files.append(plan.cache_file)
-    deviation, measured = core.measure_midpoints(morph, ts, diagonal=diagonal, max_measured=8)
+    release_free_memory()
+    deviation, measured = core.measure_midpoints(blocked, ts, diagonal=diagonal, max_measured=8)
     progress(1.0, "measured the deviation")
     return Playback(ts, None, deviation, measured)
 

@@ -127,8 +127,9 @@ def _equidistributed(path, grid, grid_shapes, limit: float, max_keys: int, round
     Returns (ts, shapes, worst error, number of checked parameters)."""
     t_min, t_max = grid[0], grid[-1]
     step = grid[1] - grid[0]
-    diff2 = grid_shapes[:-2] - 2 * grid_shapes[1:-1] + grid_shapes[2:]
-    second = np.sqrt(np.max(np.sum(diff2 ** 2, axis=-1), axis=-1))
+    # one sample at a time: the second differences of all samples at once would be 3 more copies of them
+    second = np.array([np.sqrt(np.max(np.sum((grid_shapes[j] - 2 * grid_shapes[j + 1] + grid_shapes[j + 2]) ** 2,
+                                             axis=-1))) for j in range(len(grid) - 2)])
     bend = np.concatenate([second[:1], second, second[-1:]]) / step ** 2     # |x''| at every sample
     cell = np.sqrt(np.maximum(0.5 * (bend[:-1] + bend[1:]), 0.0)) * step   # ∫ sqrt|x''| per cell
     cumulative = np.concatenate([[0.0], np.cumsum(cell)])

@@ -32,3 +32,48 @@ def test_evaluate_blocks_yields_every_frame_once(blender):
         np.testing.assert_array_equal(out, ts[:, None, None] * m.base[None])
         step = fb.frame_block(n)
         assert m.calls[0] == 1 and all(c == step for c in m.calls[1:-1]) and sum(m.calls) == len(ts)
+
+
+def test_blocked_frames_asks_for_budget_sized_blocks_and_returns_every_frame(blender):
+    fb = sys.modules[f"{blender.module.__name__}.operators.frame_blocks"]
+
+    class Morph:
+        def __init__(self, n):
+            self.base = np.random.default_rng(1).normal(size=(n, 3))
+            self.calls = []
+
+        def __call__(self, t):
+            return t * self.base
+
+        def frames(self, ts):
+            self.calls.append(len(ts))
+            return np.asarray(ts)[:, None, None] * self.base[None]
+    ts = np.linspace(-0.25, 1.25, 17)
+    for n in (100, 200_000):
+        m = Morph(n)
+        blocked = fb.BlockedFrames(m, n)
+        np.testing.assert_array_equal(blocked.frames(ts), ts[:, None, None] * m.base[None])
+        assert max(m.calls) == min(fb.frame_block(n), len(ts)) and sum(m.calls) == len(ts)
+        np.testing.assert_array_equal(blocked(0.5), 0.5 * m.base)
+
+
+def test_release_free_memory_gives_freed_heap_pages_back(blender):
+    heap = sys.modules[f"{blender.module.__name__}.operators.heap"]
+    if not sys.platform.startswith("linux"):
+        heap.release_free_memory()  # a no-op elsewhere
+        return
+
+    def rss_kb():
+        with open("/proc/self/status") as f:
+            return next(int(line.split()[1]) for line in f if line.startswith("VmRSS"))
+    # many 1 MB arrays (below glibc's adaptive mmap threshold once a larger block was freed) freed
+    # out of order leave holes in the heap that only a trim returns
+    np.empty(64 << 20).fill(0.0)
+    arrays = [np.ones(1 << 17) for _ in range(300)]
+    del arrays[::2]
+    keep = arrays[1::2]
+    del arrays
+    before = rss_kb()
+    heap.release_free_memory()
+    assert rss_kb() < before - 100_000, "trimming should return the freed ~225 MB"
+    assert len(keep) == 75
