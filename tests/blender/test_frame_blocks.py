@@ -66,14 +66,13 @@ def test_release_free_memory_gives_freed_heap_pages_back(blender):
     def rss_kb():
         with open("/proc/self/status") as f:
             return next(int(line.split()[1]) for line in f if line.startswith("VmRSS"))
-    # many 1 MB arrays (below glibc's adaptive mmap threshold once a larger block was freed) freed
-    # out of order leave holes in the heap that only a trim returns
-    np.empty(64 << 20).fill(0.0)
+    # a freed 16 MB array raises glibc's adaptive mmap threshold above 1 MB: the 1 MB arrays then
+    # come from the heap, and every other one freed leaves holes that only a trim returns
+    np.ones(2 << 20)
     arrays = [np.ones(1 << 17) for _ in range(300)]
-    del arrays[::2]
     keep = arrays[1::2]
     del arrays
     before = rss_kb()
     heap.release_free_memory()
-    assert rss_kb() < before - 100_000, "trimming should return the freed ~225 MB"
-    assert len(keep) == 75
+    assert rss_kb() < before - 100_000, "trimming should return most of the 150 MB freed"
+    assert len(keep) == 150
