@@ -10,6 +10,8 @@ from __future__ import annotations
 
 import numpy as np
 
+from .heap import release_free_memory
+
 MAX_BLOCK = 32
 BLOCK_BUDGET = 96 << 20
 #: Peak bytes per surface vertex and frame in one block (measured: ~35 MB per frame at 126k
@@ -44,4 +46,5 @@ class BlockedFrames:
         del first
         for i in range(self.step, len(ts), self.step):
             out[i:i + self.step] = self.morph.frames(ts[i:i + self.step])
+            release_free_memory()  # each block's temporaries leave holes the next, larger arrays do not fit
         return out

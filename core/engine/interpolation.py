@@ -375,6 +375,7 @@ class ARAPInterpolator:
             self._bwd = _MapInterpolation(e_p @ inv_q, adjacency, rotation, stretch)
         else:
             self._factor = SPDFactor(self._fwd_energy.h[self._free_idx][:, self._free_idx], backend=solver)
+            self._fwd_energy.h = None  # factored: only the symmetric variant re-blends H per frame
         if self.kernel == "compiled":
             self._warm_up()
 

@@ -67,16 +67,21 @@ _BLOCK = 16  # shapes evaluated per call of path.frames
 def _evaluate(path, ts, progress, start: float, span: float) -> np.ndarray:
     """``path.frames(ts)`` in blocks, reporting progress from ``start`` to ``start + span``."""
     ts = np.asarray(ts, dtype=np.float64)
-    out = []
+    out = None  # filled block by block: a list of blocks and their concatenation would hold them twice
     for i in range(0, len(ts), _BLOCK):
         block = np.asarray(path.frames(ts[i:i + _BLOCK]), dtype=np.float64)
         if not np.all(np.isfinite(block)):
             raise ValueError("the path has non-finite coordinates")
-        out.append(block)
+        if out is None:
+            out = np.empty((len(ts),) + block.shape[1:])
+        out[i:i + len(block)] = block
+        del block
         if progress is not None:
             done = min(i + _BLOCK, len(ts))
             progress(start + span * done / len(ts), f"shapes {done}/{len(ts)}")
-    return np.concatenate(out)
+    if out is None:
+        raise ValueError("no parameters to evaluate the path at")
+    return out
 
 
 def blend_error(a: np.ndarray, b: np.ndarray, exact: np.ndarray, alpha: float) -> float:
