@@ -285,6 +285,8 @@ class ARAPInterpolator:
         self._system = ReferenceSystem(self._fwd_energy, anchor=None if anchor == "centroid" else anchor,
                                        solver=solver, factor=not self.symmetric)
         self._ends = (self._system.centroids(p), self._system.centroids(q))
+        if not self.symmetric:
+            self._fwd_energy.h = None  # factored: only the symmetric variant re-blends H per frame
         if self.symmetric:
             if np.any(np.abs(vol_q) <= tiny):
                 raise ValueError(

@@ -67,16 +67,21 @@ _BLOCK = 16  # shapes evaluated per call of path.frames
 def _evaluate(path, ts, progress, start: float, span: float) -> np.ndarray:
     """``path.frames(ts)`` in blocks, reporting progress from ``start`` to ``start + span``."""
     ts = np.asarray(ts, dtype=np.float64)
-    out = []
+    out = None  # filled block by block: a list of blocks and their concatenation would hold them twice
     for i in range(0, len(ts), _BLOCK):
         block = np.asarray(path.frames(ts[i:i + _BLOCK]), dtype=np.float64)
         if not np.all(np.isfinite(block)):
             raise ValueError("the path has non-finite coordinates")
-        out.append(block)
+        if out is None:
+            out = np.empty((len(ts),) + block.shape[1:])
+        out[i:i + len(block)] = block
+        del block
         if progress is not None:
             done = min(i + _BLOCK, len(ts))
             progress(start + span * done / len(ts), f"shapes {done}/{len(ts)}")
-    return np.concatenate(out)
+    if out is None:
+        raise ValueError("no parameters to evaluate the path at")
+    return out
 
 
 def blend_error(a: np.ndarray, b: np.ndarray, exact: np.ndarray, alpha: float) -> float:
@@ -127,8 +132,9 @@ def _equidistributed(path, grid, grid_shapes, limit: float, max_keys: int, round
     Returns (ts, shapes, worst error, number of checked parameters)."""
     t_min, t_max = grid[0], grid[-1]
     step = grid[1] - grid[0]
-    diff2 = grid_shapes[:-2] - 2 * grid_shapes[1:-1] + grid_shapes[2:]
-    second = np.sqrt(np.max(np.sum(diff2 ** 2, axis=-1), axis=-1))
+    # one sample at a time: the second differences of all samples at once would be 3 more copies of them
+    second = np.array([np.sqrt(np.max(np.sum((grid_shapes[j] - 2 * grid_shapes[j + 1] + grid_shapes[j + 2]) ** 2,
+                                             axis=-1))) for j in range(len(grid) - 2)])
     bend = np.concatenate([second[:1], second, second[-1:]]) / step ** 2     # |x''| at every sample
     cell = np.sqrt(np.maximum(0.5 * (bend[:-1] + bend[1:]), 0.0)) * step   # ∫ sqrt|x''| per cell
     cumulative = np.concatenate([[0.0], np.cumsum(cell)])
