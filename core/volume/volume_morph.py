@@ -48,6 +48,14 @@ from .tetra import TetMesh, clean_tets, load_tetmesh, tet_components, tet_volume
 from .volume_deform import DEFAULT_CONSTRAINT_WEIGHT, arap_deform
 
 _MODES = ("volume", "surface", "auto")
+
+
+def check_options(mode: str, apex: str, modes: tuple[str, ...] = _MODES) -> None:
+    """ValueError unless ``mode`` is one of ``modes`` and ``apex`` (surface tets) is 'edge' or 'area'."""
+    if mode not in modes:
+        raise ValueError(f"mode must be one of {modes}, got {mode!r}")
+    if apex not in ("edge", "area"):
+        raise ValueError(f"apex must be 'edge' or 'area', got {apex!r}")
 _FORMAT = "arap_morph.volume_morph/1"
 
 
@@ -113,10 +121,7 @@ class VolumeMorph:
         clamped_weight: float = 0.1,
         _state: dict | None = None,
     ):
-        if mode not in _MODES:
-            raise ValueError(f"mode must be one of {_MODES}, got {mode!r}")
-        if apex not in ("edge", "area"):
-            raise ValueError(f"apex must be 'edge' or 'area', got {apex!r}")
+        check_options(mode, apex)
         self.apex = apex
         self.clamped_weight = float(clamped_weight)
         self._progress = progress

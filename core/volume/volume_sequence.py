@@ -32,6 +32,7 @@ from .mesh_checks import MorphReport, face_areas, mesh_warnings, self_intersecti
 from .surface_tets import surface_tet_mesh
 from .tetra import TetMesh, clean_tets, load_tetmesh, tet_components, tet_volumes, tetrahedralize
 from .volume_deform import DEFAULT_CONSTRAINT_WEIGHT, arap_deform
+from .volume_morph import check_options
 
 __all__ = ["VolumeSequence"]
 
@@ -106,10 +107,7 @@ class VolumeSequence:
         progress=None,
         _state: dict | None = None,
     ):
-        if mode not in _MODES:
-            raise ValueError(f"mode must be one of {_MODES}, got {mode!r}")
-        if apex not in ("edge", "area"):
-            raise ValueError(f"apex must be 'edge' or 'area', got {apex!r}")
+        check_options(mode, apex, _MODES)
         self._progress = progress
         keys, F = _validate_keys(shapes, faces)
         self.keys, self.faces, self.mode = keys, F, mode
