@@ -11,7 +11,8 @@ source to target) and the pose sequence (ARAPSequence, maps from the first key) 
 * ReferenceEnergy: w_f G_f, H and the lumped vertex masses of one reference shape, and the
   right-hand side K^T W M from maps (numpy: a sparse product) or from rotation and stretch factors
   (one compiled pass, core.engine.fused_rhs).
-* ReferenceSystem: the translation gauge and the factor of H. H is singular by the translations
+* ReferenceSystem: the translation gauge and the factor of H (of its Schur complement when many
+  unknowns belong to one simplex only, core.engine.condensation). H is singular by the translations
   of each connected component: one vertex per component is pinned at 0 in the factorisation and
   each solution is translated afterwards (place), so that the component's mass-weighted centroid,
   or a chosen anchor vertex, lands where the caller wants it.
@@ -24,6 +25,7 @@ from scipy.sparse.csgraph import connected_components
 
 from . import jit
 from .affine import batched_inv, edge_matrices, rotation_2d
+from .condensation import Condensation
 from .linear_solve import SPDFactor
 from .quality import signed_volumes
 from .rotations import rotation_from_vector
@@ -135,9 +137,17 @@ class ReferenceSystem:
         free = np.ones(n, bool)
         free[pinned] = False
         self.free = np.flatnonzero(free)
+        free_positions = np.cumsum(free) - 1
+        free_positions[~free] = -1
         if np.array_equal(self.free, np.arange(len(self.free))):
             self.free = slice(0, len(self.free))
-        self.factor = SPDFactor(self.free_block(energy.h), backend=solver) if factor else None
+        self.condensation, self.factor = None, None
+        if factor:
+            h_free = self.free_block(energy.h)
+            self.condensation = Condensation.find(h_free, energy.simplices, free_positions, n)
+            if self.condensation is not None:
+                h_free = self.condensation.reduced(h_free)
+            self.factor = SPDFactor(h_free, backend=solver)
 
     def free_block(self, h):
         """The rows and columns of the free unknowns of an (n, n) matrix, for SPDFactor."""
@@ -155,9 +165,17 @@ class ReferenceSystem:
         x[self.free] = x_free
         return x
 
+    def solve_free(self, b_free):
+        """The free unknowns (n_free, c) of H x = b from its free rows b_free (n_free, c): one factor
+        call, with the condensed unknowns eliminated before and recovered after
+        (core.engine.condensation)."""
+        if self.condensation is None:
+            return self.factor.solve(b_free)
+        return self.condensation.recover(self.factor.solve(self.condensation.reduce(b_free)), b_free)
+
     def solve(self, b_free):
         """Full (n, c) solution of H x = b (b on the free rows, (n_free, c)), pinned vertices at 0."""
-        return self.expand(self.factor.solve(b_free))
+        return self.expand(self.solve_free(b_free))
 
     def centroids(self, x, masses=None):
         """Mass-weighted centroid of every connected component of points x (n, d): (ncomp, d).
@@ -187,7 +205,7 @@ class ReferenceSystem:
     def positions(self, b_free, placements):
         """Step 3 of a frame: positions (k, n, d) from k right-hand sides side by side (n_free, k d),
         one factor call, each frame translated to its Placement."""
-        sol = self.factor.solve(b_free)
+        sol = self.solve_free(b_free)
         d = sol.shape[1] // len(placements)
         out = np.empty((len(placements), self.n, d))
         for i, placement in enumerate(placements):
