@@ -10,8 +10,9 @@ loading them from a disk cache.
     .venv/bin/python bench/bench_core.py --quick    # small sizes (seconds)
 
 Configurations: "baseline" = numpy path + SciPy SuperLU (a straightforward implementation),
-"numpy" = numpy path + the default factor, "compiled" = one compiled pass per frame + the
-default factor. One BLAS thread; medians (the machine is shared).
+"numpy" = numpy path + the default factor (the engine before the compiled pass), "compiled" = the
+engine now: one compiled pass per frame + the default factor, with unknowns private to one simplex
+condensed out (Surface mode's apexes). One BLAS thread; medians (the machine is shared).
 """
 import argparse
 import json
@@ -36,7 +37,11 @@ QUICK = {
     "tri 10k": ("tri", (200, 50), None, None),
     "tet 5k": ("tet", (40, 12, 11), None, None),
 }
-CONFIGS = {"baseline": ("numpy", "superlu"), "numpy": ("numpy", "auto"), "compiled": ("compiled", "auto")}
+CONFIGS = {  # name: (kernel, solver, condense unknowns private to one simplex)
+    "baseline": ("numpy", "superlu", False),
+    "numpy": ("numpy", "auto", False),
+    "compiled": ("compiled", "auto", True),
+}
 
 
 def build(kind, size):
@@ -76,18 +81,21 @@ def run_case(kind, size, frames):
     import numpy as np
 
     from core import ARAPInterpolator
-    from core.engine import jit
+    from core.engine import condensation, jit
 
     p, q, t = build(kind, size)
+    share = condensation.MIN_SHARE
     if jit.available():
         ARAPInterpolator(*build("tet", (3, 3, 3)) if p.shape[1] == 3 else build("tri", (3, 3)),
                          kernel="compiled", allow_flipped=True)
     morphs, res = {}, {}
-    for config, (kernel, solver) in CONFIGS.items():
+    for config, (kernel, solver, condense) in CONFIGS.items():
         if kernel == "compiled" and not jit.available():
             continue
+        condensation.MIN_SHARE = share if condense else float("inf")
         t0 = time.perf_counter()
         morphs[config] = ARAPInterpolator(p, q, t, kernel=kernel, solver=solver, allow_flipped=True)
+        condensation.MIN_SHARE = share
         res[config] = {"setup": time.perf_counter() - t0, "backend": morphs[config]._system.factor.backend,
                        "rhs": [], "solve": [], "frame": [], "loop": [], "frames": []}
     ts = np.linspace(0.05, 0.95, frames)
@@ -98,7 +106,7 @@ def run_case(kind, size, frames):
             t0 = time.perf_counter()
             m._rhs_forward(x)
             t1 = time.perf_counter()
-            m._system.factor.solve(rhs[c])
+            m._system.solve_free(rhs[c])
             t2 = time.perf_counter()
             m(x)
             t3 = time.perf_counter()

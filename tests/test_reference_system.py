@@ -3,7 +3,7 @@ import numpy as np
 import pytest
 
 from core.engine.affine import rotation_2d
-from core.engine.frame_blocks import frames_in_blocks
+from core.engine.frame_blocks import frames_in_blocks, overlapped_frames
 from core.engine.primitives import triangle_grid
 from core.engine.reference_system import Placement, ReferenceEnergy, ReferenceSystem, maps_from_factors
 
@@ -74,3 +74,21 @@ def test_frame_blocks_fill_every_frame_and_decide_a_width(widest):
     calls.clear()
     assert frames_in_blocks(ts, solve_block, out, widest, width) == width and set(calls) <= {width, len(ts) % width}
     assert frames_in_blocks(ts[:1], solve_block, out[:1], 4) is None  # too few frames to decide
+
+
+def test_overlapped_frames_pair_every_right_hand_side_with_its_frame():
+    """Frame i gets finish(rhs(t_i), t_i), in order, whatever thread built the right-hand side."""
+    ts = np.linspace(-0.5, 1.5, 7)
+    out = np.empty((len(ts), 2, 1))
+    overlapped_frames(ts, lambda t: np.array([[t], [2.0 * t]]), lambda b, t: b + t, out)
+    np.testing.assert_array_equal(out[:, :, 0], np.column_stack([2.0 * ts, 3.0 * ts]))
+
+
+def test_overlapped_frames_pass_on_an_error_of_the_worker():
+    def rhs(t):
+        if t > 0.5:
+            raise ValueError("bad frame")
+        return np.zeros((1, 1))
+
+    with pytest.raises(ValueError, match="bad frame"):
+        overlapped_frames(np.array([0.0, 1.0]), rhs, lambda b, t: b, np.empty((2, 1, 1)))

@@ -2,13 +2,17 @@
 one right-hand side): measured, because whether solving several right-hand sides per call pays
 depends on the factorisation and the machine.
 
-Used by ARAPInterpolator.frames and ARAPSequence.frames.
+Used by ARAPInterpolator.frames and ARAPSequence.frames. With the compiled right-hand side,
+frames are instead overlapped (overlapped_frames): the next frame's right-hand side is built on
+the second core while this one is back-substituted.
 """
+import threading
 import time
+from concurrent.futures import ThreadPoolExecutor
 
 import numpy as np
 
-__all__ = ["frames_in_blocks"]
+__all__ = ["frames_in_blocks", "overlapped_frames"]
 
 
 def frames_in_blocks(ts, solve_block, out, widest, width=None):
@@ -41,3 +45,30 @@ def frames_in_blocks(ts, solve_block, out, widest, width=None):
                 width = best_width
         start += len(chunk)
     return width
+
+
+def overlapped_frames(ts, rhs, finish, out):
+    """Fill out[i] = finish(rhs(ts[i]), ts[i]), building the right-hand side of frame i + 1 in a
+    worker thread while frame i is back-substituted and placed.
+
+    The two overlap only if rhs releases the GIL for its work (the compiled pass does, and the
+    factor's solve keeps the GIL for its whole call): the worker signals when it has started, so
+    that the main thread enters the solve only once the worker is inside the compiled pass.
+    Same numbers as a loop of single frames.
+    """
+    if len(ts) == 0:
+        return
+
+    def started_rhs(t, started):
+        started.set()
+        return rhs(t)
+
+    with ThreadPoolExecutor(1, thread_name_prefix="arap-rhs") as pool:
+        pending = pool.submit(rhs, ts[0])
+        for i in range(len(ts)):
+            b = pending.result()
+            if i + 1 < len(ts):
+                started = threading.Event()
+                pending = pool.submit(started_rhs, ts[i + 1], started)
+                started.wait()
+            out[i] = finish(b, ts[i])

@@ -37,7 +37,7 @@ from .affine import (
     proper_svd,
     rotation_2d,
 )
-from .frame_blocks import frames_in_blocks
+from .frame_blocks import frames_in_blocks, overlapped_frames
 from .linear_solve import SPDFactor
 from .quality import count_flipped, rigidity_error
 from .reference_system import WEIGHTINGS, Placement, ReferenceEnergy, ReferenceSystem
@@ -375,7 +375,9 @@ class ARAPInterpolator:
     def frames(self, ts):
         """V(t) for every t in ts, (k, n, d).
 
-        Non-symmetric morphs may back-substitute several frames per solver call: the first long
+        With the compiled pass, frame i + 1's right-hand side is built on a second core while
+        frame i is back-substituted (core.engine.frame_blocks.overlapped_frames). Otherwise
+        non-symmetric morphs may back-substitute several frames per solver call: the first long
         enough call measures whether that pays (core.engine.frame_blocks), later calls use the
         width found (1: a loop of morph(t)).
         """
@@ -386,6 +388,12 @@ class ARAPInterpolator:
         if self.rotation == "linear" or self.symmetric or len(ts) == 0:
             return np.array([self(t) for t in ts]).reshape(len(ts), n, d)
         out = np.empty((len(ts), n, d))
+        if self.kernel == "compiled":
+            free = self._system.free
+            overlapped_frames(ts, lambda t: self._rhs_forward(t)[free],
+                              lambda b, t: self._back_substitute(b, [t])[0], out)
+            self._block_frames = 1
+            return out
         widest = max(1, self._system.block_columns // d)
         self._block_frames = frames_in_blocks(ts, self._solve_block, out, widest, self._block_frames)
         return out

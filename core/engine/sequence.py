@@ -41,7 +41,7 @@ import numpy as np
 
 from . import jit
 from .affine import batched_det, batched_inv, edge_matrices, polar_decomposition
-from .frame_blocks import frames_in_blocks
+from .frame_blocks import frames_in_blocks, overlapped_frames
 from .key_splines import KeySpline
 from .quality import count_flipped, rigidity_error, signed_volumes
 from .reference_system import Placement, ReferenceEnergy, ReferenceSystem
@@ -383,13 +383,18 @@ class ARAPSequence:
         return self._solve_block([t])[0]
 
     def frames(self, ts):
-        """V(t) for every t in ts, (len(ts), n, d); several frames may share one solver call
-        (measured on the first long enough call, as for ARAPInterpolator.frames)."""
+        """V(t) for every t in ts, (len(ts), n, d): overlapped on two cores with the compiled pass,
+        else several frames may share one solver call (both as for ARAPInterpolator.frames)."""
         ts = np.asarray(ts, dtype=np.float64).ravel()
         if not np.all(np.isfinite(ts)):
             raise ValueError("every t must be a finite number")
         n, d = self.keys.shape[1:]
         out = np.empty((len(ts), n, d))
+        if self._pass is not None:  # compiled: overlap each frame's right-hand side with the last one's solve
+            overlapped_frames(ts, lambda t: self._rhs([t]),
+                              lambda b, t: self._system.positions(b, [self._placement(t)])[0], out)
+            self._block_frames = 1
+            return out
         widest = max(1, self._system.block_columns // d)
         self._block_frames = frames_in_blocks(ts, self._solve_block, out, widest, self._block_frames)
         return out
