@@ -2,6 +2,7 @@
 import numpy as np
 import pytest
 
+from core.engine import jit
 from core.engine.affine import rotation_2d
 from core.engine.frame_blocks import frames_in_blocks, overlapped_frames
 from core.engine.primitives import triangle_grid
@@ -80,7 +81,11 @@ def test_overlapped_frames_pair_every_right_hand_side_with_its_frame():
     """Frame i gets finish(rhs(t_i), t_i), in order, whatever thread built the right-hand side."""
     ts = np.linspace(-0.5, 1.5, 7)
     out = np.empty((len(ts), 2, 1))
-    overlapped_frames(ts, lambda t: np.array([[t], [2.0 * t]]), lambda b, t: b + t, out)
+
+    def finish(b, t, row):
+        row[0] = b + t
+
+    overlapped_frames(ts, lambda t: np.array([[t], [2.0 * t]]), finish, out)
     np.testing.assert_array_equal(out[:, :, 0], np.column_stack([2.0 * ts, 3.0 * ts]))
 
 
@@ -91,4 +96,28 @@ def test_overlapped_frames_pass_on_an_error_of_the_worker():
         return np.zeros((1, 1))
 
     with pytest.raises(ValueError, match="bad frame"):
-        overlapped_frames(np.array([0.0, 1.0]), rhs, lambda b, t: b, np.empty((2, 1, 1)))
+        overlapped_frames(np.array([0.0, 1.0]), rhs, lambda b, t, row: None, np.empty((2, 1, 1)))
+
+
+@pytest.mark.parametrize("anchor", [None, 3])
+def test_compiled_gauge_of_several_components_agrees_with_numpy(monkeypatch, anchor):
+    if not jit.available():
+        pytest.skip("numba is not installed")
+    p, t = _grid()
+    pts = np.vstack([p, p + [10.0, 0.0], p * 0.5 + [0.0, 8.0]])
+    tris = np.vstack([t, t + len(p), t + 2 * len(p)])
+    rng = np.random.default_rng(3)
+    x = rng.normal(size=(len(pts), 2))
+    goal = Placement(np.array([[0.0, 1.0], [5.0, 5.0], [-2.0, 3.0]]), anchor=np.array([7.0, -1.0]))
+    placed = {}
+    for compiled in (False, True):
+        monkeypatch.setattr(jit, "worth_compiling", lambda size, threshold=None, c=compiled: c)
+        system = ReferenceSystem(ReferenceEnergy.from_shape(pts, tris), anchor=anchor)
+        assert system._gauge.compiled == compiled
+        placed[compiled] = system.place(x.copy(), goal)
+    np.testing.assert_allclose(placed[True], placed[False], rtol=0, atol=1e-12)
+    for c in range(3):
+        if anchor is not None and c == system.labels[anchor]:
+            np.testing.assert_allclose(placed[True][anchor], goal.anchor, atol=1e-12)
+        else:
+            np.testing.assert_allclose(system.centroids(placed[True])[c], goal.centroids[c], atol=1e-12)

@@ -48,8 +48,9 @@ def frames_in_blocks(ts, solve_block, out, widest, width=None):
 
 
 def overlapped_frames(ts, rhs, finish, out):
-    """Fill out[i] = finish(rhs(ts[i]), ts[i]), building the right-hand side of frame i + 1 in a
-    worker thread while frame i is back-substituted and placed.
+    """Fill out[i] by finish(rhs(ts[i]), ts[i], out[i : i + 1]) (which writes its frame there),
+    building the right-hand side of frame i + 1 in a worker thread while frame i is
+    back-substituted and placed.
 
     The two overlap only if rhs releases the GIL for its work (the compiled pass does, and the
     factor's solve keeps the GIL for its whole call): the worker signals when it has started, so
@@ -71,4 +72,4 @@ def overlapped_frames(ts, rhs, finish, out):
                 started = threading.Event()
                 pending = pool.submit(started_rhs, ts[i + 1], started)
                 started.wait()
-            out[i] = finish(b, ts[i])
+            finish(b, ts[i], out[i : i + 1])

@@ -336,9 +336,10 @@ class ARAPInterpolator:
         self._rhs_into(self._fwd, self._fwd_energy, t, out)
         return out
 
-    def _back_substitute(self, b_free, ts):
-        """Step 3: positions (k, n, d) from free right-hand sides (n_free, k d), one solver call."""
-        return self._system.positions(b_free, [self._placement(t) for t in ts])
+    def _back_substitute(self, b_free, ts, out=None):
+        """Step 3: positions (k, n, d) from free right-hand sides (n_free, k d), one solver call
+        (into `out` if given)."""
+        return self._system.positions(b_free, [self._placement(t) for t in ts], out)
 
     def _solve_symmetric(self, t):
         lam = float(np.clip(t, 0.0, 1.0))
@@ -391,7 +392,7 @@ class ARAPInterpolator:
         if self.kernel == "compiled":
             free = self._system.free
             overlapped_frames(ts, lambda t: self._rhs_forward(t)[free],
-                              lambda b, t: self._back_substitute(b, [t])[0], out)
+                              lambda b, t, row: self._back_substitute(b, [t], row), out)
             self._block_frames = 1
             return out
         widest = max(1, self._system.block_columns // d)

@@ -106,6 +106,32 @@ class ReferenceEnergy:
         return out
 
 
+class _ComponentGauge:
+    """Centroids and shifts of the connected components of a mesh with several, by the energy's
+    masses: compiled passes (core.engine.gauge_kernels) on large meshes, else numpy."""
+
+    def __init__(self, labels, ncomp, masses):
+        self.labels, self.ncomp = labels.astype(np.int64), ncomp
+        totals = np.bincount(labels, masses, minlength=ncomp)
+        self.weights = np.ascontiguousarray(masses / totals[labels])
+        self.compiled = jit.worth_compiling(len(labels))
+        if self.compiled:
+            k = jit.kernels("engine.gauge_kernels")
+            x = np.zeros((1, 1))
+            k.shift_components(x, np.zeros(1, np.int64), k.component_centroids(x, np.zeros(1, np.int64),
+                                                                               np.ones(1), 1))
+
+    def centroids(self, x):
+        if self.compiled:
+            return jit.kernels("engine.gauge_kernels").component_centroids(
+                np.ascontiguousarray(x), self.labels, self.weights, self.ncomp)
+        return np.stack([np.bincount(self.labels, self.weights * x[:, j], minlength=self.ncomp)
+                         for j in range(x.shape[1])], axis=1)
+
+    def shift(self, x, shift):
+        jit.kernels("engine.gauge_kernels").shift_components(x, self.labels, np.ascontiguousarray(shift))
+
+
 @dataclass
 class Placement:
     """Where one solution goes (ReferenceSystem.place): each component's centroid (ncomp, d) and,
@@ -141,6 +167,7 @@ class ReferenceSystem:
         free_positions[~free] = -1
         if np.array_equal(self.free, np.arange(len(self.free))):
             self.free = slice(0, len(self.free))
+        self._gauge = _ComponentGauge(self.labels, self.ncomp, energy.masses) if self.ncomp > 1 else None
         self.condensation, self.factor = None, None
         if factor:
             h_free = self.free_block(energy.h)
@@ -182,6 +209,8 @@ class ReferenceSystem:
 
         masses: (n,), default the energy's lumped masses.
         """
+        if masses is None and self._gauge is not None:
+            return self._gauge.centroids(x)
         masses = self.energy.masses if masses is None else masses
         if self.ncomp == 1:
             # einsum, not BLAS: a threaded gemv costs milliseconds of thread wake-up per frame
@@ -199,15 +228,23 @@ class ReferenceSystem:
         shift = placement.centroids - self.centroids(x, masses)
         if self.anchor is not None:
             shift[self.labels[self.anchor]] = placement.anchor - x[self.anchor]
-        x += shift[0] if self.ncomp == 1 else shift[self.labels]
+        if self.ncomp == 1:
+            x += shift[0]
+        elif self._gauge is not None and self._gauge.compiled:
+            self._gauge.shift(x, shift)
+        else:
+            x += shift[self.labels]
         return x
 
-    def positions(self, b_free, placements):
+    def positions(self, b_free, placements, out=None):
         """Step 3 of a frame: positions (k, n, d) from k right-hand sides side by side (n_free, k d),
-        one factor call, each frame translated to its Placement."""
+        one factor call, each frame translated to its Placement; into `out` (k, n, d) if given."""
         sol = self.solve_free(b_free)
         d = sol.shape[1] // len(placements)
-        out = np.empty((len(placements), self.n, d))
+        out = np.empty((len(placements), self.n, d)) if out is None else out
         for i, placement in enumerate(placements):
-            out[i] = self.place(self.expand(sol[:, i * d : (i + 1) * d]), placement)
+            x = out[i]  # expanded in place: the pinned vertices at 0, the free ones solved
+            x[self.pinned] = 0.0
+            x[self.free] = sol[:, i * d : (i + 1) * d]
+            self.place(x, placement)
         return out

@@ -392,7 +392,7 @@ class ARAPSequence:
         out = np.empty((len(ts), n, d))
         if self._pass is not None:  # compiled: overlap each frame's right-hand side with the last one's solve
             overlapped_frames(ts, lambda t: self._rhs([t]),
-                              lambda b, t: self._system.positions(b, [self._placement(t)])[0], out)
+                              lambda b, t, row: self._system.positions(b, [self._placement(t)], row), out)
             self._block_frames = 1
             return out
         widest = max(1, self._system.block_columns // d)
