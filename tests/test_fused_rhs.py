@@ -105,9 +105,11 @@ def test_an_unwritable_cache_folder_is_a_clear_error(tmp_path):
         jit.configure(f / "sub")
 
 
-def test_frames_match_single_frames_whatever_the_block_width():
+@pytest.mark.parametrize("kernel", ["compiled", "numpy"])
+def test_frames_match_single_frames_overlapped_or_in_blocks(kernel):
+    """Compiled: frames overlapped with the next right-hand side; numpy: blocks of any width."""
     p, q, t = _pair(3)
-    m = ARAPInterpolator(p, q, t, kernel="compiled")
+    m = ARAPInterpolator(p, q, t, kernel=kernel)
     ts = np.linspace(-0.2, 1.2, 23)
     loop = np.array([m(x) for x in ts])
     first = m.frames(ts)
@@ -117,6 +119,10 @@ def test_frames_match_single_frames_whatever_the_block_width():
     for width in (1, 5):
         m._block_frames = width
         assert np.abs(m.frames(ts) - loop).max() < 1e-12 * diag
+    head = m.frames(ts, rows=7)
+    assert head.shape == (len(ts), 7, 3) and np.abs(head - loop[:, :7]).max() < 1e-12 * diag
+    with pytest.raises(ValueError, match="rows must be between 1 and"):
+        m.frames(ts, rows=len(p) + 1)
 
 
 @pytest.mark.parametrize("d", [2, 3])

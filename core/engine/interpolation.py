@@ -373,8 +373,9 @@ class ARAPInterpolator:
             self._rhs_into(self._fwd, self._fwd_energy, float(t), b, i * d)
         return self._back_substitute(np.ascontiguousarray(b[self._system.free]), ts)
 
-    def frames(self, ts):
-        """V(t) for every t in ts, (k, n, d).
+    def frames(self, ts, rows=None):
+        """V(t) for every t in ts, (k, n, d); rows: only the first `rows` vertices of each frame,
+        (k, rows, d) (e.g. the surface of a Surface-mode tet mesh, without its apexes).
 
         With the compiled pass, frame i + 1's right-hand side is built on a second core while
         frame i is back-substituted (core.engine.frame_blocks.overlapped_frames). Otherwise
@@ -384,19 +385,29 @@ class ARAPInterpolator:
         """
         ts = np.asarray(ts, dtype=np.float64).ravel()
         n, d = self.source.shape
+        rows = n if rows is None else int(rows)
+        if not 0 < rows <= n:
+            raise ValueError(f"rows must be between 1 and the {n} vertices, got {rows}")
         if not np.all(np.isfinite(ts)):
             raise ValueError("every t must be a finite number")
         if self.rotation == "linear" or self.symmetric or len(ts) == 0:
-            return np.array([self(t) for t in ts]).reshape(len(ts), n, d)
-        out = np.empty((len(ts), n, d))
+            return np.array([self(t)[:rows] for t in ts]).reshape(len(ts), rows, d)
+        out = np.empty((len(ts), rows, d))
         if self.kernel == "compiled":
             free = self._system.free
-            overlapped_frames(ts, lambda t: self._rhs_forward(t)[free],
-                              lambda b, t, row: self._back_substitute(b, [t], row), out)
+            whole = out if rows == n else np.empty((1, n, d))  # one frame's scratch when rows are cut
+
+            def finish(b, t, row):
+                self._back_substitute(b, [t], row if rows == n else whole)
+                if rows < n:
+                    row[0] = whole[0, :rows]
+
+            overlapped_frames(ts, lambda t: self._rhs_forward(t)[free], finish, out)
             self._block_frames = 1
             return out
         widest = max(1, self._system.block_columns // d)
-        self._block_frames = frames_in_blocks(ts, self._solve_block, out, widest, self._block_frames)
+        solve_block = self._solve_block if rows == n else lambda chunk: self._solve_block(chunk)[:, :rows]
+        self._block_frames = frames_in_blocks(ts, solve_block, out, widest, self._block_frames)
         return out
 
     # ----------------------------------------------------------- diagnostics

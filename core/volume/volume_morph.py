@@ -384,6 +384,8 @@ class VolumeMorph:
             raise ValueError("every t must be a finite number")
         if ts.size == 0:
             return np.zeros((0, self.n, 3))
+        if self.mode == "surface" and self._surface_rows is None:  # the surface rows come first
+            return self.tet_morph.frames(ts, rows=self.n)
         X = self.tet_morph.frames(ts)
         return self._surface_from_tets(np.asarray(X), ts)
 
