@@ -229,7 +229,11 @@ def test_save_load_roundtrip(cylinder_morphs, tmp_path, mode):
     for t in (0.0, 0.3, 1.0, 1.2):
         np.testing.assert_allclose(back(t), m(t), atol=1e-10 * diag(m.source))
     np.testing.assert_array_equal(back.tets, m.tets)
+    np.testing.assert_array_equal(back.tet_target, m.tet_target)
     assert back.report.n_tets == m.report.n_tets
+    assert back.report.warnings == m.report.warnings
+    with np.load(path) as z:  # Surface mode rebuilds its tets on load: the file holds the surfaces only
+        assert ("tets" in z.files) == (mode == "volume")
     with pytest.raises(ValueError, match="not a saved VolumeMorph"):
         np.savez(tmp_path / "other.npz", x=np.zeros(3))
         VolumeMorph.load(tmp_path / "other.npz")

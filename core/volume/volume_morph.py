@@ -390,7 +390,13 @@ class VolumeMorph:
     # ------------------------------------------------------------------ persistence
     def save(self, path) -> None:
         """Save everything needed to rebuild the morph without tetrahedralising or deforming
-        again (``.npz``; only the ARAP factorisation is recomputed on load)."""
+        again (``.npz``; only the ARAP factorisation is recomputed on load).
+
+        Volume mode stores its tet mesh, compressed (fTetWild and the target deformation are the
+        expensive part). Surface mode stores only the two surfaces: its tets (one per triangle) are
+        rebuilt on load in a fraction of the time that compressing them took, and the file is
+        written uncompressed (its floats hardly compress: at 126k vertices 11.5 MB in 0.05 s, against
+        18.6 MB in 3.6 s with the tets, compressed)."""
         data = {
             "format": np.asarray(_FORMAT),
             "mode": np.asarray(self.mode),
@@ -398,15 +404,15 @@ class VolumeMorph:
             "source": self.source,
             "target": self.target,
             "faces": self.faces,
-            "tet_source": self.tet_source,
-            "tet_target": self.tet_target,
-            "tets": self.tets,
             "report": np.asarray(json.dumps(self.report.to_dict())),
             "options": np.asarray(json.dumps(self.options)),
             "mode_choice": np.asarray(json.dumps(self.mode_choice.to_dict() if self.mode_choice else None)),
         }
         if self.mode == "volume":
             data.update(
+                tet_source=self.tet_source,
+                tet_target=self.tet_target,
+                tets=self.tets,
                 emb_tet_index=self.embedding.tet_index,
                 emb_bary=self.embedding.bary,
                 emb_inside=self.embedding.inside,
@@ -414,13 +420,9 @@ class VolumeMorph:
                 residual_target=self.residual_target,
                 tetmesh_info=np.asarray(json.dumps(self.tetmesh.info, default=str)),
             )
+            np.savez_compressed(path, **data)
         else:
-            data.update(
-                linear_vertices=self._linear_vertices,
-                surface_rows=(np.zeros(0, np.int64) if self._surface_rows is None
-                              else self._surface_rows),
-            )
-        np.savez_compressed(path, **data)
+            np.savez(path, **data)
 
     @classmethod
     def load(cls, path, *, progress=None) -> "VolumeMorph":
@@ -438,14 +440,16 @@ class VolumeMorph:
         )
 
     def _restore(self, d: dict) -> None:
+        if self.mode == "surface":  # its tets are rebuilt (same numbers); the saved report replaces the new one
+            self._build_surface(self.edge_length)
         self.report = MorphReport.from_dict(json.loads(str(d["report"])))
         choice = json.loads(str(d["mode_choice"])) if "mode_choice" in d else None
         self.mode_choice = ModeChoice.from_dict(choice) if choice else None
         self.report.warnings = [w for w in self.report.warnings if "target tets are inverted" not in w]
-        self.tet_source = np.asarray(d["tet_source"], dtype=np.float64)
-        self.tet_target = np.asarray(d["tet_target"], dtype=np.float64)
-        self.tets = np.asarray(d["tets"], dtype=np.int64)
         if self.mode == "volume":
+            self.tet_source = np.asarray(d["tet_source"], dtype=np.float64)
+            self.tet_target = np.asarray(d["tet_target"], dtype=np.float64)
+            self.tets = np.asarray(d["tets"], dtype=np.int64)
             self.embedding = Embedding(
                 np.asarray(d["emb_tet_index"], dtype=np.int64), np.asarray(d["emb_bary"]),
                 np.asarray(d["emb_inside"]), np.asarray(d["emb_clamped"]), self.tet_source.shape[0],
@@ -454,10 +458,6 @@ class VolumeMorph:
             self._B = self.embedding.matrix(self.tets)
             self.residual_source = self.source - self._B @ self.tet_source
             self.residual_target = np.asarray(d["residual_target"], dtype=np.float64)
-        else:
-            self._linear_vertices = np.asarray(d["linear_vertices"], dtype=np.int64)
-            rows = np.asarray(d["surface_rows"], dtype=np.int64)
-            self._surface_rows = rows if self._linear_vertices.size else None
 
     # ------------------------------------------------------------------ diagnostics
     def tet_volume(self, t: float) -> float:
