@@ -175,9 +175,9 @@ def evaluate_blocks(morph, ts, progress: ProgressCallback, is_cancelled: Callabl
         yield block
 
 
-#: Automatic in-betweens: candidates evaluated on this many evenly spaced t values, and at most
-#: this many shapes (each is a full copy of the mesh in the .blend).
-AUTO_SAMPLES = 33
+#: Automatic in-betweens: the path's bend estimated from this many evenly spaced t values (each an
+#: evaluated frame), and at most this many shapes (each is a full copy of the mesh in the .blend).
+AUTO_SAMPLES = 17
 MAX_AUTO_INBETWEENS = 48
 
 

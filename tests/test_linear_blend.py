@@ -43,6 +43,16 @@ class Arc:
         return np.array(out)
 
 
+def played_deviation(path, ib, count=801):
+    """The largest distance of the piecewise-linear blend of ib's shapes from the path, measured
+    densely (independently of what place_inbetweens checked), relative to its diagonal."""
+    ts = np.linspace(ib.ts[0], ib.ts[-1], count)
+    i = np.clip(np.searchsorted(ib.ts, ts, side="right") - 1, 0, len(ib.ts) - 2)
+    a = ((ts - ib.ts[i]) / (ib.ts[i + 1] - ib.ts[i]))[:, None, None]
+    blend = (1 - a) * ib.shapes[i] + a * ib.shapes[i + 1]
+    return float(np.linalg.norm(blend - path.frames(ts), axis=-1).max() / ib.diagonal)
+
+
 def test_place_inbetweens_meets_the_tolerance_where_the_path_bends():
     pts = np.array([[1.0, 0, 0], [2.0, 0, 0], [2.0, 1.0, 0.5]])
     diag = float(np.linalg.norm(np.ptp(pts, axis=0)))
@@ -50,12 +60,18 @@ def test_place_inbetweens_meets_the_tolerance_where_the_path_bends():
     for tol in (1e-2, 1e-3):
         ib = place_inbetweens(arc, 0.0, 1.0, tolerance=tol, diagonal=diag, samples=65, max_keys=200)
         assert ib.ts[0] == 0.0 and ib.ts[-1] == 1.0 and np.all(np.diff(ib.ts) > 0)
-        np.testing.assert_allclose(ib.shapes, arc.frames(ib.ts))
-        assert ib.deviation <= tol and ib.measured >= 65 - len(ib.ts)
-        # the chord error of a rotation by d radians is r (1 - cos(d / 2)): so many keys are needed
+        # the ends are the exact source and target; the inner shapes are fitted, within the tolerance
+        np.testing.assert_array_equal(ib.shapes[[0, -1]], arc.frames([0.0, 1.0]))
+        off = np.linalg.norm(ib.shapes - arc.frames(ib.ts), axis=-1).max() / diag
+        assert 0.3 * tol < off <= tol
+        assert ib.deviation <= tol and ib.measured >= 65
+        played = played_deviation(arc, ib)
+        assert played <= 1.01 * tol and ib.deviation >= 0.98 * played  # met, and reported honestly
+        # the chord error of a rotation by d radians is r (1 - cos(d / 2)): so many exact shapes
+        # would be needed; fitted shapes halve the error of the inner intervals, so about 1/sqrt(2)
         r = np.linalg.norm(pts[:, :2], axis=1).max()
-        need = int(np.ceil(np.pi / (2 * np.arccos(1 - tol * diag / r))))
-        assert need <= len(ib.ts) - 1 <= need + 2  # error equidistribution: next to optimal
+        exact = np.pi / (2 * np.arccos(1 - tol * diag / r))
+        assert exact / np.sqrt(2) <= len(ib.ts) - 1 <= exact / np.sqrt(2) + 3
     # the check can fail: two keys (the ends) are far from the path at t = 0.5
     ends = even_inbetweens(arc, [0.0, 1.0], diagonal=diag)
     assert ends.deviation > 0.3 and ends.measured == 1

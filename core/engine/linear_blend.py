@@ -3,9 +3,10 @@
 - :class:`LinearBlend`: linear vertex paths, the baseline of the paper (§1, Fig. 1):
   v(t) = (1 − t) P + t Q. Same interface as :class:`core.ARAPInterpolator` and
   :class:`core.VolumeMorph` (``__call__(t)``, ``frames(ts)``); points of any dimension.
-- :func:`place_inbetweens` / :func:`even_inbetweens`: a few exact shapes of a path (e.g. the ARAP
-  path of paper §2), whose piecewise-linear blend plays it back (Blender shape keys do exactly this),
-  and the measured deviation of that blend from the path.
+- :func:`place_inbetweens` / :func:`even_inbetweens`: a few shapes of a path (e.g. the ARAP path of
+  paper §2), whose piecewise-linear blend plays it back (Blender shape keys do exactly this), and the
+  measured deviation of that blend from the path. Even in-betweens are exact shapes of the path;
+  placed ones are fitted to it (the ends exact), which halves the error of the blend per shape.
 """
 from __future__ import annotations
 
@@ -48,8 +49,8 @@ class LinearBlend:
 
 @dataclass
 class InBetweens:
-    """Exact shapes of a path at increasing parameters ``ts`` (ends included), and how far the
-    piecewise-linear blend between neighbouring shapes strays from the path.
+    """Shapes for a path at increasing parameters ``ts`` (ends included: the exact shapes there), and
+    how far the piecewise-linear blend between neighbouring shapes strays from the path.
 
     ``deviation``: the largest distance of a blended vertex from the path, over the ``measured``
     parameters (between the shapes) and all vertices, divided by ``diagonal``."""
@@ -91,24 +92,26 @@ def blend_error(a: np.ndarray, b: np.ndarray, exact: np.ndarray, alpha: float) -
 
 
 def place_inbetweens(path, t_min: float, t_max: float, *, tolerance: float, diagonal: float,
-                     samples: int = 33, max_keys: int = 64, progress=None) -> InBetweens:
-    """As few exact shapes as keep the piecewise-linear blend within ``tolerance x diagonal`` of the
+                     samples: int = 17, max_keys: int = 64, progress=None) -> InBetweens:
+    """As few shapes as keep the piecewise-linear blend within ``tolerance x diagonal`` of the
     path, placed where it bends most.
 
-    The path is evaluated at ``samples`` evenly spaced t values; the keys are placed by error
-    equidistribution (:func:`_equidistributed`, few keys on smooth paths), or where that does not
-    meet the tolerance by greedy refinement (:func:`_greedy`, robust at kinks); the result with
-    fewer keys among those within the tolerance (else the smaller deviation) is returned.
-    ``deviation`` is the largest error found at the checked parameters, relative to ``diagonal``.
-    ``progress(fraction, message)`` is called while evaluating."""
+    The path is evaluated at ``samples`` evenly spaced t values; the shapes are placed by error
+    equidistribution and fitted to the path (:func:`_fitted`: the two end shapes exact, the others
+    moved off the path by half the chord's sag, so that about 1/sqrt(2) as many are needed as of
+    exact shapes), or where that does not meet the tolerance by greedy refinement (:func:`_greedy`,
+    exact shapes, robust at kinks); the result with fewer shapes among those within the tolerance
+    (else the smaller deviation) is returned. ``deviation`` is the largest error found at the
+    checked parameters, relative to ``diagonal``. ``progress(fraction, message)`` is called while
+    evaluating."""
     if not (np.isfinite(t_min) and np.isfinite(t_max) and t_max > t_min):
         raise ValueError(f"need finite t_min < t_max, got {t_min}, {t_max}")
     if samples < 3 or max_keys < 2:
         raise ValueError(f"need at least 3 samples and 2 keys, got {samples} and {max_keys}")
     grid = np.linspace(t_min, t_max, samples)
-    shapes = _evaluate(path, grid, progress, 0.0, 0.6)
+    shapes = _evaluate(path, grid, progress, 0.0, 0.5)
     limit = tolerance * diagonal
-    best = _equidistributed(path, grid, shapes, limit, max_keys)
+    best = _fitted(path, grid, shapes, limit, max_keys, progress)
     if best[2] > limit:
         if progress is not None:
             progress(0.8, "refining the in-betweens")
@@ -121,15 +124,40 @@ def place_inbetweens(path, t_min: float, t_max: float, *, tolerance: float, diag
     return InBetweens(ts=ts, shapes=keys, deviation=float(worst / diagonal), measured=measured, diagonal=diagonal)
 
 
-def _equidistributed(path, grid, grid_shapes, limit: float, max_keys: int, rounds: int = 4):
-    """Linear interpolation between shapes h apart in t strays up to about |x''| h² / 8 from the
-    path (x'' the second derivative in t, per vertex). |x''| is estimated from the second differences
-    of the evaluated samples (largest over the vertices), and m intervals are placed so that each
-    holds the same share of ∫ sqrt(|x''|) dt: short where the path bends, long where it runs
-    straight (error equidistribution). m starts at the estimate ∫ sqrt(|x''| / (8 limit)) dt; the
-    blend is checked against the path at the samples and at every interval's midpoint, and m grows
-    (at most ``rounds`` times) until the check passes or ``max_keys`` shapes are placed.
-    Returns (ts, shapes, worst error, number of checked parameters)."""
+#: Fitted shapes: the error of the blend on an interval with both ends fitted is about half the
+#: chord's sag s (-s/2 at the shapes, +s/2 half-way), with one end exact (the first and last
+#: interval) about 49/64 s (its largest error, at 7/16 of the way from the exact end). The end
+#: intervals are shorter by sqrt((1/2) / (49/64)) so that all share one error.
+_END_SHARE = np.sqrt(32.0 / 49.0)
+
+
+def _interval_errors(exact0, exact1, mid, fit0, fit1, alphas=np.linspace(0.0, 1.0, 17)) -> float:
+    """Largest error over one interval of the blend of the fitted shapes fit0, fit1, from the path
+    known at its ends (exact0, exact1) and half-way (mid): per vertex, the error vector at the
+    three points and the parabola through them in between (exact where the path is quadratic in t)."""
+    e0, e1 = exact0 - fit0, exact1 - fit1
+    bow = 4.0 * ((mid - 0.5 * (fit0 + fit1)) - 0.5 * (e0 + e1))
+    worst = 0.0
+    for a in alphas:
+        e = (1.0 - a) * e0 + a * e1 + (a * (1.0 - a)) * bow
+        worst = max(worst, float(np.sqrt(np.max(np.einsum("ij,ij->i", e, e)))))
+    return worst
+
+
+def _fitted(path, grid, grid_shapes, limit: float, max_keys: int, progress=None, rounds: int = 4):
+    """Error equidistribution with fitted shapes.
+
+    Linear interpolation between shapes h apart in t strays up to about |x''| h² / 8 from the path
+    (x'' the second derivative in t, per vertex): the sag s of the chord. |x''| is estimated from the
+    second differences of the evaluated samples (largest over the vertices), and m intervals are
+    placed so that each holds the same share of ∫ sqrt(|x''|) dt (the two end intervals a share
+    :data:`_END_SHARE` of the others'): short where the path bends, long where it runs straight. The
+    exact shapes at the interval ends and midpoints are evaluated; every inner shape is then moved
+    by half the mean sag of its two intervals (towards the path's midpoints), so that the blend
+    errs by about ±s/2 instead of s. The error is measured at the samples, the exact shapes and the
+    midpoints, and in between per vertex by the parabola through them (:func:`_interval_errors`);
+    m grows (at most ``rounds`` times) until it is within ``limit`` or ``max_keys`` shapes are
+    placed. Returns (ts, shapes, worst error, number of checked parameters)."""
     t_min, t_max = grid[0], grid[-1]
     step = grid[1] - grid[0]
     # one sample at a time: the second differences of all samples at once would be 3 more copies of them
@@ -138,25 +166,40 @@ def _equidistributed(path, grid, grid_shapes, limit: float, max_keys: int, round
     bend = np.concatenate([second[:1], second, second[-1:]]) / step ** 2     # |x''| at every sample
     cell = np.sqrt(np.maximum(0.5 * (bend[:-1] + bend[1:]), 0.0)) * step   # ∫ sqrt|x''| per cell
     cumulative = np.concatenate([[0.0], np.cumsum(cell)])
-    m = int(np.clip(np.ceil(cumulative[-1] / np.sqrt(8.0 * limit)), 1, max_keys - 1))
-    for _ in range(rounds):
-        if cumulative[-1] > 0:
-            ts = np.interp(np.linspace(0.0, cumulative[-1], m + 1), cumulative, grid)
+    # inner intervals err |x''| h² / 16: m - 2 + 2 END_SHARE interval widths of sqrt(16 limit) each
+    width = cumulative[-1] / np.sqrt(16.0 * limit)
+    m = int(np.clip(np.ceil(width + 2.0 - 2.0 * _END_SHARE), 1, max_keys - 1))
+    for r in range(rounds):
+        if m == 1:
+            u = np.array([0.0, 1.0])
         else:
-            ts = np.linspace(t_min, t_max, m + 1)
+            u = np.concatenate([[0.0], _END_SHARE + np.arange(m - 1), [m - 2 + 2 * _END_SHARE]])
+            u /= u[-1]
+        ts = np.interp(u * cumulative[-1], cumulative, grid) if cumulative[-1] > 0 else t_min + u * (t_max - t_min)
         ts[0], ts[-1] = t_min, t_max
-        keys = _evaluate(path, ts, None, 0.0, 1.0)
+        exact = np.empty((m + 1,) + grid_shapes.shape[1:])
+        exact[0], exact[-1] = grid_shapes[0], grid_shapes[-1]
+        if m > 1:
+            exact[1:-1] = _evaluate(path, ts[1:-1], None, 0.0, 1.0)
         mids = _evaluate(path, 0.5 * (ts[:-1] + ts[1:]), None, 0.0, 1.0)
-        errors = [blend_error(keys[i], keys[i + 1], mids[i], 0.5) for i in range(m)]
+        if progress is not None:
+            progress(0.5 + 0.3 * (1 - 0.5 ** (r + 1)), "fitting the in-betweens")
+        sag = mids - 0.5 * (exact[:-1] + exact[1:])                            # (m, n, d)
+        keys = exact.copy()
+        keys[1:-1] += 0.25 * (sag[:-1] + sag[1:])
+        del sag
+        errors = [_interval_errors(exact[i], exact[i + 1], mids[i], keys[i], keys[i + 1]) for i in range(m)]
         seg = np.clip(np.searchsorted(ts, grid, side="right") - 1, 0, m - 1)
         for j, i in enumerate(seg):
             alpha = (grid[j] - ts[i]) / (ts[i + 1] - ts[i])
             errors.append(blend_error(keys[i], keys[i + 1], grid_shapes[j], alpha))
+        del exact, mids
         worst = max(errors)
         if worst <= limit or m + 1 >= max_keys:
             break
-        m = min(max_keys - 1, max(m + 1, int(np.ceil(m * np.sqrt(worst / limit)))))
-    return ts, keys, worst, m + len(grid)
+        m = min(max_keys - 1, max(m + 1, int(np.ceil((m - 2 + 2 * _END_SHARE) * np.sqrt(worst / limit)
+                                                     + 2 - 2 * _END_SHARE))))
+    return ts, keys, worst, 2 * m + 1 + len(grid)
 
 
 def _greedy(path, grid, grid_shapes, limit: float, max_keys: int):
