@@ -1,13 +1,15 @@
 """Benchmark of the Blender extension on a big mesh, through its operators, with default settings.
 
-Suzanne subdivided 4 times (~126k vertices) morphs into a copy twisted 120° about its vertical
-axis over 100 frames. Each case runs in a fresh process (bpy can be imported once per process;
-the built extension is installed into a temporary Blender user folder, scripts/extension_env.py)
-and reports: the precompute and the whole operator run (from the operator's own report), scrubbing
-(depsgraph evaluation of the result per frame), the peak memory of the process (max RSS after the
-.blend is saved), the size of the saved .blend (and of the .pc2 next to it), and the largest
-distance of what Blender plays back (at every frame and half frame) from the exact ARAP path,
-relative to the bounding-box diagonal.
+Suzanne subdivided 4 times (~126k vertices) morphs into a copy twisted 120° about its vertical axis
+over 100 frames. Each case runs in a fresh process (bpy can be imported once per process; the built
+extension is installed once into a temporary Blender user folder, scripts/extension_env.py, and a
+small warm-up bake compiles the numba kernels into the extension's user folder, as a user's first
+bake does: the cases then load them, as every later session does; ``--cold`` installs afresh for
+every case, so each compiles them) and reports: the precompute and the whole operator run (from the
+operator's own report), scrubbing (depsgraph evaluation of the result per frame), the peak memory of
+the process (max RSS after the .blend is saved), the size of the saved .blend (and of the .pc2 next
+to it), and the largest distance of what Blender plays back (at every frame and half frame) from the
+exact ARAP path, relative to the bounding-box diagonal.
 
     .venv/bin/python bench/bench_blender.py                      # all cases
     .venv/bin/python bench/bench_blender.py --cases surface auto
@@ -37,6 +39,8 @@ CASES = {
     "surface-pc2": dict(mode='SURFACE', output='POINT_CACHE'),
     # the point-cache case baked again after each of 3 small edits of the target
     "rebake": dict(mode='SURFACE', output='POINT_CACHE'),
+    # first use after installing: Suzanne subdivided once, compiling the kernels into the cache
+    "warmup": dict(mode='SURFACE'),
 }
 REBAKES = 3
 TARGET_BLEND_MB = 30.0
@@ -87,10 +91,11 @@ def played_coords(bpy, np, obj, frame: float):
         ob.to_mesh_clear()
 
 
-def run_case(case: str, workdir: pathlib.Path, levels: int) -> dict:
+def run_case(case: str, workdir: pathlib.Path, levels: int, user_resources: pathlib.Path | None) -> dict:
     sys.path.insert(0, str(ROOT / "scripts"))
     import extension_env
-    installed = extension_env.install_extension(workdir / "user_resources", workdir / "build")
+    installed = extension_env.install_extension(user_resources or workdir / "user_resources", workdir / "build",
+                                                reuse=user_resources is not None)
     bpy = installed.bpy
     import numpy as np
 
@@ -147,20 +152,32 @@ def main():
     ap = argparse.ArgumentParser(description=__doc__.split("\n\n")[0])
     ap.add_argument("--cases", nargs="+", choices=sorted(CASES), default=list(CASES))
     ap.add_argument("--levels", type=int, default=4, help="subdivision levels (4: ~126k vertices; 2 for a quick try)")
+    ap.add_argument("--cold", action="store_true",
+                    help="install the extension afresh for every case (each compiles the numba kernels)")
     ap.add_argument("--_run", help=argparse.SUPPRESS)
+    ap.add_argument("--_user", help=argparse.SUPPRESS)
     args = ap.parse_args()
     if args._run:
         with tempfile.TemporaryDirectory(prefix="arap_bench_blender_") as tmp:
-            print("RESULT " + json.dumps(run_case(args._run, pathlib.Path(tmp), args.levels)), flush=True)
+            user = pathlib.Path(args._user) if args._user else None
+            print("RESULT " + json.dumps(run_case(args._run, pathlib.Path(tmp), args.levels, user)), flush=True)
         return
+    with tempfile.TemporaryDirectory(prefix="arap_bench_blender_user_") as user:
+        run_cases(args, None if args.cold else user)
+
+
+def run_cases(args, user: str | None):
     print(f"Suzanne subdivided {args.levels}x, twisted {TWIST_DEGREES:g} deg, {FRAMES} frames, default settings "
           f"unless the case says otherwise (targets: .blend <= {TARGET_BLEND_MB:g} MB, peak <= "
           f"{TARGET_PEAK_MB:g} MB)\n")
     head = (f"{'case':12} {'mode':8} {'verts':>7} {'precompute s':>12} {'operator s':>10} {'scrub ms':>8} "
             f"{'peak MB':>8} {'.blend MB':>9} {'.pc2 MB':>8} {'deviation':>10}  targets")
     print(head)
-    for case in args.cases:
-        proc = subprocess.run([sys.executable, __file__, "--_run", case, "--levels", str(args.levels)],
+    cases = [c for c in args.cases if c != "warmup"]
+    for case in (["warmup"] if user else []) + cases:
+        levels = 1 if case == "warmup" else args.levels
+        proc = subprocess.run([sys.executable, __file__, "--_run", case, "--levels", str(levels)]
+                              + (["--_user", user] if user else []),
                               capture_output=True, text=True, env=dict(os.environ, PYTHONUNBUFFERED="1"))
         found = [line for line in proc.stdout.splitlines() if line.startswith("RESULT ")]
         if proc.returncode != 0 or not found:

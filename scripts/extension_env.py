@@ -54,20 +54,29 @@ class Installed:
     module: str                # its add-on module name
 
 
-def install_extension(user_resources, build_dir=None) -> Installed:
+def install_extension(user_resources, build_dir=None, *, reuse=False) -> Installed:
     """Build the extension, import bpy with BLENDER_USER_RESOURCES = user_resources, install the
-    zip into the user extensions repository there and enable it."""
+    zip into the user extensions repository there and enable it.
+
+    ``reuse``: when an earlier process installed it there already, enable that installation as it
+    is (its files and its user folder, e.g. the compiled-kernel cache, stay as a user has them in a
+    later session); ``zip`` is then None."""
     if "bpy" in sys.modules:
         raise RuntimeError("bpy was imported before BLENDER_USER_RESOURCES could be set")
     user_resources = pathlib.Path(user_resources)
     user_resources.mkdir(parents=True, exist_ok=True)
     os.environ["BLENDER_USER_RESOURCES"] = str(user_resources)
-    zip_path = build_extension(build_dir or user_resources / "build")
+    installed = reuse and any(user_resources.glob(f"extensions/{REPO}/arap_morph/blender_manifest.toml"))
+    zip_path = None if installed else build_extension(build_dir or user_resources / "build")
     import bpy
 
     repo_dir = pathlib.Path(bpy.utils.user_resource("EXTENSIONS", path=REPO, create=True))
     if not repo_dir.resolve().is_relative_to(user_resources.resolve()):
         raise RuntimeError(f"the extensions repository {repo_dir} is outside {user_resources}")
+    if installed:
+        if bpy.ops.preferences.addon_enable(module=MODULE) != {"FINISHED"}:
+            raise RuntimeError(f"enabling {MODULE} failed")
+        return Installed(bpy=bpy, zip=None, repo_dir=repo_dir, module=MODULE)
     res = subprocess.run(
         [sys.executable, str(extension_cli()), "install-files", "--local-dir", str(repo_dir), str(zip_path)],
         capture_output=True, text=True,
