@@ -129,6 +129,20 @@ def test_open_and_multi_component_surfaces_warn_but_proceed():
     assert np.abs(m(1.0) - m.target).max() < 1e-9
 
 
+def test_edge_topology_counts():
+    from core.volume.mesh_checks import edge_topology
+    closed = edge_topology(TET_F, 4)
+    assert closed == {"edges": 6, "boundary_edges": 0, "nonmanifold_edges": 0, "inconsistent_orientation_edges": 0,
+                      "components": 1, "unreferenced_vertices": 0, "duplicate_faces": 0, "degenerate_index_faces": 0}
+    # a second shell (vertices 4-7) open on one side, its third face again reversed (its three edges
+    # then in three faces, two of them twice one way; the open side's three edges in one), a face
+    # repeating vertex 4 (an edge 4-4 and one more use of 4-5 both ways); vertices 8, 9 unused
+    F = np.vstack([TET_F, TET_F[:3] + 4, TET_F[2][::-1] + 4, [[4, 4, 5]]])
+    assert edge_topology(F, 10) == {
+        "edges": 13, "boundary_edges": 3, "nonmanifold_edges": 3, "inconsistent_orientation_edges": 4,
+        "components": 2, "unreferenced_vertices": 2, "duplicate_faces": 1, "degenerate_index_faces": 1}
+
+
 def test_nonmanifold_and_unreferenced_vertices_warn():
     V = np.vstack([TET_V, [[0.5, 0.5, -1.0]], [[9.0, 9.0, 9.0]]])  # vertex 5 unreferenced
     F = np.vstack([TET_F, [[0, 1, 4]]])  # edge (0, 1) now in three faces

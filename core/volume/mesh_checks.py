@@ -155,6 +155,13 @@ def validate_pair(source, target, faces, target_faces=None):
     return S, T, F
 
 
+def _sorted_counts(keys: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+    """(distinct keys, how often each occurs) of an int array: np.unique's counts by one sort."""
+    keys = np.sort(keys)
+    starts = np.flatnonzero(np.diff(keys, prepend=keys[:1] - 1)) if keys.size else np.zeros(0, np.int64)
+    return keys[starts], np.diff(np.append(starts, keys.size))
+
+
 def edge_topology(faces: np.ndarray, n_vertices: int) -> dict:
     """Edge-based topology of a triangle mesh (vectorised).
 
@@ -163,26 +170,24 @@ def edge_topology(faces: np.ndarray, n_vertices: int) -> dict:
     vertices excluded), unreferenced vertices, duplicate faces and degenerate index triples.
     """
     F = np.asarray(faces, dtype=np.int64)
-    m = F.shape[0]
     directed = np.concatenate([F[:, [0, 1]], F[:, [1, 2]], F[:, [2, 0]]])
+    same_direction = int(np.sum(_sorted_counts(directed[:, 0] * n_vertices + directed[:, 1])[1] > 1))
     und = np.sort(directed, axis=1)
     key = und[:, 0] * n_vertices + und[:, 1]
-    uniq, inv, counts = np.unique(key, return_inverse=True, return_counts=True)
-    per_edge = counts
-    boundary = int(np.sum(per_edge == 1))
-    nonmanifold = int(np.sum(per_edge > 2))
-    dkey = directed[:, 0] * n_vertices + directed[:, 1]
-    _, dcounts = np.unique(dkey, return_counts=True)
-    same_direction = int(np.sum(dcounts > 1))
+    uniq, counts = _sorted_counts(key)
+    boundary = int(np.sum(counts == 1))
+    nonmanifold = int(np.sum(counts > 2))
     used = np.zeros(n_vertices, dtype=bool)
     used[F.ravel()] = True
     degenerate_idx = int(np.sum((F[:, 0] == F[:, 1]) | (F[:, 1] == F[:, 2]) | (F[:, 0] == F[:, 2])))
     fkey = np.sort(F, axis=1)
-    n_dup = m - np.unique(fkey, axis=0).shape[0]
-    rows = np.repeat(np.arange(m), 3)
-    adj = sp.coo_matrix((np.ones(3 * m), (F.ravel(), rows)), shape=(n_vertices, m)).tocsr()
-    vv = (adj @ adj.T).tocsr()
-    ncomp, labels = connected_components(vv, directed=False)
+    order = np.lexsort(fkey.T[::-1])  # rows in lexicographic order: duplicates become neighbours
+    fkey = fkey[order]
+    n_dup = int(np.sum(np.all(fkey[1:] == fkey[:-1], axis=1)))
+    # components over faces = vertex components of the edge graph (isolated vertices excluded below)
+    graph = sp.coo_matrix((np.ones(uniq.size, dtype=np.int8), (uniq // n_vertices, uniq % n_vertices)),
+                          shape=(n_vertices, n_vertices))
+    ncomp, labels = connected_components(graph, directed=False)
     ncomp_used = int(np.unique(labels[used]).size)
     return {
         "edges": int(uniq.size),
