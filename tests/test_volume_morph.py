@@ -517,3 +517,14 @@ def test_self_intersection_work_is_linear_and_bounded():
     g = _grid_lookups(T.min(axis=1), T.max(axis=1))
     assert info["skipped_faces"] > 0
     assert g["count"].sum() <= 8 * MAX_FACES_PER_CELL * len(G)
+
+
+@pytest.mark.parametrize("height", [None, 0.3])
+def test_kept_tets_from_the_mesh_of_all_faces_equal_the_kept_mesh(cylinder, height):
+    from core.volume.surface_tets import only_kept_tets, surface_tet_mesh
+    S, F, _ = cylinder
+    keep = np.random.default_rng(3).random(len(F)) > 0.2
+    points, tets = only_kept_tets(*surface_tet_mesh(S, F, None, 1.0, height), keep, len(S))
+    want_points, want_tets = surface_tet_mesh(S, F, keep, 1.0, height)
+    np.testing.assert_array_equal(tets, want_tets)
+    np.testing.assert_array_equal(points, want_points)

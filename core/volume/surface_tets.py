@@ -55,3 +55,13 @@ def surface_tet_mesh(points: np.ndarray, faces: np.ndarray, keep: np.ndarray | N
     apex = apex_points(points, F, scale, height)
     tets = np.concatenate([F, (n + np.arange(F.shape[0]))[:, None]], axis=1)
     return np.concatenate([points, apex], axis=0), tets
+
+
+def only_kept_tets(points: np.ndarray, tets: np.ndarray, keep: np.ndarray, n: int):
+    """``surface_tet_mesh(..., keep)`` from the mesh of all faces (``points``, ``tets``, ``n`` surface
+    vertices): the apexes of the kept faces, renumbered (an apex depends on its face only)."""
+    if keep.all():
+        return points, tets
+    kept = tets[keep]
+    return (np.concatenate([points[:n], points[kept[:, 3]]], axis=0),
+            np.concatenate([kept[:, :3], (n + np.arange(kept.shape[0]))[:, None]], axis=1))

@@ -43,7 +43,7 @@ from .mode_choice import (
     outside_reason,
     surface_mode_warnings,
 )
-from .surface_tets import surface_tet_mesh
+from .surface_tets import only_kept_tets, surface_tet_mesh
 from .tetra import TetMesh, clean_tets, load_tetmesh, tet_components, tet_volumes, tetrahedralize
 from .volume_deform import DEFAULT_CONSTRAINT_WEIGHT, arap_deform
 
@@ -305,8 +305,8 @@ class VolumeMorph:
                 f"surface mode: {int(np.sum(~keep))} tiny or degenerate source faces get no "
                 f"tetrahedron"
             )
-        Ps, tets = surface_tet_mesh(S, F, keep, s, height)
-        Pt, _ = surface_tet_mesh(T, F, keep, s, height)
+        Ps, tets = only_kept_tets(Ps_all, tets_all, keep, self.n)
+        Pt, _ = only_kept_tets(Pt_all, tets_all, keep, self.n)
         used = np.zeros(self.n, dtype=bool)
         used[F[keep].ravel()] = True
         if not used.all():
