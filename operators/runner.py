@@ -177,7 +177,7 @@ def evaluate_blocks(morph, ts, progress: ProgressCallback, is_cancelled: Callabl
 
 #: Automatic in-betweens: the path's bend estimated from this many evenly spaced t values (each an
 #: evaluated frame), and at most this many shapes (each is a full copy of the mesh in the .blend).
-AUTO_SAMPLES = 17
+AUTO_SAMPLES = 9
 MAX_AUTO_INBETWEENS = 48
 
 
