@@ -6,7 +6,8 @@ extension is installed once into a temporary Blender user folder, scripts/extens
 small warm-up bake compiles the numba kernels into the extension's user folder, as a user's first
 bake does: the cases then load them, as every later session does; ``--cold`` installs afresh for
 every case, so each compiles them) and reports: the precompute and the whole operator run (from the
-operator's own report), scrubbing (depsgraph evaluation of the result per frame), the peak memory of
+operator's own report; and the process' CPU time of the operator run, steadier than the wall
+clock on a shared machine), scrubbing (depsgraph evaluation of the result per frame), the peak memory of
 the process (max RSS after the .blend is saved), the size of the saved .blend (and of the .pc2 next
 to it), and the largest distance of what Blender plays back (at every frame and half frame) from the
 exact ARAP path, relative to the bounding-box diagonal.
@@ -108,9 +109,9 @@ def run_case(case: str, workdir: pathlib.Path, levels: int, user_resources: path
     src, tgt, _, _ = suzanne_pair(bpy, np, levels)
     scene = bpy.context.scene
     scene.frame_start, scene.frame_end = 1, FRAMES
-    t0 = time.perf_counter()
+    t0, c0 = time.perf_counter(), time.process_time()
     res = bpy.ops.arap_morph.morph_meshes(source=src.name, target=tgt.name, **CASES[case])
-    run_s = time.perf_counter() - t0
+    run_s, cpu_s = time.perf_counter() - t0, time.process_time() - c0
     if res != {'FINISHED'}:
         raise RuntimeError(f"the operator did not finish: {res}")
     new = bpy.context.view_layer.objects.active
@@ -143,7 +144,7 @@ def run_case(case: str, workdir: pathlib.Path, levels: int, user_resources: path
     for f in np.arange(1.0, FRAMES + 0.01, 0.5):
         t = t_min + (t_max - t_min) * (f - 1) / (FRAMES - 1)
         worst = max(worst, float(np.linalg.norm(played_coords(bpy, np, new, f) - morph(t), axis=1).max()))
-    return {"case": case, "vertices": len(src.data.vertices), "mode": info["mode"], "run_s": run_s,
+    return {"case": case, "vertices": len(src.data.vertices), "mode": info["mode"], "run_s": run_s, "cpu_s": cpu_s,
             "scrub_ms": 1000 * float(np.median(played)), "peak_mb": peak_mb, "blend_mb": blend_mb,
             "pc2_mb": pc2_mb, "deviation": worst / diag, **rebake}
 
@@ -170,7 +171,7 @@ def run_cases(args, user: str | None):
     print(f"Suzanne subdivided {args.levels}x, twisted {TWIST_DEGREES:g} deg, {FRAMES} frames, default settings "
           f"unless the case says otherwise (targets: .blend <= {TARGET_BLEND_MB:g} MB, peak <= "
           f"{TARGET_PEAK_MB:g} MB)\n")
-    head = (f"{'case':12} {'mode':8} {'verts':>7} {'precompute s':>12} {'operator s':>10} {'scrub ms':>8} "
+    head = (f"{'case':12} {'mode':8} {'verts':>7} {'precompute s':>12} {'operator s':>10} {'cpu s':>6} {'scrub ms':>8} "
             f"{'peak MB':>8} {'.blend MB':>9} {'.pc2 MB':>8} {'deviation':>10}  targets")
     print(head)
     cases = [c for c in args.cases if c != "warmup"]
@@ -187,6 +188,7 @@ def run_cases(args, user: str | None):
         pre = re.findall(r"precompute ([0-9.]+) s", proc.stdout)
         met = r["blend_mb"] <= TARGET_BLEND_MB and r["peak_mb"] <= TARGET_PEAK_MB
         print(f"{case:12} {r['mode']:8} {r['vertices']:>7} {(pre[-1] if pre else '?'):>12} {r['run_s']:>10.1f} "
+              f"{r['cpu_s']:>6.1f} "
               f"{r['scrub_ms']:>8.1f} {r['peak_mb']:>8.0f} {r['blend_mb']:>9.1f} {r['pc2_mb']:>8.1f} "
               f"{100 * r['deviation']:>9.3g}%  {'met' if met else 'MISSED'}")
         if "npz_mb" in r:
