@@ -103,3 +103,17 @@ def test_arap_deform_bend_keeps_volume_and_orientation():
     assert np.all(np.diff(E) <= 1e-9 * E[0])
     # interior vertices follow the analytic bend closely
     assert np.abs(res.points - bend(P)).max() < 0.05 * diag
+
+
+def test_points_searched_in_chunks_embed_as_all_at_once(monkeypatch):
+    import core.volume.embedding as embedding
+    from core.engine.primitives import tetra_box
+    P, T = tetra_box(6, 5, 4)
+    lo, hi = P.min(0), P.max(0)
+    q = np.random.default_rng(0).uniform(lo - 0.3 * (hi - lo), hi + 0.3 * (hi - lo), size=(3000, 3))
+    whole = embedding.embed_points(q, P, T)
+    monkeypatch.setattr(embedding, "CHUNK", 256)
+    chunked = embedding.embed_points(q, P, T)
+    assert 0.1 < whole.inside.mean() < 0.9 and whole.clamped.any()  # inside, near and far points alike
+    for field in ("tet_index", "bary", "inside", "clamped"):
+        np.testing.assert_array_equal(getattr(chunked, field), getattr(whole, field))

@@ -65,6 +65,63 @@ def _clamp_bary(b: np.ndarray) -> np.ndarray:
     return c / np.where(s > 0, s, 1.0)
 
 
+#: Points searched at a time by :func:`embed_points`.
+CHUNK = 8192
+
+
+@dataclass
+class _Search:
+    """The candidate search of :func:`embed_points` for a set of points, filling the shared result
+    arrays (containing tet and coordinates, or the nearest candidate so far)."""
+
+    q: np.ndarray
+    P: np.ndarray
+    T: np.ndarray
+    origin: np.ndarray
+    Minv: np.ndarray
+    tree: cKDTree
+    inside_tol: float
+    tet_index: np.ndarray
+    bary: np.ndarray
+    best_cand: np.ndarray
+    best_b: np.ndarray
+    best_dist: np.ndarray
+
+    def run(self, pending: np.ndarray, kk: int, widest: int) -> np.ndarray:
+        """Search ``pending`` with ``kk`` candidates, then 4x as many up to ``widest``; returns the
+        points found in no candidate."""
+        q, P, T = self.q, self.P, self.T
+        while pending.size:
+            _, cand = self.tree.query(q[pending], k=kk)
+            cand = np.asarray(cand).reshape(pending.size, kk)
+            B = _bary_candidates(q[pending], cand, self.origin, self.Minv)  # (p,kk,4)
+            minb = B.min(axis=2)
+            ok = minb >= -self.inside_tol
+            has = ok.any(axis=1)
+            first = np.argmax(ok, axis=1)
+            sel = pending[has]
+            rows = np.flatnonzero(has)
+            self.tet_index[sel] = cand[rows, first[rows]]
+            self.bary[sel] = B[rows, first[rows]]
+            # nearest candidate for the rest, by distance to the clamped (projected) point
+            rest = np.flatnonzero(~has)
+            if rest.size:
+                Bc = _clamp_bary(B[rest])
+                proj = np.einsum("pkc,pkcd->pkd", Bc, P[T[cand[rest]]])
+                dist = np.linalg.norm(proj - q[pending[rest]][:, None, :], axis=2)
+                j = np.argmin(dist, axis=1)
+                better = dist[np.arange(rest.size), j] < self.best_dist[pending[rest]]
+                idx = pending[rest][better]
+                self.best_dist[idx] = dist[np.arange(rest.size), j][better]
+                self.best_cand[idx] = cand[rest, j][better]
+                self.best_b[idx] = B[rest, j][better]
+            pending = pending[~has]
+            if kk >= widest or not pending.size:
+                break
+            kk = min(widest, kk * 4)
+        return pending
+
+
 def embed_points(
     query,
     points,
@@ -95,39 +152,15 @@ def embed_points(
 
     tet_index = np.full(n, -1, dtype=np.int64)
     bary = np.zeros((n, 4))
-    pending = np.arange(n)
     best_cand = np.zeros(n, dtype=np.int64)
     best_b = np.zeros((n, 4))
     best_dist = np.full(n, np.inf)
-    kk = min(k, M)
-    while pending.size:
-        _, cand = tree.query(q[pending], k=kk)
-        cand = np.asarray(cand).reshape(pending.size, kk)
-        B = _bary_candidates(q[pending], cand, origin, Minv)  # (p,kk,4)
-        minb = B.min(axis=2)
-        ok = minb >= -inside_tol
-        has = ok.any(axis=1)
-        first = np.argmax(ok, axis=1)
-        sel = pending[has]
-        rows = np.flatnonzero(has)
-        tet_index[sel] = cand[rows, first[rows]]
-        bary[sel] = B[rows, first[rows]]
-        # nearest candidate for the rest, by distance to the clamped (projected) point
-        rest = np.flatnonzero(~has)
-        if rest.size:
-            Bc = _clamp_bary(B[rest])
-            proj = np.einsum("pkc,pkcd->pkd", Bc, P[T[cand[rest]]])
-            dist = np.linalg.norm(proj - q[pending[rest]][:, None, :], axis=2)
-            j = np.argmin(dist, axis=1)
-            better = dist[np.arange(rest.size), j] < best_dist[pending[rest]]
-            idx = pending[rest][better]
-            best_dist[idx] = dist[np.arange(rest.size), j][better]
-            best_cand[idx] = cand[rest, j][better]
-            best_b[idx] = B[rest, j][better]
-        pending = pending[~has]
-        if kk >= min(M, max_k) or not pending.size:
-            break
-        kk = min(M, max_k, kk * 4)
+    search = _Search(q, P, T, origin, Minv, tree, inside_tol, tet_index, bary, best_cand, best_b, best_dist)
+    # points in chunks: the candidates' temporaries (up to max_k inverse matrices and projected
+    # corners per point, ~1.5 KB) stay bounded; every point is searched on its own, so the result
+    # is the same as for all points at once
+    left = [search.run(np.arange(i, min(i + CHUNK, n)), min(k, M), min(M, max_k)) for i in range(0, n, CHUNK)]
+    pending = np.concatenate(left) if left else np.zeros(0, dtype=np.int64)
 
     inside = tet_index >= 0
     clamped = np.zeros(n, dtype=bool)
