@@ -191,6 +191,28 @@ class Playback:
     measured: int
 
 
+#: Point cache: the deviation of its linear playback is measured at this many midpoints between samples.
+MEASURED_CACHE_INTERVALS = 8
+
+
+class KeptFrames:
+    """The frames at given indices of a stream of (b, n, d) blocks, kept as they pass by (``keep``),
+    then read as ``kept[indices]``."""
+
+    def __init__(self, indices):
+        self.wanted, self.frames, self.seen = set(int(i) for i in indices), {}, 0
+
+    def keep(self, block: np.ndarray) -> np.ndarray:
+        for j in range(len(block)):
+            if self.seen + j in self.wanted:
+                self.frames[self.seen + j] = block[j].copy()
+        self.seen += len(block)
+        return block
+
+    def __getitem__(self, indices) -> np.ndarray:
+        return np.stack([self.frames[int(i)] for i in np.atleast_1d(indices)])
+
+
 def compute_output(job: Job, morph, n_vertices: int, diagonal: float, progress: ProgressCallback,
                    is_cancelled: Callable[[], bool]) -> Playback:
     """Evaluate the morph for the plan, in the new object's local frame.
@@ -221,7 +243,10 @@ def compute_output(job: Job, morph, n_vertices: int, diagonal: float, progress: 
         release_free_memory()  # the evaluated samples: writing the keys needs the room
         return Playback(ib.ts, local(np.asarray(ib.shapes, dtype=np.float64)), ib.deviation, ib.measured)
     ts = plan.cache_ts
-    blocks = (local(b) for b in evaluate_blocks(morph, ts, scaled(progress, 0.0, 0.9), is_cancelled))
+    # the frames at the ends of the measured intervals are kept as they stream by (not evaluated again)
+    pick = core.measured_intervals(len(ts), MEASURED_CACHE_INTERVALS)
+    ends = KeptFrames(np.union1d(pick, pick + 1))
+    blocks = (local(ends.keep(b)) for b in evaluate_blocks(morph, ts, scaled(progress, 0.0, 0.9), is_cancelled))
     try:
         bake.write_point_cache(plan.cache_file, blocks, n_vertices, plan.frame_start,
                                cache_formats=core.io.cache_formats)
@@ -230,7 +255,8 @@ def compute_output(job: Job, morph, n_vertices: int, diagonal: float, progress: 
         raise MorphError(f"Cannot write the point cache '{plan.cache_file}': {reason}") from exc
     job.written_files.append(plan.cache_file)
     release_free_memory()
-    deviation, measured = core.measure_midpoints(blocked, ts, diagonal=diagonal, max_measured=8)
+    deviation, measured = core.measure_midpoints(blocked, ts, diagonal=diagonal, max_measured=MEASURED_CACHE_INTERVALS,
+                                                 shapes=ends)
     progress(1.0, "measured the deviation")
     return Playback(ts, None, deviation, measured)
 

@@ -272,14 +272,22 @@ def even_inbetweens(path, ts, *, diagonal: float, max_measured: int = 32, progre
     return InBetweens(ts=ts, shapes=shapes, deviation=deviation, measured=measured, diagonal=diagonal)
 
 
+def measured_intervals(count: int, max_measured: int = 32) -> np.ndarray:
+    """Indices i of the intervals (ts[i], ts[i + 1]) of ``count`` parameters whose midpoints
+    :func:`measure_midpoints` measures: up to ``max_measured``, spread evenly."""
+    return np.unique(np.linspace(0, count - 2, min(max_measured, count - 1)).round().astype(int))
+
+
 def measure_midpoints(path, ts, *, diagonal: float, max_measured: int = 32, shapes=None) -> tuple[float, int]:
     """(deviation / diagonal, number measured) of the linear blend between the path's shapes at
     neighbouring ``ts``, at up to ``max_measured`` midpoints spread evenly. ``shapes``: the shapes
-    at ``ts`` when known (otherwise the ends of the measured intervals are evaluated too)."""
+    at ``ts`` when known, or at least at the ends of the measured intervals (anything indexed by an
+    integer array, e.g. ``shapes[pick]``; :func:`measured_intervals`); otherwise those ends are
+    evaluated too."""
     ts = np.asarray(ts, dtype=np.float64)
     if len(ts) < 2:
         return 0.0, 0
-    pick = np.unique(np.linspace(0, len(ts) - 2, min(max_measured, len(ts) - 1)).round().astype(int))
+    pick = measured_intervals(len(ts), max_measured)
     mids = _evaluate(path, 0.5 * (ts[pick] + ts[pick + 1]), None, 0.0, 1.0)
     if shapes is None:
         ends = _evaluate(path, np.concatenate([ts[pick], ts[pick + 1]]), None, 0.0, 1.0)

@@ -34,6 +34,35 @@ def test_evaluate_blocks_yields_every_frame_once(blender):
         assert m.calls[0] == 1 and all(c == step for c in m.calls[1:-1]) and sum(m.calls) == len(ts)
 
 
+def test_point_cache_check_reuses_the_streamed_frames_and_measures_the_same(blender):
+    runner = sys.modules[f"{blender.module.__name__}.operators.runner"]
+    core = sys.modules[f"{blender.module.__name__}.core"]
+
+    class Arc:  # points turning about z: the midpoints are off the chords
+        base = np.random.default_rng(2).normal(size=(50, 3))
+
+        def __init__(self):
+            self.evaluated = 0
+
+        def frames(self, ts):
+            self.evaluated += len(ts)
+            c, s = np.cos(2.0 * np.asarray(ts)), np.sin(2.0 * np.asarray(ts))
+            rot = np.zeros((len(ts), 3, 3))
+            rot[:, 0, 0], rot[:, 0, 1], rot[:, 1, 0], rot[:, 1, 1], rot[:, 2, 2] = c, -s, s, c, 1.0
+            return np.einsum("kij,nj->kni", rot, self.base)
+    ts = np.linspace(0.0, 1.0, 40)
+    path = Arc()
+    pick = core.measured_intervals(len(ts), runner.MEASURED_CACHE_INTERVALS)
+    kept = runner.KeptFrames(np.union1d(pick, pick + 1))
+    streamed = [kept.keep(b) for b in runner.evaluate_blocks(path, ts, lambda f, msg: None, lambda: False)]
+    np.testing.assert_array_equal(np.concatenate(streamed), path.frames(ts))  # passed on unchanged
+    path.evaluated = 0
+    reused = core.measure_midpoints(path, ts, diagonal=1.0, max_measured=runner.MEASURED_CACHE_INTERVALS, shapes=kept)
+    assert path.evaluated == len(pick)  # only the midpoints
+    again = core.measure_midpoints(path, ts, diagonal=1.0, max_measured=runner.MEASURED_CACHE_INTERVALS)
+    assert path.evaluated == 4 * len(pick) and reused == again and reused[0] > 0
+
+
 def test_blocked_frames_asks_for_budget_sized_blocks_and_returns_every_frame(blender):
     fb = sys.modules[f"{blender.module.__name__}.operators.frame_blocks"]
 
