@@ -129,6 +129,20 @@ def test_open_and_multi_component_surfaces_warn_but_proceed():
     assert np.abs(m(1.0) - m.target).max() < 1e-9
 
 
+def test_edge_topology_counts():
+    from core.volume.mesh_checks import edge_topology
+    closed = edge_topology(TET_F, 4)
+    assert closed == {"edges": 6, "boundary_edges": 0, "nonmanifold_edges": 0, "inconsistent_orientation_edges": 0,
+                      "components": 1, "unreferenced_vertices": 0, "duplicate_faces": 0, "degenerate_index_faces": 0}
+    # a second shell (vertices 4-7) open on one side, its third face again reversed (its three edges
+    # then in three faces, two of them twice one way; the open side's three edges in one), a face
+    # repeating vertex 4 (an edge 4-4 and one more use of 4-5 both ways); vertices 8, 9 unused
+    F = np.vstack([TET_F, TET_F[:3] + 4, TET_F[2][::-1] + 4, [[4, 4, 5]]])
+    assert edge_topology(F, 10) == {
+        "edges": 13, "boundary_edges": 3, "nonmanifold_edges": 3, "inconsistent_orientation_edges": 4,
+        "components": 2, "unreferenced_vertices": 2, "duplicate_faces": 1, "degenerate_index_faces": 1}
+
+
 def test_nonmanifold_and_unreferenced_vertices_warn():
     V = np.vstack([TET_V, [[0.5, 0.5, -1.0]], [[9.0, 9.0, 9.0]]])  # vertex 5 unreferenced
     F = np.vstack([TET_F, [[0, 1, 4]]])  # edge (0, 1) now in three faces
@@ -229,7 +243,11 @@ def test_save_load_roundtrip(cylinder_morphs, tmp_path, mode):
     for t in (0.0, 0.3, 1.0, 1.2):
         np.testing.assert_allclose(back(t), m(t), atol=1e-10 * diag(m.source))
     np.testing.assert_array_equal(back.tets, m.tets)
+    np.testing.assert_array_equal(back.tet_target, m.tet_target)
     assert back.report.n_tets == m.report.n_tets
+    assert back.report.warnings == m.report.warnings
+    with np.load(path) as z:  # Surface mode rebuilds its tets on load: the file holds the surfaces only
+        assert ("tets" in z.files) == (mode == "volume")
     with pytest.raises(ValueError, match="not a saved VolumeMorph"):
         np.savez(tmp_path / "other.npz", x=np.zeros(3))
         VolumeMorph.load(tmp_path / "other.npz")
@@ -499,3 +517,14 @@ def test_self_intersection_work_is_linear_and_bounded():
     g = _grid_lookups(T.min(axis=1), T.max(axis=1))
     assert info["skipped_faces"] > 0
     assert g["count"].sum() <= 8 * MAX_FACES_PER_CELL * len(G)
+
+
+@pytest.mark.parametrize("height", [None, 0.3])
+def test_kept_tets_from_the_mesh_of_all_faces_equal_the_kept_mesh(cylinder, height):
+    from core.volume.surface_tets import only_kept_tets, surface_tet_mesh
+    S, F, _ = cylinder
+    keep = np.random.default_rng(3).random(len(F)) > 0.2
+    points, tets = only_kept_tets(*surface_tet_mesh(S, F, None, 1.0, height), keep, len(S))
+    want_points, want_tets = surface_tet_mesh(S, F, keep, 1.0, height)
+    np.testing.assert_array_equal(tets, want_tets)
+    np.testing.assert_array_equal(points, want_points)
