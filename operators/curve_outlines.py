@@ -143,16 +143,20 @@ def read_outlines(obj, depsgraph, space: str) -> list[SplineOutline]:
             raise MorphError(f"Text '{obj.name}' has no closed outlines (only spaces?)")
     else:
         outlines = [sample_spline(sp, obj.data.resolution_u) for sp in obj.data.splines]
+    def which(k):
+        return f"{object_word(obj)} '{obj.name}'" + (f" (outline {k})" if len(outlines) > 1 else "")
     for k, out in enumerate(outlines):
-        which = f"{object_word(obj)} '{obj.name}'" + (f" (outline {k})" if len(outlines) > 1 else "")
         if not np.all(np.isfinite(out.points)):
-            raise MorphError(f"{which} has non-finite control point coordinates")
-        if len(out.points) < 3:
-            raise MorphError(f"{which} has fewer than 3 points")
+            raise MorphError(f"{which(k)} has non-finite control point coordinates")
     if space == 'WORLD':
         m = np.array(obj.matrix_world, dtype=np.float64)
         for out in outlines:
             out.points = out.points @ m[:3, :3].T + m[:3, 3]
     allp = np.vstack([o.points for o in outlines])
     eps = 1e-9 * max(float(np.linalg.norm(np.ptp(allp, axis=0))), 1e-12)
-    return [_dedup(o, eps) for o in outlines]
+    outlines = [_dedup(o, eps) for o in outlines]
+    for k, out in enumerate(outlines):
+        if len(out.points) < 3:
+            raise MorphError(f"{which(k)} has fewer than 3 distinct points; move its control points apart "
+                             "(or delete it)")
+    return outlines

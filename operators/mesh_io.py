@@ -95,6 +95,18 @@ def check_same_topology(a: MeshData, b: MeshData) -> None:
     for d in (a, b):
         if not np.all(np.isfinite(d.co)):
             raise MorphError(f"Mesh '{d.name}' has non-finite vertex coordinates")
+        check_has_area(f"Mesh '{d.name}'", d.co, a.triangles)
+
+
+def check_has_area(what: str, co: np.ndarray, triangles: np.ndarray) -> None:
+    """MorphError naming ``what`` when every triangle has zero area (relative to the shape's size):
+    a shape squashed to a point or onto a line has no rotation or stretch to interpolate."""
+    p = co[triangles]
+    double_areas = np.linalg.norm(np.cross(p[:, 1] - p[:, 0], p[:, 2] - p[:, 0]), axis=1)
+    diagonal = float(np.linalg.norm(np.ptp(co, axis=0)))
+    if not np.any(double_areas > 1e-12 * diagonal**2):
+        raise MorphError(f"{what} has no area: its vertices coincide or lie on one line (every face is "
+                         "degenerate); give it back its extent, e.g. undo a scale of 0")
 
 
 def new_mesh_object_from(src, *, name: str, base_co: np.ndarray, keep_modifiers: list[str] | None,

@@ -36,7 +36,7 @@ from .common import (
     volume_mode_available,
 )
 from .errors import MorphError
-from .mesh_io import matrix_np, new_mesh_object_from, read_mesh_object
+from .mesh_io import check_has_area, matrix_np, new_mesh_object_from, read_mesh_object
 from .morph_shape_keys import key_coords, remove_shape_key_morph, write_inbetweens
 from .runner import (
     AUTO_SAMPLES,
@@ -232,6 +232,8 @@ keys of one mesh), each key at its frame, all played by one Morph control t"""
         if not np.all(np.isfinite(work.keys)):
             raise MorphError(f"A shape key of '{obj.name}' has non-finite coordinates")
         work.faces = faces.reshape(-1, 3).astype(np.int64)
+        for name, co in zip(work.names, work.keys):
+            check_has_area(f"Shape key '{name}' of '{obj.name}'", co, work.faces)
         work.object_name = obj.name
         first = blocks[work.names[0]]
         if first != blocks[0] and first.value != 1.0:
@@ -260,7 +262,7 @@ keys of one mesh), each key at its frame, all played by one Morph control t"""
             meshes = [read_mesh_object(o, depsgraph, evaluated=False, space=self.space) for o in objs]
         counts = [(len(m.co), len(m.poly_sizes)) for m in meshes]
         check_key_counts(work.names, counts, shown_topology_message(objs, counts) if self.use_evaluated else None)
-        for m in meshes[1:]:
+        for m in meshes:
             check_key_topology(meshes[0], m)
         work.keys = np.stack([m.co for m in meshes])
         work.faces = meshes[0].triangles

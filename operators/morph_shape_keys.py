@@ -19,7 +19,7 @@ from bpy.props import StringProperty
 from . import bake
 from .common import check_inbetweens, check_t_range, frame_range, get_prefs, scaled, volume_mode_available
 from .errors import MorphError
-from .mesh_io import set_coords
+from .mesh_io import check_has_area, set_coords
 from .morph_meshes import build_mesh_morph, precompute_cache_path
 from .runner import (
     BakeResult,
@@ -144,6 +144,9 @@ class ARAP_MORPH_OT_morph_shape_keys(MorphRunner, PathSettings, VolumeSettings, 
         a, b = key_coords(src), key_coords(tgt)
         if not (np.all(np.isfinite(a)) and np.all(np.isfinite(b))):
             raise MorphError(f"Shape key '{src.name}' or '{tgt.name}' of '{obj.name}' has non-finite coordinates")
+        faces = faces.reshape(-1, 3).astype(np.int64)
+        for kb, co in ((src, a), (tgt, b)):
+            check_has_area(f"Shape key '{kb.name}' of '{obj.name}'", co, faces)
         if tgt.value != 0.0 and tgt.relative_key == src:
             messages.append(('WARNING', f"'{tgt.name}' is at {tgt.value:g} and adds to the morph; set it to 0 "
                                         "(the in-betweens replace it)"))
@@ -153,7 +156,7 @@ class ARAP_MORPH_OT_morph_shape_keys(MorphRunner, PathSettings, VolumeSettings, 
         return ShapeKeyWork(
             source_name=obj.name, target_name=obj.name, method=self.method, space='LOCAL', plan=plan,
             messages=messages, source_key=src.name, target_key=tgt.name, mode=mode,
-            use_cache=self.use_precompute_cache, source_co=a, target_co=b, faces=faces.reshape(-1, 3).astype(np.int64),
+            use_cache=self.use_precompute_cache, source_co=a, target_co=b, faces=faces,
             edge_length=self.tet_detail if (mode == 'VOLUME' and self.tet_detail > 0) else None,
             cache_path=precompute_cache_path(context, label, f"{obj.name}:{tgt.name}", "{key}"))
 

@@ -9,7 +9,7 @@ import bpy
 import numpy as np
 
 from .errors import MorphError
-from .mesh_io import MeshData
+from .mesh_io import MeshData, check_has_area
 from .morph_shape_keys import RECORD
 from .selection import check_scale, selected_and_active
 from .viewport_shapes import ShownPair, evaluated_counts, plan_shown_pair, topology_message, topology_tail
@@ -138,6 +138,7 @@ def check_key_topology(first: MeshData, key: MeshData) -> None:
                          f"key '{first.name}'; {_todo(key.name)}")
     if not np.all(np.isfinite(key.co)):
         raise MorphError(f"Mesh '{key.name}' has non-finite vertex coordinates")
+    check_has_area(f"Mesh '{key.name}'", key.co, first.triangles)
 
 
 def shown_key_counts(context, objs) -> list[tuple[int, int]]:

@@ -426,7 +426,9 @@ def self_intersections(points, faces, *, chunk: int = 200_000, report=None, comp
     """
     P = np.asarray(points, dtype=np.float64)
     F = np.asarray(faces, dtype=np.int64)
-    if F.shape[0] < 2:
+    if report is not None:
+        report["skipped_faces"] = 0
+    if F.shape[0] < 2 or not np.ptp(P, axis=0).any():  # one face, or all points at one spot: nothing crosses
         return np.zeros((0, 2), dtype=np.int64)
     P = P - 0.5 * (P.min(axis=0) + P.max(axis=0))  # centred: smaller round-off
     diag = float(np.linalg.norm(P.max(axis=0) - P.min(axis=0))) or 1.0

@@ -99,7 +99,7 @@ def test_poly_outlines_point_cache_and_anchors(bpy):
     ("open", "Curve 'A' is open"),
     ("nonplanar", "Curve 'A' is not planar"),
     ("selfintersecting", "source curve 'A'"),
-    ("two_splines", "source curve 'A' outline 1: fewer than 3 distinct points"),
+    ("two_splines", r"Curve 'A' \(outline 1\) has fewer than 3 distinct points; move its control points apart"),
     ("tilted", "lie in planes 90.0° apart"),
     ("anchors", r"same number of control points on both curves \(source 'A': 1, target 'B': 0\)"),
 ])

@@ -1,0 +1,94 @@
+"""Everyday scenes tried as a demanding user would, through the installed extension: degenerate
+shapes, curves as the viewport shows them, messages that read well. Every refusal is a specific
+message naming the object and what to do, with the scene unchanged; every result is checked
+numerically against what Blender shows."""
+import numpy as np
+import pytest
+from bhelpers import bezier_outline, blob, mesh_object, snapshot, tube
+
+core = pytest.importorskip("core")
+
+
+def refused(bpy, op, match, **kw):
+    """The operator refuses with a message matching ``match`` and changes nothing."""
+    before = snapshot(bpy)
+    with pytest.raises(RuntimeError, match=match) as info:
+        op(**kw)
+    after = snapshot(bpy)
+    assert after == before
+    assert "Traceback" not in str(info.value) and "failed:" not in str(info.value)
+    return str(info.value)
+
+
+def keyed_tube(bpy, name, key_co):
+    """A tube with shape keys Basis and 'Pose' (coordinates ``key_co``)."""
+    v, f = tube(rings=4, segments=8)
+    ob = mesh_object(bpy, name, v, f)
+    ob.shape_key_add(name="Basis", from_mix=False)
+    kb = ob.shape_key_add(name="Pose", from_mix=False)
+    kb.data.foreach_set("co", np.asarray(key_co, np.float32).ravel())
+    kb.value = 0.0
+    return ob, v
+
+
+# ---------------------------------------------------------------------------------------------
+# degenerate shapes: a mesh squashed to a point or onto a line
+# ---------------------------------------------------------------------------------------------
+
+@pytest.mark.parametrize("mode", ['SURFACE', 'AUTO'])
+def test_a_mesh_without_area_is_named_not_a_traceback(bpy, pair, mode):
+    v, f = tube(rings=4, segments=8)
+    mesh_object(bpy, "Dot", v * 0.0 + [1, 2, 3], f)
+    mesh_object(bpy, "Line", v * [1.0, 0.0, 0.0], f)
+    op = bpy.ops.arap_morph.morph_meshes
+    for src, tgt, name in (("A", "Dot", "Dot"), ("Dot", "A", "Dot"), ("Line", "A", "Line")):
+        msg = refused(bpy, op, f"Mesh '{name}' has no area", source=src, target=tgt, mode=mode,
+                      frame_start=1, frame_end=5)
+        assert "scale" in msg  # says what to do
+
+
+def test_a_shape_key_or_sequence_key_without_area_is_named(bpy):
+    v, _ = tube(rings=4, segments=8)
+    keyed_tube(bpy, "Squashed", v * 0.0)
+    refused(bpy, bpy.ops.arap_morph.morph_shape_keys, "Shape key 'Pose' of 'Squashed' has no area",
+            object="Squashed", source_key="Basis", target_key="Pose", mode='SURFACE', frame_start=1, frame_end=5)
+    refused(bpy, bpy.ops.arap_morph.morph_sequence, "Shape key 'Pose' of 'Squashed' has no area",
+            key_source='SHAPE_KEYS', object="Squashed", mode='SURFACE',
+            keys=[{"name": "Basis", "frame": 1}, {"name": "Pose", "frame": 5}])
+    _, f = tube(rings=4, segments=8)
+    mesh_object(bpy, "K1", v, f)
+    mesh_object(bpy, "K2", v * [1.0, 0.0, 0.0], f)
+    refused(bpy, bpy.ops.arap_morph.morph_sequence, "Mesh 'K2' has no area", mode='SURFACE',
+            keys=[{"name": "K1", "frame": 1}, {"name": "K2", "frame": 5}])
+
+
+def test_a_curve_whose_points_coincide_is_named_not_a_traceback(bpy):
+    bezier_outline(bpy, "Shape", blob(8))
+    bezier_outline(bpy, "Dot", np.zeros((5, 2)))
+    for src, tgt in (("Shape", "Dot"), ("Dot", "Shape")):
+        refused(bpy, bpy.ops.arap_morph.morph_curves, "Curve 'Dot' has fewer than 3 distinct points",
+                source=src, target=tgt, frame_start=1, frame_end=5)
+
+
+def shown_world(bpy, obj, frame):
+    bpy.context.scene.frame_set(frame)
+    from bhelpers import shown_coords
+    m = np.array(obj.matrix_world)
+    return shown_coords(bpy, obj) @ m[:3, :3].T + m[:3, 3]
+
+
+@pytest.mark.parametrize("target_scale", [2.0, 0.0])
+def test_a_single_triangle_morphs_or_is_named(bpy, target_scale):
+    tri = np.array([[0, 0, 0], [1, 0, 0], [0, 1, 0.0]])
+    src = mesh_object(bpy, "Tri", tri, [(0, 1, 2)])
+    tgt = mesh_object(bpy, "Big", tri * target_scale, [(0, 1, 2)], location=(3, 0, 0))
+    op = bpy.ops.arap_morph.morph_meshes
+    if target_scale == 0.0:
+        refused(bpy, op, "Mesh 'Big' has no area", source="Tri", target="Big", mode='SURFACE')
+        return
+    assert op(source="Tri", target="Big", mode='SURFACE', frame_start=1, frame_end=5) == {'FINISHED'}
+    new = bpy.data.objects["Tri_ARAP_Big"]
+    np.testing.assert_allclose(shown_world(bpy, new, 1), shown_world(bpy, src, 1), atol=1e-6)
+    np.testing.assert_allclose(shown_world(bpy, new, 5), shown_world(bpy, tgt, 5), atol=1e-6)
+    mid = shown_world(bpy, new, 3)
+    np.testing.assert_allclose(np.linalg.norm(mid[1] - mid[0]), 1.5, rtol=1e-4)  # uniform scale halfway
