@@ -30,6 +30,7 @@ from .runner import (
     compute_output,
     playback_message,
 )
+from .selection import type_phrase
 from .settings import PathSettings, VolumeSettings
 
 #: Object custom property: {prefix: {"control": name, "source": key, "keys": [names], "ts": [t of each key]}}
@@ -71,7 +72,7 @@ def find_keys(context, object_name: str, source_key: str, target_key: str):
         raise MorphError(f"No object named '{object_name}'" if object_name else
                          "Select a mesh object with shape keys, or give its name")
     if obj.type != 'MESH':
-        raise MorphError(f"'{obj.name}' is a {obj.type.lower()} object; Morph Shape Keys needs a mesh")
+        raise MorphError(f"'{obj.name}' is {type_phrase(obj)}; Morph Shape Keys needs a mesh")
     keys = obj.data.shape_keys
     if keys is None or len(keys.key_blocks) < 2:
         raise MorphError(f"Mesh '{obj.name}' needs at least two shape keys (Object Data ▸ Shape Keys ▸ +)")

@@ -129,12 +129,17 @@ TYPE_NAMES = {'FONT': "text", 'GPENCIL': "grease pencil", 'GREASEPENCIL': "greas
               'CURVES': "hair curves", 'POINTCLOUD': "point cloud", 'LIGHT_PROBE': "light probe"}
 
 
+def type_phrase(obj) -> str:
+    """'an empty object', 'a text object': the object's type as the UI names it, with its article."""
+    name = TYPE_NAMES.get(obj.type, obj.type.lower())
+    article = "an" if name[0] in "aeiou" else "a"
+    return f"{article} {name} object"
+
+
 def wrong_type_message(obj, role: str, kind: str) -> str:
     """'The source 'X' is an empty object, not a mesh', with a hint how to convert where there is one."""
     what = WHAT[kind]
-    name = TYPE_NAMES.get(obj.type, obj.type.lower())
-    article = "an" if name[0] in "aeiou" else "a"
-    text = f"The {role} '{obj.name}' is {article} {name} object, not a {what}"
+    text = f"The {role} '{obj.name}' is {type_phrase(obj)}, not a {what}"
     if obj.type == 'FONT':  # Morph Curves takes text directly (kind 'CURVE' never gets here)
         return text + "; use Morph Curves for two text objects, or convert it with Object ▸ Convert ▸ Mesh"
     if kind == 'MESH' and obj.type in {'CURVE', 'SURFACE', 'META'}:

@@ -11,7 +11,7 @@ import numpy as np
 from .errors import MorphError
 from .mesh_io import MeshData, check_has_area
 from .morph_shape_keys import RECORD
-from .selection import check_scale, selected_and_active
+from .selection import check_scale, selected_and_active, type_phrase
 from .viewport_shapes import ShownPair, evaluated_counts, plan_shown_pair, topology_message, topology_tail
 
 
@@ -69,7 +69,7 @@ def shape_key_object(context, obj_name: str):
         raise MorphError(f"No object named '{obj_name}'" if obj_name else
                          "Select a mesh object with shape keys, or give its name")
     if obj.type != 'MESH':
-        raise MorphError(f"'{obj.name}' is a {obj.type.lower()} object; a shape-key sequence needs a mesh")
+        raise MorphError(f"'{obj.name}' is {type_phrase(obj)}; a shape-key sequence needs a mesh")
     if obj.data.shape_keys is None or len(obj.data.shape_keys.key_blocks) < 2:
         raise MorphError(f"Mesh '{obj.name}' needs at least two shape keys for a sequence "
                          "(Object Data ▸ Shape Keys ▸ +)")
@@ -94,7 +94,7 @@ def key_objects(names: list[str], space: str) -> list:
         if obj is None:
             raise MorphError(f"No object named '{name}' (key {i + 1} of the sequence)")
         if obj.type != 'MESH':
-            raise MorphError(f"'{name}' (key {i + 1}) is a {obj.type.lower()} object, not a mesh: every key of a "
+            raise MorphError(f"'{name}' (key {i + 1}) is {type_phrase(obj)}, not a mesh: every key of a "
                              "sequence is a mesh of one topology; deselect it (or remove it from the list)")
         if space == 'WORLD':
             check_scale(obj, f"key {i + 1}")

@@ -92,3 +92,26 @@ def test_a_single_triangle_morphs_or_is_named(bpy, target_scale):
     np.testing.assert_allclose(shown_world(bpy, new, 5), shown_world(bpy, tgt, 5), atol=1e-6)
     mid = shown_world(bpy, new, 3)
     np.testing.assert_allclose(np.linalg.norm(mid[1] - mid[0]), 1.5, rtol=1e-4)  # uniform scale halfway
+
+
+# ---------------------------------------------------------------------------------------------
+# messages: object types as the UI names them, with the right article
+# ---------------------------------------------------------------------------------------------
+
+def test_non_mesh_keys_and_shape_key_objects_read_well(bpy, pair):
+    empty = bpy.data.objects.new("Handle", None)
+    bpy.context.scene.collection.objects.link(empty)
+    text = bpy.data.objects.new("Title", bpy.data.curves.new("Title", 'FONT'))
+    bpy.context.scene.collection.objects.link(text)
+    arm = bpy.data.objects.new("Rig", bpy.data.armatures.new("Rig"))
+    bpy.context.scene.collection.objects.link(arm)
+    messages = [
+        refused(bpy, bpy.ops.arap_morph.morph_sequence, "'Handle' \\(key 2\\) is an empty object, not a mesh",
+                keys=[{"name": "A", "frame": 1}, {"name": "Handle", "frame": 5}]),
+        refused(bpy, bpy.ops.arap_morph.morph_shape_keys, "'Title' is a text object; Morph Shape Keys needs a mesh",
+                object="Title"),
+        refused(bpy, bpy.ops.arap_morph.morph_sequence, "'Rig' is an armature object; a shape-key sequence needs",
+                key_source='SHAPE_KEYS', object="Rig"),
+    ]
+    for m in messages:
+        assert " a empty" not in m and " a armature" not in m and "font" not in m
