@@ -15,6 +15,7 @@ from dataclasses import dataclass, field
 import numpy as np
 
 from .errors import MorphError
+from .viewport_shapes import TOPOLOGY_MODIFIERS, modifier_label
 
 CURVE_TYPES = {'CURVE', 'FONT'}
 SPLINE_TYPES = {'BEZIER', 'POLY', 'NURBS'}
@@ -53,6 +54,34 @@ def check_curve(obj) -> None:
         if spline.type not in SPLINE_TYPES:
             raise MorphError(f"{which} is a {spline.type} spline; use Bézier, Poly or NURBS "
                              "(Curve ▸ Set Spline Type)")
+
+
+def filled_shape_deformers(obj) -> list:
+    """The viewport modifiers that deform the filled shape Blender shows but not the splines that
+    Morph Curves reads: deforming ones after the last applied on the splines (Apply on Spline, Hook,
+    Soft Body: Blender applies those and all before them to the control points); on a text, all."""
+    mods = [m for m in obj.modifiers if m.show_viewport]
+    on_spline = 0
+    if obj.type == 'CURVE':
+        for i, mod in enumerate(mods):
+            if mod.type in TOPOLOGY_MODIFIERS:
+                break
+            if mod.type in {'HOOK', 'SOFT_BODY'} or mod.use_apply_on_spline:
+                on_spline = i + 1
+    return [m for m in mods[on_spline:] if m.type not in TOPOLOGY_MODIFIERS]
+
+
+def filled_shape_warning(obj, role: str) -> str | None:
+    """What the morph of ``obj`` leaves out (see :func:`filled_shape_deformers`), or None."""
+    mods = filled_shape_deformers(obj)
+    if not mods:
+        return None
+    word = object_word(obj).lower()
+    text = (f"The {role} '{obj.name}': its {modifier_label(mods[0])} deforms the filled shape, not the {word}, "
+            f"so the morph ends on the {word} without it; ")
+    if obj.type == 'FONT':
+        return text + "convert the text to a curve (Object ▸ Convert ▸ Curve) and turn on its Apply on Spline"
+    return text + "turn on its Apply on Spline (in the modifier's header) to morph the curve as deformed"
 
 
 # --------------------------------------------------------------------------------------------
@@ -132,17 +161,16 @@ def read_outlines(obj, depsgraph, space: str) -> list[SplineOutline]:
 
     MorphError for open or unsupported splines, too few points or non-finite coordinates."""
     check_curve(obj)
-    if obj.type == 'FONT':
-        evaluated = obj.evaluated_get(depsgraph)
-        curve = evaluated.to_curve(depsgraph)
-        try:
-            outlines = [sample_spline(sp, curve.resolution_u) for sp in curve.splines if sp.use_cyclic_u]
-        finally:
-            evaluated.to_curve_clear()
-        if not outlines:
-            raise MorphError(f"Text '{obj.name}' has no closed outlines (only spaces?)")
-    else:
-        outlines = [sample_spline(sp, obj.data.resolution_u) for sp in obj.data.splines]
+    evaluated = obj.evaluated_get(depsgraph)
+    # as the viewport shows it: a text's glyph outlines; a curve's splines with its active shape key
+    # and deform modifiers applied to the control points (the splines are the data's, one for one)
+    curve = evaluated.to_curve(depsgraph, apply_modifiers=obj.type == 'CURVE')
+    try:
+        outlines = [sample_spline(sp, curve.resolution_u) for sp in curve.splines if sp.use_cyclic_u]
+    finally:
+        evaluated.to_curve_clear()
+    if not outlines:
+        raise MorphError(f"Text '{obj.name}' has no closed outlines (only spaces?)")
     def which(k):
         return f"{object_word(obj)} '{obj.name}'" + (f" (outline {k})" if len(outlines) > 1 else "")
     for k, out in enumerate(outlines):

@@ -12,7 +12,7 @@ import bpy
 import numpy as np
 
 from .common import frame_range, import_core, link_like, make_active, scaled
-from .curve_outlines import object_word, read_outlines
+from .curve_outlines import filled_shape_warning, object_word, read_outlines
 from .errors import MorphCancelled, MorphError
 from .mesh_io import add_uv_map, matrix_np, new_mesh_object
 from .runner import (
@@ -183,6 +183,8 @@ of both shapes"""
             offset=float(np.mean(plane.height(pb))), anchors=anchors, max_edge=self.max_edge,
             detail=self.detail, smooth=self.smooth, mirror=self.mirror_target, pairing=self.pairing.lower(),
             stretch=STRETCH[self.stretch],
+            messages=[('WARNING', w) for w in (filled_shape_warning(src_obj, "source"),
+                                               filled_shape_warning(tgt_obj, "target")) if w],
             names=(f"source {object_word(src_obj).lower()} '{src_obj.name}'",
                    f"target {object_word(tgt_obj).lower()} '{tgt_obj.name}'"))
 

@@ -115,3 +115,55 @@ def test_non_mesh_keys_and_shape_key_objects_read_well(bpy, pair):
     ]
     for m in messages:
         assert " a empty" not in m and " a armature" not in m and "font" not in m
+
+
+# ---------------------------------------------------------------------------------------------
+# Morph Curves morphs what the viewport shows: deform modifiers and shape keys of the curves
+# ---------------------------------------------------------------------------------------------
+
+def filled(ob):
+    ob.data.dimensions, ob.data.fill_mode = '2D', 'BOTH'
+    return ob
+
+
+@pytest.mark.parametrize("how", ["taper", "shape_key"])
+def test_curves_are_morphed_as_shown(bpy, how):
+    from bhelpers import star
+    from test_curve_shapes import check_morph
+    src = filled(bezier_outline(bpy, "Blob", blob(8)))
+    tgt = filled(bezier_outline(bpy, "Star", star(), location=(3, 0, 0)))
+    base = [tuple(bp.co) for bp in tgt.data.splines[0].bezier_points]
+    if how == "taper":
+        mod = tgt.modifiers.new("Taper", 'SIMPLE_DEFORM')
+        mod.deform_method, mod.deform_axis, mod.factor = 'TAPER', 'Y', 0.8
+        mod.use_apply_on_spline = True
+    else:
+        tgt.shape_key_add(name="Basis")
+        wide = tgt.shape_key_add(name="Wide")
+        for p in wide.data:
+            for attr in ("co", "handle_left", "handle_right"):
+                x, y, z = getattr(p, attr)
+                setattr(p, attr, (2 * x, y, z))
+        wide.value = 1.0
+    bpy.context.view_layer.update()
+    check_morph(bpy, src, tgt)  # first frame = the blob as shown, last = the star as shown
+    assert [tuple(bp.co) for bp in tgt.data.splines[0].bezier_points] == base
+
+
+def test_a_deform_modifier_on_the_filled_shape_only_is_named(bpy, capfd):
+    from bhelpers import star
+    src = filled(bezier_outline(bpy, "Blob", blob(8)))
+    tgt = filled(bezier_outline(bpy, "Star", star(), location=(3, 0, 0)))
+    mod = tgt.modifiers.new("Taper", 'SIMPLE_DEFORM')
+    mod.deform_method, mod.deform_axis, mod.factor = 'TAPER', 'Y', 0.8
+    tgt.modifiers.new("Thick", 'SOLIDIFY')  # adds geometry: no warning of its own
+    capfd.readouterr()
+    assert bpy.ops.arap_morph.morph_curves(source=src.name, target=tgt.name, frame_start=1, frame_end=5) == {'FINISHED'}
+    out = capfd.readouterr().out
+    assert ("The target 'Star': its 'Taper' modifier (Simple Deform) deforms the filled shape, not the curve, "
+            "so the morph ends on the curve without it; turn on its Apply on Spline") in out
+    assert "Thick" not in out and "'Blob'" not in out.split("Info:")[0]
+    mod.use_apply_on_spline = True
+    capfd.readouterr()
+    assert bpy.ops.arap_morph.morph_curves(source=src.name, target=tgt.name, frame_start=1, frame_end=5) == {'FINISHED'}
+    assert "deforms the filled shape" not in capfd.readouterr().out
