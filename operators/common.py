@@ -69,9 +69,28 @@ def frame_range(op, context):
     return int(fs), int(fe)
 
 
+#: |t| beyond this is no extrapolation anyone wants (the shapes grow without bound and overflow).
+T_LIMIT = 10.0
+
+
 def check_t_range(t_min: float, t_max: float) -> None:
-    if not (np.isfinite(t_min) and np.isfinite(t_max)) or t_max <= t_min:
+    for name, t in (("T Min", t_min), ("T Max", t_max)):
+        if not (np.isfinite(t) and abs(t) <= T_LIMIT):
+            raise MorphError(f"{name} ({t:g}) must be a number from {-T_LIMIT:g} to {T_LIMIT:g} "
+                             "(0 = source, 1 = target)")
+    if t_max <= t_min:
         raise MorphError(f"T Max ({t_max:g}) must be above T Min ({t_min:g})")
+
+
+#: Tet Edge Length: 0 (automatic) or this range, relative to the bounding-box diagonal.
+TET_DETAIL_RANGE = (1e-3, 1.0)
+
+
+def check_tet_detail(value: float) -> None:
+    low, high = TET_DETAIL_RANGE
+    if value != 0 and not low <= value <= high:
+        raise MorphError(f"Tet Edge Length ({value:g}) must be 0 (automatic) or from {low:g} to {high:g} "
+                         "(relative to the bounding-box diagonal)")
 
 
 def check_inbetweens(count: int) -> None:

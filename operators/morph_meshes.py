@@ -11,6 +11,7 @@ import numpy as np
 
 from . import precompute_cache
 from .common import (
+    check_tet_detail,
     frame_range,
     get_prefs,
     import_core,
@@ -144,6 +145,7 @@ baking the animation on a new object"""
 
     def prepare(self, context) -> MeshWork:
         mode = self.resolved_mode(context)
+        check_tet_detail(self.tet_detail)
         precompute_cache.apply_preferences(get_prefs(context))
         src_obj, tgt_obj = check_pair(context, 'MESH', space=self.space, source_name=self.source,
                                       target_name=self.target, evaluated=self.use_evaluated).require()

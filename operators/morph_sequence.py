@@ -25,6 +25,7 @@ from .common import (
     cache_directory,
     check_inbetweens,
     check_t_range,
+    check_tet_detail,
     frame_range,
     get_prefs,
     import_core,
@@ -201,6 +202,7 @@ keys of one mesh), each key at its frame, all played by one Morph control t"""
         items = self.resolve_keys(context)
         names, frames = [n for n, _ in items], [f for _, f in items]
         check_t_range(self.t_min, self.t_max)
+        check_tet_detail(self.tet_detail)
         check_inbetweens(self.inbetweens)
         messages, method = [], self.method
         if method == 'ARAP_SYMMETRIC':

@@ -17,7 +17,15 @@ import numpy as np
 from bpy.props import StringProperty
 
 from . import bake
-from .common import check_inbetweens, check_t_range, frame_range, get_prefs, scaled, volume_mode_available
+from .common import (
+    check_inbetweens,
+    check_t_range,
+    check_tet_detail,
+    frame_range,
+    get_prefs,
+    scaled,
+    volume_mode_available,
+)
 from .errors import MorphError
 from .mesh_io import check_has_area, set_coords
 from .morph_meshes import build_mesh_morph, precompute_cache_path
@@ -131,6 +139,7 @@ class ARAP_MORPH_OT_morph_shape_keys(MorphRunner, PathSettings, VolumeSettings, 
         mode = self.mode
         fs, fe = frame_range(self, context)
         check_t_range(self.t_min, self.t_max)
+        check_tet_detail(self.tet_detail)
         check_inbetweens(self.inbetweens)
         messages = []
         if self.method != 'LINEAR' and mode == 'VOLUME' and not volume_mode_available():
@@ -158,7 +167,7 @@ class ARAP_MORPH_OT_morph_shape_keys(MorphRunner, PathSettings, VolumeSettings, 
             source_name=obj.name, target_name=obj.name, method=self.method, space='LOCAL', plan=plan,
             messages=messages, source_key=src.name, target_key=tgt.name, mode=mode,
             use_cache=self.use_precompute_cache, source_co=a, target_co=b, faces=faces,
-            edge_length=self.tet_detail if (mode == 'VOLUME' and self.tet_detail > 0) else None,
+            edge_length=self.tet_detail if (mode in {'AUTO', 'VOLUME'} and self.tet_detail > 0) else None,
             cache_path=precompute_cache_path(context, label, f"{obj.name}:{tgt.name}", "{key}"))
 
     @staticmethod

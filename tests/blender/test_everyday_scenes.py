@@ -167,3 +167,49 @@ def test_a_deform_modifier_on_the_filled_shape_only_is_named(bpy, capfd):
     capfd.readouterr()
     assert bpy.ops.arap_morph.morph_curves(source=src.name, target=tgt.name, frame_start=1, frame_end=5) == {'FINISHED'}
     assert "deforms the filled shape" not in capfd.readouterr().out
+
+
+# ---------------------------------------------------------------------------------------------
+# numbers out of range: named by their UI names, before anything is computed
+# ---------------------------------------------------------------------------------------------
+
+def mesh_operators(bpy):
+    """(operator, its arguments) for the three operators of same-topology meshes on ``pair``."""
+    keyed_tube(bpy, "Keyed", tube(rings=4, segments=8)[0] * [1.0, 1.0, 1.5])
+    return [(bpy.ops.arap_morph.morph_meshes, dict(source="A", target="B")),
+            (bpy.ops.arap_morph.morph_shape_keys, dict(object="Keyed", source_key="Basis", target_key="Pose")),
+            (bpy.ops.arap_morph.morph_sequence, dict(keys=[{"name": "A", "frame": 1}, {"name": "B", "frame": 5}]))]
+
+
+@pytest.mark.parametrize("kw, match", [
+    (dict(t_max=float("inf")), r"T Max \(3\.40282e\+38\) must be a number from -10 to 10"),
+    (dict(t_min=float("nan")), r"T Min \(nan\) must be a number from -10 to 10"),
+    (dict(t_min=-1e6), r"T Min \(-1e\+06\) must be a number from -10 to 10"),
+    (dict(tet_detail=5.0), r"Tet Edge Length \(5\) must be 0 \(automatic\) or from 0\.001 to 1"),
+    (dict(tet_detail=1e-7), r"Tet Edge Length \(1e-07\) must be 0 \(automatic\) or from 0\.001 to 1"),
+])
+def test_out_of_range_numbers_are_refused_by_their_ui_names(bpy, pair, kw, match):
+    for op, args in mesh_operators(bpy):
+        refused(bpy, op, match, mode='AUTO', **args, **kw)
+
+
+def test_tet_edge_length_reaches_the_tetrahedraliser_in_auto_mode(bpy, blender, pair, monkeypatch):
+    """Morph Meshes, Morph Shape Keys and Morph Sequence pass the Tet Edge Length in Auto mode too."""
+    import sys
+    seen = []
+
+    def recording(module, name):
+        real = getattr(module, name)
+
+        def wrapper(*args, **kw):
+            seen.append((module.__name__, kw.get("edge_length")))
+            return real(*args, **kw)
+        monkeypatch.setattr(module, name, wrapper)
+    ops = sys.modules[blender.module.__name__ + ".operators"]
+    recording(ops.morph_meshes, "build_mesh_morph")
+    recording(ops.morph_shape_keys, "build_mesh_morph")
+    for op, args in mesh_operators(bpy):
+        assert op(mode='AUTO', tet_detail=0.3, frame_start=1, frame_end=5, **args) == {'FINISHED'}
+    record = bpy.context.view_layer.objects.active["arap_morph"]
+    assert [el for _, el in seen] == [pytest.approx(0.3), pytest.approx(0.3)]
+    assert record["mode"] == 'VOLUME'
