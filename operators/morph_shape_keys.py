@@ -157,6 +157,9 @@ class ARAP_MORPH_OT_morph_shape_keys(MorphRunner, PathSettings, VolumeSettings, 
         faces = faces.reshape(-1, 3).astype(np.int64)
         for kb, co in ((src, a), (tgt, b)):
             check_has_area(f"Shape key '{kb.name}' of '{obj.name}'", co, faces)
+        if src != obj.data.shape_keys.reference_key and src.value != 1.0:
+            messages.append(('WARNING', f"The in-betweens are relative to '{src.name}', which is at {src.value:g}: "
+                                        "set it to 1 to see the morph start there"))
         if tgt.value != 0.0 and tgt.relative_key == src:
             messages.append(('WARNING', f"'{tgt.name}' is at {tgt.value:g} and adds to the morph; set it to 0 "
                                         "(the in-betweens replace it)"))

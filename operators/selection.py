@@ -167,6 +167,11 @@ def check_scale(obj, role: str) -> None:
     """MorphError for a mirrored or flattened object transform (World space)."""
     det = float(np.linalg.det(np.array(obj.matrix_world, dtype=np.float64)[:3, :3]))
     if det < 0:
+        parent = obj.parent
+        if parent is not None and np.linalg.det(np.array(parent.matrix_world, dtype=np.float64)[:3, :3]) < 0:
+            raise MorphError(f"The {role} '{obj.name}' is mirrored by its parent '{parent.name}' (negative scale); "
+                             f"apply the scale of '{parent.name}' (Ctrl+A ▸ Scale), or clear the parent keeping "
+                             "the transform (Alt+P) and apply the scale")
         raise MorphError(f"The {role} '{obj.name}' has an unapplied negative scale (mirrored); "
                          "apply the scale first (Ctrl+A ▸ Scale)")
     if abs(det) < 1e-12:

@@ -213,3 +213,40 @@ def test_tet_edge_length_reaches_the_tetrahedraliser_in_auto_mode(bpy, blender, 
     record = bpy.context.view_layer.objects.active["arap_morph"]
     assert [el for _, el in seen] == [pytest.approx(0.3), pytest.approx(0.3)]
     assert record["mode"] == 'VOLUME'
+
+
+# ---------------------------------------------------------------------------------------------
+# Morph Shape Keys from a key other than the basis
+# ---------------------------------------------------------------------------------------------
+
+def test_shape_key_morph_from_a_key_that_is_off_says_to_turn_it_on(bpy, capfd):
+    from bhelpers import evaluated_coords
+    v, f = tube(rings=4, segments=8)
+    ob = mesh_object(bpy, "Obj", v, f)
+    ob.shape_key_add(name="Basis", from_mix=False)
+    wide, tall = v * [1.5, 1.0, 1.0], v * [1.0, 1.0, 2.0]
+    for name, co in (("Wide", wide), ("Tall", tall)):
+        kb = ob.shape_key_add(name=name, from_mix=False)
+        kb.data.foreach_set("co", co.astype(np.float32).ravel())
+        kb.value = 0.0
+    kw = dict(object="Obj", source_key="Wide", target_key="Tall", mode='SURFACE', frame_start=1, frame_end=9)
+    capfd.readouterr()
+    assert bpy.ops.arap_morph.morph_shape_keys(**kw) == {'FINISHED'}
+    assert ("The in-betweens are relative to 'Wide', which is at 0: set it to 1 to see the morph start there"
+            in capfd.readouterr().out)
+    ob.data.shape_keys.key_blocks["Wide"].value = 1.0
+    assert bpy.ops.arap_morph.morph_shape_keys(**kw) == {'FINISHED'}  # a re-run replaces the in-betweens
+    assert "which is at" not in capfd.readouterr().out
+    np.testing.assert_allclose(evaluated_coords(bpy, ob, 1), wide, atol=1e-5)
+    np.testing.assert_allclose(evaluated_coords(bpy, ob, 9), tall, atol=1e-5)
+
+
+def test_a_mirroring_parent_is_named(bpy, pair):
+    _, b = pair
+    mirror = bpy.data.objects.new("Mirror", None)
+    bpy.context.scene.collection.objects.link(mirror)
+    mirror.scale = (-1, 1, 1)
+    b.parent = mirror
+    bpy.context.view_layer.update()
+    refused(bpy, bpy.ops.arap_morph.morph_meshes, "The target 'B' is mirrored by its parent 'Mirror' "
+            r"\(negative scale\); apply the scale of 'Mirror'", source="A", target="B", mode='SURFACE')
