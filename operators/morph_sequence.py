@@ -38,7 +38,7 @@ from .common import (
 )
 from .errors import MorphError
 from .mesh_io import check_has_area, matrix_np, new_mesh_object_from, read_mesh_object
-from .morph_shape_keys import key_coords, remove_shape_key_morph, write_inbetweens
+from .morph_shape_keys import fitted_prefix, key_coords, remove_shape_key_morph, write_inbetweens
 from .runner import (
     AUTO_SAMPLES,
     MAX_AUTO_INBETWEENS,
@@ -379,7 +379,7 @@ keys of one mesh), each key at its frame, all played by one Morph control t"""
 
 def sequence_prefix(names: list[str]) -> str:
     """The name prefix of a shape-key sequence's in-betweens, also its control's name."""
-    return f"ARAP {names[0]}>{names[-1]} ({len(names)} keys)"
+    return fitted_prefix(f"ARAP {names[0]}>{names[-1]} ({len(names)} keys)")
 
 
 classes = (ARAP_MORPH_PG_sequence_key, ARAP_MORPH_OT_morph_sequence)

@@ -9,6 +9,7 @@ the object's ``arap_morph_shape_keys`` record, so a re-run replaces them and
 """
 from __future__ import annotations
 
+import hashlib
 import time
 from dataclasses import dataclass
 
@@ -45,9 +46,27 @@ from .settings import PathSettings, VolumeSettings
 RECORD = "arap_morph_shape_keys"
 
 
+#: Blender cuts shape-key and custom-property names at 63 bytes; an in-between's name is its
+#: morph's prefix plus up to 16 bytes (" 0001 t=-10.000").
+NAME_BYTES, INBETWEEN_SUFFIX_BYTES = 63, 16
+
+
+def fitted_prefix(text: str) -> str:
+    """``text``, or when the in-between names made from it would be cut, ``text`` shortened and
+    tagged with a short hash of the whole (so two long names that differ at the end stay apart)."""
+    budget = NAME_BYTES - INBETWEEN_SUFFIX_BYTES
+    if len(text.encode()) <= budget:
+        return text
+    tag = "~" + hashlib.sha1(text.encode()).hexdigest()[:6]
+    cut = text
+    while len((cut + tag).encode()) > budget:
+        cut = cut[:-1]
+    return cut + tag
+
+
 def morph_prefix(source_key: str, target_key: str) -> str:
     """The shared name prefix of one shape-key morph's in-betweens; also the name of its control."""
-    return f"ARAP {source_key}>{target_key}"
+    return fitted_prefix(f"ARAP {source_key}>{target_key}")
 
 
 @dataclass

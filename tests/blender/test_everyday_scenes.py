@@ -250,3 +250,40 @@ def test_a_mirroring_parent_is_named(bpy, pair):
     bpy.context.view_layer.update()
     refused(bpy, bpy.ops.arap_morph.morph_meshes, "The target 'B' is mirrored by its parent 'Mirror' "
             r"\(negative scale\); apply the scale of 'Mirror'", source="A", target="B", mode='SURFACE')
+
+
+def test_long_shape_key_names_give_distinct_inbetweens_and_controls(bpy):
+    """Blender cuts shape-key and property names at 63 bytes: two morphs into long keys that
+    differ only at the end keep their own in-betweens, controls and removal."""
+    from bhelpers import evaluated_coords
+    v, f = tube(rings=4, segments=8)
+    ob = mesh_object(bpy, "Obj", v, f)
+    ob.shape_key_add(name="Basis", from_mix=False)
+    long_names = ["笑顔" * 9 + "K1", "笑顔" * 9 + "K2"]  # 56 bytes each
+    poses = {long_names[0]: v * [1.0, 1.0, 2.0], long_names[1]: v * [2.0, 1.0, 1.0]}
+    for name, co in poses.items():
+        kb = ob.shape_key_add(name=name, from_mix=False)
+        kb.data.foreach_set("co", co.astype(np.float32).ravel())
+        kb.value = 0.0
+    for name in long_names:
+        assert bpy.ops.arap_morph.morph_shape_keys(object="Obj", source_key="Basis", target_key=name,
+                                                   mode='SURFACE', frame_start=1, frame_end=9, inbetweens=5) \
+            == {'FINISHED'}
+    record = ob["arap_morph_shape_keys"].to_dict()
+    assert len(record) == 2
+    for prefix, entry in record.items():
+        assert len(prefix.encode()) <= 63 and prefix in ob and entry["control"] == prefix
+        assert [k[len(prefix):] for k in entry["keys"]] == [" 001 t=0.250", " 002 t=0.500", " 003 t=0.750",
+                                                            " 004 t=1.000"]
+    first, second = record
+    # both controls are keyed 0 -> 1 over frames 1-9: at frame 9 each morph adds its whole key
+    np.testing.assert_allclose(evaluated_coords(bpy, ob, 9), poses[long_names[0]] + poses[long_names[1]] - v,
+                               atol=1e-5)
+    assert bpy.ops.arap_morph.remove_shape_key_morph(object="Obj", morph=second) == {'FINISHED'}
+    assert list(ob["arap_morph_shape_keys"].keys()) == [first]
+    assert len(ob.data.shape_keys.key_blocks) == 3 + 4
+    assert bpy.ops.arap_morph.morph_sequence(key_source='SHAPE_KEYS', object="Obj", mode='SURFACE', inbetweens=5,
+                                             keys=[{"name": "Basis", "frame": 1}, {"name": long_names[0], "frame": 5},
+                                                   {"name": long_names[1], "frame": 9}]) == {'FINISHED'}
+    prefixes = list(ob["arap_morph_shape_keys"].keys())
+    assert len(prefixes) == 2 and all(len(p.encode()) <= 63 and p in ob for p in prefixes)
