@@ -93,14 +93,18 @@ def check_same_topology(a: MeshData, b: MeshData) -> None:
                          f"in '{a.name}' but {tuple(int(v) for v in b.corner_verts[sl])} in '{b.name}' "
                          "(vertex order must match)")
     for d in (a, b):
-        if not np.all(np.isfinite(d.co)):
-            raise MorphError(f"Mesh '{d.name}' has non-finite vertex coordinates")
-        check_has_area(f"Mesh '{d.name}'", d.co, a.triangles)
+        check_shape(f"Mesh '{d.name}'", d.co, a.triangles)
 
 
-def check_has_area(what: str, co: np.ndarray, triangles: np.ndarray) -> None:
-    """MorphError naming ``what`` when every triangle has zero area (relative to the shape's size):
-    a shape squashed to a point or onto a line has no rotation or stretch to interpolate."""
+def check_shape(what: str, co: np.ndarray, triangles: np.ndarray) -> None:
+    """MorphError naming ``what`` (a mesh, a shape key) and the first offending vertices when a
+    coordinate is NaN or infinite, or when every triangle has zero area (relative to the shape's
+    size): a shape squashed to a point or onto a line has no rotation or stretch to interpolate."""
+    bad = np.flatnonzero(~np.all(np.isfinite(co), axis=1))
+    if len(bad):
+        listed = ", ".join(str(int(i)) for i in bad[:5]) + (f", ... ({len(bad)} in all)" if len(bad) > 5 else "")
+        which = f"vertices {listed}; move those vertices" if len(bad) > 1 else f"vertex {listed}; move it"
+        raise MorphError(f"{what} has NaN or infinite coordinates at {which} to real positions or delete them")
     p = co[triangles]
     double_areas = np.linalg.norm(np.cross(p[:, 1] - p[:, 0], p[:, 2] - p[:, 0]), axis=1)
     diagonal = float(np.linalg.norm(np.ptp(co, axis=0)))

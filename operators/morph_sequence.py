@@ -37,7 +37,7 @@ from .common import (
     volume_mode_available,
 )
 from .errors import MorphError
-from .mesh_io import check_has_area, matrix_np, new_mesh_object_from, read_mesh_object
+from .mesh_io import check_shape, matrix_np, new_mesh_object_from, read_mesh_object
 from .morph_shape_keys import fitted_prefix, key_coords, remove_shape_key_morph, write_inbetweens
 from .runner import (
     AUTO_SAMPLES,
@@ -231,11 +231,9 @@ keys of one mesh), each key at its frame, all played by one Morph control t"""
         if len(faces) == 0:
             raise MorphError(f"Mesh '{obj.name}' has no faces")
         work.keys = np.stack([key_coords(blocks[name]) for name in work.names])
-        if not np.all(np.isfinite(work.keys)):
-            raise MorphError(f"A shape key of '{obj.name}' has non-finite coordinates")
         work.faces = faces.reshape(-1, 3).astype(np.int64)
         for name, co in zip(work.names, work.keys):
-            check_has_area(f"Shape key '{name}' of '{obj.name}'", co, work.faces)
+            check_shape(f"Shape key '{name}' of '{obj.name}'", co, work.faces)
         work.object_name = obj.name
         first = blocks[work.names[0]]
         if first != blocks[0] and first.value != 1.0:

@@ -28,7 +28,7 @@ from .common import (
     volume_mode_available,
 )
 from .errors import MorphError
-from .mesh_io import check_has_area, set_coords
+from .mesh_io import check_shape, set_coords
 from .morph_meshes import build_mesh_morph, precompute_cache_path
 from .runner import (
     BakeResult,
@@ -171,11 +171,9 @@ class ARAP_MORPH_OT_morph_shape_keys(MorphRunner, PathSettings, VolumeSettings, 
         if len(faces) == 0:
             raise MorphError(f"Mesh '{obj.name}' has no faces")
         a, b = key_coords(src), key_coords(tgt)
-        if not (np.all(np.isfinite(a)) and np.all(np.isfinite(b))):
-            raise MorphError(f"Shape key '{src.name}' or '{tgt.name}' of '{obj.name}' has non-finite coordinates")
         faces = faces.reshape(-1, 3).astype(np.int64)
         for kb, co in ((src, a), (tgt, b)):
-            check_has_area(f"Shape key '{kb.name}' of '{obj.name}'", co, faces)
+            check_shape(f"Shape key '{kb.name}' of '{obj.name}'", co, faces)
         if src != obj.data.shape_keys.reference_key and src.value != 1.0:
             messages.append(('WARNING', f"The in-betweens are relative to '{src.name}', which is at {src.value:g}: "
                                         "set it to 1 to see the morph start there"))

@@ -9,7 +9,7 @@ import bpy
 import numpy as np
 
 from .errors import MorphError
-from .mesh_io import MeshData, check_has_area
+from .mesh_io import MeshData, check_shape
 from .morph_shape_keys import RECORD
 from .selection import check_scale, selected_and_active, type_phrase
 from .viewport_shapes import ShownPair, evaluated_counts, plan_shown_pair, topology_message, topology_tail
@@ -136,9 +136,7 @@ def check_key_topology(first: MeshData, key: MeshData) -> None:
             i = int(np.searchsorted(starts, k, side="right") - 1)
         raise MorphError(f"Topology differs: face {i} of key '{key.name}' uses other vertices than in the first "
                          f"key '{first.name}'; {_todo(key.name)}")
-    if not np.all(np.isfinite(key.co)):
-        raise MorphError(f"Mesh '{key.name}' has non-finite vertex coordinates")
-    check_has_area(f"Mesh '{key.name}'", key.co, first.triangles)
+    check_shape(f"Mesh '{key.name}'", key.co, first.triangles)
 
 
 def shown_key_counts(context, objs) -> list[tuple[int, int]]:

@@ -14,8 +14,7 @@ def refused(bpy, op, match, **kw):
     before = snapshot(bpy)
     with pytest.raises(RuntimeError, match=match) as info:
         op(**kw)
-    after = snapshot(bpy)
-    assert after == before
+    assert repr(snapshot(bpy)) == repr(before)  # (repr: a NaN coordinate equals itself)
     assert "Traceback" not in str(info.value) and "failed:" not in str(info.value)
     return str(info.value)
 
@@ -287,3 +286,22 @@ def test_long_shape_key_names_give_distinct_inbetweens_and_controls(bpy):
                                                    {"name": long_names[1], "frame": 9}]) == {'FINISHED'}
     prefixes = list(ob["arap_morph_shape_keys"].keys())
     assert len(prefixes) == 2 and all(len(p.encode()) <= 63 and p in ob for p in prefixes)
+
+
+def test_nan_coordinates_are_named_with_the_vertex_and_what_to_do(bpy, pair):
+    v, f = tube(rings=4, segments=8)
+    bad = v.copy()
+    bad[[3, 7]] = [np.nan, 0.0, np.inf]
+    mesh_object(bpy, "Broken", bad, f)
+    keyed_tube(bpy, "Keyed", bad)
+    todo = r"at vertices 3, 7; move those vertices to real positions or delete them"
+    refused(bpy, bpy.ops.arap_morph.morph_meshes, r"Mesh 'Broken' has NaN or infinite coordinates " + todo,
+            source="A", target="Broken", mode='SURFACE')
+    refused(bpy, bpy.ops.arap_morph.morph_sequence, r"Mesh 'Broken' has NaN or infinite coordinates " + todo,
+            mode='SURFACE', keys=[{"name": "Broken", "frame": 1}, {"name": "A", "frame": 5}])
+    refused(bpy, bpy.ops.arap_morph.morph_shape_keys,
+            r"Shape key 'Pose' of 'Keyed' has NaN or infinite coordinates " + todo,
+            object="Keyed", source_key="Basis", target_key="Pose", mode='SURFACE')
+    refused(bpy, bpy.ops.arap_morph.morph_sequence,
+            r"Shape key 'Pose' of 'Keyed' has NaN or infinite coordinates " + todo, key_source='SHAPE_KEYS',
+            object="Keyed", mode='SURFACE', keys=[{"name": "Basis", "frame": 1}, {"name": "Pose", "frame": 5}])
