@@ -156,7 +156,7 @@ baking the animation on a new object"""
                                         "using Surface mode"))
             mode = 'SURFACE'
         if self.use_evaluated:
-            shown = plan_shown_pair(src_obj, tgt_obj, context.evaluated_depsgraph_get())
+            shown = plan_shown_pair(src_obj, tgt_obj, context.evaluated_depsgraph_get(), self.space)
             with cages_shown(shown, src_obj, tgt_obj):
                 depsgraph = shown_depsgraph(context)
                 a = read_mesh_object(src_obj, depsgraph, evaluated=True, space=self.space)

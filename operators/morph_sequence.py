@@ -248,7 +248,7 @@ keys of one mesh), each key at its frame, all played by one Morph control t"""
     def read_objects(self, context, work: SequenceWork) -> None:
         objs = key_objects(work.names, self.space)
         if self.use_evaluated:
-            shown = plan_shown_keys(objs, context.evaluated_depsgraph_get())
+            shown = plan_shown_keys(objs, context.evaluated_depsgraph_get(), self.space)
             with cages_shown(shown, *objs):
                 depsgraph = shown_depsgraph(context)
                 meshes = [read_mesh_object(o, depsgraph, evaluated=True, space=self.space) for o in objs]

@@ -115,8 +115,8 @@ def _check_objects(src, tgt, kind: str, space: str, context, evaluated: bool) ->
         check_curve(tgt)
         return "Ready: two planar shapes of closed outlines"
     if evaluated:
-        check_shown_topology(context, src, tgt)
-        (nva, nfa), (nvb, nfb) = shown_counts(context, src, tgt)
+        check_shown_topology(context, src, tgt, space)
+        (nva, nfa), (nvb, nfb) = shown_counts(context, src, tgt, space)
     else:
         (nva, nfa), (nvb, nfb) = (len(src.data.vertices), len(src.data.polygons)), \
             (len(tgt.data.vertices), len(tgt.data.polygons))

@@ -139,10 +139,10 @@ def check_key_topology(first: MeshData, key: MeshData) -> None:
     check_shape(f"Mesh '{key.name}'", key.co, first.triangles)
 
 
-def shown_key_counts(context, objs) -> list[tuple[int, int]]:
+def shown_key_counts(context, objs, space: str) -> list[tuple[int, int]]:
     """(vertices, faces) of what the morph of the shown keys runs on (cheap: no mesh reading)."""
     depsgraph = context.evaluated_depsgraph_get()
-    if plan_shown_keys(objs, depsgraph).on_cage:
+    if plan_shown_keys(objs, depsgraph, space).on_cage:
         return [(len(o.data.vertices), len(o.data.polygons)) for o in objs]
     return [evaluated_counts(o, depsgraph) for o in objs]
 
@@ -163,7 +163,7 @@ def sequence_status(context, seq, space: str, evaluated: bool) -> tuple[bool, st
             shape_key_blocks(obj, names)
             return True, f"Ready: {len(names)} shape keys of '{obj.name}'"
         objs = key_objects(names, space)
-        counts = shown_key_counts(context, objs) if evaluated else \
+        counts = shown_key_counts(context, objs, space) if evaluated else \
             [(len(o.data.vertices), len(o.data.polygons)) for o in objs]
         check_key_counts(names, counts, shown_topology_message(objs, counts) if evaluated else None)
     except MorphError as exc:
@@ -171,10 +171,10 @@ def sequence_status(context, seq, space: str, evaluated: bool) -> tuple[bool, st
     return True, f"Ready: {len(names)} keys, {counts[0][0]} vertices each"
 
 
-def plan_shown_keys(objs, depsgraph) -> ShownPair:
+def plan_shown_keys(objs, depsgraph, space: str) -> ShownPair:
     """How to read the keys as shown: on their cages when every key ends its stack like the first
     (see viewport_shapes); otherwise fully evaluated."""
-    plans = [plan_shown_pair(objs[0], o, depsgraph) for o in objs[1:]]
+    plans = [plan_shown_pair(objs[0], o, depsgraph, space) for o in objs[1:]]
     if all(p == plans[0] for p in plans):
         return plans[0]
     return ShownPair(result_is_base_topology=not topology_tail(objs[0]))

@@ -8,7 +8,9 @@ Array, ...) are handled like this:
 
 - both objects end their stacks with the same such modifiers (same types and settings, e.g. one
   Subdivision Surface each): the morph runs on the *cages* (the meshes before them) and the result
-  keeps the source's copies, so it is subdivided like the two ends;
+  keeps the source's copies, so it is subdivided like the two ends. The result runs them in the
+  source's frame, so this needs modifiers that commute with any affine map (subdivision), or two
+  objects placed alike (or Local space): a Mirror mirrors about each object's own origin;
 - otherwise the morph runs on the fully evaluated meshes, which then need one topology; when they
   differ, the error names the modifier and what to do.
 """
@@ -16,6 +18,8 @@ from __future__ import annotations
 
 from contextlib import contextmanager
 from dataclasses import dataclass, field
+
+import numpy as np
 
 from .errors import MorphError
 
@@ -27,6 +31,11 @@ TOPOLOGY_MODIFIERS = frozenset({
     'VOLUME_TO_MESH', 'WELD', 'WIREFRAME', 'EXPLODE', 'FLUID', 'OCEAN', 'PARTICLE_INSTANCE',
     'MESH_SEQUENCE_CACHE',
 })
+
+#: Topology modifiers that commute with every affine map of their input (subdivision: the new
+#: points are affine combinations of the cage's), so on the cages they give each end's look
+#: wherever the two objects are.
+AFFINE_MODIFIERS = frozenset({'SUBSURF'})
 
 #: Modifier properties that do not change the geometry (ignored when comparing two modifiers).
 _PRESENTATION = frozenset({"rna_type", "name", "show_viewport", "show_render", "show_in_editmode",
@@ -79,13 +88,23 @@ class ShownPair:
     result_is_base_topology: bool = True   # the morphed source mesh has its base mesh's topology
 
 
-def plan_shown_pair(src, tgt, depsgraph) -> ShownPair:
+def placed_alike(src, tgt, space: str) -> bool:
+    """True when the morph's frame is the same for both ends: Local space, or the two objects have
+    the same world matrix."""
+    if space == 'LOCAL':
+        return True
+    relative = np.linalg.solve(np.array(src.matrix_world, dtype=np.float64), np.array(tgt.matrix_world))
+    return bool(np.allclose(relative, np.eye(4), atol=1e-6))
+
+
+def plan_shown_pair(src, tgt, depsgraph, space: str) -> ShownPair:
     """Decide how to read the pair (see the module docstring). A source outside the view layer
     shows nothing: it is read as its base mesh and the result keeps all its modifiers."""
     if not src.evaluated_get(depsgraph).is_evaluated:
         return ShownPair(keep_modifiers=None)
     tail_a, tail_b = topology_tail(src), topology_tail(tgt)
-    if tail_a and same_modifiers(tail_a, tail_b):
+    if tail_a and same_modifiers(tail_a, tail_b) and (
+            all(m.type in AFFINE_MODIFIERS for m in tail_a) or placed_alike(src, tgt, space)):
         return ShownPair(on_cage=True, keep_modifiers=[m.name for m in tail_a])
     return ShownPair(result_is_base_topology=not tail_a)
 
@@ -126,19 +145,19 @@ def evaluated_counts(obj, depsgraph) -> tuple[int, int]:
     return len(mesh.vertices), len(mesh.polygons)
 
 
-def shown_counts(context, src, tgt) -> tuple[tuple[int, int], tuple[int, int]]:
+def shown_counts(context, src, tgt, space: str) -> tuple[tuple[int, int], tuple[int, int]]:
     """(vertices, faces) of the meshes the morph of the shown pair runs on (cheap: no mesh reading)."""
     depsgraph = context.evaluated_depsgraph_get()
-    pair = plan_shown_pair(src, tgt, depsgraph)
+    pair = plan_shown_pair(src, tgt, depsgraph, space)
     if pair.on_cage:  # the cages have the base meshes' topology (no topology modifier before the tail)
         return ((len(src.data.vertices), len(src.data.polygons)),
                 (len(tgt.data.vertices), len(tgt.data.polygons)))
     return evaluated_counts(src, depsgraph), evaluated_counts(tgt, depsgraph)
 
 
-def check_shown_topology(context, src, tgt) -> None:
+def check_shown_topology(context, src, tgt, space: str) -> None:
     """MorphError naming the modifier when the shown meshes' vertex counts differ."""
-    (na, _), (nb, _) = shown_counts(context, src, tgt)
+    (na, _), (nb, _) = shown_counts(context, src, tgt, space)
     if na != nb:
         message = topology_message(src, tgt, (na, nb))
         if message:

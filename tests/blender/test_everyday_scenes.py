@@ -305,3 +305,68 @@ def test_nan_coordinates_are_named_with_the_vertex_and_what_to_do(bpy, pair):
     refused(bpy, bpy.ops.arap_morph.morph_sequence,
             r"Shape key 'Pose' of 'Keyed' has NaN or infinite coordinates " + todo, key_source='SHAPE_KEYS',
             object="Keyed", mode='SURFACE', keys=[{"name": "Basis", "frame": 1}, {"name": "Pose", "frame": 5}])
+
+
+# ---------------------------------------------------------------------------------------------
+# a Mirror on both objects, placed differently: it mirrors about each object's own origin
+# ---------------------------------------------------------------------------------------------
+
+def assert_ends_as_shown(bpy, new, src, tgt, fs, fe, tol=1e-5):
+    a, b = shown_world(bpy, src, fs), shown_world(bpy, tgt, fs)
+    first, last = shown_world(bpy, new, fs), shown_world(bpy, new, fe)
+    assert first.shape == a.shape and last.shape == b.shape
+    size = float(np.linalg.norm(np.ptp(a, axis=0)))
+    assert np.abs(first - a).max() <= tol * size and np.abs(last - b).max() <= tol * size
+
+
+@pytest.mark.parametrize("space", ['WORLD', 'LOCAL'])
+def test_mirror_on_both_objects_placed_differently_ends_on_the_target_as_shown(bpy, space):
+    v, f = tube(rings=4, segments=8)
+    src = mesh_object(bpy, "Half", v, f)
+    tgt = mesh_object(bpy, "HalfTall", v * [1.0, 1.0, 1.5], f, location=(2, 1, 0))
+    tgt.rotation_euler = (0.0, 0.0, 0.6)
+    for ob in (src, tgt):
+        ob.modifiers.new("Mirror", 'MIRROR')
+        ob.modifiers.new("Subdivision", 'SUBSURF').levels = 1
+    bpy.context.view_layer.update()
+    assert bpy.ops.arap_morph.morph_meshes(source="Half", target="HalfTall", mode='SURFACE', frame_start=1,
+                                           frame_end=5, space=space) == {'FINISHED'}
+    new = bpy.data.objects["Half_ARAP_HalfTall"]
+    if space == 'WORLD':  # the result cannot mirror about the target's origin: it morphs the mirrored meshes
+        assert_ends_as_shown(bpy, new, src, tgt, 1, 5)
+        assert not new.modifiers
+    else:  # local coordinates: the modifiers run on the morphed cage, as on both ends
+        assert [m.type for m in new.modifiers] == ['MIRROR', 'SUBSURF']
+        np.testing.assert_allclose(shown_world(bpy, new, 5) - np.array(new.matrix_world)[:3, 3],
+                                   np.array(shown_world(bpy, tgt, 5) - np.array(tgt.matrix_world)[:3, 3])
+                                   @ np.array(tgt.matrix_world)[:3, :3], atol=1e-5)
+
+
+def test_subdivision_on_both_objects_placed_differently_stays_on_the_cages(bpy):
+    v, f = tube(rings=4, segments=8)
+    src = mesh_object(bpy, "Cage", v, f)
+    tgt = mesh_object(bpy, "CageTall", v * [1.0, 1.0, 1.5], f, location=(2, 1, 0))
+    tgt.rotation_euler = (0.3, 0.0, 0.6)
+    for ob in (src, tgt):
+        ob.modifiers.new("Subdivision", 'SUBSURF').levels = 1
+    bpy.context.view_layer.update()
+    assert bpy.ops.arap_morph.morph_meshes(source="Cage", target="CageTall", mode='SURFACE', frame_start=1,
+                                           frame_end=5) == {'FINISHED'}
+    new = bpy.data.objects["Cage_ARAP_CageTall"]
+    assert [m.type for m in new.modifiers] == ['SUBSURF'] and len(new.data.vertices) == len(v)
+    assert_ends_as_shown(bpy, new, src, tgt, 1, 5)
+
+
+def test_sequence_keys_with_a_mirror_placed_differently_are_exact_at_their_frames(bpy):
+    v, f = tube(rings=4, segments=8)
+    keys = [mesh_object(bpy, f"Pose{i}", v * [1.0, 1.0, 1.0 + 0.3 * i], f, location=(2.5 * i, 0, 0))
+            for i in range(3)]
+    for ob in keys:
+        ob.modifiers.new("Mirror", 'MIRROR')
+    bpy.context.view_layer.update()
+    assert bpy.ops.arap_morph.morph_sequence(mode='SURFACE', keys=[{"name": k.name, "frame": fr} for k, fr in
+                                                                   zip(keys, (1, 5, 9))]) == {'FINISHED'}
+    new = bpy.context.view_layer.objects.active
+    for key, frame in zip(keys, (1, 5, 9)):
+        shown, played = shown_world(bpy, key, frame), shown_world(bpy, new, frame)
+        assert played.shape == shown.shape and np.abs(played - shown).max() < 1e-5 * 4
