@@ -177,17 +177,21 @@ def tetrahedralize(
     if progress:
         progress(0.0, "tetrahedralising (fTetWild)")
     wrapper = load_ftetwild()
+    # fTetWild's own tolerances are partly absolute: give it the surface centred and scaled to a unit
+    # bounding-box diagonal (a micrometre-sized mesh took 70x longer), and scale its points back
+    centre = 0.5 * (V.min(axis=0) + V.max(axis=0))
+    size = float(np.linalg.norm(V.max(axis=0) - V.min(axis=0))) or 1.0
     t0 = time.perf_counter()
     with _in_temporary_directory():
         if progress:
             progress(0.05, "fTetWild running")
         pts, tets = wrapper.tetrahedralize_mesh(
-            V,
+            (V - centre) / size,
             F,
             bool(optimize),
             not simplify,
             el,
-            0.0 if edge_length_abs is None else float(edge_length_abs),
+            0.0 if edge_length_abs is None else float(edge_length_abs) / size,
             eps,
             float(stop_energy),
             bool(coarsen),
@@ -202,7 +206,7 @@ def tetrahedralize(
             np.empty(0, dtype=np.float64),
         )
     elapsed = time.perf_counter() - t0
-    pts = np.asarray(pts, dtype=np.float64)
+    pts = np.asarray(pts, dtype=np.float64) * size + centre
     tets = np.asarray(tets, dtype=np.int64)
     if tets.shape[0] == 0:
         raise VolumeUnsuitable(
