@@ -25,6 +25,7 @@ from .common import (
     cache_directory,
     check_inbetweens,
     check_t_range,
+    check_tet_detail,
     frame_range,
     get_prefs,
     import_core,
@@ -36,8 +37,8 @@ from .common import (
     volume_mode_available,
 )
 from .errors import MorphError
-from .mesh_io import matrix_np, new_mesh_object_from, read_mesh_object
-from .morph_shape_keys import key_coords, remove_shape_key_morph, write_inbetweens
+from .mesh_io import check_shape, matrix_np, new_mesh_object_from, read_mesh_object
+from .morph_shape_keys import fitted_prefix, key_coords, remove_shape_key_morph, write_inbetweens
 from .runner import (
     AUTO_SAMPLES,
     MAX_AUTO_INBETWEENS,
@@ -201,6 +202,7 @@ keys of one mesh), each key at its frame, all played by one Morph control t"""
         items = self.resolve_keys(context)
         names, frames = [n for n, _ in items], [f for _, f in items]
         check_t_range(self.t_min, self.t_max)
+        check_tet_detail(self.tet_detail)
         check_inbetweens(self.inbetweens)
         messages, method = [], self.method
         if method == 'ARAP_SYMMETRIC':
@@ -229,9 +231,9 @@ keys of one mesh), each key at its frame, all played by one Morph control t"""
         if len(faces) == 0:
             raise MorphError(f"Mesh '{obj.name}' has no faces")
         work.keys = np.stack([key_coords(blocks[name]) for name in work.names])
-        if not np.all(np.isfinite(work.keys)):
-            raise MorphError(f"A shape key of '{obj.name}' has non-finite coordinates")
         work.faces = faces.reshape(-1, 3).astype(np.int64)
+        for name, co in zip(work.names, work.keys):
+            check_shape(f"Shape key '{name}' of '{obj.name}'", co, work.faces)
         work.object_name = obj.name
         first = blocks[work.names[0]]
         if first != blocks[0] and first.value != 1.0:
@@ -246,7 +248,7 @@ keys of one mesh), each key at its frame, all played by one Morph control t"""
     def read_objects(self, context, work: SequenceWork) -> None:
         objs = key_objects(work.names, self.space)
         if self.use_evaluated:
-            shown = plan_shown_keys(objs, context.evaluated_depsgraph_get())
+            shown = plan_shown_keys(objs, context.evaluated_depsgraph_get(), self.space)
             with cages_shown(shown, *objs):
                 depsgraph = shown_depsgraph(context)
                 meshes = [read_mesh_object(o, depsgraph, evaluated=True, space=self.space) for o in objs]
@@ -260,7 +262,7 @@ keys of one mesh), each key at its frame, all played by one Morph control t"""
             meshes = [read_mesh_object(o, depsgraph, evaluated=False, space=self.space) for o in objs]
         counts = [(len(m.co), len(m.poly_sizes)) for m in meshes]
         check_key_counts(work.names, counts, shown_topology_message(objs, counts) if self.use_evaluated else None)
-        for m in meshes[1:]:
+        for m in meshes:
             check_key_topology(meshes[0], m)
         work.keys = np.stack([m.co for m in meshes])
         work.faces = meshes[0].triangles
@@ -375,7 +377,7 @@ keys of one mesh), each key at its frame, all played by one Morph control t"""
 
 def sequence_prefix(names: list[str]) -> str:
     """The name prefix of a shape-key sequence's in-betweens, also its control's name."""
-    return f"ARAP {names[0]}>{names[-1]} ({len(names)} keys)"
+    return fitted_prefix(f"ARAP {names[0]}>{names[-1]} ({len(names)} keys)")
 
 
 classes = (ARAP_MORPH_PG_sequence_key, ARAP_MORPH_OT_morph_sequence)

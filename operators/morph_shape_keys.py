@@ -9,6 +9,7 @@ the object's ``arap_morph_shape_keys`` record, so a re-run replaces them and
 """
 from __future__ import annotations
 
+import hashlib
 import time
 from dataclasses import dataclass
 
@@ -17,9 +18,17 @@ import numpy as np
 from bpy.props import StringProperty
 
 from . import bake
-from .common import check_inbetweens, check_t_range, frame_range, get_prefs, scaled, volume_mode_available
+from .common import (
+    check_inbetweens,
+    check_t_range,
+    check_tet_detail,
+    frame_range,
+    get_prefs,
+    scaled,
+    volume_mode_available,
+)
 from .errors import MorphError
-from .mesh_io import set_coords
+from .mesh_io import check_shape, set_coords
 from .morph_meshes import build_mesh_morph, precompute_cache_path
 from .runner import (
     BakeResult,
@@ -30,15 +39,34 @@ from .runner import (
     compute_output,
     playback_message,
 )
+from .selection import type_phrase
 from .settings import PathSettings, VolumeSettings
 
 #: Object custom property: {prefix: {"control": name, "source": key, "keys": [names], "ts": [t of each key]}}
 RECORD = "arap_morph_shape_keys"
 
 
+#: Blender cuts shape-key and custom-property names at 63 bytes; an in-between's name is its
+#: morph's prefix plus up to 16 bytes (" 0001 t=-10.000").
+NAME_BYTES, INBETWEEN_SUFFIX_BYTES = 63, 16
+
+
+def fitted_prefix(text: str) -> str:
+    """``text``, or when the in-between names made from it would be cut, ``text`` shortened and
+    tagged with a short hash of the whole (so two long names that differ at the end stay apart)."""
+    budget = NAME_BYTES - INBETWEEN_SUFFIX_BYTES
+    if len(text.encode()) <= budget:
+        return text
+    tag = "~" + hashlib.sha1(text.encode()).hexdigest()[:6]
+    cut = text
+    while len((cut + tag).encode()) > budget:
+        cut = cut[:-1]
+    return cut + tag
+
+
 def morph_prefix(source_key: str, target_key: str) -> str:
     """The shared name prefix of one shape-key morph's in-betweens; also the name of its control."""
-    return f"ARAP {source_key}>{target_key}"
+    return fitted_prefix(f"ARAP {source_key}>{target_key}")
 
 
 @dataclass
@@ -71,7 +99,7 @@ def find_keys(context, object_name: str, source_key: str, target_key: str):
         raise MorphError(f"No object named '{object_name}'" if object_name else
                          "Select a mesh object with shape keys, or give its name")
     if obj.type != 'MESH':
-        raise MorphError(f"'{obj.name}' is a {obj.type.lower()} object; Morph Shape Keys needs a mesh")
+        raise MorphError(f"'{obj.name}' is {type_phrase(obj)}; Morph Shape Keys needs a mesh")
     keys = obj.data.shape_keys
     if keys is None or len(keys.key_blocks) < 2:
         raise MorphError(f"Mesh '{obj.name}' needs at least two shape keys (Object Data ▸ Shape Keys ▸ +)")
@@ -130,6 +158,7 @@ class ARAP_MORPH_OT_morph_shape_keys(MorphRunner, PathSettings, VolumeSettings, 
         mode = self.mode
         fs, fe = frame_range(self, context)
         check_t_range(self.t_min, self.t_max)
+        check_tet_detail(self.tet_detail)
         check_inbetweens(self.inbetweens)
         messages = []
         if self.method != 'LINEAR' and mode == 'VOLUME' and not volume_mode_available():
@@ -142,8 +171,12 @@ class ARAP_MORPH_OT_morph_shape_keys(MorphRunner, PathSettings, VolumeSettings, 
         if len(faces) == 0:
             raise MorphError(f"Mesh '{obj.name}' has no faces")
         a, b = key_coords(src), key_coords(tgt)
-        if not (np.all(np.isfinite(a)) and np.all(np.isfinite(b))):
-            raise MorphError(f"Shape key '{src.name}' or '{tgt.name}' of '{obj.name}' has non-finite coordinates")
+        faces = faces.reshape(-1, 3).astype(np.int64)
+        for kb, co in ((src, a), (tgt, b)):
+            check_shape(f"Shape key '{kb.name}' of '{obj.name}'", co, faces)
+        if src != obj.data.shape_keys.reference_key and src.value != 1.0:
+            messages.append(('WARNING', f"The in-betweens are relative to '{src.name}', which is at {src.value:g}: "
+                                        "set it to 1 to see the morph start there"))
         if tgt.value != 0.0 and tgt.relative_key == src:
             messages.append(('WARNING', f"'{tgt.name}' is at {tgt.value:g} and adds to the morph; set it to 0 "
                                         "(the in-betweens replace it)"))
@@ -153,8 +186,8 @@ class ARAP_MORPH_OT_morph_shape_keys(MorphRunner, PathSettings, VolumeSettings, 
         return ShapeKeyWork(
             source_name=obj.name, target_name=obj.name, method=self.method, space='LOCAL', plan=plan,
             messages=messages, source_key=src.name, target_key=tgt.name, mode=mode,
-            use_cache=self.use_precompute_cache, source_co=a, target_co=b, faces=faces.reshape(-1, 3).astype(np.int64),
-            edge_length=self.tet_detail if (mode == 'VOLUME' and self.tet_detail > 0) else None,
+            use_cache=self.use_precompute_cache, source_co=a, target_co=b, faces=faces,
+            edge_length=self.tet_detail if (mode in {'AUTO', 'VOLUME'} and self.tet_detail > 0) else None,
             cache_path=precompute_cache_path(context, label, f"{obj.name}:{tgt.name}", "{key}"))
 
     @staticmethod

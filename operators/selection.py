@@ -115,8 +115,8 @@ def _check_objects(src, tgt, kind: str, space: str, context, evaluated: bool) ->
         check_curve(tgt)
         return "Ready: two planar shapes of closed outlines"
     if evaluated:
-        check_shown_topology(context, src, tgt)
-        (nva, nfa), (nvb, nfb) = shown_counts(context, src, tgt)
+        check_shown_topology(context, src, tgt, space)
+        (nva, nfa), (nvb, nfb) = shown_counts(context, src, tgt, space)
     else:
         (nva, nfa), (nvb, nfb) = (len(src.data.vertices), len(src.data.polygons)), \
             (len(tgt.data.vertices), len(tgt.data.polygons))
@@ -129,12 +129,17 @@ TYPE_NAMES = {'FONT': "text", 'GPENCIL': "grease pencil", 'GREASEPENCIL': "greas
               'CURVES': "hair curves", 'POINTCLOUD': "point cloud", 'LIGHT_PROBE': "light probe"}
 
 
+def type_phrase(obj) -> str:
+    """'an empty object', 'a text object': the object's type as the UI names it, with its article."""
+    name = TYPE_NAMES.get(obj.type, obj.type.lower())
+    article = "an" if name[0] in "aeiou" else "a"
+    return f"{article} {name} object"
+
+
 def wrong_type_message(obj, role: str, kind: str) -> str:
     """'The source 'X' is an empty object, not a mesh', with a hint how to convert where there is one."""
     what = WHAT[kind]
-    name = TYPE_NAMES.get(obj.type, obj.type.lower())
-    article = "an" if name[0] in "aeiou" else "a"
-    text = f"The {role} '{obj.name}' is {article} {name} object, not a {what}"
+    text = f"The {role} '{obj.name}' is {type_phrase(obj)}, not a {what}"
     if obj.type == 'FONT':  # Morph Curves takes text directly (kind 'CURVE' never gets here)
         return text + "; use Morph Curves for two text objects, or convert it with Object ▸ Convert ▸ Mesh"
     if kind == 'MESH' and obj.type in {'CURVE', 'SURFACE', 'META'}:
@@ -162,6 +167,11 @@ def check_scale(obj, role: str) -> None:
     """MorphError for a mirrored or flattened object transform (World space)."""
     det = float(np.linalg.det(np.array(obj.matrix_world, dtype=np.float64)[:3, :3]))
     if det < 0:
+        parent = obj.parent
+        if parent is not None and np.linalg.det(np.array(parent.matrix_world, dtype=np.float64)[:3, :3]) < 0:
+            raise MorphError(f"The {role} '{obj.name}' is mirrored by its parent '{parent.name}' (negative scale); "
+                             f"apply the scale of '{parent.name}' (Ctrl+A ▸ Scale), or clear the parent keeping "
+                             "the transform (Alt+P) and apply the scale")
         raise MorphError(f"The {role} '{obj.name}' has an unapplied negative scale (mirrored); "
                          "apply the scale first (Ctrl+A ▸ Scale)")
     if abs(det) < 1e-12:

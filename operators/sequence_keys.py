@@ -9,9 +9,9 @@ import bpy
 import numpy as np
 
 from .errors import MorphError
-from .mesh_io import MeshData
+from .mesh_io import MeshData, check_shape
 from .morph_shape_keys import RECORD
-from .selection import check_scale, selected_and_active
+from .selection import check_scale, selected_and_active, type_phrase
 from .viewport_shapes import ShownPair, evaluated_counts, plan_shown_pair, topology_message, topology_tail
 
 
@@ -69,7 +69,7 @@ def shape_key_object(context, obj_name: str):
         raise MorphError(f"No object named '{obj_name}'" if obj_name else
                          "Select a mesh object with shape keys, or give its name")
     if obj.type != 'MESH':
-        raise MorphError(f"'{obj.name}' is a {obj.type.lower()} object; a shape-key sequence needs a mesh")
+        raise MorphError(f"'{obj.name}' is {type_phrase(obj)}; a shape-key sequence needs a mesh")
     if obj.data.shape_keys is None or len(obj.data.shape_keys.key_blocks) < 2:
         raise MorphError(f"Mesh '{obj.name}' needs at least two shape keys for a sequence "
                          "(Object Data ▸ Shape Keys ▸ +)")
@@ -94,7 +94,7 @@ def key_objects(names: list[str], space: str) -> list:
         if obj is None:
             raise MorphError(f"No object named '{name}' (key {i + 1} of the sequence)")
         if obj.type != 'MESH':
-            raise MorphError(f"'{name}' (key {i + 1}) is a {obj.type.lower()} object, not a mesh: every key of a "
+            raise MorphError(f"'{name}' (key {i + 1}) is {type_phrase(obj)}, not a mesh: every key of a "
                              "sequence is a mesh of one topology; deselect it (or remove it from the list)")
         if space == 'WORLD':
             check_scale(obj, f"key {i + 1}")
@@ -136,14 +136,13 @@ def check_key_topology(first: MeshData, key: MeshData) -> None:
             i = int(np.searchsorted(starts, k, side="right") - 1)
         raise MorphError(f"Topology differs: face {i} of key '{key.name}' uses other vertices than in the first "
                          f"key '{first.name}'; {_todo(key.name)}")
-    if not np.all(np.isfinite(key.co)):
-        raise MorphError(f"Mesh '{key.name}' has non-finite vertex coordinates")
+    check_shape(f"Mesh '{key.name}'", key.co, first.triangles)
 
 
-def shown_key_counts(context, objs) -> list[tuple[int, int]]:
+def shown_key_counts(context, objs, space: str) -> list[tuple[int, int]]:
     """(vertices, faces) of what the morph of the shown keys runs on (cheap: no mesh reading)."""
     depsgraph = context.evaluated_depsgraph_get()
-    if plan_shown_keys(objs, depsgraph).on_cage:
+    if plan_shown_keys(objs, depsgraph, space).on_cage:
         return [(len(o.data.vertices), len(o.data.polygons)) for o in objs]
     return [evaluated_counts(o, depsgraph) for o in objs]
 
@@ -164,7 +163,7 @@ def sequence_status(context, seq, space: str, evaluated: bool) -> tuple[bool, st
             shape_key_blocks(obj, names)
             return True, f"Ready: {len(names)} shape keys of '{obj.name}'"
         objs = key_objects(names, space)
-        counts = shown_key_counts(context, objs) if evaluated else \
+        counts = shown_key_counts(context, objs, space) if evaluated else \
             [(len(o.data.vertices), len(o.data.polygons)) for o in objs]
         check_key_counts(names, counts, shown_topology_message(objs, counts) if evaluated else None)
     except MorphError as exc:
@@ -172,10 +171,10 @@ def sequence_status(context, seq, space: str, evaluated: bool) -> tuple[bool, st
     return True, f"Ready: {len(names)} keys, {counts[0][0]} vertices each"
 
 
-def plan_shown_keys(objs, depsgraph) -> ShownPair:
+def plan_shown_keys(objs, depsgraph, space: str) -> ShownPair:
     """How to read the keys as shown: on their cages when every key ends its stack like the first
     (see viewport_shapes); otherwise fully evaluated."""
-    plans = [plan_shown_pair(objs[0], o, depsgraph) for o in objs[1:]]
+    plans = [plan_shown_pair(objs[0], o, depsgraph, space) for o in objs[1:]]
     if all(p == plans[0] for p in plans):
         return plans[0]
     return ShownPair(result_is_base_topology=not topology_tail(objs[0]))
