@@ -234,10 +234,11 @@ of both shapes"""
             if work.method == 'LINEAR':
                 morph2d = core.LinearBlend(sp, tp)
             elif symmetric:
-                morph2d = core.ARAPInterpolator(sp, tp, triangles, symmetric=True, stretch=work.stretch)
+                morph2d = core.ExtrapolatedMorph(core.ARAPInterpolator(sp, tp, triangles, symmetric=True,
+                                                                       stretch=work.stretch))
             else:
                 choice = core.flip_free_interpolator(sp, tp, triangles, stretch=work.stretch)
-                morph2d, symmetric = choice.interpolator, choice.symmetric
+                morph2d, symmetric = choice.morph, choice.symmetric
                 if choice.message:
                     messages.append(('INFO', choice.message))
         except ValueError as exc:

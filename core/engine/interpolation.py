@@ -408,6 +408,15 @@ class ARAPInterpolator:
             return (1.0 - t) * np.eye(self.dim) + t * a
         return self._fwd.maps(t)
 
+    def fit_maps(self, maps, t):
+        """Positions (n, d) minimising eq. 8 for given per-simplex maps A_f (m, d, d) in place of
+        A_f(t), placed as the frame at t (steps 2 and 3 with the caller's maps; one-directional
+        morphs only: the symmetric variant factors a blended matrix per t)."""
+        if self.symmetric or self.rotation == "linear":
+            raise ValueError("fit_maps needs a one-directional morph with rotation 'polar' or 'svd'")
+        b = self._fwd_energy.rhs(np.ascontiguousarray(np.swapaxes(maps, -1, -2)))
+        return self._back_substitute(b[self._system.free], [float(t)])[0]
+
     def flipped(self, t_or_points):
         """Number of simplices flipped relative to the source at t (or for given points)."""
         v = self(t_or_points) if np.ndim(t_or_points) == 0 else t_or_points

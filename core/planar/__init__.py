@@ -7,7 +7,8 @@ Modules, in pipeline order: ``contours`` (validation, :class:`Outline`, ``match_
 ``boundary`` (boundary splitting); ``smoothing`` and ``refinement`` (compatible smoothing, splits,
 collapses); ``distortion`` (stretch of the maps, symmetric Dirichlet refit); ``dense`` (densely
 sampled outlines); ``compatible`` (the entry point and :class:`CompatibleOptions`);
-``compatible_mesh`` (the result record and its validity check).
+``compatible_mesh`` (the result record and its validity check).  The default 2D morph:
+``flip_free`` (in between) and ``extrapolation`` (outside [0, 1], rotations refitted).
 """
 from .compatible import (
     CompatibleOptions,
@@ -25,6 +26,7 @@ from .contours import (
     mirror_outline,
     resample_polygon,
 )
+from .extrapolation import ExtrapolatedMorph
 from .flip_free import FlipFreeChoice, flip_free_interpolator
 from .islands import CompatibleIslands, IslandInfo, compatible_islands
 from .overlay import overlay_triangulations
@@ -33,6 +35,7 @@ from .triangulate import constrained_delaunay, ear_clipping, triangle_angles
 
 __all__ = [
     "CompatibleIslands",
+    "ExtrapolatedMorph",
     "FlipFreeChoice",
     "flip_free_interpolator",
     "IslandInfo",

@@ -5,15 +5,18 @@ directions").
 The one-directional morph keeps the paper's method wherever it is already valid; when some
 in-between flips a triangle (pairs facing opposite ways, strongly distorted compatible maps) the
 symmetric energy usually flips none.  2D meshes are small, so the check (9 in-betweens) and the
-second factorisation cost a fraction of the compatible triangulation.  Pure numpy; no Blender.
+second factorisation cost a fraction of the compatible triangulation.  Frames outside [0, 1]
+come from :class:`.extrapolation.ExtrapolatedMorph` (the nearer end, rotations refitted), whichever
+variant was chosen.  Pure numpy; no Blender.
 """
 from __future__ import annotations
 
-from dataclasses import dataclass
+from dataclasses import dataclass, field
 
 import numpy as np
 
 from ..engine import ARAPInterpolator
+from .extrapolation import ExtrapolatedMorph
 
 #: The in-betweens checked for flipped triangles.
 CHECK_TS = tuple(np.arange(1, 10) / 10)
@@ -22,11 +25,16 @@ CHECK_TS = tuple(np.arange(1, 10) / 10)
 @dataclass
 class FlipFreeChoice:
     """Which variant :func:`flip_free_interpolator` chose and why: the most flipped triangles of
-    any checked in-between for the one-directional morph and (if it was built) the symmetric one."""
+    any checked in-between for the one-directional morph and (if it was built) the symmetric one.
+    ``morph``: the chosen interpolator for t in [0, 1], extrapolated by :class:`ExtrapolatedMorph`."""
     interpolator: ARAPInterpolator
     symmetric: bool
     one_way_flips: int
     symmetric_flips: int | None = None
+    morph: ExtrapolatedMorph = field(init=False)
+
+    def __post_init__(self):
+        self.morph = ExtrapolatedMorph(self.interpolator)
 
     @property
     def message(self) -> str:
