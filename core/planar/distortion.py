@@ -11,7 +11,9 @@ is refitted here: the symmetric Dirichlet energy
 (minimal, 4 per unit area, for rotations; infinite when a triangle degenerates) is lowered over
 the interior vertices of Q with the boundary fixed, by Laplacian-preconditioned gradient steps
 whose length is capped below the first step that would make a triangle's determinant vanish, so
-no triangle ever inverts.
+no triangle ever inverts.  With an angle floor (``min_angle``) a step that would take a triangle of
+Q below it is not taken; the free vertices of those triangles are held where they are and the step
+is recomputed, so the smallest angle of Q never drops below the floor.
 """
 from __future__ import annotations
 
@@ -19,9 +21,9 @@ import numpy as np
 from scipy.sparse import coo_matrix
 from scipy.sparse.linalg import splu
 
-from .triangulate import signed_areas
+from .triangulate import signed_areas, triangle_angles
 
-__all__ = ["refit_interior", "stretch", "symmetric_dirichlet"]
+__all__ = ["refit_both", "refit_interior", "stretch", "symmetric_dirichlet"]
 
 
 def _frames(X, T):
@@ -96,16 +98,17 @@ def _laplacian(P, T, free):
     return splu(L[free][:, free].tocsc())
 
 
-def refit_interior(P, Q, T, n_boundary, *, iterations=30, tol=1e-4):
+def refit_interior(P, Q, T, n_boundary, *, iterations=30, tol=1e-4, min_angle=None):
     """Lower the symmetric Dirichlet energy of the map P -> Q over the interior vertices of Q
-    (index >= ``n_boundary``); every triangle stays positive in Q.  Returns (Q, E_before,
-    E_after)."""
-    free = np.arange(n_boundary, len(Q))
+    (index >= ``n_boundary``); every triangle stays positive in Q, and with ``min_angle``
+    (radians) no triangle of Q goes below that angle.  Returns (Q, E_before, E_after)."""
+    free = np.zeros(len(Q), dtype=bool)
+    free[n_boundary:] = True
     Q = Q.copy()
     A = 0.5 * signed_areas(P, T)
     E, g = symmetric_dirichlet(P, Q, T, area=A)
     E0 = E
-    if len(free) == 0 or not np.isfinite(E):
+    if not free.any() or not np.isfinite(E):
         return Q, E0, E
     lu = _laplacian(P, T, free)
     scale = float(A.sum())
@@ -124,8 +127,28 @@ def refit_interior(P, Q, T, n_boundary, *, iterations=30, tol=1e-4):
             s *= 0.5
         else:
             break
+        if min_angle is not None:
+            low = triangle_angles(Qn, T).min(axis=1) < min_angle
+            if low.any():                       # hold the vertices of those triangles, recompute
+                free[T[low].ravel()] = False
+                if not free.any():
+                    break
+                lu = _laplacian(P, T, free)
+                continue
         done = E - En < tol * E
         Q, E, g = Qn, En, gn
         if done:
             break
     return Q, E0, E
+
+
+def refit_both(P, Q, T, n_boundary, *, iterations=30, keep_min_angle=True):
+    """:func:`refit_interior` of Q for P -> Q, then of P for Q -> P.  ``keep_min_angle``: the
+    floor is the smallest angle of the mesh in either shape before the refit, so it never drops.
+    Returns (P, Q)."""
+    floor = None
+    if keep_min_angle:
+        floor = min(triangle_angles(P, T).min(), triangle_angles(Q, T).min())
+    Q, _, _ = refit_interior(P, Q, T, n_boundary, iterations=iterations, min_angle=floor)
+    P, _, _ = refit_interior(Q, P, T, n_boundary, iterations=iterations, min_angle=floor)
+    return P, Q
