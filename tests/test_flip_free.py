@@ -36,3 +36,23 @@ def test_switches_to_the_symmetric_variant_when_the_one_directional_morph_flips(
     assert "symmetric variant was used (0 flipped)" in choice.message
     np.testing.assert_allclose(choice.interpolator(0.0), P, atol=1e-9)
     np.testing.assert_allclose(choice.interpolator(1.0), Q, atol=1e-9)
+
+
+def test_takes_the_log_stretch_when_the_symmetric_morph_still_flips():
+    """"e" -> "o" at detail 6: the one-directional and the symmetric morph (stretch "auto", linear
+    inside [0, 1]) both flip in between; the symmetric morph with the log stretch flips none."""
+    with warnings.catch_warnings():
+        warnings.simplefilter("ignore", RuntimeWarning)
+        r = compatible_islands(glyph_outlines("e", 4), glyph_outlines("o", 4), detail=6.0)
+    P, Q, T = r.source_points, r.target_points, r.triangles
+    assert most_flipped(ARAPInterpolator(P, Q, T, symmetric=True)) > 0
+    choice = flip_free_interpolator(P, Q, T)
+    assert choice.symmetric and choice.log_stretch and choice.interpolator.stretch == "log"
+    assert choice.one_way_flips > 0 and choice.symmetric_flips == 0
+    assert all(choice.morph.flipped(t) == 0 for t in CHECK_TS)
+    assert "with the log stretch inside [0, 1] too (0 flipped)" in choice.message
+    np.testing.assert_allclose(choice.morph(0.0), P, atol=1e-9)
+    np.testing.assert_allclose(choice.morph(1.0), Q, atol=1e-9)
+    # an explicit stretch mode is the user's choice: no log fallback
+    linear = flip_free_interpolator(P, Q, T, stretch="linear")
+    assert not linear.log_stretch and linear.interpolator.stretch == "linear"

@@ -25,12 +25,14 @@ CHECK_TS = tuple(np.arange(1, 10) / 10)
 @dataclass
 class FlipFreeChoice:
     """Which variant :func:`flip_free_interpolator` chose and why: the most flipped triangles of
-    any checked in-between for the one-directional morph and (if it was built) the symmetric one.
+    any checked in-between for the one-directional morph and (if it was built) the symmetric one;
+    ``log_stretch``: the symmetric morph with the log stretch flipped fewer and was taken.
     ``morph``: the chosen interpolator for t in [0, 1], extrapolated by :class:`ExtrapolatedMorph`."""
     interpolator: ARAPInterpolator
     symmetric: bool
     one_way_flips: int
     symmetric_flips: int | None = None
+    log_stretch: bool = False
     morph: ExtrapolatedMorph = field(init=False)
 
     def __post_init__(self):
@@ -41,8 +43,9 @@ class FlipFreeChoice:
         """One sentence for the user, empty when the one-directional morph was kept."""
         if not self.symmetric:
             return ""
+        log = " with the log stretch inside [0, 1] too" if self.log_stretch else ""
         return (f"The one-directional ARAP morph flips up to {self.one_way_flips} triangles between t = 0.1 and "
-                f"0.9; the symmetric variant was used ({self.symmetric_flips} flipped)")
+                f"0.9; the symmetric variant was used{log} ({self.symmetric_flips} flipped)")
 
 
 def most_flipped(interpolator, ts=CHECK_TS) -> int:
@@ -52,13 +55,21 @@ def most_flipped(interpolator, ts=CHECK_TS) -> int:
 
 def flip_free_interpolator(source, target, triangles, *, ts=CHECK_TS, **kwargs) -> FlipFreeChoice:
     """ARAPInterpolator(source, target, triangles, **kwargs), one-directional when none of the
-    in-betweens at ``ts`` flips a triangle, else symmetric when that flips fewer."""
+    in-betweens at ``ts`` flips a triangle, else symmetric when that flips fewer.  With the
+    default stretch ("auto") and a symmetric morph that still flips, the symmetric morph with the
+    log stretch (S(t) = exp(t log S) also inside [0, 1], core.engine.stretch) is tried as well and
+    kept when it flips fewer (dissimilar glyphs such as "e" -> "o")."""
     one_way = ARAPInterpolator(source, target, triangles, symmetric=False, **kwargs)
     flips = most_flipped(one_way, ts)
     if flips == 0:
         return FlipFreeChoice(one_way, False, 0)
     sym = ARAPInterpolator(source, target, triangles, symmetric=True, **kwargs)
     sym_flips = most_flipped(sym, ts)
+    if sym_flips and sym.stretch == "auto":
+        log = ARAPInterpolator(source, target, triangles, symmetric=True, **{**kwargs, "stretch": "log"})
+        log_flips = most_flipped(log, ts)
+        if log_flips < min(sym_flips, flips):
+            return FlipFreeChoice(log, True, flips, log_flips, log_stretch=True)
     if sym_flips < flips:
         return FlipFreeChoice(sym, True, flips, sym_flips)
     return FlipFreeChoice(one_way, False, flips, sym_flips)
