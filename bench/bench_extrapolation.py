@@ -1,6 +1,6 @@
 """Benchmark of 2D extrapolation (t = -0.5 and 1.5) and of the distortion of the compatible maps.
 
-    .venv/bin/python bench/bench_extrapolation.py [--limit N] [--no-refit] [--steps 10]
+    .venv/bin/python bench/bench_extrapolation.py [--limit N] [--no-refit] [--steps 10] [--glyphs]
 
 On the demo pair (elephant-16 -> elephant-19 rearing up 75 degrees, as scripts/demo.py builds it)
 and on the 57 real pairs of bench/bench_2d.py: flipped triangles at t = -0.5 / 1.5 of
@@ -13,7 +13,9 @@ and on the 57 real pairs of bench/bench_2d.py: flipped triangles at t = -0.5 / 1
 and, unless --no-refit, the same after the flip-free symmetric Dirichlet refit of the finished mesh
 (core.planar.distortion.refit_both, angle floor = the mesh's smallest angle): its CPU time, the
 median stretch of the maps and the minimum angle before / after.  In-between flips (t = 0.1..0.9,
-flip-free default) are counted too.  CPU seconds of this process.
+flip-free default) are counted too.  CPU seconds of this process.  ``--glyphs``: instead, the glyph
+pairs of bench/bench_glyphs.py at text resolution 4 and Detail 8 (Morph Curves' defaults, by
+core.compatible_islands), without the refit.
 """
 from __future__ import annotations
 
@@ -28,15 +30,23 @@ import numpy as np
 ROOT = pathlib.Path(__file__).resolve().parents[1]
 sys.path.insert(0, str(ROOT))
 sys.path.insert(0, str(ROOT / "bench"))
+sys.path.insert(0, str(ROOT / "tests"))
 
 from bench_2d import SHARED, _pairs_file, load_polygon  # noqa: E402
+from glyph_data import glyph_outlines  # noqa: E402
 
-from core import ARAPInterpolator, ExtrapolatedMorph, compatible_triangulation_from_contours  # noqa: E402
+from core import (  # noqa: E402
+    ARAPInterpolator,
+    ExtrapolatedMorph,
+    compatible_islands,
+    compatible_triangulation_from_contours,
+)
 from core.planar.distortion import refit_both, stretch  # noqa: E402
 from core.planar.flip_free import flip_free_interpolator, most_flipped  # noqa: E402
 from core.planar.triangulate import triangle_angles  # noqa: E402
 
 OUT = (-0.5, 1.5)
+GLYPH_PAIRS = [("i", "j"), ("O", "Q"), ("A", "R"), ("B", "8"), ("mix", "nit"), ("e", "o")]
 MODES = ("closed linear", "closed log", "wrapped linear", "default")
 
 
@@ -56,6 +66,16 @@ def real_pairs(limit):
             if a is not None and b is not None:
                 out.append((f"{A} -> {B}", a, b))
     return out
+
+
+def triangulation(a, b):
+    """(P, Q, T, boundary vertex count) of one outline each, or of lists of glyph outlines (their
+    boundary vertices are not numbered first: no count, no refit)."""
+    if isinstance(a, list):
+        r = compatible_islands(a, b, detail=8.0)
+        return r.source_points, r.target_points, r.triangles, None
+    ct = compatible_triangulation_from_contours(a, b)
+    return ct.source_points, ct.target_points, ct.triangles, len(ct.boundary)
 
 
 def min_angle(P, Q, T):
@@ -84,10 +104,14 @@ def main(argv=None):
     ap.add_argument("--limit", type=int, default=0, help="at most this many pairs per pairs file")
     ap.add_argument("--no-refit", action="store_true")
     ap.add_argument("--steps", type=int, default=10, help="local/global steps of the rotation refit")
+    ap.add_argument("--glyphs", action="store_true", help="the glyph pairs instead of the real pairs")
     args = ap.parse_args(argv)
-    cases = [("demo: elephant-16 -> elephant-19 rearing", *demo_pair())] + real_pairs(args.limit or None)
-    refit = not args.no_refit
-    head = ["pair", "vertices", "min angle", "median stretch", *MODES, "in-between flips"]
+    if args.glyphs:
+        cases = [(f'"{a}" -> "{b}"', glyph_outlines(a, 4), glyph_outlines(b, 4)) for a, b in GLYPH_PAIRS]
+    else:
+        cases = [("demo: elephant-16 -> elephant-19 rearing", *demo_pair())] + real_pairs(args.limit or None)
+    refit = not (args.no_refit or args.glyphs)
+    head = ["pair", "vertices", "triangulation s", "min angle", "median stretch", *MODES, "in-between flips"]
     if refit:
         head += ["refit s", "min angle", "median stretch", "default", "in-between flips"]
     print("| " + " | ".join(head) + " |")
@@ -96,15 +120,17 @@ def main(argv=None):
     for name, a, b in cases:
         with warnings.catch_warnings():
             warnings.simplefilter("ignore", RuntimeWarning)
+            t0 = time.process_time()
             try:
-                ct = compatible_triangulation_from_contours(a, b)
+                P, Q, T, n = triangulation(a, b)
             except ValueError as exc:
                 print(f"| {name} | error: {str(exc)[:80]} |")
                 continue
-        P, Q, T, n = ct.source_points, ct.target_points, ct.triangles, len(ct.boundary)
+        t_tri = time.process_time() - t0
         r = measure(P, Q, T, args.steps)
-        cells = [name, len(P), f"{r['angle']:.1f}", f"{r['stretch']:.2f}", *(fmt(r["flips"][k]) for k in MODES),
-                 r["inner"]]
+        r["tri_s"] = t_tri
+        cells = [name, len(P), f"{t_tri:.2f}", f"{r['angle']:.1f}", f"{r['stretch']:.2f}",
+                 *(fmt(r["flips"][k]) for k in MODES), r["inner"]]
         if refit:
             t0 = time.process_time()
             P2, Q2 = refit_both(P, Q, T, n)
@@ -143,7 +169,8 @@ def summary(rows, refit):
         print(f"refit: min angle >= 10 deg on {a0} -> {a1} pairs; median of the median stretch {s0:.2f} -> {s1:.2f} "
               f"(median reduction {100 * red:.0f}%); in-between flips on {inner} -> {inner1} pairs; "
               f"refit time median {np.median([r['refit_s'] for r in rows]):.2f} s, "
-              f"worst {max(r['refit_s'] for r in rows):.2f} s")
+              f"worst {max(r['refit_s'] for r in rows):.2f} s (triangulation in the same run: median "
+              f"{np.median([r['tri_s'] for r in rows]):.2f} s, worst {max(r['tri_s'] for r in rows):.2f} s)")
 
 
 if __name__ == "__main__":

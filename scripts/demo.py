@@ -37,6 +37,7 @@ from core import (  # noqa: E402
     VolumeMorph,
     VolumeSequence,
     compatible_triangulation_from_contours,
+    flip_free_interpolator,
     read_obj,
 )
 from core.engine.sequence_playback import PiecewiseLinearPath  # noqa: E402
@@ -392,15 +393,18 @@ def main(argv=None):
     b = (b - b.mean(0)) @ np.array([[np.cos(g), np.sin(g)], [-np.sin(g), np.cos(g)]]) + b.mean(0)
     t0 = time.perf_counter()
     ct = compatible_triangulation_from_contours(a, b)
-    arap2 = ct.interpolator()  # the operator's default: symmetric (paper §2.3), stretch "auto"
+    choice = flip_free_interpolator(ct.source_points, ct.target_points, ct.triangles)  # the operator's default
+    arap2, arap2_extra = choice.interpolator, choice.morph  # in between; any t (rotations refitted outside)
     arap2_lin_stretch = ct.interpolator(stretch="linear")  # the paper's (1-t)I + tS also outside [0, 1]
+    arap2_log_closed = ct.interpolator(stretch="log")  # log stretch, closed form (no rotation refit)
     pre = time.perf_counter() - t0
     lin2 = ARAPInterpolator(ct.source_points, ct.target_points, ct.triangles, rotation="linear")
     row = stats(f"2D {PAIR_2D[0]}->{PAIR_2D[1]} rearing", arap2, lin2, ct.triangles, arap2)
     row["precompute_s"] = pre
     rows.append(row)
     extrapolated = {"ARAP, linear stretch": arap2_flips(arap2_lin_stretch),
-                    "ARAP, log stretch (default)": arap2_flips(arap2),
+                    "ARAP, log stretch, closed form": arap2_flips(arap2_log_closed),
+                    "ARAP, default (auto)": arap2_flips(arap2_extra),
                     "linear blending": arap2_flips(lin2)}
     step("2D: baking shape keys with Morph Curves")
     ca = curve_object(bpy, "Elephant source", a - a.mean(0), centres[0])
@@ -414,7 +418,7 @@ def main(argv=None):
                          ct.triangles, TS, out / "filmstrip_2d.png", width=width, samples=samples, flat=True)
     demo_scene.filmstrip(bpy, "Extrapolation 2D", [("linear", lin2.frames(TS_EXTRA)),
                                                    ("linear S", arap2_lin_stretch.frames(TS_EXTRA)),
-                                                   ("ARAP", arap2.frames(TS_EXTRA))],
+                                                   ("ARAP", arap2_extra.frames(TS_EXTRA))],
                          ct.triangles, TS_EXTRA, out / "extrapolation_2d.png", width=width * 4 // 5,
                          samples=samples, flat=True)
 
@@ -441,7 +445,7 @@ def main(argv=None):
     print_table(rows)
     print("\n2D extrapolation: flipped triangles at t = -0.5 / 1.5")
     for name, (lo, hi) in extrapolated.items():
-        print(f"  {name:<30} {lo:>5} / {hi}")
+        print(f"  {name:<32} {lo:>5} / {hi}")
     print(f"\nWrote {blend.name}, {', '.join(sorted(p.name for p in out.glob('*.png')))}, "
           f"{', '.join(sorted(p.name for p in out.glob('*.pc2')))} in {out}")
     print("Open the .blend in Blender and press Play; or render: blender -b out/demo/arap_morph_demo.blend -a")

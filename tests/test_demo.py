@@ -122,13 +122,16 @@ def test_blend_opens_with_the_baked_morphs_and_pictures_are_real(demo_output):
 
 
 def test_default_stretch_extrapolates_with_fewer_flips(demo_output):
-    """The extrapolation picture's rows: the default (log stretch outside [0, 1]) folds less than the
-    paper's linear stretch at t = -0.5 and 1.5."""
+    """The extrapolation picture's rows: the default (log stretch outside [0, 1], rotations
+    refitted) folds less than the paper's linear stretch at t = -0.5 and 1.5, and no more than the
+    closed form with the log stretch."""
     _, stdout = demo_output
     flips = {}
-    for name in ("ARAP, linear stretch", "ARAP, log stretch (default)"):
+    for name in ("ARAP, linear stretch", "ARAP, log stretch, closed form", "ARAP, default (auto)"):
         line = next(ln for ln in stdout.splitlines() if ln.strip().startswith(name))
         lo, hi = line[len(line.split("  ")[0]) + 2:].replace("/", " ").split()[-2:]
         flips[name] = (int(lo), int(hi))
-    default, paper = flips["ARAP, log stretch (default)"], flips["ARAP, linear stretch"]
+    default, paper = flips["ARAP, default (auto)"], flips["ARAP, linear stretch"]
+    closed = flips["ARAP, log stretch, closed form"]
     assert default[0] < paper[0] and default[1] < paper[1], flips
+    assert default[0] <= closed[0] and default[1] <= closed[1], flips
