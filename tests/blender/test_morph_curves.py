@@ -167,3 +167,24 @@ def test_curve_with_nan_or_no_area(bpy):
             bpy.ops.arap_morph.morph_curves(source=src, target="B", frame_start=1, frame_end=3)
         assert "Traceback" not in str(info.value)
         assert snapshot(bpy) == before
+
+
+def test_extrapolated_range_does_not_fold_with_the_default_stretch(bpy):
+    """L -> T baked over t = -0.5 ... 1.5: the paper's linear stretch folds the extrapolated shapes,
+    the default (log stretch outside [0, 1], nearer end, rotations refitted) bakes none folded."""
+    bezier_outline(bpy, "L", np.array([[0, 0], [3, 0], [3, 1], [1, 1], [1, 4], [0, 4]], float), kind='POLY')
+    bezier_outline(bpy, "T", np.array([[1, 0], [2, 0], [2, 3], [3.5, 3], [3.5, 4], [-0.5, 4], [-0.5, 3], [1, 3]],
+                                      float), kind='POLY', location=(5, 0, 0))
+    flipped = {}
+    for stretch in ('LINEAR', 'AUTO'):
+        assert bpy.ops.arap_morph.morph_curves(source="L", target="T", stretch=stretch, detail=4.0, t_min=-0.5,
+                                               t_max=1.5, output='SHAPE_KEYS', frame_start=1, frame_end=9,
+                                               inbetweens=9) == {'FINISHED'}
+        new = bpy.context.view_layer.objects.active
+        flipped[stretch] = new["arap_morph"]["flipped_shapes"]
+        tris = triangles(new.data)
+        sign = np.sign(signed_areas_xy(evaluated_coords(bpy, new, 3), tris))    # frame 3: t = 0
+        folded = [int((signed_areas_xy(evaluated_coords(bpy, new, f), tris) * sign <= 0).sum()) for f in (1, 9)]
+        assert (folded == [0, 0]) == (stretch == 'AUTO'), (stretch, folded)
+        bpy.data.objects.remove(new)
+    assert flipped['AUTO'] == 0 < flipped['LINEAR'], flipped
