@@ -106,3 +106,18 @@ def test_the_flip_free_choice_extrapolates_with_the_wrapper(l_to_t):
     assert isinstance(choice.morph, ExtrapolatedMorph) and choice.morph.inside is choice.interpolator
     assert _flips(choice.morph) == (0, 0)
     np.testing.assert_allclose(choice.morph(0.5), choice.interpolator(0.5), atol=1e-12)
+
+
+def test_a_morph_allowed_flipped_input_extrapolates_too():
+    """A target with an inverted triangle (allow_flipped=True): the wrapper's one-directional
+    morphs accept it as well, and the frames stay finite."""
+    P = np.array([[0, 0], [1, 0], [1, 1], [0, 1], [0.5, 0.5]], float)
+    T = np.array([[0, 1, 4], [1, 2, 4], [2, 3, 4], [3, 0, 4]])
+    Q = P.copy()
+    Q[4] = [0.5, -0.2]                                  # triangle 0 inverted
+    inside = ARAPInterpolator(P, Q, T, allow_flipped=True)
+    assert list(inside.flipped_input) == [0]
+    e = ExtrapolatedMorph(inside)
+    for t in OUTSIDE:
+        assert np.all(np.isfinite(e(t)))
+    np.testing.assert_allclose(e(1.0), Q, atol=1e-12)

@@ -69,7 +69,7 @@ class ExtrapolatedMorph:
         if self._ends is None:
             m = self.inside
             kw = dict(weighting=m.weighting, anchor=m.anchor, rotation=m.rotation, solver=m.solver,
-                      stretch=m.stretch, kernel=m.kernel)
+                      stretch=m.stretch, kernel=m.kernel, allow_flipped=len(m.flipped_input) > 0)
             fwd = m if not m.symmetric else ARAPInterpolator(m.source, m.target, m.simplices, **kw)
             self._ends = (fwd, ARAPInterpolator(m.target, m.source, m.simplices, **kw))
         return self._ends
