@@ -85,6 +85,20 @@ def synthetic(n, seed):
     return np.column_stack([r * np.cos(t), (1.0 + 0.2 * seed) * r * np.sin(t)])
 
 
+def sharpest_corner(*outlines):
+    """Smallest interior angle (degrees) of the outlines' corners: no triangulation of the
+    outlines has a larger minimum angle."""
+    out = 180.0
+    for p in outlines:
+        p = np.asarray(p, float)
+        u, v = np.roll(p, -1, axis=0) - p, np.roll(p, 1, axis=0) - p
+        ang = np.degrees(np.arctan2(u[:, 0] * v[:, 1] - u[:, 1] * v[:, 0], (u * v).sum(1))) % 360.0
+        if ang.sum() > 180.0 * len(p):      # clockwise: the interior is on the other side
+            ang = 360.0 - ang
+        out = min(out, float(ang.min()))
+    return out
+
+
 def morph_flips(ct, symmetric):
     """Flipped or degenerate triangles summed over t = 0.1 ... 0.9, and CPU ms per frame."""
     t0 = time.process_time()
@@ -108,7 +122,7 @@ def run_case(group, label, a, b, *, morph=True, **kw):
     row.update(time=time.process_time() - c0, wall=time.perf_counter() - w0, n=ct.n_boundary,
                verts=len(ct.source_points), steiner=ct.n_steiner, angle=s["min_angle_final"],
                coarse=s.get("coarse_boundary"), mirror=info["mirror_ratio"],
-               area=s["min_area_relative"])
+               area=s["min_area_relative"], corner=sharpest_corner(a2, b2))
     if morph:
         row["flips"], row["ms_frame"] = morph_flips(ct, False)
         row["flips_sym"], row["ms_frame_sym"] = morph_flips(ct, True)
@@ -117,7 +131,7 @@ def run_case(group, label, a, b, *, morph=True, **kw):
 
 COLS = [("group", "{}"), ("case", "{}"), ("N/M", "{}"), ("n", "{}"), ("coarse", "{}"),
         ("time", "{:.2f}"), ("wall", "{:.2f}"), ("verts", "{}"), ("steiner", "{}"), ("angle", "{:.1f}"),
-        ("area", "{:.0e}"), ("flips", "{}"), ("flips_sym", "{}"), ("ms_frame", "{:.1f}"),
+        ("corner", "{:.1f}"), ("area", "{:.0e}"), ("flips", "{}"), ("flips_sym", "{}"), ("ms_frame", "{:.1f}"),
         ("ms_frame_sym", "{:.1f}"), ("mirror", "{:.2f}"), ("error", "{}")]
 
 
@@ -150,6 +164,9 @@ def targets(rows):
             out.append(("cost per frame, symmetric / one-directional (median ms)", f"{mss:.1f} / {ms:.1f}", True))
         ang = sum(r["angle"] >= 10.0 for r in good)
         out.append((">= 10 deg on >= 95% of the pairs", _share(ang, len(real)), ang >= 0.95 * len(real)))
+        ang_c = sum(r["angle"] >= min(10.0, r["corner"]) - 0.05 for r in good)
+        out.append((">= min(10 deg, sharpest outline corner) on >= 95% of the pairs", _share(ang_c, len(real)),
+                    ang_c >= 0.95 * len(real)))
         out.append(("<= 2 s median, <= 5 s worst", f"{np.median(times):.2f} / {times.max():.2f} s",
                     np.median(times) <= 2.0 and times.max() <= 5.0))
         st = sum(r["steiner"] <= 5 * r["n"] for r in good)

@@ -25,6 +25,7 @@ from dataclasses import dataclass
 
 import numpy as np
 
+from ..engine import jit
 from .boundary import fan_split_boundary, split_boundary
 from .compatible_mesh import CompatibleTriangulation, check_compatible, min_angles
 from .contours import find_self_intersection, match_contours, signed_area
@@ -33,6 +34,7 @@ from .diagonals import common_diagonals, triangulate_with_chords
 from .distortion import refit_interior, stretch
 from .overlay import overlay_triangulations
 from .refinement import collapse_bad_vertices, split_long_edges
+from .repair import repair_bad_triangles
 from .smoothing import smooth_compatible
 from .triangulate import constrained_delaunay, ear_clipping, signed_areas
 
@@ -87,11 +89,22 @@ class CompatibleOptions:
     split_boundary : bool
         Default True: boundary edges longer than the size bound are cut (:mod:`.boundary`);
         False keeps exactly the input vertices on the boundary.
+    repair_angle : float or None
+        Default 10: after the length splits, triangles below this angle (degrees, either shape)
+        get compatible splits of an edge at their smallest corner, each kept only if it raises
+        the smallest angle around it in both shapes (:mod:`.repair`).  None: off.
+    repair_trials : int
+        Most splits the repair tries per mesh (default 30).
     seed : int
         Seed of the random independent sets used by the smoothing.
     coarsen : bool or None
         Build the interior from a coarse boundary (:mod:`.dense`); default: above 300 boundary
         vertices.
+    kernel : "auto" | "compiled" | "numpy"
+        Vertex smoothing by the compiled kernel (:mod:`.smoothing_kernel`, one vertex at a time)
+        or the vectorised numpy path (independent sets).  "auto": compiled when a disk cache of
+        compiled kernels is configured (the add-on does; compiling costs a few seconds once) or
+        from ``_COMPILE_BOUNDARY`` boundary vertices, if numba is installed.
     """
     smooth: bool = True
     method: str = "delaunay"
@@ -104,8 +117,11 @@ class CompatibleOptions:
     detail: float = 8.0
     split_boundary: bool = True
     refit: bool = False
+    repair_angle: float | None = 10.0
+    repair_trials: int = 30
     seed: int = 0
     coarsen: bool | None = None
+    kernel: str = "auto"
 
 
 def _options(options, tuning):
@@ -116,7 +132,19 @@ def _options(options, tuning):
     opts = dataclasses.replace(opts, **tuning) if tuning else opts
     if opts.method not in ("delaunay", "ear"):
         raise ValueError(f"unknown method {opts.method!r}")
+    if opts.kernel not in jit.KERNELS:
+        raise ValueError(f"unknown kernel {opts.kernel!r} (one of {', '.join(jit.KERNELS)})")
     return opts
+
+
+_COMPILE_BOUNDARY = 1000   # boundary vertices from which "auto" compiles the smoothing without a disk cache
+
+
+def _compiled(opts, n):
+    """Use the compiled smoothing kernel for a polygon pair of n boundary vertices?"""
+    if opts.kernel == "auto":
+        return jit.worth_compiling(n, _COMPILE_BOUNDARY)
+    return opts.kernel == "compiled"
 
 
 def _prepare_matched(a, b, names):
@@ -185,10 +213,11 @@ def _initial_overlay(a, b, stats, opts, t0):
     stats["min_angle_initial"] = float(np.degrees(min(min_angles(a, ta).min(), min_angles(b, tb).min())))
     stats["min_angle_overlay"] = float(np.degrees(min(min_angles(P, T).min(), min_angles(Q, T).min())))
     if smooth:
-        P, Q, T = smooth_compatible(P, Q, T, n, seed=seed)
+        compiled = _compiled(opts, n)
+        P, Q, T = smooth_compatible(P, Q, T, n, seed=seed, compiled=compiled)
         if opts.collapse:
             P, Q, T = collapse_bad_vertices(P, Q, T, n)
-            P, Q, T = smooth_compatible(P, Q, T, n, seed=seed)
+            P, Q, T = smooth_compatible(P, Q, T, n, seed=seed, compiled=compiled)
     stats["steiner_smoothed"] = len(P) - n
     stats["min_angle_smoothed"] = float(np.degrees(min(min_angles(P, T).min(), min_angles(Q, T).min())))
     t3 = time.perf_counter()
@@ -295,15 +324,21 @@ def _refine(P, Q, T, n, bounds, max_vertices, opts, stats):
     collapses and quality splits."""
     bound_p, bound_q = bounds
     smooth, seed = opts.smooth, opts.seed
+    compiled = _compiled(opts, n)
     report = {}
     P, Q, T = split_long_edges(P, Q, T, n, bound_p, bound_q,
                                smooth=smooth, max_vertices=max_vertices, seed=seed,
-                               graded=opts.graded, report=report)
+                               graded=opts.graded, report=report, compiled=compiled)
     stats["split_rounds"], stats["split_stop"] = report["rounds"], report["stop"]
     if smooth:
         if opts.collapse:
             P, Q, T = collapse_bad_vertices(P, Q, T, n)
-        P, Q, T = smooth_compatible(P, Q, T, n, seed=seed + 1)
+        P, Q, T = smooth_compatible(P, Q, T, n, seed=seed + 1, compiled=compiled)
+        if opts.repair_angle:
+            repair = {}
+            P, Q, T = repair_bad_triangles(P, Q, T, n, opts.repair_angle, max_trials=opts.repair_trials,
+                                           seed=seed + 4, report=repair, compiled=compiled)
+            stats["repair_splits"] = repair["splits"]
     stats["min_angle_length_split"] = _both_min_angle(P, Q, T)
     if smooth and opts.min_angle:
         # quality phase: split the longest edge of triangles below min_angle; kept only if
@@ -311,8 +346,8 @@ def _refine(P, Q, T, n, bounds, max_vertices, opts, stats):
         P2, Q2, T2 = split_long_edges(P, Q, T, n, bound_p, bound_q,
                                       smooth=True, min_angle=opts.min_angle,
                                       max_vertices=max_vertices, seed=seed + 2,
-                                      max_rounds=opts.quality_rounds)
-        P2, Q2, T2 = smooth_compatible(P2, Q2, T2, n, seed=seed + 3)
+                                      max_rounds=opts.quality_rounds, compiled=compiled)
+        P2, Q2, T2 = smooth_compatible(P2, Q2, T2, n, seed=seed + 3, compiled=compiled)
         if _both_min_angle(P2, Q2, T2) > stats["min_angle_length_split"]:
             P, Q, T = P2, Q2, T2
             stats["quality_split"] = True

@@ -14,7 +14,7 @@ from .compatible_mesh import independent_edges, interior_edges, min_angles, near
 from .smoothing import flip_pass, smooth_vertices
 from .triangulate import signed_areas
 
-__all__ = ["EdgeSizing", "collapse_bad_vertices", "split_long_edges"]
+__all__ = ["EdgeSizing", "collapse_bad_vertices", "split_edges", "split_long_edges"]
 
 
 class EdgeSizing:
@@ -36,7 +36,7 @@ class EdgeSizing:
 
 def split_long_edges(P, Q, T, n_boundary, max_edge_p, max_edge_q, *, smooth=True,
                      min_angle=None, max_rounds=80, max_vertices=None, seed=0, graded=False,
-                     patience=4, report=None):
+                     patience=4, report=None, compiled=False):
     """Split interior edges at their midpoints in both meshes at once (paper §3.1, Fig. 8 third
     row): every edge longer than the bound (``max_edge_p`` in the source, ``max_edge_q`` in the
     target) and, if ``min_angle`` (degrees) is given, the longest interior edge of every triangle
@@ -48,7 +48,8 @@ def split_long_edges(P, Q, T, n_boundary, max_edge_p, max_edge_q, *, smooth=True
     made no progress: neither fewer edges to split nor a lower worst length ratio (the bound
     cannot be met there, e.g. at a sharp boundary corner, and further splits only collapse
     angles).  ``report`` (a dict, optional) receives ``rounds`` and ``stop`` (``"done"``,
-    ``"no progress"``, ``"max_vertices"`` or ``"max_rounds"``)."""
+    ``"no progress"``, ``"max_vertices"`` or ``"max_rounds"``).  ``compiled``: the compiled
+    smoothing kernel (:func:`.smoothing.smooth_vertices`)."""
     rng = np.random.default_rng(seed)
     stop = "max_rounds"
     rounds = 0
@@ -105,25 +106,33 @@ def split_long_edges(P, Q, T, n_boundary, max_edge_p, max_edge_q, *, smooth=True
         sel = cand[independent_edges(t0[cand], t1[cand], r[cand], len(T))]
         if max_vertices is not None:
             sel = sel[np.argsort(-r[sel])][:max(1, max_vertices - len(P))]
-        k = len(sel)
-        mid = len(P) + np.arange(k)
-        P = np.vstack([P, 0.5 * (P[a[sel]] + P[b[sel]])])
-        Q = np.vstack([Q, 0.5 * (Q[a[sel]] + Q[b[sel]])])
-        # t0 = (a, b, c) -> (a, m, c), (m, b, c); t1 = (b, a, d) -> (b, m, d), (m, a, d)
-        A, B, C, D = a[sel], b[sel], c[sel], d[sel]
-        T = T.copy()
-        T[t0[sel]] = np.stack([A, mid, C], 1)
-        T[t1[sel]] = np.stack([B, mid, D], 1)
-        T = np.vstack([T, np.stack([mid, B, C], 1), np.stack([mid, A, D], 1)])
+        P, Q, T, mid = split_edges(P, Q, T, (t0[sel], t1[sel], a[sel], b[sel], c[sel], d[sel]))
         if smooth:
             mov = near_vertices(T, mid, len(P))
             mov[:n_boundary] = False
-            P = smooth_vertices(P, T, mov, rng, sweeps=4, other=Q)
-            Q = smooth_vertices(Q, T, mov, rng, sweeps=4, other=P)
+            P = smooth_vertices(P, T, mov, rng, sweeps=4, other=Q, compiled=compiled)
+            Q = smooth_vertices(Q, T, mov, rng, sweeps=4, other=P, compiled=compiled)
             T, _ = flip_pass(P, Q, T, max_rounds=10)
     if report is not None:
         report.update(rounds=rounds, stop=stop)
     return P, Q, T
+
+
+def split_edges(P, Q, T, edges):
+    """Split independent interior edges at their midpoints in both meshes at once.  ``edges`` =
+    (t0, t1, a, b, c, d) as from :func:`.compatible_mesh.interior_edges` (no triangle twice):
+    t0 = (a, b, c) -> (a, m, c), (m, b, c); t1 = (b, a, d) -> (b, m, d), (m, a, d).  The midpoint
+    lies on the edge in both shapes, so every new triangle is positive wherever the old ones were.
+    Returns (P, Q, T, ids of the midpoints)."""
+    t0, t1, A, B, C, D = edges
+    mid = len(P) + np.arange(len(t0))
+    P = np.vstack([P, 0.5 * (P[A] + P[B])])
+    Q = np.vstack([Q, 0.5 * (Q[A] + Q[B])])
+    T = T.copy()
+    T[t0] = np.stack([A, mid, C], 1)
+    T[t1] = np.stack([B, mid, D], 1)
+    T = np.vstack([T, np.stack([mid, B, C], 1), np.stack([mid, A, D], 1)])
+    return P, Q, T, mid
 
 
 def _edge_ids(T, t0, t1, a, b):

@@ -11,6 +11,7 @@ from __future__ import annotations
 import numpy as np
 from scipy.sparse import coo_matrix
 
+from ..engine import jit
 from .compatible_mesh import independent_edges, interior_edges, min_angles, near_vertices
 from .triangulate import signed_areas
 
@@ -38,14 +39,15 @@ def _colour_classes(nv, T, movable, rng):
     return classes
 
 
-def _ring_table(T):
-    """Triangle corners sorted by vertex: (a, b, start, deg) for :func:`_rings`."""
+def _ring_table(T, nv=None):
+    """Triangle corners sorted by vertex: (a, b, start, deg) for :func:`_rings` (``nv`` vertices,
+    default all referenced by T)."""
     vv = T.ravel()
     aa = np.roll(T, -1, axis=1).ravel()
     bb = np.roll(T, -2, axis=1).ravel()
     order = np.argsort(vv, kind="stable")
     vs, as_, bs = vv[order], aa[order], bb[order]
-    nv = int(T.max()) + 1
+    nv = int(T.max()) + 1 if nv is None else nv
     start = np.searchsorted(vs, np.arange(nv))
     deg = np.bincount(vv, minlength=nv)
     return as_, bs, start, deg
@@ -82,8 +84,29 @@ def _ring_quality(pos, A, B, valid, lim):
     return np.where(bad, -np.inf, -cmax)
 
 
+def _smooth_compiled(X, T, movable, rng, sweeps, tol, other, active, return_active):
+    """:func:`smooth_vertices` by the compiled kernel (:mod:`.smoothing_kernel`): one vertex at a
+    time in a random order, same candidates and acceptance."""
+    k = jit.kernels("planar.smoothing_kernel")
+    X_in = X
+    X = np.ascontiguousarray(X, dtype=float).copy()
+    nv = len(X)
+    as_, bs, start, deg = _ring_table(T, nv)
+    order = rng.permutation(np.nonzero(movable)[0]).astype(np.int64)
+    scale = float(np.max(np.ptp(X, axis=0)))
+    act = np.ones(nv, dtype=bool) if active is None else active.copy()
+    has_other = other is not None
+    oth = np.ascontiguousarray(other, dtype=float) if has_other else X
+    left = k.smooth_sweeps(X, oth, has_other, as_.astype(np.int64), bs.astype(np.int64),
+                           start.astype(np.int64), deg.astype(np.int64), order, act, sweeps, tol,
+                           1e-10 * scale * scale)
+    if return_active:
+        return X, left | np.any(X != X_in, axis=1)
+    return X
+
+
 def smooth_vertices(X, T, movable, rng, sweeps=6, tol=1e-4, other=None, laplace=False,
-                     active=None, return_active=False):
+                     active=None, return_active=False, compiled=False):
     """Move interior vertices of ONE mesh to raise the minimum angle of their incident triangles
     (never creating a non-positive triangle; paper §3.1 "moving interior vertices", after Freitag
     et al.).  Candidates per vertex: ring centroid, mean of the equilateral apexes over the ring
@@ -92,7 +115,10 @@ def smooth_vertices(X, T, movable, rng, sweeps=6, tol=1e-4, other=None, laplace=
     independent sets (no two share a triangle), all candidates of a set evaluated at once.
     Only vertices whose ring (or, with ``other``, whose ring in the other shape) changed since
     their last evaluation are re-evaluated: ``active`` (bool mask) seeds that set (default all);
-    ``return_active`` also returns the vertices still to be re-evaluated plus those moved."""
+    ``return_active`` also returns the vertices still to be re-evaluated plus those moved.
+    ``compiled``: the compiled kernel (one vertex at a time, see :mod:`.smoothing_kernel`)."""
+    if compiled and not laplace:
+        return _smooth_compiled(X, T, movable, rng, sweeps, tol, other, active, return_active)
     X_in = X
     X = X.copy()
     classes = _colour_classes(len(X), T, movable, rng)
@@ -233,12 +259,13 @@ def flip_pass(P, Q, T, max_rounds=50, tol=1e-6):
     return T, total
 
 
-def smooth_compatible(P, Q, T, n_boundary, *, max_iter=6, seed=0, laplace=0):
+def smooth_compatible(P, Q, T, n_boundary, *, max_iter=6, seed=0, laplace=0, compiled=False):
     """Compatible mesh smoothing (§3.1): vertex moves in each shape and simultaneous flips, "applied
     in turn until no valid flips are necessary" (at most ``max_iter`` rounds).  Every accepted
     move/flip raises the local minimum angle, so the minimum angle never decreases.
     ``laplace`` > 0 first runs that many sweeps of plain validity-preserving centroid moves (not
-    monotone in the angle; off by default).  Returns (P, Q, T)."""
+    monotone in the angle; off by default).  ``compiled``: see :func:`smooth_vertices`.
+    Returns (P, Q, T)."""
     rng = np.random.default_rng(seed)
     movable = np.zeros(len(P), dtype=bool)
     movable[n_boundary:] = True
@@ -253,13 +280,13 @@ def smooth_compatible(P, Q, T, n_boundary, *, max_iter=6, seed=0, laplace=0):
             # (moves, flips) in either shape since it was last evaluated, or it was still active
             P0 = P
             P, left_p = smooth_vertices(P, T, movable, rng, other=Q, active=act_p,
-                                         return_active=True)
+                                         return_active=True, compiled=compiled)
             mv = np.nonzero(np.any(P != P0, axis=1))[0]
             if act_q is not None:
                 act_q = act_q | near_vertices(T, mv, nv, rings=1)
             Q0 = Q
             Q, left_q = smooth_vertices(Q, T, movable, rng, other=P, active=act_q,
-                                         return_active=True)
+                                         return_active=True, compiled=compiled)
             mv_q = np.nonzero(np.any(Q != Q0, axis=1))[0]
         T0 = T
         T, nf = flip_pass(P, Q, T)
