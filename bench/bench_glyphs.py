@@ -9,7 +9,10 @@ welding) and the part of it spent in the single-polygon triangulation of the pie
 smallest angle in both shapes and the most flipped triangles of the ARAP morph at
 t = 0.1 ... 0.9.  Target: <= 2 s per pair and 0 flips (misses flagged with '!').
 ``--baseline`` adds rows without the splitting of long outline edges (outlines passed to the
-piece triangulation as matched), measured in the same run.
+piece triangulation as matched), measured in the same run.  ``--kernel`` picks the vertex
+smoothing (``CompatibleOptions.kernel``; default "auto"); ``--kernel-cache DIR`` keeps compiled
+kernels in DIR as the add-on does in its user folder (loading or compiling them is timed apart,
+before the first pair).
 """
 from __future__ import annotations
 
@@ -29,17 +32,19 @@ from glyph_data import glyph_outlines  # noqa: E402
 
 import core.planar.islands as islands_module  # noqa: E402
 from core import ARAPInterpolator  # noqa: E402
+from core.engine import jit  # noqa: E402
+from core.planar import CompatibleOptions, compatible_triangulation  # noqa: E402
 
 PAIRS = [("i", "j"), ("O", "Q"), ("A", "R"), ("B", "8"), ("mix", "nit"), ("Tea", "Top"), ("bad", "pod")]
 TARGET_S = 2.0
 
 
-def run(a, b, res):
+def run(a, b, res, options=None):
     src, tgt = glyph_outlines(a, res), glyph_outlines(b, res)
     t0 = time.perf_counter()
     with warnings.catch_warnings():
         warnings.simplefilter("ignore", RuntimeWarning)
-        r = islands_module.compatible_islands(src, tgt)
+        r = islands_module.compatible_islands(src, tgt, options=options)
     dt = time.perf_counter() - t0
     m = ARAPInterpolator(r.source_points, r.target_points, r.triangles)
     flips = max(m.flipped(t) for t in np.arange(1, 10) / 10)
@@ -55,7 +60,16 @@ def main(argv=None):
     ap.add_argument("--resolutions", default="4,12")
     ap.add_argument("--pairs", default=",".join(f"{a}:{b}" for a, b in PAIRS))
     ap.add_argument("--baseline", action="store_true")
+    ap.add_argument("--kernel", default="auto", choices=jit.KERNELS)
+    ap.add_argument("--kernel-cache", default=None, metavar="DIR")
     args = ap.parse_args(argv)
+    if args.kernel_cache:
+        jit.configure(args.kernel_cache)
+    options = CompatibleOptions(kernel=args.kernel)
+    t0 = time.perf_counter()
+    compatible_triangulation([[0, 0], [1, 0], [1, 1], [0, 1]], [[0, 0], [2, 0], [2, 1], [0, 1]], options=options)
+    print(f"warm-up (a square; compiles or loads the kernels of kernel={args.kernel!r}): "
+          f"{time.perf_counter() - t0:.2f} s\n")
     pairs = [tuple(p.split(":")) for p in args.pairs.split(",")]
     variants = [("split", islands_module._subdivide)]
     if args.baseline:
@@ -68,7 +82,7 @@ def main(argv=None):
             for label, fn in variants:
                 islands_module._subdivide = fn
                 try:
-                    s = run(a, b, res)
+                    s = run(a, b, res, options)
                 except (ValueError, RuntimeError) as exc:
                     print(f"| {a} -> {b} | {res} | | | | {label} | error: {exc} |")
                     continue
