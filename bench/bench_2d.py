@@ -14,6 +14,8 @@ Prints one markdown row per case, then a table of the targets with the measured 
   <= 0.5 s and <= 300 vertices;
 - full-resolution MPEG-7 contours (2,000-4,400 points): <= 10 s, 0 flips, >= 10 deg.
 
+``--option kernel="compiled"`` measures the compiled vertex smoothing (what the add-on runs, its
+kernels cached on disk); it is compiled in a warm-up before the first case.
 Times are CPU seconds of this process (``time.process_time``), so that runs on a shared machine
 stay comparable; the wall time is printed beside them.
 """
@@ -205,6 +207,10 @@ def main(argv=None):
         options[name] = ast.literal_eval(value)
     sets = args.set.split(",")
     morph = not args.no_morph
+    t0 = time.perf_counter()
+    compatible_triangulation([[0, 0], [1, 0], [1, 1], [0, 1]], [[0, 0], [2, 0], [2, 1], [0, 1]], **options)
+    print(f"warm-up (a square; compiles the smoothing kernel if options pick it): "
+          f"{time.perf_counter() - t0:.2f} s\n")
     print("| " + " | ".join(c for c, _ in COLS) + " |")
     print("|" + "---|" * len(COLS))
     rows = []

@@ -5,6 +5,7 @@ import warnings
 
 import numpy as np
 import pytest
+from test_compatible import _assert_on_input_edges, _random_pair
 
 from core.engine import jit
 from core.planar.compatible import check_compatible, compatible_triangulation
@@ -49,12 +50,13 @@ def test_repair_opens_the_worst_triangle_and_keeps_the_rest():
     before = _both_min(P, Q, T)
     assert before < 10.0
     report = {}
-    P2, Q2, T2 = repair_bad_triangles(P, Q, T, n, 10.0, report=report)
+    P2, Q2, T2, n2, new = repair_bad_triangles(P, Q, T, n, 10.0, report=report)
+    assert n2 == n and not new.any()
     assert check_compatible(P2, Q2, T2, n) >= 10.0 > before
     assert report["splits"] >= 1 and len(P2) == len(P) + report["splits"]
     assert np.array_equal(P2[:n], P[:n]) and np.array_equal(Q2[:n], Q[:n])
     ct_default = compatible_triangulation(a, b, kernel="numpy")
-    assert ct_default.min_angle() >= 10.0 and ct_default.stats["repair_splits"] >= 1
+    assert ct_default.min_angle() >= 10.0 and ct_default.stats["repair"]["splits"] >= 1
 
 
 @pytest.mark.parametrize("pair", [("U", "T"), ("elephant-16", "elephant-19"), ("stef-04", "stef-08")])
@@ -67,9 +69,25 @@ def test_repair_never_lowers_the_minimum_angle(pair):
         a, b = _bundled(*pair)
     ct = compatible_triangulation(a, b, repair_angle=None, kernel="numpy")
     P, Q, T, n = ct.source_points, ct.target_points, ct.triangles, ct.n_boundary
-    P2, Q2, T2 = repair_bad_triangles(P, Q, T, n, 40.0, max_trials=15)
-    assert check_compatible(P2, Q2, T2, n) >= _both_min(P, Q, T) - 1e-9
+    P2, Q2, T2, n2, new = repair_bad_triangles(P, Q, T, n, 40.0, max_trials=15, split_boundary=True)
+    assert check_compatible(P2, Q2, T2, n2) >= _both_min(P, Q, T) - 1e-9
     assert np.isclose(signed_areas(P2, T2).sum(), signed_areas(P, T).sum())
+    assert len(new) == n2 and np.array_equal(P2[:n2][~new], P[:n]) and np.array_equal(Q2[:n2][~new], Q[:n])
+
+
+def test_boundary_repair_keeps_the_outlines():
+    """A random star pair whose worst triangle sits on a boundary edge: the repair inserts a
+    boundary vertex (at the same fraction of that edge in both shapes), the outlines and the
+    input vertices stay, and the result is at least as good as without boundary moves."""
+    a, b = _random_pair("star", 2)
+    a2, b2 = match_contours(a, b)
+    ct = compatible_triangulation(a2, b2, kernel="numpy")
+    assert ct.stats["repair"]["boundary_splits"] >= 1
+    check_compatible(ct)
+    _assert_on_input_edges(ct, a2, b2)
+    fixed = compatible_triangulation(a2, b2, kernel="numpy", repair_boundary=False)
+    assert fixed.stats["repair"]["boundary_splits"] == 0
+    assert ct.min_angle() >= fixed.min_angle() - 1e-9
 
 
 def test_repair_leaves_a_sharp_outline_corner_alone():

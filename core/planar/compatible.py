@@ -91,10 +91,14 @@ class CompatibleOptions:
         False keeps exactly the input vertices on the boundary.
     repair_angle : float or None
         Default 10: after the length splits, triangles below this angle (degrees, either shape)
-        get compatible splits of an edge at their smallest corner, each kept only if it raises
-        the smallest angle around it in both shapes (:mod:`.repair`).  None: off.
+        get compatible splits (or collapses) of an edge at their smallest corner, each kept only
+        if it raises the smallest angle around it in both shapes (:mod:`.repair`).  None: off.
     repair_trials : int
-        Most splits the repair tries per mesh (default 30).
+        Most moves the repair tries per mesh (default 30).
+    repair_boundary : bool
+        Default True: the repair may also insert boundary vertices (collinear, at the same
+        fraction of a boundary edge in both shapes, like the boundary splitting).  False keeps
+        the boundary as split by the size bound (pieces sharing a cut edge must).
     seed : int
         Seed of the random independent sets used by the smoothing.
     coarsen : bool or None
@@ -119,6 +123,7 @@ class CompatibleOptions:
     refit: bool = False
     repair_angle: float | None = 10.0
     repair_trials: int = 30
+    repair_boundary: bool = True
     seed: int = 0
     coarsen: bool | None = None
     kernel: str = "auto"
@@ -320,9 +325,11 @@ def _dense_stats(dense, n, stats, t0):
 
 
 def _refine(P, Q, T, n, bounds, max_vertices, opts, stats):
-    """Edge splitting to the size bounds with smoothing (Fig. 8, third row), then the optional
-    collapses and quality splits."""
+    """Edge splitting to the size bounds with smoothing (Fig. 8, third row), the repair of bad
+    triangles, then the optional collapses and quality splits.  Returns (P, Q, T, n, new): the
+    repair may insert boundary vertices (``new`` marks them among the n)."""
     bound_p, bound_q = bounds
+    new_b = np.zeros(n, dtype=bool)
     smooth, seed = opts.smooth, opts.seed
     compiled = _compiled(opts, n)
     report = {}
@@ -336,9 +343,10 @@ def _refine(P, Q, T, n, bounds, max_vertices, opts, stats):
         P, Q, T = smooth_compatible(P, Q, T, n, seed=seed + 1, compiled=compiled)
         if opts.repair_angle:
             repair = {}
-            P, Q, T = repair_bad_triangles(P, Q, T, n, opts.repair_angle, max_trials=opts.repair_trials,
-                                           seed=seed + 4, report=repair, compiled=compiled)
-            stats["repair_splits"] = repair["splits"]
+            P, Q, T, n, new_b = repair_bad_triangles(
+                P, Q, T, n, opts.repair_angle, max_trials=opts.repair_trials, seed=seed + 4,
+                report=repair, compiled=compiled, split_boundary=opts.repair_boundary)
+            stats["repair"] = repair
     stats["min_angle_length_split"] = _both_min_angle(P, Q, T)
     if smooth and opts.min_angle:
         # quality phase: split the longest edge of triangles below min_angle; kept only if
@@ -353,7 +361,7 @@ def _refine(P, Q, T, n, bounds, max_vertices, opts, stats):
             stats["quality_split"] = True
         else:
             stats["quality_split"] = False
-    return P, Q, T
+    return P, Q, T, n, new_b
 
 
 def compatible_triangulation(a, b, *, max_edge=None, names=("source", "target"), options=None,
@@ -409,7 +417,8 @@ def compatible_triangulation(a, b, *, max_edge=None, names=("source", "target"),
     coarsen = n_input > _DENSE_N if opts.coarsen is None else opts.coarsen
     dense = None
     if coarsen:
-        coarse_opts = dataclasses.replace(opts, coarsen=False, max_vertices=None, split_boundary=False)
+        coarse_opts = dataclasses.replace(opts, coarsen=False, max_vertices=None, split_boundary=False,
+                                          repair_boundary=False)
 
         def build(ac, bc):
             return compatible_triangulation(ac, bc, max_edge=(bound_p, bound_q), names=names,
@@ -429,7 +438,10 @@ def compatible_triangulation(a, b, *, max_edge=None, names=("source", "target"),
         max_vertices = opts.max_vertices
         if max_vertices is None:
             max_vertices = max(30 * n, 3000) if dense is None else _DENSE_VERTS * n
-        P, Q, T = _refine(P, Q, T, n, (bound_p, bound_q), max_vertices, opts, stats)
+        P, Q, T, n, new_b = _refine(P, Q, T, n, (bound_p, bound_q), max_vertices, opts, stats)
+        if new_b.any():
+            corners = np.nonzero(~new_b)[0][corners]
+            stats["n_boundary"] = n
     P, Q, T, stats["min_area_relative"] = _degeneracy_guard(P, Q, T, n, names)
     t4 = time.perf_counter()
     stats["time_split"] = t4 - t3

@@ -16,12 +16,13 @@ Pipeline of :func:`compatible_islands`:
 """
 from __future__ import annotations
 
+import dataclasses
 import time
 from dataclasses import dataclass, field
 
 import numpy as np
 
-from . import compatible_triangulation, match_contours  # the public single-polygon pipeline
+from . import CompatibleOptions, compatible_triangulation, match_contours  # the single-polygon pipeline
 from .hole_cuts import cut_island
 from .island_pairing import classify_outlines, pair_islands
 from .mesh_measures import boundary_edges, min_triangle_angle, polygon_area, triangle_areas
@@ -253,9 +254,12 @@ def compatible_islands(source, target, *, pairing="auto", max_edge=None, detail=
         pcs = cut_island(ls, lt, name=what)
         t3 = time.perf_counter()
         tris = [(pcs.source_points, pcs.target_points, np.zeros((0, 3), dtype=np.int64))]
+        # pieces sharing a cut edge must keep its split points: no boundary vertex may be added
+        piece_opts = dataclasses.replace(options or CompatibleOptions(), repair_boundary=False) \
+            if len(pcs.cuts) else options
         for k, f in enumerate(pcs.pieces):
             ct = compatible_triangulation(pcs.source_points[f], pcs.target_points[f], max_edge=bounds,
-                                          options=options,
+                                          options=piece_opts,
                                           names=(f"{names[0]} {what} piece {k}", f"{names[1]} {what} piece {k}"))
             tris.append((ct.source_points, ct.target_points, ct.triangles))
         t4 = time.perf_counter()

@@ -228,17 +228,24 @@ def smooth_vertices(X, T, movable, rng, sweeps=6, tol=1e-4, other=None, laplace=
     return X
 
 
-def flip_pass(P, Q, T, max_rounds=50, tol=1e-6):
+def flip_pass(P, Q, T, max_rounds=50, tol=1e-6, around=None):
     """Flip interior edges simultaneously in both meshes when legal in both and raising the
-    minimum angle of the two triangles (over both meshes).  Returns (T, number of flips)."""
+    minimum angle of the two triangles (over both meshes).  After the first round only the edges
+    of triangles that changed, or that were held back by a neighbouring flip, are re-judged (the
+    test depends on the two triangles only).  ``around`` (bool mask of triangles, optional):
+    judge only the edges of these in the first round (where vertices moved or triangles were
+    split since the last flip pass).  Returns (T, number of flips)."""
     T = T.copy()
     total = 0
     eps_p = 1e-10 * float(np.max(np.ptp(P, axis=0))) ** 2
     eps_q = 1e-10 * float(np.max(np.ptp(Q, axis=0))) ** 2
+    dirty = np.ones(len(T), dtype=bool) if around is None else around.copy()
     for _ in range(max_rounds):
         t0, t1, a, b, c, d = interior_edges(T)
-        if len(t0) == 0:
+        look = np.nonzero(dirty[t0] | dirty[t1])[0]
+        if len(look) == 0:
             break
+        t0, t1, a, b, c, d = t0[look], t1[look], a[look], b[look], c[look], d[look]
         old = np.minimum.reduce([min_angles(P, T[t0]), min_angles(P, T[t1]),
                                  min_angles(Q, T[t0]), min_angles(Q, T[t1])])
         n0 = np.stack([c, a, d], 1)
@@ -252,9 +259,14 @@ def flip_pass(P, Q, T, max_rounds=50, tol=1e-6):
             break
         ci = np.nonzero(cand)[0]
         sel = independent_edges(t0[ci], t1[ci], (new - old)[ci], len(T))
+        dirty[:] = False
+        dirty[t0[ci[~sel]]] = True       # held back: judge again next round
+        dirty[t1[ci[~sel]]] = True
         ci = ci[sel]
         T[t0[ci]] = n0[ci]
         T[t1[ci]] = n1[ci]
+        dirty[t0[ci]] = True
+        dirty[t1[ci]] = True
         total += len(ci)
     return T, total
 
