@@ -4,10 +4,12 @@
     .venv/bin/python bench/bench_glyphs.py [--resolutions 4,12] [--pairs i:j,O:Q] [--baseline]
 
 Per pair: outlines and holes, boundary vertices of the matched outlines, mesh vertices and
-triangles, time of ``compatible_islands`` (classification, matching, cuts, triangulation,
+triangles, CPU time of ``compatible_islands`` (classification, matching, cuts, triangulation,
 welding) and the part of it spent in the single-polygon triangulation of the pieces, the
 smallest angle in both shapes and the most flipped triangles of the ARAP morph at
-t = 0.1 ... 0.9.  Target: <= 2 s per pair and 0 flips (misses flagged with '!').
+t = 0.1 ... 0.9, one-directional and as Morph Curves morphs by default (flip-free: the symmetric
+variant when the one-directional morph flips).  Target: <= 2 s per pair and 0 flips (misses
+flagged with '!').
 ``--baseline`` adds rows without the splitting of long outline edges (outlines passed to the
 piece triangulation as matched), measured in the same run.  ``--kernel`` picks the vertex
 smoothing (``CompatibleOptions.kernel``; default "auto"); ``--kernel-cache DIR`` keeps compiled
@@ -22,8 +24,6 @@ import sys
 import time
 import warnings
 
-import numpy as np
-
 ROOT = pathlib.Path(__file__).resolve().parents[1]
 sys.path.insert(0, str(ROOT))
 sys.path.insert(0, str(ROOT / "tests"))
@@ -31,9 +31,8 @@ sys.path.insert(0, str(ROOT / "tests"))
 from glyph_data import glyph_outlines  # noqa: E402
 
 import core.planar.islands as islands_module  # noqa: E402
-from core import ARAPInterpolator  # noqa: E402
 from core.engine import jit  # noqa: E402
-from core.planar import CompatibleOptions, compatible_triangulation  # noqa: E402
+from core.planar import CompatibleOptions, compatible_triangulation, flip_free_interpolator  # noqa: E402
 
 PAIRS = [("i", "j"), ("O", "Q"), ("A", "R"), ("B", "8"), ("mix", "nit"), ("Tea", "Top"), ("bad", "pod")]
 TARGET_S = 2.0
@@ -41,18 +40,20 @@ TARGET_S = 2.0
 
 def run(a, b, res, options=None):
     src, tgt = glyph_outlines(a, res), glyph_outlines(b, res)
-    t0 = time.perf_counter()
+    t0, c0 = time.perf_counter(), time.process_time()
     with warnings.catch_warnings():
         warnings.simplefilter("ignore", RuntimeWarning)
         r = islands_module.compatible_islands(src, tgt, options=options)
-    dt = time.perf_counter() - t0
-    m = ARAPInterpolator(r.source_points, r.target_points, r.triangles)
-    flips = max(m.flipped(t) for t in np.arange(1, 10) / 10)
+    dt, wall = time.process_time() - c0, time.perf_counter() - t0
+    choice = flip_free_interpolator(r.source_points, r.target_points, r.triangles)
+    flips = choice.one_way_flips
+    flips_default = choice.symmetric_flips if choice.symmetric else flips
     nb = sum(len(lp) for isl in r.islands for lp in isl.loops)
     holes = sum(len(isl.source_holes) for isl in r.islands)
     return dict(outlines=f"{len(src)}/{len(tgt)}", islands=len(r.islands), holes=holes, boundary=nb,
-                vertices=len(r.source_points), triangles=len(r.triangles), time=dt,
-                pieces=r.stats["time_triangulate"], angle=r.min_angle(), flips=flips)
+                vertices=len(r.source_points), triangles=len(r.triangles), time=dt, wall=wall,
+                pieces=r.stats["time_triangulate"], angle=r.min_angle(), flips=flips,
+                flips_default=flips_default)
 
 
 def main(argv=None):
@@ -75,8 +76,8 @@ def main(argv=None):
     if args.baseline:
         variants.append(("as matched", lambda a, b, ha, hb: (a, b)))
     print("| pair | res | outlines | islands | holes | outline split | boundary | vertices | triangles | "
-          "time (s) | of it pieces (s) | min angle | flips |")
-    print("|---|---|---|---|---|---|---|---|---|---|---|---|---|")
+          "CPU time (s) | wall (s) | of it pieces (wall, s) | min angle | flips | flips (flip-free default) |")
+    print("|---|---|---|---|---|---|---|---|---|---|---|---|---|---|---|")
     for res in (int(r) for r in args.resolutions.split(",")):
         for a, b in pairs:
             for label, fn in variants:
@@ -89,10 +90,11 @@ def main(argv=None):
                 finally:
                     islands_module._subdivide = variants[0][1]
                 t_flag = "!" if s["time"] > TARGET_S else ""
-                f_flag = "!" if s["flips"] else ""
+                f_flag = "!" if s["flips_default"] else ""
                 print(f"| {a} -> {b} | {res} | {s['outlines']} | {s['islands']} | {s['holes']} | {label} | "
                       f"{s['boundary']} | {s['vertices']} | {s['triangles']} | {s['time']:.2f}{t_flag} | "
-                      f"{s['pieces']:.2f} | {s['angle']:.1f} | {s['flips']}{f_flag} |", flush=True)
+                      f"{s['wall']:.2f} | {s['pieces']:.2f} | {s['angle']:.1f} | {s['flips']} | "
+                      f"{s['flips_default']}{f_flag} |", flush=True)
 
 
 if __name__ == "__main__":

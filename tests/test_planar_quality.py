@@ -5,9 +5,12 @@ import warnings
 
 import numpy as np
 import pytest
+from glyph_data import glyph_outlines
 from test_compatible import _assert_on_input_edges, _random_pair
+from test_islands import assert_valid
 
 from core.engine import jit
+from core.planar import CompatibleOptions, compatible_islands, flip_free_interpolator
 from core.planar.compatible import check_compatible, compatible_triangulation
 from core.planar.compatible_mesh import min_angles
 from core.planar.contours import match_contours
@@ -153,3 +156,15 @@ def test_compiled_u_to_t_meets_its_targets():
 def test_kernel_option_is_checked():
     with pytest.raises(ValueError, match="unknown kernel 'fast'"):
         compatible_triangulation([[0, 0], [1, 0], [0, 1]], [[0, 0], [1, 0], [0, 1]], kernel="fast")
+
+
+@needs_numba
+@pytest.mark.parametrize("a,b", [("O", "Q"), ("B", "8"), ("i", "j")])
+def test_compiled_glyph_pairs_weld_and_morph_without_flips(a, b):
+    """Glyphs with holes by the compiled path: the pieces sharing a cut keep its split points (the
+    weld is exact), and the flip-free default morph (Morph Curves) flips nothing."""
+    src, tgt = glyph_outlines(a), glyph_outlines(b)
+    r = compatible_islands(src, tgt, options=CompatibleOptions(kernel="compiled"))
+    assert_valid(r, src, tgt, spacing=0.1)
+    choice = flip_free_interpolator(r.source_points, r.target_points, r.triangles)
+    assert (choice.symmetric_flips if choice.symmetric else choice.one_way_flips) == 0

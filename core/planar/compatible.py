@@ -94,7 +94,7 @@ class CompatibleOptions:
         get compatible splits (or collapses) of an edge at their smallest corner, each kept only
         if it raises the smallest angle around it in both shapes (:mod:`.repair`).  None: off.
     repair_trials : int
-        Most moves the repair tries per mesh (default 30).
+        Most moves the repair tries per 100 boundary vertices (default 30).
     repair_boundary : bool
         Default True: the repair may also insert boundary vertices (collinear, at the same
         fraction of a boundary edge in both shapes, like the boundary splitting).  False keeps
@@ -344,7 +344,7 @@ def _refine(P, Q, T, n, bounds, max_vertices, opts, stats):
         if opts.repair_angle:
             repair = {}
             P, Q, T, n, new_b = repair_bad_triangles(
-                P, Q, T, n, opts.repair_angle, max_trials=opts.repair_trials, seed=seed + 4,
+                P, Q, T, n, opts.repair_angle, max_trials=opts.repair_trials * max(1, n // 100), seed=seed + 4,
                 report=repair, compiled=compiled, split_boundary=opts.repair_boundary)
             stats["repair"] = repair
     stats["min_angle_length_split"] = _both_min_angle(P, Q, T)
