@@ -4,12 +4,17 @@
     .venv/bin/python bench/bench_glyphs.py [--resolutions 4,12] [--pairs i:j,O:Q] [--baseline]
 
 Per pair: outlines and holes, boundary vertices of the matched outlines, mesh vertices and
-triangles, time of ``compatible_islands`` (classification, matching, cuts, triangulation,
+triangles, CPU time of ``compatible_islands`` (classification, matching, cuts, triangulation,
 welding) and the part of it spent in the single-polygon triangulation of the pieces, the
 smallest angle in both shapes and the most flipped triangles of the ARAP morph at
-t = 0.1 ... 0.9.  Target: <= 2 s per pair and 0 flips (misses flagged with '!').
+t = 0.1 ... 0.9, one-directional and as Morph Curves morphs by default (flip-free: the symmetric
+variant when the one-directional morph flips).  Target: <= 2 s per pair and 0 flips (misses
+flagged with '!').
 ``--baseline`` adds rows without the splitting of long outline edges (outlines passed to the
-piece triangulation as matched), measured in the same run.
+piece triangulation as matched), measured in the same run.  ``--kernel`` picks the vertex
+smoothing (``CompatibleOptions.kernel``; default "auto"); ``--kernel-cache DIR`` keeps compiled
+kernels in DIR as the add-on does in its user folder (loading or compiling them is timed apart,
+before the first pair).
 """
 from __future__ import annotations
 
@@ -19,8 +24,6 @@ import sys
 import time
 import warnings
 
-import numpy as np
-
 ROOT = pathlib.Path(__file__).resolve().parents[1]
 sys.path.insert(0, str(ROOT))
 sys.path.insert(0, str(ROOT / "tests"))
@@ -28,26 +31,29 @@ sys.path.insert(0, str(ROOT / "tests"))
 from glyph_data import glyph_outlines  # noqa: E402
 
 import core.planar.islands as islands_module  # noqa: E402
-from core import ARAPInterpolator  # noqa: E402
+from core.engine import jit  # noqa: E402
+from core.planar import CompatibleOptions, compatible_triangulation, flip_free_interpolator  # noqa: E402
 
 PAIRS = [("i", "j"), ("O", "Q"), ("A", "R"), ("B", "8"), ("mix", "nit"), ("Tea", "Top"), ("bad", "pod")]
 TARGET_S = 2.0
 
 
-def run(a, b, res):
+def run(a, b, res, options=None):
     src, tgt = glyph_outlines(a, res), glyph_outlines(b, res)
-    t0 = time.perf_counter()
+    t0, c0 = time.perf_counter(), time.process_time()
     with warnings.catch_warnings():
         warnings.simplefilter("ignore", RuntimeWarning)
-        r = islands_module.compatible_islands(src, tgt)
-    dt = time.perf_counter() - t0
-    m = ARAPInterpolator(r.source_points, r.target_points, r.triangles)
-    flips = max(m.flipped(t) for t in np.arange(1, 10) / 10)
+        r = islands_module.compatible_islands(src, tgt, options=options)
+    dt, wall = time.process_time() - c0, time.perf_counter() - t0
+    choice = flip_free_interpolator(r.source_points, r.target_points, r.triangles)
+    flips = choice.one_way_flips
+    flips_default = choice.symmetric_flips if choice.symmetric else flips
     nb = sum(len(lp) for isl in r.islands for lp in isl.loops)
     holes = sum(len(isl.source_holes) for isl in r.islands)
     return dict(outlines=f"{len(src)}/{len(tgt)}", islands=len(r.islands), holes=holes, boundary=nb,
-                vertices=len(r.source_points), triangles=len(r.triangles), time=dt,
-                pieces=r.stats["time_triangulate"], angle=r.min_angle(), flips=flips)
+                vertices=len(r.source_points), triangles=len(r.triangles), time=dt, wall=wall,
+                pieces=r.stats["time_triangulate"], angle=r.min_angle(), flips=flips,
+                flips_default=flips_default)
 
 
 def main(argv=None):
@@ -55,30 +61,40 @@ def main(argv=None):
     ap.add_argument("--resolutions", default="4,12")
     ap.add_argument("--pairs", default=",".join(f"{a}:{b}" for a, b in PAIRS))
     ap.add_argument("--baseline", action="store_true")
+    ap.add_argument("--kernel", default="auto", choices=jit.KERNELS)
+    ap.add_argument("--kernel-cache", default=None, metavar="DIR")
     args = ap.parse_args(argv)
+    if args.kernel_cache:
+        jit.configure(args.kernel_cache)
+    options = CompatibleOptions(kernel=args.kernel)
+    t0 = time.perf_counter()
+    compatible_triangulation([[0, 0], [1, 0], [1, 1], [0, 1]], [[0, 0], [2, 0], [2, 1], [0, 1]], options=options)
+    print(f"warm-up (a square; compiles or loads the kernels of kernel={args.kernel!r}): "
+          f"{time.perf_counter() - t0:.2f} s\n")
     pairs = [tuple(p.split(":")) for p in args.pairs.split(",")]
     variants = [("split", islands_module._subdivide)]
     if args.baseline:
         variants.append(("as matched", lambda a, b, ha, hb: (a, b)))
     print("| pair | res | outlines | islands | holes | outline split | boundary | vertices | triangles | "
-          "time (s) | of it pieces (s) | min angle | flips |")
-    print("|---|---|---|---|---|---|---|---|---|---|---|---|---|")
+          "CPU time (s) | wall (s) | of it pieces (wall, s) | min angle | flips | flips (flip-free default) |")
+    print("|---|---|---|---|---|---|---|---|---|---|---|---|---|---|---|")
     for res in (int(r) for r in args.resolutions.split(",")):
         for a, b in pairs:
             for label, fn in variants:
                 islands_module._subdivide = fn
                 try:
-                    s = run(a, b, res)
+                    s = run(a, b, res, options)
                 except (ValueError, RuntimeError) as exc:
                     print(f"| {a} -> {b} | {res} | | | | {label} | error: {exc} |")
                     continue
                 finally:
                     islands_module._subdivide = variants[0][1]
                 t_flag = "!" if s["time"] > TARGET_S else ""
-                f_flag = "!" if s["flips"] else ""
+                f_flag = "!" if s["flips_default"] else ""
                 print(f"| {a} -> {b} | {res} | {s['outlines']} | {s['islands']} | {s['holes']} | {label} | "
                       f"{s['boundary']} | {s['vertices']} | {s['triangles']} | {s['time']:.2f}{t_flag} | "
-                      f"{s['pieces']:.2f} | {s['angle']:.1f} | {s['flips']}{f_flag} |", flush=True)
+                      f"{s['wall']:.2f} | {s['pieces']:.2f} | {s['angle']:.1f} | {s['flips']} | "
+                      f"{s['flips_default']}{f_flag} |", flush=True)
 
 
 if __name__ == "__main__":
