@@ -118,9 +118,10 @@ def memory_put(key: str, morph) -> None:
             _evict_memory()
 
 
-#: Bytes per vertex + face of a Surface-mode morph (measured like CHOLESKY_BYTES_PER_ROW; Volume
+#: Bytes per vertex + triangle of a Surface-mode morph, as :func:`footprint` counts it (measured
+#: 596 on the horse, 623 on a 126k-vertex Suzanne, its apexes condensed out of the factor; Volume
 #: mode is smaller: its tet mesh does not grow with the surface).
-BYTES_PER_ELEMENT = 1400
+BYTES_PER_ELEMENT = 650
 
 
 def make_room(n_vertices: int, n_faces: int) -> None:

@@ -40,9 +40,14 @@ def test_memory_cache_is_bounded_least_recently_used_first(bpy, blender, cache, 
     cache.clear_memory()
     assert not bake(bpy, 1.1)
     _, one = cache.memory_usage()
-    assert one > 1 << 20  # the estimate covers the arrays and the factor of a 3,200-vertex morph
-    prefs.memory_cache_mb = int(np.ceil(2.5 * one / cache.MB))
+    assert one > 1 << 20  # the estimate covers the arrays and the factor of a 1,600-vertex morph
+    src = bpy.data.objects["Src"].data
+    src.calc_loop_triangles()
+    room = cache.BYTES_PER_ELEMENT * (len(src.vertices) + len(src.loop_triangles))  # made before each build
+    # room for one entry and a new build, not for two entries and a new build
+    prefs.memory_cache_mb = int(np.ceil((1.5 * one + room) / cache.MB))
     limit = prefs.memory_cache_mb * cache.MB
+    assert one + room <= limit < 2 * one + room
     for stretch in (1.2, 1.3):
         assert not bake(bpy, stretch)
     n, used = cache.memory_usage()
