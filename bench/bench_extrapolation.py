@@ -1,6 +1,7 @@
 """Benchmark of 2D extrapolation (t = -0.5 and 1.5) and of the distortion of the compatible maps.
 
     .venv/bin/python bench/bench_extrapolation.py [--limit N] [--no-refit] [--steps 10] [--glyphs]
+                                                  [--option NAME=VALUE ...]
 
 On the demo pair (elephant-16 -> elephant-19 rearing up 75 degrees, as scripts/demo.py builds it)
 and on the 57 real pairs of bench/bench_2d.py: flipped triangles at t = -0.5 / 1.5 of
@@ -15,11 +16,13 @@ and, unless --no-refit, the same after the flip-free symmetric Dirichlet refit o
 median stretch of the maps and the minimum angle before / after.  In-between flips (t = 0.1..0.9,
 flip-free default) are counted too.  CPU seconds of this process.  ``--glyphs``: instead, the glyph
 pairs of bench/bench_glyphs.py at text resolution 4 and Detail 8 (Morph Curves' defaults, by
-core.compatible_islands), without the refit.
+core.compatible_islands), without the refit.  ``--option``: a compatible_triangulation option
+(e.g. refit=True, the refit before the splitting and smoothing), as in bench/bench_2d.py.
 """
 from __future__ import annotations
 
 import argparse
+import ast
 import pathlib
 import sys
 import time
@@ -68,13 +71,13 @@ def real_pairs(limit):
     return out
 
 
-def triangulation(a, b):
+def triangulation(a, b, options):
     """(P, Q, T, boundary vertex count) of one outline each, or of lists of glyph outlines (their
     boundary vertices are not numbered first: no count, no refit)."""
     if isinstance(a, list):
         r = compatible_islands(a, b, detail=8.0)
         return r.source_points, r.target_points, r.triangles, None
-    ct = compatible_triangulation_from_contours(a, b)
+    ct = compatible_triangulation_from_contours(a, b, **options)
     return ct.source_points, ct.target_points, ct.triangles, len(ct.boundary)
 
 
@@ -105,7 +108,10 @@ def main(argv=None):
     ap.add_argument("--no-refit", action="store_true")
     ap.add_argument("--steps", type=int, default=10, help="local/global steps of the rotation refit")
     ap.add_argument("--glyphs", action="store_true", help="the glyph pairs instead of the real pairs")
+    ap.add_argument("--option", action="append", default=[], metavar="NAME=VALUE",
+                    help="a compatible_triangulation option, e.g. refit=True (repeatable)")
     args = ap.parse_args(argv)
+    options = {k: ast.literal_eval(v) for k, _, v in (o.partition("=") for o in args.option)}
     if args.glyphs:
         cases = [(f'"{a}" -> "{b}"', glyph_outlines(a, 4), glyph_outlines(b, 4)) for a, b in GLYPH_PAIRS]
     else:
@@ -122,7 +128,7 @@ def main(argv=None):
             warnings.simplefilter("ignore", RuntimeWarning)
             t0 = time.process_time()
             try:
-                P, Q, T, n = triangulation(a, b)
+                P, Q, T, n = triangulation(a, b, options)
             except ValueError as exc:
                 print(f"| {name} | error: {str(exc)[:80]} |")
                 continue
