@@ -151,6 +151,8 @@ def test_nonmanifold_and_unreferenced_vertices_warn():
     assert "non-manifold" in text and "1 vertices are not used by any face" in text
     np.testing.assert_allclose(m(0.5)[5], V[5] + 0.5)  # unreferenced vertex moves linearly
     np.testing.assert_allclose(m(0.5), V + 0.5, atol=1e-9)  # a translation stays a translation
+    ts = [-0.5, 0.25, 1.0]  # frames() reads only the surface rows of the tet morph: same as single frames
+    np.testing.assert_allclose(m.frames(ts), np.array([m(t) for t in ts]), rtol=0, atol=1e-12)
 
 
 # ---------------------------------------------------------------------------- cylinder
@@ -303,6 +305,8 @@ def test_surface_mode_tiny_faces_get_no_tet():
     assert m.tets.shape[0] == 4
     assert any("get no tetrahedron" in w for w in m.report.warnings)
     np.testing.assert_allclose(m(1.0), V * 1.1, atol=1e-12)
+    ts = [0.0, 0.5, 1.5]  # the sliver's vertex moves linearly in frames() too
+    np.testing.assert_allclose(m.frames(ts), np.array([m(t) for t in ts]), rtol=0, atol=1e-12)
 
 
 def test_frames_and_bad_t(cylinder_morphs):

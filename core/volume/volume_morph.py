@@ -364,7 +364,8 @@ class VolumeMorph:
         out = np.empty((k, self.n, 3))
         used = np.ones(self.n, dtype=bool)
         used[self._linear_vertices] = False
-        out[:, used] = X[:, self._surface_rows]
+        rows = self._surface_rows
+        out[:, used] = X if X.shape[1] == len(rows) else X[:, rows]  # only the surface rows, or all tet rows
         L = self._linear_vertices
         out[:, L] = (1.0 - ts)[:, None, None] * self.source[L] + ts[:, None, None] * self.target[L]
         return out
@@ -384,8 +385,10 @@ class VolumeMorph:
             raise ValueError("every t must be a finite number")
         if ts.size == 0:
             return np.zeros((0, self.n, 3))
-        if self.mode == "surface" and self._surface_rows is None:  # the surface rows come first
-            return self.tet_morph.frames(ts, rows=self.n)
+        if self.mode == "surface":  # the tet mesh's first rows are the surface vertices it keeps, in order
+            if self._surface_rows is None:
+                return self.tet_morph.frames(ts, rows=self.n)
+            return self._surface_from_tets(self.tet_morph.frames(ts, rows=len(self._surface_rows)), ts)
         X = self.tet_morph.frames(ts)
         return self._surface_from_tets(np.asarray(X), ts)
 
