@@ -1,10 +1,10 @@
 # SPDX-License-Identifier: GPL-3.0-or-later
 """How many frames to evaluate in one call: as many as fit a memory budget.
 
-Evaluating k frames at once builds k copies of the per-simplex maps A(t) and of the solution, so a
-block of 32 frames of a 126k-vertex Surface-mode morph adds ~550 MB to the peak. Blocks are sized
-from the vertex count so that their temporaries stay within :data:`BLOCK_BUDGET`; small meshes keep
-blocks of :data:`MAX_BLOCK` (one multi-column back-substitution for many frames).
+Each frame of a block is kept until the block is returned, and the engine overlaps one frame's
+right-hand side with the previous frame's solve only inside a call: blocks should be long enough for
+that, and short enough that their frames stay within :data:`BLOCK_BUDGET`. Blocks are sized from
+the vertex count; small meshes get blocks of :data:`MAX_BLOCK`.
 """
 from __future__ import annotations
 
@@ -14,9 +14,10 @@ from .heap import release_free_memory
 
 MAX_BLOCK = 32
 BLOCK_BUDGET = 96 << 20
-#: Peak bytes per surface vertex and frame in one block (measured: ~35 MB per frame at 126k
-#: vertices in Surface mode, two simplices per vertex; Volume and 2D morphs need less).
-BYTES_PER_VERTEX_FRAME = 300
+#: Peak bytes per surface vertex and frame in one block (measured at 126k vertices: Surface mode
+#: ~24, its frames holding the surface only; Volume mode ~72, the tet frames and the embedding's
+#: product; with a margin: 7 frames per block at 126k vertices).
+BYTES_PER_VERTEX_FRAME = 100
 
 
 def frame_block(n_vertices: int) -> int:

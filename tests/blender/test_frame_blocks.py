@@ -8,7 +8,7 @@ import numpy as np
 def test_block_size_follows_the_mesh_size(blender):
     fb = sys.modules[f"{blender.module.__name__}.operators.frame_blocks"]
     assert fb.frame_block(500) == fb.MAX_BLOCK
-    assert 1 <= fb.frame_block(126_000) <= 3
+    assert 4 <= fb.frame_block(126_000) < fb.MAX_BLOCK  # long enough to overlap right-hand sides and solves
     assert fb.frame_block(10_000_000) == 1
     assert fb.BYTES_PER_VERTEX_FRAME * 126_000 * fb.frame_block(126_000) <= fb.BLOCK_BUDGET
 
