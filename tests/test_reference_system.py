@@ -4,7 +4,7 @@ import pytest
 
 from core.engine import jit
 from core.engine.affine import rotation_2d
-from core.engine.frame_blocks import frames_in_blocks, overlapped_frames
+from core.engine.frame_blocks import frames_in_blocks, frames_overlapped_if_faster, overlapped_frames
 from core.engine.primitives import triangle_grid
 from core.engine.reference_system import Placement, ReferenceEnergy, ReferenceSystem, maps_from_factors
 
@@ -121,3 +121,18 @@ def test_compiled_gauge_of_several_components_agrees_with_numpy(monkeypatch, anc
             np.testing.assert_allclose(placed[True][anchor], goal.anchor, atol=1e-12)
         else:
             np.testing.assert_allclose(system.centroids(placed[True])[c], goal.centroids[c], atol=1e-12)
+
+
+@pytest.mark.parametrize("overlap", [None, True, False])
+def test_frames_overlapped_if_faster_fill_every_frame_and_decide_once(overlap):
+    ts = np.linspace(0.0, 1.0, 9)
+    out = np.full((len(ts), 1, 1), np.nan)
+
+    def finish(b, t, row):
+        row[0] = b
+
+    choice = frames_overlapped_if_faster(ts, lambda t: np.array([[3.0 * t]]), finish, out, overlap)
+    np.testing.assert_array_equal(out[:, 0, 0], 3.0 * ts)
+    assert choice in (True, False) if overlap is None else choice is overlap
+    # too few frames to measure: looped, still undecided
+    assert frames_overlapped_if_faster(ts[:3], lambda t: np.array([[t]]), finish, out[:3]) is None

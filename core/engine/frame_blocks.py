@@ -12,7 +12,7 @@ from concurrent.futures import ThreadPoolExecutor
 
 import numpy as np
 
-__all__ = ["frames_in_blocks", "overlapped_frames"]
+__all__ = ["frames_in_blocks", "overlapped_frames", "frames_overlapped_if_faster"]
 
 
 def frames_in_blocks(ts, solve_block, out, widest, width=None):
@@ -73,3 +73,29 @@ def overlapped_frames(ts, rhs, finish, out):
                 pending = pool.submit(started_rhs, ts[i + 1], started)
                 started.wait()
             finish(b, ts[i], out[i : i + 1])
+
+
+def _looped_frames(ts, rhs, finish, out):
+    for i, t in enumerate(ts):
+        finish(rhs(t), t, out[i : i + 1])
+
+
+def frames_overlapped_if_faster(ts, rhs, finish, out, overlap=None):
+    """Fill out like overlapped_frames, overlapped or as a plain loop; return the choice.
+
+    overlap: the choice of an earlier call, or None: measure it on these frames -- two frames
+    looped, then three overlapped; overlapping is kept only if clearly (>= 10%) cheaper per frame.
+    It pays when a core is free; on a machine whose cores are all busy, handing the GIL between
+    the threads costs more than it saves. Returns None while too few frames came to decide.
+    """
+    if overlap is not None or len(ts) < 6:
+        (overlapped_frames if overlap else _looped_frames)(ts, rhs, finish, out)
+        return overlap
+    t0 = time.perf_counter()
+    _looped_frames(ts[:2], rhs, finish, out[:2])
+    t1 = time.perf_counter()
+    overlapped_frames(ts[2:5], rhs, finish, out[2:5])
+    t2 = time.perf_counter()
+    overlap = (t2 - t1) / 3 < 0.9 * (t1 - t0) / 2
+    (overlapped_frames if overlap else _looped_frames)(ts[5:], rhs, finish, out[5:])
+    return overlap

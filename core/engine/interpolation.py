@@ -37,7 +37,7 @@ from .affine import (
     proper_svd,
     rotation_2d,
 )
-from .frame_blocks import frames_in_blocks, overlapped_frames
+from .frame_blocks import frames_in_blocks, frames_overlapped_if_faster
 from .linear_solve import SPDFactor
 from .quality import count_flipped, rigidity_error
 from .reference_system import WEIGHTINGS, Placement, ReferenceEnergy, ReferenceSystem
@@ -253,6 +253,7 @@ class ARAPInterpolator:
         compiled = kernel == "compiled" or (kernel == "auto" and jit.worth_compiling(len(s)))
         self.kernel = "compiled" if compiled and rotation == "polar" else "numpy"
         self._block_frames = None  # frames per solve() call, measured by frames()
+        self._overlap = None  # compiled: overlap right-hand sides and solves in frames()? measured there
 
         diag = float(np.linalg.norm(np.ptp(np.vstack([p, q]), axis=0)))
         scale = max(diag, np.finfo(float).tiny)
@@ -378,7 +379,8 @@ class ARAPInterpolator:
         (k, rows, d) (e.g. the surface of a Surface-mode tet mesh, without its apexes).
 
         With the compiled pass, frame i + 1's right-hand side is built on a second core while
-        frame i is back-substituted (core.engine.frame_blocks.overlapped_frames). Otherwise
+        frame i is back-substituted (core.engine.frame_blocks.overlapped_frames) where the first
+        long enough call measured that to pay, else frames are looped. Otherwise
         non-symmetric morphs may back-substitute several frames per solver call: the first long
         enough call measures whether that pays (core.engine.frame_blocks), later calls use the
         width found (1: a loop of morph(t)).
@@ -402,7 +404,8 @@ class ARAPInterpolator:
                 if rows < n:
                     row[0] = whole[0, :rows]
 
-            overlapped_frames(ts, lambda t: self._rhs_forward(t)[free], finish, out)
+            self._overlap = frames_overlapped_if_faster(ts, lambda t: self._rhs_forward(t)[free], finish, out,
+                                                        self._overlap)
             self._block_frames = 1
             return out
         widest = max(1, self._system.block_columns // d)

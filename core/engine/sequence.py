@@ -41,7 +41,7 @@ import numpy as np
 
 from . import jit
 from .affine import batched_det, batched_inv, edge_matrices, polar_decomposition
-from .frame_blocks import frames_in_blocks, overlapped_frames
+from .frame_blocks import frames_in_blocks, frames_overlapped_if_faster
 from .key_splines import KeySpline
 from .quality import count_flipped, rigidity_error, signed_volumes
 from .reference_system import Placement, ReferenceEnergy, ReferenceSystem
@@ -289,6 +289,7 @@ class ARAPSequence:
         if isinstance(anchor, int):
             self._anchor_table = self.spline.table(keys[:, anchor])
         self._block_frames = None  # frames per solver call, measured by frames()
+        self._overlap = None  # compiled: overlap right-hand sides and solves in frames()? measured there
         self._setup_pass(kernel)
 
     def _setup_pass(self, kernel):
@@ -391,8 +392,9 @@ class ARAPSequence:
         n, d = self.keys.shape[1:]
         out = np.empty((len(ts), n, d))
         if self._pass is not None:  # compiled: overlap each frame's right-hand side with the last one's solve
-            overlapped_frames(ts, lambda t: self._rhs([t]),
-                              lambda b, t, row: self._system.positions(b, [self._placement(t)], row), out)
+            self._overlap = frames_overlapped_if_faster(
+                ts, lambda t: self._rhs([t]), lambda b, t, row: self._system.positions(b, [self._placement(t)], row),
+                out, self._overlap)
             self._block_frames = 1
             return out
         widest = max(1, self._system.block_columns // d)
