@@ -90,6 +90,14 @@ def key_coords(kb) -> np.ndarray:
     return co.reshape(-1, 3).astype(np.float64)
 
 
+def check_relative_keys(obj) -> None:
+    """MorphError for absolute shape keys: they play by their positions on the evaluation time, so
+    a new key would change what the mesh shows (the in-betweens are relative keys)."""
+    if not obj.data.shape_keys.use_relative:
+        raise MorphError(f"Mesh '{obj.name}' has absolute shape keys (Relative is off in its Shape Keys panel); "
+                         "turn Relative on: the ARAP in-betweens are relative shape keys")
+
+
 def find_keys(context, object_name: str, source_key: str, target_key: str):
     """(object, source key block, target key block), or MorphError saying what is missing.
     Defaults: the active object, its active shape key as the target, that key's reference key
@@ -103,6 +111,7 @@ def find_keys(context, object_name: str, source_key: str, target_key: str):
     keys = obj.data.shape_keys
     if keys is None or len(keys.key_blocks) < 2:
         raise MorphError(f"Mesh '{obj.name}' needs at least two shape keys (Object Data ▸ Shape Keys ▸ +)")
+    check_relative_keys(obj)
     blocks = keys.key_blocks
 
     def block(name, role):

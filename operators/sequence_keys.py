@@ -10,7 +10,7 @@ import numpy as np
 
 from .errors import MorphError
 from .mesh_io import MeshData, check_shape
-from .morph_shape_keys import RECORD
+from .morph_shape_keys import RECORD, check_relative_keys
 from .selection import check_scale, selected_and_active, type_phrase
 from .viewport_shapes import ShownPair, evaluated_counts, plan_shown_pair, topology_message, topology_tail
 
@@ -73,6 +73,7 @@ def shape_key_object(context, obj_name: str):
     if obj.data.shape_keys is None or len(obj.data.shape_keys.key_blocks) < 2:
         raise MorphError(f"Mesh '{obj.name}' needs at least two shape keys for a sequence "
                          "(Object Data ▸ Shape Keys ▸ +)")
+    check_relative_keys(obj)
     return obj
 
 

@@ -370,3 +370,18 @@ def test_sequence_keys_with_a_mirror_placed_differently_are_exact_at_their_frame
     for key, frame in zip(keys, (1, 5, 9)):
         shown, played = shown_world(bpy, key, frame), shown_world(bpy, new, frame)
         assert played.shape == shown.shape and np.abs(played - shown).max() < 1e-5 * 4
+
+
+def test_absolute_shape_keys_are_refused_and_left_as_they_were(bpy):
+    """Absolute shape keys (Relative off) play by their positions on the evaluation time: a new key
+    would change what the mesh shows; the in-betweens are relative keys."""
+    v, f = tube(rings=4, segments=8)
+    ob, _ = keyed_tube(bpy, "Abs", v * [1.0, 1.0, 2.0])
+    ob.data.shape_keys.use_relative = False
+    ob.data.shape_keys.eval_time = 5.0
+    todo = r"Mesh 'Abs' has absolute shape keys \(Relative is off in its Shape Keys panel\); turn Relative on"
+    refused(bpy, bpy.ops.arap_morph.morph_shape_keys, todo, object="Abs", source_key="Basis", target_key="Pose",
+            mode='SURFACE')
+    refused(bpy, bpy.ops.arap_morph.morph_sequence, todo, key_source='SHAPE_KEYS', object="Abs", mode='SURFACE',
+            keys=[{"name": "Basis", "frame": 1}, {"name": "Pose", "frame": 5}])
+    assert [k.name for k in ob.data.shape_keys.key_blocks] == ["Basis", "Pose"]
