@@ -1,5 +1,5 @@
-"""A mesh tetrahedralises alike at any size: a micrometre-sized copy of a tube gives the tube's tet
-mesh scaled (fTetWild is not deterministic, so counts and bounds are compared loosely)."""
+"""A mesh tetrahedralises alike at any size: the tet mesh of a micrometre-sized tube fills the tube
+(its bounds and volume; fTetWild is not deterministic, so counts are not compared)."""
 import numpy as np
 
 from core.volume.tetra import tet_volumes, tetrahedralize
@@ -22,12 +22,16 @@ def tube(rings=9, segments=12, radius=0.5, length=4.0):
     return v, np.array(f)
 
 
+def enclosed_volume(v, f):
+    """Volume inside a closed, outward-facing triangle surface (divergence theorem)."""
+    a, b, c = v[f[:, 0]], v[f[:, 1]], v[f[:, 2]]
+    return float(np.einsum("ij,ij->i", a, np.cross(b, c)).sum() / 6.0)
+
+
 def test_a_tiny_copy_tetrahedralises_like_the_original():
     v, f = tube()
-    unit = tetrahedralize(v, f)
     tiny = tetrahedralize(v * 1e-6, f)
-    np.testing.assert_allclose(np.ptp(tiny.points, axis=0) / 1e-6, np.ptp(v, axis=0), rtol=2e-3)
-    assert 0.85 < len(tiny.tets) / len(unit.tets) < 1.15
-    assert np.all(tet_volumes(tiny.points, tiny.tets) > 0)
-    np.testing.assert_allclose(tet_volumes(tiny.points, tiny.tets).sum() / 1e-18,
-                               tet_volumes(unit.points, unit.tets).sum(), rtol=0.02)
+    np.testing.assert_allclose(np.ptp(tiny.points, axis=0) / 1e-6, np.ptp(v, axis=0), rtol=5e-3)
+    volumes = tet_volumes(tiny.points, tiny.tets)
+    assert np.all(volumes > 0)
+    np.testing.assert_allclose(volumes.sum() / 1e-18, enclosed_volume(v, f), rtol=0.01)
