@@ -38,7 +38,13 @@ from .common import (
 )
 from .errors import MorphError
 from .mesh_io import check_shape, matrix_np, new_mesh_object_from, read_mesh_object
-from .morph_shape_keys import fitted_prefix, key_coords, remove_shape_key_morph, write_inbetweens
+from .morph_shape_keys import (
+    fitted_prefix,
+    key_coords,
+    masked_key_message,
+    remove_shape_key_morph,
+    write_inbetweens,
+)
 from .runner import (
     AUTO_SAMPLES,
     MAX_AUTO_INBETWEENS,
@@ -239,6 +245,7 @@ keys of one mesh), each key at its frame, all played by one Morph control t"""
         if first != blocks[0] and first.value != 1.0:
             work.messages.append(('WARNING', f"The in-betweens are relative to '{first.name}', which is at "
                                              f"{first.value:g}: set it to 1 to see the sequence start there"))
+        work.messages += [('WARNING', masked_key_message(blocks[n])) for n in work.names if blocks[n].vertex_group]
         on = [n for n in work.names[1:] if blocks[n].value != 0.0 and blocks[n].relative_key == first]
         if on:
             work.messages.append(('WARNING', f"'{on[0]}' is at {blocks[on[0]].value:g} and adds to the morph; set "

@@ -98,6 +98,12 @@ def check_relative_keys(obj) -> None:
                          "turn Relative on: the ARAP in-betweens are relative shape keys")
 
 
+def masked_key_message(kb) -> str:
+    """A key masked by a vertex group shows only in that group; the morph reads the whole key."""
+    return (f"Shape key '{kb.name}' is masked by vertex group '{kb.vertex_group}': the morph goes to the whole "
+            "key; clear its Vertex Group to see the same")
+
+
 def find_keys(context, object_name: str, source_key: str, target_key: str):
     """(object, source key block, target key block), or MorphError saying what is missing.
     Defaults: the active object, its active shape key as the target, that key's reference key
@@ -183,6 +189,7 @@ class ARAP_MORPH_OT_morph_shape_keys(MorphRunner, PathSettings, VolumeSettings, 
         faces = faces.reshape(-1, 3).astype(np.int64)
         for kb, co in ((src, a), (tgt, b)):
             check_shape(f"Shape key '{kb.name}' of '{obj.name}'", co, faces)
+        messages += [('WARNING', masked_key_message(kb)) for kb in (src, tgt) if kb.vertex_group]
         if src != obj.data.shape_keys.reference_key and src.value != 1.0:
             messages.append(('WARNING', f"The in-betweens are relative to '{src.name}', which is at {src.value:g}: "
                                         "set it to 1 to see the morph start there"))

@@ -385,3 +385,20 @@ def test_absolute_shape_keys_are_refused_and_left_as_they_were(bpy):
     refused(bpy, bpy.ops.arap_morph.morph_sequence, todo, key_source='SHAPE_KEYS', object="Abs", mode='SURFACE',
             keys=[{"name": "Basis", "frame": 1}, {"name": "Pose", "frame": 5}])
     assert [k.name for k in ob.data.shape_keys.key_blocks] == ["Basis", "Pose"]
+
+
+def test_a_key_masked_by_a_vertex_group_is_named(bpy, capfd):
+    v, _ = tube(rings=4, segments=8)
+    ob, _ = keyed_tube(bpy, "Masked", v * [1.0, 1.0, 2.0])
+    group = ob.vertex_groups.new(name="Top")
+    group.add([0, 1, 2], 1.0, 'REPLACE')
+    ob.data.shape_keys.key_blocks["Pose"].vertex_group = "Top"
+    capfd.readouterr()
+    assert bpy.ops.arap_morph.morph_shape_keys(object="Masked", source_key="Basis", target_key="Pose",
+                                               mode='SURFACE', frame_start=1, frame_end=5) == {'FINISHED'}
+    assert ("Shape key 'Pose' is masked by vertex group 'Top': the morph goes to the whole key; clear its "
+            "Vertex Group to see the same") in capfd.readouterr().out
+    assert bpy.ops.arap_morph.morph_sequence(key_source='SHAPE_KEYS', object="Masked", mode='SURFACE',
+                                             keys=[{"name": "Basis", "frame": 1}, {"name": "Pose", "frame": 5}]) \
+        == {'FINISHED'}
+    assert "Shape key 'Pose' is masked by vertex group 'Top'" in capfd.readouterr().out
