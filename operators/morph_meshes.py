@@ -107,7 +107,7 @@ def build_mesh_morph(src, tgt, faces, *, method, mode, edge_length, names, cache
         morph = core.VolumeMorph(src, tgt, faces, mode=mode.lower(), symmetric=symmetric,
                                  progress=progress_and_trim, edge_length=edge_length)
     except ValueError as exc:
-        raise MorphError(f"Cannot morph these meshes: {exc}") from exc
+        raise MorphError(f"Cannot morph '{names[0]}' into '{names[1]}': {exc}") from exc
     if use_cache:
         try:
             morph.save(path)

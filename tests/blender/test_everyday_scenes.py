@@ -402,3 +402,10 @@ def test_a_key_masked_by_a_vertex_group_is_named(bpy, capfd):
                                              keys=[{"name": "Basis", "frame": 1}, {"name": "Pose", "frame": 5}]) \
         == {'FINISHED'}
     assert "Shape key 'Pose' is masked by vertex group 'Top'" in capfd.readouterr().out
+
+
+def test_a_refusal_of_the_numerics_names_both_objects(bpy, pair):
+    v, f = tube(rings=4, segments=8)
+    mesh_object(bpy, "Flat", v * [1.0, 1.0, 0.0], f, location=(2, 0, 0))
+    refused(bpy, bpy.ops.arap_morph.morph_meshes, r"Cannot morph 'A' into 'Flat': target simplices .* have zero size",
+            source="A", target="Flat", mode='SURFACE', method='ARAP_SYMMETRIC')
