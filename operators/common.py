@@ -79,7 +79,8 @@ def check_t_range(t_min: float, t_max: float) -> None:
             raise MorphError(f"{name} ({t:g}) must be a number from {-T_LIMIT:g} to {T_LIMIT:g} "
                              "(0 = source, 1 = target)")
     if t_max <= t_min:
-        raise MorphError(f"T Max ({t_max:g}) must be above T Min ({t_min:g})")
+        raise MorphError(f"T Max ({t_max:g}) must be above T Min ({t_min:g}); to play the morph backwards, swap "
+                         "the source and the target (or edit the t F-curve after the bake)")
 
 
 #: Tet Edge Length: 0 (automatic) or this range, relative to the bounding-box diagonal.

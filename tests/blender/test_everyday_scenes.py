@@ -409,3 +409,13 @@ def test_a_refusal_of_the_numerics_names_both_objects(bpy, pair):
     mesh_object(bpy, "Flat", v * [1.0, 1.0, 0.0], f, location=(2, 0, 0))
     refused(bpy, bpy.ops.arap_morph.morph_meshes, r"Cannot morph 'A' into 'Flat': target simplices .* have zero size",
             source="A", target="Flat", mode='SURFACE', method='ARAP_SYMMETRIC')
+
+
+def test_a_reversed_t_range_says_how_to_play_backwards(bpy, pair):
+    for op, args in mesh_operators(bpy):
+        refused(bpy, op, r"T Max \(0\) must be above T Min \(1\); to play the morph backwards, swap the source "
+                r"and the target \(or edit the t F-curve after the bake\)", t_min=1.0, t_max=0.0, **args)
+    filled(bezier_outline(bpy, "C1", blob(8)))
+    filled(bezier_outline(bpy, "C2", blob(6), location=(3, 0, 0)))
+    refused(bpy, bpy.ops.arap_morph.morph_curves, r"T Max \(0\) must be above T Min \(1\); to play",
+            source="C1", target="C2", t_min=1.0, t_max=0.0)
