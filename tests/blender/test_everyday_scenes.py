@@ -370,3 +370,52 @@ def test_sequence_keys_with_a_mirror_placed_differently_are_exact_at_their_frame
     for key, frame in zip(keys, (1, 5, 9)):
         shown, played = shown_world(bpy, key, frame), shown_world(bpy, new, frame)
         assert played.shape == shown.shape and np.abs(played - shown).max() < 1e-5 * 4
+
+
+def test_absolute_shape_keys_are_refused_and_left_as_they_were(bpy):
+    """Absolute shape keys (Relative off) play by their positions on the evaluation time: a new key
+    would change what the mesh shows; the in-betweens are relative keys."""
+    v, f = tube(rings=4, segments=8)
+    ob, _ = keyed_tube(bpy, "Abs", v * [1.0, 1.0, 2.0])
+    ob.data.shape_keys.use_relative = False
+    ob.data.shape_keys.eval_time = 5.0
+    todo = r"Mesh 'Abs' has absolute shape keys \(Relative is off in its Shape Keys panel\); turn Relative on"
+    refused(bpy, bpy.ops.arap_morph.morph_shape_keys, todo, object="Abs", source_key="Basis", target_key="Pose",
+            mode='SURFACE')
+    refused(bpy, bpy.ops.arap_morph.morph_sequence, todo, key_source='SHAPE_KEYS', object="Abs", mode='SURFACE',
+            keys=[{"name": "Basis", "frame": 1}, {"name": "Pose", "frame": 5}])
+    assert [k.name for k in ob.data.shape_keys.key_blocks] == ["Basis", "Pose"]
+
+
+def test_a_key_masked_by_a_vertex_group_is_named(bpy, capfd):
+    v, _ = tube(rings=4, segments=8)
+    ob, _ = keyed_tube(bpy, "Masked", v * [1.0, 1.0, 2.0])
+    group = ob.vertex_groups.new(name="Top")
+    group.add([0, 1, 2], 1.0, 'REPLACE')
+    ob.data.shape_keys.key_blocks["Pose"].vertex_group = "Top"
+    capfd.readouterr()
+    assert bpy.ops.arap_morph.morph_shape_keys(object="Masked", source_key="Basis", target_key="Pose",
+                                               mode='SURFACE', frame_start=1, frame_end=5) == {'FINISHED'}
+    assert ("Shape key 'Pose' is masked by vertex group 'Top': the morph goes to the whole key; clear its "
+            "Vertex Group to see the same") in capfd.readouterr().out
+    assert bpy.ops.arap_morph.morph_sequence(key_source='SHAPE_KEYS', object="Masked", mode='SURFACE',
+                                             keys=[{"name": "Basis", "frame": 1}, {"name": "Pose", "frame": 5}]) \
+        == {'FINISHED'}
+    assert "Shape key 'Pose' is masked by vertex group 'Top'" in capfd.readouterr().out
+
+
+def test_a_refusal_of_the_numerics_names_both_objects(bpy, pair):
+    v, f = tube(rings=4, segments=8)
+    mesh_object(bpy, "Flat", v * [1.0, 1.0, 0.0], f, location=(2, 0, 0))
+    refused(bpy, bpy.ops.arap_morph.morph_meshes, r"Cannot morph 'A' into 'Flat': target simplices .* have zero size",
+            source="A", target="Flat", mode='SURFACE', method='ARAP_SYMMETRIC')
+
+
+def test_a_reversed_t_range_says_how_to_play_backwards(bpy, pair):
+    for op, args in mesh_operators(bpy):
+        refused(bpy, op, r"T Max \(0\) must be above T Min \(1\); to play the morph backwards, swap the source "
+                r"and the target \(or edit the t F-curve after the bake\)", t_min=1.0, t_max=0.0, **args)
+    filled(bezier_outline(bpy, "C1", blob(8)))
+    filled(bezier_outline(bpy, "C2", blob(6), location=(3, 0, 0)))
+    refused(bpy, bpy.ops.arap_morph.morph_curves, r"T Max \(0\) must be above T Min \(1\); to play",
+            source="C1", target="C2", t_min=1.0, t_max=0.0)
