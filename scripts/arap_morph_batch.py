@@ -189,6 +189,12 @@ def fail(message: str, code: int = 1):
     sys.exit(code)
 
 
+def extension_t_limit(bpy) -> float:
+    """The add-on's bound on |T Min| and |T Max| (its operators refuse what lies beyond)."""
+    module = getattr(bpy.types, OP_NAME).__module__  # <package>.operators.morph_meshes
+    return sys.modules[module.rsplit(".", 1)[0] + ".common"].T_LIMIT
+
+
 def main(argv=None) -> int:
     args = parse_args(script_argv() if argv is None else argv)
     try:
@@ -226,6 +232,10 @@ def run(bpy, args) -> int:
         src_name, tgt_name = a.name, b.name
     where = ensure_extension(bpy)
     print(f"arap_morph_batch: ARAP Morph from {where}")
+    limit = extension_t_limit(bpy)
+    if any(abs(t) > limit for t in args.t_range):
+        fail(f"--t-range: TMIN and TMAX must be from {-limit:g} to {limit:g} (0 = source, 1 = target), "
+             f"got {args.t_range[0]:g} {args.t_range[1]:g}", 2)
 
     scene = bpy.context.scene
     scene.frame_start, scene.frame_end = args.frames
