@@ -68,15 +68,19 @@ def test_inbetweens_relative_to_the_source_key_driven_by_one_control(bpy):
     mid = evaluated_coords(bpy, ob, 11)
     assert np.linalg.norm(mid - ref(0.5), axis=1).max() <= 1.5e-3 * diag
     assert np.linalg.norm(mid - 0.5 * (basis + pose), axis=1).max() > 0.02 * diag
-    # at a key's own t the shape is exact
+    # at a key's own t that key alone plays: an inner key is fitted to the path (moved off the exact
+    # shape there by about half the chord's sag), so it is within the default Max Deviation (0.1%)
     record = ob["arap_morph_shape_keys"]["ARAP Basis>Bend"]
     assert list(record["keys"]) == new
-    t = list(record["ts"])[len(new) // 2]
+    middle = len(new) // 2
+    t = list(record["ts"])[middle]
     ob.animation_data.action = None
     ob["ARAP Basis>Bend"] = t
     ob.update_tag()
     bpy.context.view_layer.update()
-    np.testing.assert_allclose(evaluated_coords_now(bpy, ob), ref(t), atol=2e-3 * 1e-3 * diag + 2e-5)
+    shown = evaluated_coords_now(bpy, ob)
+    np.testing.assert_allclose(shown, coords_of(blocks[new[middle]]), atol=1e-6 * diag)
+    assert np.linalg.norm(shown - ref(t), axis=1).max() <= 1e-3 * diag + 2e-5
 
 
 def coords_of(kb):
