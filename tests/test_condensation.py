@@ -65,3 +65,20 @@ def test_only_one_private_vertex_per_simplex_is_condensed():
     assert {n, n + 1} <= set(eliminated)
     assert len({n + 2, n + 3} & set(eliminated)) == 1
     assert np.isin(simplices, eliminated).sum(axis=1).max() == 1
+
+
+@pytest.mark.parametrize("cols", [1, 3, 6])
+def test_compiled_reduce_and_recover_agree_with_the_sparse_products(monkeypatch, cols):
+    if not jit.available():
+        pytest.skip("numba is not installed")
+    ps, _, tets, _ = _surface_pair()
+    systems = {}
+    for compiled in (False, True):
+        monkeypatch.setattr(jit, "worth_compiling", lambda size, threshold=None, c=compiled: c)
+        systems[compiled] = ReferenceSystem(ReferenceEnergy.from_shape(ps, tets))
+        assert systems[compiled].condensation.compiled == compiled
+    b = np.random.default_rng(cols).normal(size=(len(ps) - 1, cols))
+    np.testing.assert_allclose(systems[True].condensation.reduce(b), systems[False].condensation.reduce(b),
+                               rtol=0, atol=1e-12)
+    x = {c: s.solve(b) for c, s in systems.items()}
+    np.testing.assert_allclose(x[True], x[False], rtol=0, atol=1e-10 * np.abs(x[False]).max())

@@ -102,11 +102,13 @@ class Condensation:
         x[self.kept] = x_k
         b_c = b[self.condensed]
         if self.compiled:
-            x_c = np.empty(b_c.shape)
+            view = isinstance(self.condensed, slice)  # rows of x: written in place
+            x_c = x[self.condensed] if view else np.empty(b_c.shape)
             jit.kernels("engine.condensation_kernels").recover_condensed(
                 self.coupling.indptr, self.coupling.indices, self.coupling.data, self.inv_diag,
                 np.ascontiguousarray(b_c), np.ascontiguousarray(x_k), x_c)
-            x[self.condensed] = x_c
+            if not view:
+                x[self.condensed] = x_c
         else:
             x[self.condensed] = b_c * self.inv_diag[:, None] - self.coupling @ x_k
         return x
@@ -115,5 +117,5 @@ class Condensation:
         """Compile both kernels now (on one unknown), not in the first frame."""
         k = jit.kernels("engine.condensation_kernels")
         indptr, indices, data = np.zeros(2, np.int32), np.zeros(1, np.int32), np.zeros(1)
-        k.reduce_rhs(indptr, indices, data, np.zeros((1, 1)), np.zeros((1, 1)))
-        k.recover_condensed(indptr, indices, data, np.ones(1), np.zeros((1, 1)), np.zeros((1, 1)), np.zeros((1, 1)))
+        k.reduce_rhs(indptr, indices, data, np.zeros((1, 3)), np.zeros((1, 3)))
+        k.recover_condensed(indptr, indices, data, np.ones(1), np.zeros((1, 3)), np.zeros((1, 3)), np.zeros((1, 3)))
