@@ -118,10 +118,11 @@ def memory_put(key: str, morph) -> None:
             _evict_memory()
 
 
-#: Bytes per vertex + triangle of a Surface-mode morph, as :func:`footprint` counts it (measured
-#: 596 on the horse, 623 on a 126k-vertex Suzanne, its apexes condensed out of the factor; Volume
-#: mode is smaller: its tet mesh does not grow with the surface).
-BYTES_PER_ELEMENT = 650
+#: Peak bytes per vertex + triangle of building a Surface-mode morph: its temporaries and its factor
+#: (measured +446 MB, 1236 per element, for a 126k-vertex Suzanne; what stays, as :func:`footprint`
+#: counts it, is about half: 596-623). Volume mode is smaller: its tet mesh does not grow with the
+#: surface.
+BYTES_PER_ELEMENT = 1300
 
 
 def make_room(n_vertices: int, n_faces: int) -> None:
