@@ -97,8 +97,9 @@ class CompatibleOptions:
         Most moves the repair tries per 100 boundary vertices (default 30).
     repair_boundary : bool
         Default True: the repair may also insert boundary vertices (collinear, at the same
-        fraction of a boundary edge in both shapes, like the boundary splitting).  False keeps
-        the boundary as split by the size bound (pieces sharing a cut edge must).
+        fraction of a boundary edge in both shapes, like the boundary splitting; not with
+        ``split_boundary=False``).  False keeps the boundary as split by the size bound (pieces
+        sharing a cut edge must).
     seed : int
         Seed of the random independent sets used by the smoothing.
     coarsen : bool or None
@@ -345,7 +346,8 @@ def _refine(P, Q, T, n, bounds, max_vertices, opts, stats):
             repair = {}
             P, Q, T, n, new_b = repair_bad_triangles(
                 P, Q, T, n, opts.repair_angle, max_trials=opts.repair_trials * max(1, n // 100), seed=seed + 4,
-                report=repair, compiled=compiled, split_boundary=opts.repair_boundary)
+                report=repair, compiled=compiled,
+                split_boundary=opts.repair_boundary and opts.split_boundary)
             stats["repair"] = repair
     stats["min_angle_length_split"] = _both_min_angle(P, Q, T)
     if smooth and opts.min_angle:
