@@ -94,7 +94,9 @@ class CompatibleOptions:
         get compatible splits (or collapses) of an edge at their smallest corner, each kept only
         if it raises the smallest angle around it in both shapes (:mod:`.repair`).  None: off.
     repair_trials : int
-        Most moves the repair tries per 100 boundary vertices (default 30).
+        Most moves the repair tries per 100 boundary vertices and round (default 30).
+    repair_rounds : int
+        Default 2: rounds of the repair, the mesh smoothed between them.
     repair_boundary : bool
         Default True: the repair may also insert boundary vertices (collinear, at the same
         fraction of a boundary edge in both shapes, like the boundary splitting; not with
@@ -124,6 +126,7 @@ class CompatibleOptions:
     refit: bool = False
     repair_angle: float | None = 10.0
     repair_trials: int = 30
+    repair_rounds: int = 2
     repair_boundary: bool = True
     seed: int = 0
     coarsen: bool | None = None
@@ -325,6 +328,29 @@ def _dense_stats(dense, n, stats, t0):
     return P, Q, T, t3
 
 
+def _repair(P, Q, T, n, opts, compiled, stats):
+    """``repair_rounds`` rounds of the repair of bad triangles (:mod:`.repair`), the mesh smoothed
+    between rounds (the smoothing uses the room the moves made).  Returns (P, Q, T, n, new):
+    ``new`` marks the inserted boundary vertices among the n."""
+    new_b = np.zeros(n, dtype=bool)
+    total = {}
+    for r in range(opts.repair_rounds):
+        if r:
+            P, Q, T = smooth_compatible(P, Q, T, n, seed=opts.seed + 5 + r, compiled=compiled)
+        report = {}
+        P, Q, T, n, added = repair_bad_triangles(
+            P, Q, T, n, opts.repair_angle, max_trials=opts.repair_trials * max(1, n // 100),
+            seed=opts.seed + 4 + r, report=report, compiled=compiled,
+            split_boundary=opts.repair_boundary and opts.split_boundary)
+        merged = added.copy()
+        merged[~added] = new_b
+        new_b = merged
+        for key, value in report.items():
+            total[key] = total.get(key, 0) + value
+    stats["repair"] = total
+    return P, Q, T, n, new_b
+
+
 def _refine(P, Q, T, n, bounds, max_vertices, opts, stats):
     """Edge splitting to the size bounds with smoothing (Fig. 8, third row), the repair of bad
     triangles, then the optional collapses and quality splits.  Returns (P, Q, T, n, new): the
@@ -343,12 +369,7 @@ def _refine(P, Q, T, n, bounds, max_vertices, opts, stats):
             P, Q, T = collapse_bad_vertices(P, Q, T, n)
         P, Q, T = smooth_compatible(P, Q, T, n, seed=seed + 1, compiled=compiled)
         if opts.repair_angle:
-            repair = {}
-            P, Q, T, n, new_b = repair_bad_triangles(
-                P, Q, T, n, opts.repair_angle, max_trials=opts.repair_trials * max(1, n // 100), seed=seed + 4,
-                report=repair, compiled=compiled,
-                split_boundary=opts.repair_boundary and opts.split_boundary)
-            stats["repair"] = repair
+            P, Q, T, n, new_b = _repair(P, Q, T, n, opts, compiled, stats)
     stats["min_angle_length_split"] = _both_min_angle(P, Q, T)
     if smooth and opts.min_angle:
         # quality phase: split the longest edge of triangles below min_angle; kept only if
