@@ -329,12 +329,15 @@ def _dense_stats(dense, n, stats, t0):
 
 
 def _repair(P, Q, T, n, opts, compiled, stats):
-    """``repair_rounds`` rounds of the repair of bad triangles (:mod:`.repair`), the mesh smoothed
-    between rounds (the smoothing uses the room the moves made).  Returns (P, Q, T, n, new):
+    """Up to ``repair_rounds`` rounds of the repair of bad triangles (:mod:`.repair`), the mesh
+    smoothed between rounds (the smoothing uses the room the moves made); none once every angle
+    is at least ``repair_angle``.  Returns (P, Q, T, n, new):
     ``new`` marks the inserted boundary vertices among the n."""
     new_b = np.zeros(n, dtype=bool)
-    total = {}
+    total = dict(trials=0, splits=0, collapses=0, boundary_splits=0)
     for r in range(opts.repair_rounds):
+        if _both_min_angle(P, Q, T) >= opts.repair_angle:
+            break
         if r:
             P, Q, T = smooth_compatible(P, Q, T, n, seed=opts.seed + 5 + r, compiled=compiled)
         report = {}
@@ -346,7 +349,7 @@ def _repair(P, Q, T, n, opts, compiled, stats):
         merged[~added] = new_b
         new_b = merged
         for key, value in report.items():
-            total[key] = total.get(key, 0) + value
+            total[key] += value
     stats["repair"] = total
     return P, Q, T, n, new_b
 
