@@ -5,7 +5,8 @@ from datapaths import ROOT
 
 from core import ARAPInterpolator
 from core.engine.linear_solve import SPDFactor, available_backends
-from core.engine.primitives import bend, tetra_box
+from core.engine.primitives import bend, tetra_box, triangle_grid
+from core.volume.surface_tets import surface_tet_mesh
 
 
 def test_superlu_is_always_available():
@@ -23,6 +24,9 @@ def test_backends_solve_spd_systems_with_many_columns(backend):
     b = rng.normal(size=(40, 3))
     assert np.allclose(h @ f.solve(b), b)
     assert np.allclose(h @ f.solve(b[:, 0]), b[:, 0])
+    out = np.zeros((42, 3))
+    assert f.solve(b, out[1:41]) is not None and np.allclose(h @ out[1:41], b)  # into the given rows
+    assert not out[0].any() and not out[41].any()
 
 
 def test_backends_agree_on_a_morph():
@@ -31,6 +35,25 @@ def test_backends_agree_on_a_morph():
     res = [ARAPInterpolator(p, q, t, solver=b)(0.4) for b in available_backends()]
     for r in res[1:]:
         assert np.allclose(r, res[0], atol=1e-10)
+
+
+def test_backends_agree_on_a_condensed_surface_morph():
+    """Surface-mode apexes condensed out: single frames (solved in place) and frames() agree."""
+    p2, faces = triangle_grid(9, 4, 3.0, 1.0)
+    p = np.column_stack([p2, np.zeros(len(p2))])
+    ps, tets = surface_tet_mesh(p, faces, None, 1.0, 0.3)
+    pt, _ = surface_tet_mesh(bend(p, 1.5), faces, None, 1.0, 0.3)
+    ts = [0.0, 0.4, 1.0]
+    res = []
+    for b in available_backends():
+        m = ARAPInterpolator(ps, pt, tets, solver=b)
+        assert m._system.condensation is not None
+        single = np.array([m(x) for x in ts])
+        np.testing.assert_allclose(m.frames(ts), single, rtol=0, atol=1e-12)
+        res.append(single)
+    np.testing.assert_allclose(res[0][[0, -1]], [ps, pt], rtol=0, atol=1e-9)
+    for r in res[1:]:
+        np.testing.assert_allclose(r, res[0], rtol=0, atol=1e-9)
 
 
 def test_unknown_backend_is_a_clear_error():

@@ -99,24 +99,24 @@ def test_overlapped_frames_pass_on_an_error_of_the_worker():
         overlapped_frames(np.array([0.0, 1.0]), rhs, lambda b, t, row: None, np.empty((2, 1, 1)))
 
 
-@pytest.mark.parametrize("anchor", [None, 3])
-def test_compiled_gauge_of_several_components_agrees_with_numpy(monkeypatch, anchor):
+@pytest.mark.parametrize("anchor, ncomp", [(None, 3), (3, 3), (None, 1), (3, 1)])
+def test_compiled_gauge_agrees_with_numpy(monkeypatch, anchor, ncomp):
     if not jit.available():
         pytest.skip("numba is not installed")
     p, t = _grid()
-    pts = np.vstack([p, p + [10.0, 0.0], p * 0.5 + [0.0, 8.0]])
-    tris = np.vstack([t, t + len(p), t + 2 * len(p)])
+    pts = np.vstack([p, p + [10.0, 0.0], p * 0.5 + [0.0, 8.0]][:ncomp])
+    tris = np.vstack([t, t + len(p), t + 2 * len(p)][:ncomp])
     rng = np.random.default_rng(3)
     x = rng.normal(size=(len(pts), 2))
-    goal = Placement(np.array([[0.0, 1.0], [5.0, 5.0], [-2.0, 3.0]]), anchor=np.array([7.0, -1.0]))
+    goal = Placement(np.array([[0.0, 1.0], [5.0, 5.0], [-2.0, 3.0]][:ncomp]), anchor=np.array([7.0, -1.0]))
     placed = {}
     for compiled in (False, True):
         monkeypatch.setattr(jit, "worth_compiling", lambda size, threshold=None, c=compiled: c)
         system = ReferenceSystem(ReferenceEnergy.from_shape(pts, tris), anchor=anchor)
-        assert system._gauge.compiled == compiled
+        assert (system._gauge is not None and system._gauge.compiled) == compiled
         placed[compiled] = system.place(x.copy(), goal)
     np.testing.assert_allclose(placed[True], placed[False], rtol=0, atol=1e-12)
-    for c in range(3):
+    for c in range(ncomp):
         if anchor is not None and c == system.labels[anchor]:
             np.testing.assert_allclose(placed[True][anchor], goal.anchor, atol=1e-12)
         else:

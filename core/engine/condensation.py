@@ -96,10 +96,12 @@ class Condensation:
             return out
         return b[self.kept] - self.coupling_t @ b_c
 
-    def recover(self, x_k, b):
-        """All free unknowns (n_free, c) from the kept ones x_k: x_c = D^-1 (b_c - H_ck x_k)."""
-        x = np.empty((b.shape[0], x_k.shape[1]))
-        x[self.kept] = x_k
+    def recover(self, x_k, b, out=None):
+        """All free unknowns (n_free, c) from the kept ones x_k: x_c = D^-1 (b_c - H_ck x_k); into
+        `out` (n_free, c, C-contiguous) if given (x_k may already be its kept rows)."""
+        x = np.empty((b.shape[0], x_k.shape[1])) if out is None else out
+        if not np.shares_memory(x, x_k):
+            x[self.kept] = x_k
         b_c = b[self.condensed]
         if self.compiled:
             view = isinstance(self.condensed, slice)  # rows of x: written in place

@@ -76,11 +76,16 @@ class SPDFactor:
         multi-column solve is slower than column blocks of 3; cholespy gains up to ~24)."""
         return 24 if self.backend == "cholesky" else 3
 
-    def solve(self, b):
+    def solve(self, b, out=None):
+        """x with A x = b for b (n,) or (n, k); into `out` ((n, k), C-contiguous) if given."""
         b = np.asarray(b, dtype=np.float64)
         if self.backend == "superlu":
-            return self._lu.solve(b)
+            x = self._lu.solve(b)
+            if out is None:
+                return x
+            out[...] = x.reshape(out.shape)
+            return out
         rhs = np.ascontiguousarray(b if b.ndim == 2 else b[:, None])
-        x = np.empty_like(rhs)
+        x = np.empty_like(rhs) if out is None else out
         self._chol.solve(rhs, x)
-        return x if b.ndim == 2 else x[:, 0]
+        return x if b.ndim == 2 or out is not None else x[:, 0]

@@ -107,8 +107,8 @@ class ReferenceEnergy:
 
 
 class _ComponentGauge:
-    """Centroids and shifts of the connected components of a mesh with several, by the energy's
-    masses: compiled passes (core.engine.gauge_kernels) on large meshes, else numpy."""
+    """Centroids and shifts of the connected components of a mesh, by the energy's masses: compiled
+    passes (core.engine.gauge_kernels) on large meshes, else numpy (several components only)."""
 
     def __init__(self, labels, ncomp, masses):
         self.labels, self.ncomp = labels.astype(np.int64), ncomp
@@ -167,7 +167,9 @@ class ReferenceSystem:
         free_positions[~free] = -1
         if np.array_equal(self.free, np.arange(len(self.free))):
             self.free = slice(0, len(self.free))
-        self._gauge = _ComponentGauge(self.labels, self.ncomp, energy.masses) if self.ncomp > 1 else None
+        # several components, or one on a mesh large enough for the compiled passes (einsum otherwise)
+        several = self.ncomp > 1 or jit.worth_compiling(n)
+        self._gauge = _ComponentGauge(self.labels, self.ncomp, energy.masses) if several else None
         self.condensation, self.factor = None, None
         if factor:
             h_free = self.free_block(energy.h)
@@ -192,13 +194,15 @@ class ReferenceSystem:
         x[self.free] = x_free
         return x
 
-    def solve_free(self, b_free):
+    def solve_free(self, b_free, out=None):
         """The free unknowns (n_free, c) of H x = b from its free rows b_free (n_free, c): one factor
         call, with the condensed unknowns eliminated before and recovered after
-        (core.engine.condensation)."""
-        if self.condensation is None:
-            return self.factor.solve(b_free)
-        return self.condensation.recover(self.factor.solve(self.condensation.reduce(b_free)), b_free)
+        (core.engine.condensation); into `out` (n_free, c, C-contiguous) if given."""
+        c = self.condensation
+        if c is None:
+            return self.factor.solve(b_free, out)
+        kept = out[c.kept] if out is not None and isinstance(c.kept, slice) else None  # a view: solved in place
+        return c.recover(self.factor.solve(c.reduce(b_free), kept), b_free, out)
 
     def solve(self, b_free):
         """Full (n, c) solution of H x = b (b on the free rows, (n_free, c)), pinned vertices at 0."""
@@ -228,10 +232,10 @@ class ReferenceSystem:
         shift = placement.centroids - self.centroids(x, masses)
         if self.anchor is not None:
             shift[self.labels[self.anchor]] = placement.anchor - x[self.anchor]
-        if self.ncomp == 1:
-            x += shift[0]
-        elif self._gauge is not None and self._gauge.compiled:
+        if self._gauge is not None and self._gauge.compiled:
             self._gauge.shift(x, shift)
+        elif self.ncomp == 1:
+            x += shift[0]
         else:
             x += shift[self.labels]
         return x
@@ -239,9 +243,15 @@ class ReferenceSystem:
     def positions(self, b_free, placements, out=None):
         """Step 3 of a frame: positions (k, n, d) from k right-hand sides side by side (n_free, k d),
         one factor call, each frame translated to its Placement; into `out` (k, n, d) if given."""
-        sol = self.solve_free(b_free)
-        d = sol.shape[1] // len(placements)
+        d = b_free.shape[1] // len(placements)
         out = np.empty((len(placements), self.n, d)) if out is None else out
+        if len(placements) == 1 and isinstance(self.free, slice) and out[0].flags.c_contiguous:
+            x = out[0]  # one frame: solved straight into its free rows
+            x[self.pinned] = 0.0
+            self.solve_free(b_free, x[self.free])
+            self.place(x, placements[0])
+            return out
+        sol = self.solve_free(b_free)
         for i, placement in enumerate(placements):
             x = out[i]  # expanded in place: the pinned vertices at 0, the free ones solved
             x[self.pinned] = 0.0
