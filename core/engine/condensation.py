@@ -100,7 +100,7 @@ class Condensation:
         """All free unknowns (n_free, c) from the kept ones x_k: x_c = D^-1 (b_c - H_ck x_k); into
         `out` (n_free, c, C-contiguous) if given (x_k may already be its kept rows)."""
         x = np.empty((b.shape[0], x_k.shape[1])) if out is None else out
-        if not np.shares_memory(x, x_k):
+        if not np.may_share_memory(x, x_k):  # x_k is x's kept rows or a separate array
             x[self.kept] = x_k
         b_c = b[self.condensed]
         if self.compiled:

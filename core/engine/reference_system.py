@@ -168,8 +168,8 @@ class ReferenceSystem:
         if np.array_equal(self.free, np.arange(len(self.free))):
             self.free = slice(0, len(self.free))
         # several components, or one on a mesh large enough for the compiled passes (einsum otherwise)
-        several = self.ncomp > 1 or jit.worth_compiling(n)
-        self._gauge = _ComponentGauge(self.labels, self.ncomp, energy.masses) if several else None
+        use_gauge = self.ncomp > 1 or jit.worth_compiling(n)
+        self._gauge = _ComponentGauge(self.labels, self.ncomp, energy.masses) if use_gauge else None
         self.condensation, self.factor = None, None
         if factor:
             h_free = self.free_block(energy.h)
@@ -245,16 +245,15 @@ class ReferenceSystem:
         one factor call, each frame translated to its Placement; into `out` (k, n, d) if given."""
         d = b_free.shape[1] // len(placements)
         out = np.empty((len(placements), self.n, d)) if out is None else out
-        if len(placements) == 1 and isinstance(self.free, slice) and out[0].flags.c_contiguous:
-            x = out[0]  # one frame: solved straight into its free rows
-            x[self.pinned] = 0.0
-            self.solve_free(b_free, x[self.free])
-            self.place(x, placements[0])
-            return out
-        sol = self.solve_free(b_free)
+        # one frame: solved straight into its free rows; several: one solve, then each copied out
+        direct = len(placements) == 1 and isinstance(self.free, slice) and out[0].flags.c_contiguous
+        sol = None if direct else self.solve_free(b_free)
         for i, placement in enumerate(placements):
             x = out[i]  # expanded in place: the pinned vertices at 0, the free ones solved
             x[self.pinned] = 0.0
-            x[self.free] = sol[:, i * d : (i + 1) * d]
+            if direct:
+                self.solve_free(b_free, x[self.free])
+            else:
+                x[self.free] = sol[:, i * d : (i + 1) * d]
             self.place(x, placement)
         return out
