@@ -1,10 +1,17 @@
 """The shared least-squares system of one reference shape: energy, factor, gauge, back-substitution."""
+import threading
+
 import numpy as np
 import pytest
 
 from core.engine import jit
 from core.engine.affine import rotation_2d
-from core.engine.frame_blocks import frames_in_blocks, frames_overlapped_if_faster, overlapped_frames
+from core.engine.frame_blocks import (
+    concurrent_frames,
+    frames_in_blocks,
+    frames_overlapped_if_faster,
+    overlapped_frames,
+)
 from core.engine.primitives import triangle_grid
 from core.engine.reference_system import Placement, ReferenceEnergy, ReferenceSystem, maps_from_factors
 
@@ -123,15 +130,45 @@ def test_compiled_gauge_agrees_with_numpy(monkeypatch, anchor, ncomp):
             np.testing.assert_allclose(system.centroids(placed[True])[c], goal.centroids[c], atol=1e-12)
 
 
+def test_concurrent_frames_pair_every_right_hand_side_with_its_frame():
+    """Whole frames in two threads: frame i still gets finish(rhs(t_i), t_i) in its own row, and
+    both workers really ran (a frame waits until the other thread has started one)."""
+    ts = np.linspace(-0.5, 1.5, 9)
+    out = np.full((len(ts), 2, 1), np.nan)
+    threads, lock, second = set(), threading.Lock(), threading.Event()
+
+    def finish(b, t, row):
+        with lock:
+            threads.add(threading.get_ident())
+            if len(threads) == 2:
+                second.set()
+        assert second.wait(10), "the frames were not computed in two threads"
+        row[0] = b + t
+
+    concurrent_frames(ts, lambda t: np.array([[t], [2.0 * t]]), finish, out)
+    np.testing.assert_array_equal(out[:, :, 0], np.column_stack([2.0 * ts, 3.0 * ts]))
+    assert len(threads) == 2
+
+
+def test_concurrent_frames_pass_on_an_error_of_a_worker():
+    def finish(b, t, row):
+        if t > 0.5:
+            raise ValueError("bad frame")
+
+    with pytest.raises(ValueError, match="bad frame"):
+        concurrent_frames(np.array([0.0, 1.0]), lambda t: None, finish, np.empty((2, 1, 1)))
+
+
+@pytest.mark.parametrize("concurrent", [False, True])
 @pytest.mark.parametrize("overlap", [None, True, False])
-def test_frames_overlapped_if_faster_fill_every_frame_and_decide_once(overlap):
+def test_frames_overlapped_if_faster_fill_every_frame_and_decide_once(overlap, concurrent):
     ts = np.linspace(0.0, 1.0, 9)
     out = np.full((len(ts), 1, 1), np.nan)
 
     def finish(b, t, row):
         row[0] = b
 
-    choice = frames_overlapped_if_faster(ts, lambda t: np.array([[3.0 * t]]), finish, out, overlap)
+    choice = frames_overlapped_if_faster(ts, lambda t: np.array([[3.0 * t]]), finish, out, overlap, concurrent)
     np.testing.assert_array_equal(out[:, 0, 0], 3.0 * ts)
     assert choice in (True, False) if overlap is None else choice is overlap
     # too few frames to measure: looped, still undecided

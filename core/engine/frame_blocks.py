@@ -4,7 +4,8 @@ depends on the factorisation and the machine.
 
 Used by ARAPInterpolator.frames and ARAPSequence.frames. With the compiled right-hand side,
 frames are instead overlapped (overlapped_frames): the next frame's right-hand side is built on
-the second core while this one is back-substituted.
+the second core while this one is back-substituted -- or, when the factor's solve releases the
+GIL too (the supernodal factor), two whole frames are computed at once (concurrent_frames).
 """
 import threading
 import time
@@ -12,7 +13,10 @@ from concurrent.futures import ThreadPoolExecutor
 
 import numpy as np
 
-__all__ = ["frames_in_blocks", "overlapped_frames", "frames_overlapped_if_faster"]
+__all__ = ["frames_in_blocks", "overlapped_frames", "concurrent_frames", "frames_overlapped_if_faster"]
+
+#: frames in flight at once in concurrent_frames
+WORKERS = 2
 
 
 def frames_in_blocks(ts, solve_block, out, widest, width=None):
@@ -75,27 +79,46 @@ def overlapped_frames(ts, rhs, finish, out):
             finish(b, ts[i], out[i : i + 1])
 
 
+def concurrent_frames(ts, rhs, finish, out):
+    """Fill out[i] by finish(rhs(ts[i]), ts[i], out[i : i + 1]) with WORKERS frames computed at
+    once in worker threads, each frame whole (right-hand side, solve and placement). Pays only if
+    both rhs and the solve in finish release the GIL; finish must be safe to run in two threads
+    at once (its own scratch per thread). Same numbers as a loop of single frames."""
+    if len(ts) == 0:
+        return
+
+    def frame(i):
+        finish(rhs(ts[i]), ts[i], out[i : i + 1])
+
+    with ThreadPoolExecutor(WORKERS, thread_name_prefix="arap-frame") as pool:
+        for done in [pool.submit(frame, i) for i in range(len(ts))]:
+            done.result()  # re-raises a worker's exception here
+
+
 def _looped_frames(ts, rhs, finish, out):
     for i, t in enumerate(ts):
         finish(rhs(t), t, out[i : i + 1])
 
 
-def frames_overlapped_if_faster(ts, rhs, finish, out, overlap=None):
+def frames_overlapped_if_faster(ts, rhs, finish, out, overlap=None, concurrent=False):
     """Fill out like overlapped_frames, overlapped or as a plain loop; return the choice.
 
+    concurrent: the solve in finish releases the GIL, so overlap by concurrent_frames (whole
+    frames at once) instead of overlapped_frames (right-hand sides only).
     overlap: the choice of an earlier call, or None: measure it on these frames -- two frames
-    looped, then three overlapped; overlapping is kept only if clearly (>= 10%) cheaper per frame.
+    looped, then four overlapped; overlapping is kept only if clearly (>= 10%) cheaper per frame.
     It pays when a core is free; on a machine whose cores are all busy, handing the GIL between
     the threads costs more than it saves. Returns None while too few frames came to decide.
     """
-    if overlap is not None or len(ts) < 6:
-        (overlapped_frames if overlap else _looped_frames)(ts, rhs, finish, out)
+    overlapped = concurrent_frames if concurrent else overlapped_frames
+    if overlap is not None or len(ts) < 8:
+        (overlapped if overlap else _looped_frames)(ts, rhs, finish, out)
         return overlap
     t0 = time.perf_counter()
     _looped_frames(ts[:2], rhs, finish, out[:2])
     t1 = time.perf_counter()
-    overlapped_frames(ts[2:5], rhs, finish, out[2:5])
+    overlapped(ts[2:6], rhs, finish, out[2:6])
     t2 = time.perf_counter()
-    overlap = (t2 - t1) / 3 < 0.9 * (t1 - t0) / 2
-    (overlapped_frames if overlap else _looped_frames)(ts[5:], rhs, finish, out[5:])
+    overlap = (t2 - t1) / 4 < 0.9 * (t1 - t0) / 2
+    (overlapped if overlap else _looped_frames)(ts[6:], rhs, finish, out[6:])
     return overlap

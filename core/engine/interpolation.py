@@ -24,6 +24,7 @@ their own rotations and stretches into steps 2 and 3:
 3. back-substitution and the translation gauge (ReferenceSystem.positions).
 """
 import math
+import threading
 
 import numpy as np
 
@@ -200,7 +201,7 @@ class ARAPInterpolator:
         ValueError by default. With allow_flipped=True it is factored with a proper
         rotation and an indefinite S (never a reflection) and listed in
         `flipped_input`.
-    solver : "auto" (default), "cholesky" or "superlu"
+    solver : "auto" (default), "supernodal", "cholesky" or "superlu" (core.engine.linear_solve)
         Sparse factorisation backend (see linear_solve.SPDFactor).
     stretch : "auto" (default), "linear" or "log"
         Path of the stretch factor (core.engine.stretch): "linear" (1 - t) I + t S (eq. 5),
@@ -284,7 +285,7 @@ class ARAPInterpolator:
         self._fwd_energy = ReferenceEnergy(inv_p, np.abs(vol_p), s, weighting)
         self._fwd = _MapInterpolation(e_q @ inv_p, adjacency, rotation, stretch)  # eq. 1: A = E_Q E_P^-1
         self._system = ReferenceSystem(self._fwd_energy, anchor=None if anchor == "centroid" else anchor,
-                                       solver=solver, factor=not self.symmetric)
+                                       solver=solver, factor=not self.symmetric, coords=p)
         self._ends = (self._system.centroids(p), self._system.centroids(q))
         if not self.symmetric:
             self._fwd_energy.h = None  # factored: only the symmetric variant re-blends H per frame
@@ -397,15 +398,19 @@ class ARAPInterpolator:
         out = np.empty((len(ts), rows, d))
         if self.kernel == "compiled":
             free = self._system.free
-            whole = out if rows == n else np.empty((1, n, d))  # one frame's scratch when rows are cut
+            scratch = threading.local()  # one frame's scratch per thread when rows are cut
 
             def finish(b, t, row):
-                self._back_substitute(b, [t], row if rows == n else whole)
-                if rows < n:
-                    row[0] = whole[0, :rows]
+                if rows == n:
+                    self._back_substitute(b, [t], row)
+                    return
+                if not hasattr(scratch, "whole"):
+                    scratch.whole = np.empty((1, n, d))
+                self._back_substitute(b, [t], scratch.whole)
+                row[0] = scratch.whole[0, :rows]
 
             self._overlap = frames_overlapped_if_faster(ts, lambda t: self._rhs_forward(t)[free], finish, out,
-                                                        self._overlap)
+                                                        self._overlap, self._system.factor.releases_gil)
             self._block_frames = 1
             return out
         widest = max(1, self._system.block_columns // d)

@@ -1,6 +1,12 @@
 """Factor-once sparse solver for the symmetric positive definite systems of eq. 10.
 
-Two backends, same results (to round-off):
+Three backends, same results (to round-off):
+
+* ``"supernodal"`` -- the compiled supernodal Cholesky factor (core.engine.supernodal; needs
+  numba): nested-dissection ordering and dense supernode blocks, factors 2-4x faster than
+  cholespy at 50k-90k unknowns and solves at about its speed with the GIL released. "auto" uses
+  it from SUPERNODAL_MIN unknowns with a disk cache of compiled kernels (core.engine.jit), from
+  SUPERNODAL_UNCACHED_MIN without one.
 
 * ``"cholmod-like"`` -- cholespy's sparse Cholesky (BSD, a wheel on PyPI), used when it
   is installed: about half the memory of an LU factor and 2-3x faster back-substitution.
@@ -16,7 +22,16 @@ import numpy as np
 import scipy.sparse as sp
 import scipy.sparse.linalg as spla
 
-__all__ = ["SPDFactor", "available_backends"]
+from . import jit
+
+__all__ = ["SPDFactor", "available_backends", "SUPERNODAL_MIN"]
+
+#: from this many unknowns "auto" prefers the supernodal factor when its compiled kernels are
+#: cached on disk (below, factoring is cheap anyway and cholespy's simplicial solve is as fast)
+SUPERNODAL_MIN = 20_000
+#: without a disk cache, compiling the supernodal kernels costs ~10 s once per process: "auto"
+#: then prefers it only from this many unknowns
+SUPERNODAL_UNCACHED_MIN = 150_000
 
 try:  # optional speed-up
     from cholespy import CholeskySolverD, MatrixType
@@ -36,8 +51,15 @@ def _release_cholesky_factors():
 
 
 def available_backends():
-    """Names of the usable factorisation backends, fastest first."""
-    return (["cholesky"] if CholeskySolverD is not None else []) + ["superlu"]
+    """Names of the usable factorisation backends."""
+    return (["supernodal"] if jit.available() else []) + (["cholesky"] if CholeskySolverD is not None else []) + [
+        "superlu"]
+
+
+def _auto_backend(n):
+    if n >= SUPERNODAL_MIN and jit.worth_compiling(n, SUPERNODAL_UNCACHED_MIN):
+        return "supernodal"
+    return "cholesky" if CholeskySolverD is not None else "superlu"
 
 
 class SPDFactor:
@@ -45,17 +67,23 @@ class SPDFactor:
 
     solve(b) accepts (n,) or (n, k) and solves all k columns in one call
     (the x, y(, z) coordinates share the matrix, paper §2.2).
-    backend: "auto" (default: cholesky if available, else superlu), "cholesky" or "superlu".
+    backend: "auto" (default: supernodal for large matrices when compiled kernels pay, else
+    cholesky if available, else superlu), "supernodal", "cholesky" or "superlu".
+    coords: (n, d) positions of the unknowns, which guide the supernodal ordering (optional).
     """
 
-    def __init__(self, matrix, backend="auto"):
+    def __init__(self, matrix, backend="auto", coords=None):
         if backend == "auto":
-            backend = available_backends()[0]
+            backend = _auto_backend(matrix.shape[0])
         if backend not in available_backends():
             raise ValueError(f"factorisation backend {backend!r} is not available here: {available_backends()}")
         self.backend = backend
         self.shape = matrix.shape
-        if backend == "cholesky":
+        if backend == "supernodal":
+            from .supernodal import SupernodalCholesky
+
+            self._snode = SupernodalCholesky(matrix, coords)
+        elif backend == "cholesky":
             coo = sp.coo_matrix(matrix)
             self._chol = CholeskySolverD(
                 self.shape[0], coo.row.astype(np.int32), coo.col.astype(np.int32),
@@ -74,10 +102,17 @@ class SPDFactor:
     def preferred_columns(self):
         """Right-hand-side columns per solve() call that amortise best (measured: SuperLU's
         multi-column solve is slower than column blocks of 3; cholespy gains up to ~24)."""
-        return 24 if self.backend == "cholesky" else 3
+        return {"cholesky": 24, "supernodal": 3}.get(self.backend, 3)
+
+    @property
+    def releases_gil(self):
+        """Does solve() release the GIL (so that two threads can solve at once)?"""
+        return self.backend == "supernodal"
 
     def solve(self, b, out=None):
         """x with A x = b for b (n,) or (n, k); into `out` ((n, k), C-contiguous) if given."""
+        if self.backend == "supernodal":
+            return self._snode.solve(b, out)
         b = np.asarray(b, dtype=np.float64)
         if self.backend == "superlu":
             x = self._lu.solve(b)

@@ -146,9 +146,10 @@ class ReferenceSystem:
 
     anchor: None (every component is placed by its centroid) or a vertex index (its component is
     placed by that vertex, the others by their centroids). solver: SPDFactor backend.
+    coords: the reference positions (n, d), which guide the factor's ordering (optional).
     """
 
-    def __init__(self, energy, *, anchor=None, solver="auto", factor=True):
+    def __init__(self, energy, *, anchor=None, solver="auto", factor=True, coords=None):
         """factor=False: the gauge only (callers that factor blended matrices themselves)."""
         self.energy, self.anchor, self.solver = energy, anchor, solver
         n = self.n = energy.n
@@ -174,9 +175,11 @@ class ReferenceSystem:
         if factor:
             h_free = self.free_block(energy.h)
             self.condensation = Condensation.find(h_free, energy.simplices, free_positions, n)
+            coords = None if coords is None else np.asarray(coords)[self.free]
             if self.condensation is not None:
                 h_free = self.condensation.reduced(h_free)
-            self.factor = SPDFactor(h_free, backend=solver)
+                coords = None if coords is None else coords[self.condensation.kept]
+            self.factor = SPDFactor(h_free, backend=solver, coords=coords)
 
     def free_block(self, h):
         """The rows and columns of the free unknowns of an (n, n) matrix, for SPDFactor."""

@@ -284,7 +284,8 @@ class ARAPSequence:
         del maps  # free the key maps before the factorisation (its peak memory)
         self._log_table = None  # the spline of log S, built on the first frame on the log path
         energy = ReferenceEnergy.from_shape(keys[0], s, weighting)
-        self._system = ReferenceSystem(energy, anchor=None if anchor == "centroid" else anchor, solver=solver)
+        self._system = ReferenceSystem(energy, anchor=None if anchor == "centroid" else anchor, solver=solver,
+                                       coords=keys[0])
         self._centroid_table = self.spline.table([self._system.centroids(x) for x in keys])  # centroids (ncomp, d)
         if isinstance(anchor, int):
             self._anchor_table = self.spline.table(keys[:, anchor])
@@ -394,7 +395,7 @@ class ARAPSequence:
         if self._pass is not None:  # compiled: overlap each frame's right-hand side with the last one's solve
             self._overlap = frames_overlapped_if_faster(
                 ts, lambda t: self._rhs([t]), lambda b, t, row: self._system.positions(b, [self._placement(t)], row),
-                out, self._overlap)
+                out, self._overlap, self._system.factor.releases_gil)
             self._block_frames = 1
             return out
         widest = max(1, self._system.block_columns // d)

@@ -1,0 +1,92 @@
+"""A supernodal sparse Cholesky factor of the matrix of eq. 9, compiled (numba), for large meshes.
+
+The matrix H of the least-squares system (eqs. 9-10) is factored once as P H P^T = L L^T and every
+frame is one forward and one back substitution (paper §2.2). Three steps:
+
+1. **Ordering** (fill reduction): nested dissection -- halve the graph of H, by the vertices'
+   coordinates when given (a mesh's reference positions) or by breadth-first levels, order the
+   halves first and the separator between them last, recursively. The elimination tree is then
+   post-ordered, so that every subtree is a contiguous run of columns.
+2. **Symbolic analysis**: the elimination tree and the column counts of L (row subtrees), the
+   fundamental supernodes (runs of columns whose structures nest exactly) and their row structures.
+3. **Numeric factorisation**, multifrontal: each supernode gathers its columns of H and its
+   children's update matrices into a dense front and eliminates its columns in panels; the
+   blocks of L are kept dense (no row index per entry).
+
+Compared with a simplicial factor with the same kind of ordering this factors 3-4x faster at
+50k-90k unknowns (dense panels instead of one column at a time) and back-substitutes at about
+the same speed; unlike the other backends, its solve releases the GIL, so two frames can be solved
+at once on two cores (core.engine.frame_blocks).
+"""
+import numpy as np
+import scipy.sparse as sp
+
+from . import jit
+
+__all__ = ["SupernodalCholesky", "NotPositiveDefinite"]
+
+
+class NotPositiveDefinite(ValueError):
+    """The matrix has a non-positive pivot: it is singular or indefinite."""
+
+
+def _permuted(a, perm):
+    """P A P^T for perm[new] = old, CSC with sorted indices."""
+    inverse = np.empty_like(perm)
+    inverse[perm] = np.arange(len(perm))
+    coo = a.tocoo()
+    out = sp.csc_matrix((coo.data, (inverse[coo.row], inverse[coo.col])), shape=a.shape)
+    out.sort_indices()
+    return out
+
+
+class SupernodalCholesky:
+    """P A P^T = L L^T of a sparse symmetric positive definite matrix A (n, n).
+
+    coords: (n, d) positions of the unknowns (guides the ordering), or None.
+    Raises NotPositiveDefinite for a matrix that is not positive definite.
+    """
+
+    def __init__(self, matrix, coords=None):
+        k = jit.kernels("engine.supernodal_kernels")
+        a = sp.csc_matrix(matrix, dtype=np.float64)
+        a.sort_indices()
+        n = self.n = a.shape[0]
+        coords = np.empty((n, 0)) if coords is None else np.ascontiguousarray(coords, dtype=np.float64)
+        idx = a.indptr.astype(np.int64), a.indices.astype(np.int64)
+        perm = k.nested_dissection(*idx, coords, k.LEAF)
+        up = sp.triu(_permuted(a, perm), 1, format="csc")
+        parent, _ = k.elimination_tree(n, up.indptr.astype(np.int64), up.indices.astype(np.int64))
+        self.perm = perm = np.ascontiguousarray(perm[k.postorder(parent)])
+        pa = _permuted(a, perm)
+        up = sp.triu(pa, 1, format="csc")
+        parent, counts = k.elimination_tree(n, up.indptr.astype(np.int64), up.indices.astype(np.int64))
+        low = sp.tril(pa, 0, format="csc")
+        low_idx = low.indptr.astype(np.int64), low.indices.astype(np.int64)
+        self.first, sizes = k.relaxed_supernodes(k.fundamental_supernodes(parent, counts), parent, counts)
+        rp, rows, head, nxt = k.supernode_structure(n, self.first, sizes, parent, *low_idx)
+        self.lp, self.lx, bad = k.multifrontal_factor(n, self.first, rp, rows, head, nxt, *low_idx, low.data)
+        if bad >= 0:
+            raise NotPositiveDefinite(
+                f"the matrix is not positive definite (pivot of unknown {int(perm[bad])} is not positive)")
+        self.rp, self.rows = rp, rows.astype(np.int32)
+        self._solves = k.SOLVES
+
+    @property
+    def entries(self):
+        """Stored entries of L (the dense blocks, including their zero upper triangles)."""
+        return len(self.lx)
+
+    def solve(self, b, out=None):
+        """x with A x = b for b (n,) or (n, k); into `out` ((n, k), C-contiguous) if given."""
+        b = np.asarray(b, dtype=np.float64)
+        cols = b if b.ndim == 2 else b[:, None]
+        x = np.empty(cols.shape) if out is None else out
+        for j in range(0, cols.shape[1], 3):
+            w = min(3, cols.shape[1] - j)
+            bj = np.ascontiguousarray(cols[:, j : j + w])
+            xj = x if w == cols.shape[1] else np.empty((self.n, w))
+            self._solves[w](self.first, self.rp, self.rows, self.lp, self.lx, self.perm, bj, xj)
+            if xj is not x:
+                x[:, j : j + w] = xj
+        return x if b.ndim == 2 or out is not None else x[:, 0]

@@ -1,0 +1,538 @@
+"""Compiled kernels of the supernodal Cholesky factor (core.engine.supernodal): the ordering,
+the symbolic analysis, the multifrontal numeric factorisation and the back-substitutions.
+
+Every kernel releases the GIL. Import through core.engine.jit.kernels("engine.supernodal_kernels").
+
+Conventions: a matrix pattern is given by columns (indptr, indices); after the ordering the
+matrix is P A P^T and "column j" means column j of the permuted matrix. Supernode s holds the
+consecutive columns first[s] .. first[s + 1] - 1, which share one row structure
+rows[rp[s] : rp[s + 1]] (sorted; its first entries are the supernode's own columns); its block of
+L is stored by rows, m_s x c_s (L[i, k] at lx[lp[s] + i c_s + k]; the entries above the
+diagonal are not used), at lx[lp[s] : lp[s + 1]].
+"""
+import numba
+import numpy as np
+from numba.typed import List
+
+from .jit import cache_enabled
+
+_jit = numba.njit(cache=cache_enabled(), nogil=True)
+_jit_fast = numba.njit(cache=cache_enabled(), nogil=True, fastmath=True)
+
+#: parts of at most this many vertices are not dissected further
+LEAF = 32
+#: columns per panel of the dense partial factorisation of a front
+PANEL = 32
+
+
+@_jit
+def _bfs_levels(sub, indptr, indices, mark, stamp, start, level, queue):
+    """Breadth-first levels from `start` inside the part (vertices v with mark[v] == stamp);
+    level[v] = -1 for the part's vertices it does not reach. Returns the last vertex reached."""
+    for v in sub:
+        level[v] = -1
+    level[start] = 0
+    queue[0] = start
+    head, tail = 0, 1
+    while head < tail:
+        v = queue[head]
+        head += 1
+        for p in range(indptr[v], indptr[v + 1]):
+            u = indices[p]
+            if mark[u] == stamp and level[u] < 0:
+                level[u] = level[v] + 1
+                queue[tail] = u
+                tail += 1
+    return queue[tail - 1]
+
+
+@_jit
+def nested_dissection(indptr, indices, coords, leaf):
+    """A fill-reducing ordering perm (perm[new] = old) of the symmetric pattern (indptr, indices)
+    by nested dissection: each part is split in two halves, the vertices of the smaller side that
+    touch the other half form the separator, which is ordered after both halves.
+
+    The halves: by the coordinate of the longest extent of the part when coords (n, d) are given
+    (d > 0), else by breadth-first level from a pseudo-peripheral vertex (the separator is then
+    about one level set)."""
+    n = len(indptr) - 1
+    d = coords.shape[1]
+    verts = np.arange(n)
+    mark = np.full(n, -1, np.int64)
+    level = np.zeros(n, np.int64)
+    queue = np.empty(n, np.int64)
+    tmp = np.empty(n, np.int64)
+    is_sep = np.zeros(n, np.bool_)
+    stack = np.empty((2 * n + 2, 2), np.int64)
+    stack[0, 0], stack[0, 1] = 0, n
+    top, stamp = 1, 0
+    while top > 0:
+        top -= 1
+        lo, hi = stack[top, 0], stack[top, 1]
+        m = hi - lo
+        if m <= leaf:
+            continue
+        sub = verts[lo:hi]
+        key = np.empty(m)
+        if d > 0:
+            axis, extent = 0, -1.0
+            for k in range(d):
+                mn, mx = np.inf, -np.inf
+                for v in sub:
+                    mn = min(mn, coords[v, k])
+                    mx = max(mx, coords[v, k])
+                if mx - mn > extent:
+                    axis, extent = k, mx - mn
+            for i in range(m):
+                key[i] = coords[sub[i], axis]
+        else:
+            for v in sub:
+                mark[v] = stamp
+            far = _bfs_levels(sub, indptr, indices, mark, stamp, sub[0], level, queue)
+            _bfs_levels(sub, indptr, indices, mark, stamp, far, level, queue)
+            for i in range(m):
+                lv = level[sub[i]]
+                key[i] = lv if lv >= 0 else n + 1.0  # other components: after the reached one
+            stamp += 1
+        order = np.argsort(key, kind="mergesort")
+        for i in range(m):
+            tmp[i] = sub[order[i]]
+        half = m // 2
+        mark_a, mark_b = stamp, stamp + 1
+        stamp += 2
+        for i in range(m):
+            mark[tmp[i]] = mark_a if i < half else mark_b
+        n_a, n_b = 0, 0
+        for i in range(m):
+            v = tmp[i]
+            other = mark_b if i < half else mark_a
+            for p in range(indptr[v], indptr[v + 1]):
+                if mark[indices[p]] == other:
+                    is_sep[v] = True
+                    break
+            if is_sep[v]:
+                if i < half:
+                    n_a += 1
+                else:
+                    n_b += 1
+        sep_in_a = n_a <= n_b
+        w, a_end = lo, lo
+        for i in range(m):  # the first half, then the second, without the separator
+            if i == half:
+                a_end = w
+            v = tmp[i]
+            if not (is_sep[v] and (i < half) == sep_in_a):
+                verts[w] = v
+                w += 1
+        b_end = w
+        for i in range(m):  # the separator last
+            v = tmp[i]
+            if is_sep[v] and (i < half) == sep_in_a:
+                verts[w] = v
+                w += 1
+            is_sep[v] = False
+        stack[top, 0], stack[top, 1] = lo, a_end
+        stack[top + 1, 0], stack[top + 1, 1] = a_end, b_end
+        top += 2
+    return verts
+
+
+@_jit
+def elimination_tree(n, up_ptr, up_idx):
+    """Parent of every column in the elimination tree (-1: a root) and the number of
+    off-diagonal entries of every column of L, from the strictly upper pattern by columns
+    (row subtrees, O(nnz(L)))."""
+    parent = np.full(n, -1, np.int64)
+    ancestor = np.full(n, -1, np.int64)
+    for k in range(n):
+        for p in range(up_ptr[k], up_ptr[k + 1]):
+            i = up_idx[p]
+            while i != -1 and i < k:  # path compression towards k
+                nxt = ancestor[i]
+                ancestor[i] = k
+                if nxt == -1:
+                    parent[i] = k
+                i = nxt
+    counts = np.zeros(n, np.int64)
+    mark = np.full(n, -1, np.int64)
+    for k in range(n):
+        mark[k] = k
+        for p in range(up_ptr[k], up_ptr[k + 1]):
+            i = up_idx[p]
+            while mark[i] != k:  # row k of L: the path from i up to k
+                counts[i] += 1
+                mark[i] = k
+                i = parent[i]
+    return parent, counts
+
+
+@_jit
+def postorder(parent):
+    """A postorder of the forest (children before parents, every subtree contiguous)."""
+    n = len(parent)
+    head = np.full(n, -1, np.int64)
+    nxt = np.full(n, -1, np.int64)
+    for j in range(n - 1, -1, -1):
+        if parent[j] != -1:
+            nxt[j] = head[parent[j]]
+            head[parent[j]] = j
+    post = np.empty(n, np.int64)
+    stack = np.empty(n, np.int64)
+    k = 0
+    for r in range(n):
+        if parent[r] != -1:
+            continue
+        top = 0
+        stack[0] = r
+        while top >= 0:
+            v = stack[top]
+            c = head[v]
+            if c == -1:
+                top -= 1
+                post[k] = v
+                k += 1
+            else:
+                head[v] = nxt[c]
+                top += 1
+                stack[top] = c
+    return post
+
+
+@_jit
+def fundamental_supernodes(parent, counts):
+    """first[s]: the first column of each supernode (and n at the end). Column j + 1 joins j's
+    supernode when it is j's parent, j is its only child and their structures nest exactly."""
+    n = len(parent)
+    children = np.zeros(n, np.int64)
+    for j in range(n):
+        if parent[j] != -1:
+            children[parent[j]] += 1
+    first = np.empty(n + 1, np.int64)
+    ns = 0
+    for j in range(n):
+        if j == 0 or not (parent[j - 1] == j and counts[j - 1] == counts[j] + 1 and children[j] == 1):
+            first[ns] = j
+            ns += 1
+    first[ns] = n
+    return first[: ns + 1].copy()
+
+
+@_jit
+def relaxed_supernodes(first, parent, counts):
+    """Amalgamate supernodes (first, from fundamental_supernodes) with their last child where
+    that stores few explicit zeros (thresholds as in CHOLMOD's defaults: always up to 4 columns,
+    < 80% zeros up to 16, < 10% up to 48, < 5% beyond). Fewer, larger dense blocks: fewer row
+    indices and longer inner loops in the factor and the solves. Returns (first, sizes): the new
+    first columns and each supernode's number of rows."""
+    ns = len(first) - 1
+    start = np.empty(ns, np.int64)
+    cols = np.empty(ns, np.int64)
+    size = np.empty(ns, np.int64)
+    kept = np.ones(ns, np.bool_)
+    for s in range(ns):
+        f = first[s]
+        c = first[s + 1] - f
+        m = counts[f] + 1
+        start[s], cols[s], size[s] = f, c, m
+        g = s - 1  # the group that ends just before s, if it is s's child
+        if g >= 0 and parent[first[s] - 1] == f:
+            mc = cols[g] + c
+            mm = cols[g] + m
+            zeros = mc * mm - (cols[g] * size[g] + c * m)
+            frac = zeros / (mc * mm)
+            if mc <= 4 or (mc <= 16 and frac < 0.8) or (mc <= 48 and frac < 0.1) or frac < 0.05:
+                start[s], cols[s], size[s] = start[g], mc, mm
+                kept[g] = False
+    count = 0
+    for s in range(ns):
+        if kept[s]:
+            count += 1
+    out_first = np.empty(count + 1, np.int64)
+    out_size = np.empty(count, np.int64)
+    w = 0
+    for s in range(ns):
+        if kept[s]:
+            out_first[w], out_size[w] = start[s], size[s]
+            w += 1
+    out_first[count] = first[ns]
+    return out_first, out_size
+
+
+@_jit
+def supernode_structure(n, first, sizes, parent, low_ptr, low_idx):
+    """Row structures of the supernodes (rp, rows: sorted; sizes[s] rows each) and their tree
+    (children lists child_head / child_next, -1 terminated)."""
+    ns = len(first) - 1
+    snode_of = np.empty(n, np.int64)
+    for s in range(ns):
+        for j in range(first[s], first[s + 1]):
+            snode_of[j] = s
+    rp = np.zeros(ns + 1, np.int64)
+    for s in range(ns):
+        rp[s + 1] = rp[s] + sizes[s]
+    rows = np.empty(rp[ns], np.int64)
+    child_head = np.full(ns, -1, np.int64)
+    child_next = np.full(ns, -1, np.int64)
+    for s in range(ns - 1, -1, -1):
+        last = first[s + 1] - 1
+        if parent[last] != -1:
+            ps = snode_of[parent[last]]
+            child_next[s] = child_head[ps]
+            child_head[ps] = s
+    mark = np.full(n, -1, np.int64)
+    for s in range(ns):
+        f, end = first[s], first[s + 1]
+        w = rp[s]
+        for j in range(f, end):
+            rows[w] = j
+            mark[j] = s
+            w += 1
+        for j in range(f, end):  # the matrix's own entries below the supernode
+            for p in range(low_ptr[j], low_ptr[j + 1]):
+                i = low_idx[p]
+                if i >= end and mark[i] != s:
+                    mark[i] = s
+                    rows[w] = i
+                    w += 1
+        c = child_head[s]
+        while c != -1:  # and the children's structures below it
+            for q in range(rp[c] + first[c + 1] - first[c], rp[c + 1]):
+                i = rows[q]
+                if i >= end and mark[i] != s:
+                    mark[i] = s
+                    rows[w] = i
+                    w += 1
+            c = child_next[c]
+        if w != rp[s + 1]:
+            raise ValueError("supernode structure does not match its size")
+        rows[rp[s] + end - f : w].sort()
+    return rp, rows, child_head, child_next
+
+
+@_jit_fast
+def _partial_cholesky(ft, c):
+    """Eliminate the first c columns of the dense front ft (stored ft[col, row], rows >= col
+    used): afterwards ft[:c] holds the columns of L and ft[c:, c:] the update matrix
+    F22 - L21 L21^T. Right-looking in panels of PANEL columns: a panel is factored, copied
+    row-wise (q[i] = its row i), and the trailing front is updated by dot products of those rows,
+    two columns at a time. False if a pivot is not positive."""
+    m = ft.shape[0]
+    q = np.empty((m, PANEL))
+    for k0 in range(0, c, PANEL):
+        k1 = min(k0 + PANEL, c)
+        w = k1 - k0
+        for k in range(k0, k1):
+            dkk = ft[k, k]
+            if not dkk > 0.0:
+                return False
+            dkk = np.sqrt(dkk)
+            ft[k, k] = dkk
+            rk = ft[k]
+            inv = 1.0 / dkk
+            for i in range(k + 1, m):
+                rk[i] *= inv
+            for j in range(k + 1, k1):
+                v = rk[j]
+                rj = ft[j]
+                for i in range(j, m):
+                    rj[i] -= rk[i] * v
+        for kk in range(w):
+            rk = ft[k0 + kk]
+            for i in range(k1, m):
+                q[i, kk] = rk[i]
+        j = k1
+        while j < m:
+            qa = q[j, :w]
+            ra = ft[j]
+            if j + 1 == m:
+                t = 0.0
+                for kk in range(w):
+                    t += qa[kk] * qa[kk]
+                ra[j] -= t
+                break
+            qb = q[j + 1, :w]
+            rb = ft[j + 1]
+            t = 0.0
+            for kk in range(w):
+                t += qa[kk] * qa[kk]
+            ra[j] -= t
+            for i in range(j + 1, m):
+                qi = q[i, :w]
+                sa, sb = 0.0, 0.0
+                for kk in range(w):
+                    sa += qi[kk] * qa[kk]
+                    sb += qi[kk] * qb[kk]
+                ra[i] -= sa
+                rb[i] -= sb
+            j += 2
+    return True
+
+
+@_jit
+def _store_rows(ft, c, blk):
+    """blk[i c + k] = ft[k, i]: the front's first c columns of L, by rows, in tiles."""
+    m = ft.shape[0]
+    for i0 in range(0, m, 64):
+        i1 = min(i0 + 64, m)
+        for k in range(c):
+            rk = ft[k]
+            for i in range(i0, i1):
+                blk[i * c + k] = rk[i]
+
+
+@_jit
+def multifrontal_factor(n, first, rp, rows, child_head, child_next, low_ptr, low_idx, low_val):
+    """The numeric factor L (lp, lx) of the permuted matrix (its lower triangle by columns), by
+    the multifrontal method: each supernode's front gathers its columns of the matrix and its
+    children's update matrices (extend-add), then eliminates its columns. Returns (lp, lx, bad):
+    bad = -1, or the first column whose pivot was not positive (the matrix is not positive
+    definite)."""
+    ns = len(first) - 1
+    lp = np.zeros(ns + 1, np.int64)
+    for s in range(ns):
+        lp[s + 1] = lp[s] + (rp[s + 1] - rp[s]) * (first[s + 1] - first[s])
+    lx = np.empty(lp[ns])
+    pos = np.empty(n, np.int64)
+    updates = List()
+    empty = np.empty((0, 0))
+    for s in range(ns):
+        updates.append(empty)
+    for s in range(ns):
+        f = first[s]
+        c = first[s + 1] - f
+        m = rp[s + 1] - rp[s]
+        r = rows[rp[s] : rp[s + 1]]
+        for i in range(m):
+            pos[r[i]] = i
+        ft = np.zeros((m, m))
+        for j in range(f, f + c):
+            for p in range(low_ptr[j], low_ptr[j + 1]):
+                ft[j - f, pos[low_idx[p]]] += low_val[p]
+        ch = child_head[s]
+        while ch != -1:  # extend-add: the child's front below its own columns
+            u = updates[ch]
+            cc = first[ch + 1] - first[ch]
+            below = rows[rp[ch] + cc : rp[ch + 1]]
+            mu = len(below)
+            at = np.empty(mu, np.int64)
+            for a in range(mu):
+                at[a] = pos[below[a]]
+            for a in range(mu):
+                fa = ft[at[a]]
+                ua = u[cc + a]
+                for b in range(a, mu):
+                    fa[at[b]] += ua[cc + b]
+            updates[ch] = empty
+            ch = child_next[ch]
+        if not _partial_cholesky(ft, c):
+            return lp, lx, f
+        _store_rows(ft, c, lx[lp[s] : lp[s + 1]])
+        if m > c:
+            updates[s] = ft
+    return lp, lx, -1
+
+
+def _make_solve(K):
+    """The solve for K right-hand-side columns (K a compile-time constant)."""
+
+    @_jit_fast
+    def solve(first, rp, rows, lp, lx, perm, b, out):
+        """out = A^-1 b for b, out (n, K): forward L y = P b, back L^T z = y, out = P^T z.
+
+        Per supernode and row of its block: one dot product with the supernode's own unknowns
+        (forward, scattered to the row's unknown) or one update of them (back, gathered)."""
+        ns = len(first) - 1
+        n = b.shape[0]
+        x = np.empty((n, K))
+        for i in range(n):
+            for q in range(K):
+                x[i, q] = b[perm[i], q]
+        for s in range(ns):
+            f = first[s]
+            c = first[s + 1] - f
+            m = rp[s + 1] - rp[s]
+            r = rows[rp[s] : rp[s + 1]]
+            blk = lx[lp[s] : lp[s + 1]]
+            xs = x[f : f + c]
+            for i in range(c):  # the dense triangle
+                lr = blk[i * c : i * c + i]
+                a0 = xs[i, 0]
+                a1 = xs[i, 1] if K > 1 else 0.0
+                a2 = xs[i, 2] if K > 2 else 0.0
+                for k in range(i):
+                    li = lr[k]
+                    a0 -= li * xs[k, 0]
+                    if K > 1:
+                        a1 -= li * xs[k, 1]
+                    if K > 2:
+                        a2 -= li * xs[k, 2]
+                inv = 1.0 / blk[i * c + i]
+                xs[i, 0] = a0 * inv
+                if K > 1:
+                    xs[i, 1] = a1 * inv
+                if K > 2:
+                    xs[i, 2] = a2 * inv
+            for i in range(c, m):  # the rows below
+                lr = blk[i * c : i * c + c]
+                a0, a1, a2 = 0.0, 0.0, 0.0
+                for k in range(c):
+                    li = lr[k]
+                    a0 += li * xs[k, 0]
+                    if K > 1:
+                        a1 += li * xs[k, 1]
+                    if K > 2:
+                        a2 += li * xs[k, 2]
+                ri = r[i]
+                x[ri, 0] -= a0
+                if K > 1:
+                    x[ri, 1] -= a1
+                if K > 2:
+                    x[ri, 2] -= a2
+        for s in range(ns - 1, -1, -1):
+            f = first[s]
+            c = first[s + 1] - f
+            m = rp[s + 1] - rp[s]
+            r = rows[rp[s] : rp[s + 1]]
+            blk = lx[lp[s] : lp[s + 1]]
+            xs = x[f : f + c]
+            for i in range(c, m):
+                lr = blk[i * c : i * c + c]
+                ri = r[i]
+                y0 = x[ri, 0]
+                y1 = x[ri, 1] if K > 1 else 0.0
+                y2 = x[ri, 2] if K > 2 else 0.0
+                for k in range(c):
+                    li = lr[k]
+                    xs[k, 0] -= li * y0
+                    if K > 1:
+                        xs[k, 1] -= li * y1
+                    if K > 2:
+                        xs[k, 2] -= li * y2
+            for i in range(c - 1, -1, -1):
+                lr = blk[i * c : i * c + i]
+                inv = 1.0 / blk[i * c + i]
+                y0 = xs[i, 0] * inv
+                y1 = xs[i, 1] * inv if K > 1 else 0.0
+                y2 = xs[i, 2] * inv if K > 2 else 0.0
+                xs[i, 0] = y0
+                if K > 1:
+                    xs[i, 1] = y1
+                if K > 2:
+                    xs[i, 2] = y2
+                for k in range(i):
+                    li = lr[k]
+                    xs[k, 0] -= li * y0
+                    if K > 1:
+                        xs[k, 1] -= li * y1
+                    if K > 2:
+                        xs[k, 2] -= li * y2
+        for i in range(n):
+            for q in range(K):
+                out[perm[i], q] = x[i, q]
+        return out
+
+    return solve
+
+
+#: solves for 1, 2 and 3 columns (more columns: blocks of these)
+SOLVES = {k: _make_solve(k) for k in (1, 2, 3)}

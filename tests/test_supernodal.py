@@ -1,0 +1,148 @@
+"""The supernodal Cholesky factor: same solutions as SuperLU, a fill-reducing ordering, clear
+errors, and a solve that two threads can run at once."""
+import threading
+
+import numpy as np
+import pytest
+import scipy.sparse as sp
+
+from core import ARAPInterpolator
+from core.engine import jit
+from core.engine.linear_solve import SPDFactor
+from core.engine.primitives import bend, tetra_box, triangle_grid, twist
+from core.engine.reference_system import ReferenceEnergy, ReferenceSystem
+
+pytestmark = pytest.mark.skipif(not jit.available(), reason="numba is not installed")
+
+
+def _system(p, t):
+    """The free block of H (eq. 9) of a mesh and the free vertices' positions."""
+    energy = ReferenceEnergy.from_shape(p, t)
+    system = ReferenceSystem(energy, factor=False)
+    return system.free_block(energy.h).tocsc(), p[system.free]
+
+
+def _factor(h, coords=None):
+    from core.engine.supernodal import SupernodalCholesky
+
+    return SupernodalCholesky(h, coords)
+
+
+def _cases():
+    p2, t2 = triangle_grid(30, 12, 3.0, 1.2)
+    p3, t3 = tetra_box(9, 4, 4, (3.0, 1.0, 1.0))
+    rng = np.random.default_rng(4)
+    a = sp.random(150, 150, density=0.03, random_state=5)
+    blocks = sp.block_diag([a @ a.T + sp.eye(150) * 2.0, sp.eye(7) * 3.0]).tocsc()  # two parts and loose unknowns
+    return {
+        "triangles": _system(p2, t2),
+        "tets": _system(p3, t3),
+        "random, unconnected": (blocks, rng.normal(size=(157, 2))),
+    }
+
+
+@pytest.mark.parametrize("case", list(_cases()))
+@pytest.mark.parametrize("use_coords", [True, False])
+def test_solutions_equal_superlu_for_any_number_of_columns(case, use_coords):
+    h, coords = _cases()[case]
+    f = _factor(h, coords if use_coords else None)
+    ref = SPDFactor(h, backend="superlu")
+    rng = np.random.default_rng(0)
+    for k in (1, 2, 3, 4, 7):
+        b = rng.normal(size=(h.shape[0], k))
+        x = f.solve(b)
+        np.testing.assert_allclose(x, ref.solve(b), rtol=0, atol=1e-10 * np.abs(x).max())
+        assert np.abs(h @ x - b).max() < 1e-9 * np.abs(b).max()
+    b = rng.normal(size=h.shape[0])
+    assert f.solve(b).shape == b.shape and np.allclose(h @ f.solve(b), b)
+
+
+def test_the_ordering_is_a_permutation_and_cuts_fill():
+    """Nested dissection on a 2D grid stores far fewer entries than the natural (banded) order,
+    and never fewer than the exact factor's non-zeros (relaxed supernodes only add zeros)."""
+    from core.engine import supernodal
+
+    h, coords = _system(*triangle_grid(80, 80))
+    f = _factor(h, coords)
+    n = h.shape[0]
+    np.testing.assert_array_equal(np.sort(f.perm), np.arange(n))
+    kernels = jit.kernels("engine.supernodal_kernels")
+
+    def exact_entries(perm):
+        up = sp.triu(supernodal._permuted(sp.csc_matrix(h), perm), 1, format="csc")
+        _, counts = kernels.elimination_tree(n, up.indptr.astype(np.int64), up.indices.astype(np.int64))
+        return n + counts.sum()
+
+    nested = exact_entries(f.perm)
+    assert nested <= f.entries
+    assert nested < 0.5 * exact_entries(np.arange(n))
+
+
+def test_a_matrix_that_is_not_positive_definite_is_a_clear_error():
+    from core.engine.supernodal import NotPositiveDefinite
+
+    lap = sp.diags([np.full(49, -1.0), np.full(50, 2.0), np.full(49, -1.0)], [-1, 0, 1]).tolil()
+    lap[0, 0] = lap[49, 49] = 1.0  # a path graph's Laplacian: singular
+    with pytest.raises(NotPositiveDefinite, match="not positive definite"):
+        _factor(lap.tocsc())
+    with pytest.raises(NotPositiveDefinite):
+        _factor(sp.diags([1.0, -2.0, 3.0]).tocsc())
+
+
+@pytest.mark.parametrize("n", [1, 2, 40])
+def test_small_and_dense_matrices(n):
+    rng = np.random.default_rng(n)
+    a = rng.normal(size=(n, n))
+    h = a @ a.T + n * np.eye(n)
+    b = rng.normal(size=(n, 3))
+    np.testing.assert_allclose(h @ _factor(sp.csc_matrix(h)).solve(b), b, atol=1e-9)
+
+
+def test_two_threads_solving_at_once_get_the_same_answers():
+    h, coords = _cases()["tets"]
+    f = _factor(h, coords)
+    rng = np.random.default_rng(2)
+    bs = [rng.normal(size=(h.shape[0], 3)) for _ in range(8)]
+    alone = [f.solve(b) for b in bs]
+    together = [None] * len(bs)
+
+    def work(i):
+        for j in range(i, len(bs), 2):
+            together[j] = f.solve(bs[j])
+
+    threads = [threading.Thread(target=work, args=(i,)) for i in range(2)]
+    for th in threads:
+        th.start()
+    for th in threads:
+        th.join()
+    for a, b in zip(alone, together):
+        np.testing.assert_array_equal(a, b)
+
+
+@pytest.mark.parametrize("d", [2, 3])
+def test_a_morph_on_the_supernodal_factor_equals_cholespy_and_keeps_its_endpoints(d):
+    if d == 2:
+        p, t = triangle_grid(40, 8, 4.0, 0.8)
+        q = bend(p, 2.5)
+    else:
+        p, t = tetra_box(10, 3, 3, (4.0, 1.0, 1.0))
+        q = bend(twist(p, 1.0), 1.5)
+    fast = ARAPInterpolator(p, q, t, solver="supernodal", kernel="compiled")
+    ref = ARAPInterpolator(p, q, t, solver="superlu", kernel="compiled")
+    assert fast._system.factor.backend == "supernodal" and fast._system.factor.releases_gil
+    ts = np.linspace(-0.25, 1.25, 11)
+    diag = np.linalg.norm(np.ptp(np.vstack([p, q]), axis=0))
+    np.testing.assert_allclose(fast.frames(ts), ref.frames(ts), rtol=0, atol=1e-10 * diag)
+    np.testing.assert_allclose(fast(0.0), p, rtol=0, atol=1e-10 * diag)
+    np.testing.assert_allclose(fast(1.0), q, rtol=0, atol=1e-10 * diag)
+
+
+def test_concurrent_frames_of_a_morph_equal_a_loop_also_with_cut_rows():
+    p, t = tetra_box(10, 3, 3, (4.0, 1.0, 1.0))
+    q = bend(twist(p, 1.0), 1.5)
+    m = ARAPInterpolator(p, q, t, solver="supernodal", kernel="compiled")
+    ts = np.linspace(0.0, 1.0, 12)
+    loop = np.array([m(x) for x in ts])
+    m._overlap = True  # whole frames two at a time, as frames() chooses when that pays
+    np.testing.assert_array_equal(m.frames(ts), loop)
+    np.testing.assert_array_equal(m.frames(ts, rows=17), loop[:, :17])
