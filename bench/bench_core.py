@@ -10,9 +10,10 @@ loading them from a disk cache.
     .venv/bin/python bench/bench_core.py --quick    # small sizes (seconds)
 
 Configurations: "baseline" = numpy path + SciPy SuperLU (a straightforward implementation),
-"numpy" = numpy path + the default factor (the engine before the compiled pass), "compiled" = the
-engine now: one compiled pass per frame + the default factor, with unknowns private to one simplex
-condensed out (Surface mode's apexes). One BLAS thread; medians (the machine is shared).
+"numpy" = numpy path + cholespy (the engine before the compiled pass), "cholespy" = one compiled
+pass per frame + cholespy, with unknowns private to one simplex condensed out (Surface mode's
+apexes), "compiled" = the same on the compiled supernodal factor (the engine now; the add-on's
+"auto" from 20k unknowns). One BLAS thread; medians (the machine is shared).
 """
 import argparse
 import json
@@ -39,8 +40,9 @@ QUICK = {
 }
 CONFIGS = {  # name: (kernel, solver, condense unknowns private to one simplex)
     "baseline": ("numpy", "superlu", False),
-    "numpy": ("numpy", "auto", False),
-    "compiled": ("compiled", "auto", True),
+    "numpy": ("numpy", "cholesky", False),
+    "cholespy": ("compiled", "cholesky", True),
+    "compiled": ("compiled", "supernodal", True),  # what the add-on uses from 20k unknowns
 }
 
 
@@ -85,9 +87,9 @@ def run_case(kind, size, frames):
 
     p, q, t = build(kind, size)
     share = condensation.MIN_SHARE
-    if jit.available():
+    if jit.available():  # compile the kernels before timing
         ARAPInterpolator(*build("tet", (3, 3, 3)) if p.shape[1] == 3 else build("tri", (3, 3)),
-                         kernel="compiled", allow_flipped=True)
+                         kernel="compiled", solver="supernodal", allow_flipped=True)
     morphs, res = {}, {}
     for config, (kernel, solver, condense) in CONFIGS.items():
         if kernel == "compiled" and not jit.available():

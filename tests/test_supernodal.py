@@ -60,8 +60,6 @@ def test_solutions_equal_superlu_for_any_number_of_columns(case, use_coords):
 def test_the_ordering_is_a_permutation_and_cuts_fill():
     """Nested dissection on a 2D grid stores far fewer entries than the natural (banded) order,
     and never fewer than the exact factor's non-zeros (relaxed supernodes only add zeros)."""
-    from core.engine import supernodal
-
     h, coords = _system(*triangle_grid(80, 80))
     f = _factor(h, coords)
     n = h.shape[0]
@@ -69,8 +67,9 @@ def test_the_ordering_is_a_permutation_and_cuts_fill():
     kernels = jit.kernels("engine.supernodal_kernels")
 
     def exact_entries(perm):
-        up = sp.triu(supernodal._permuted(sp.csc_matrix(h), perm), 1, format="csc")
-        _, counts = kernels.elimination_tree(n, up.indptr.astype(np.int64), up.indices.astype(np.int64))
+        a = sp.csc_matrix(h)
+        ptr, idx, _ = kernels.permute_symmetric(a.indptr.astype(np.int64), a.indices.astype(np.int64), a.data, perm)
+        _, counts = kernels.elimination_tree(n, ptr, idx)
         return n + counts.sum()
 
     nested = exact_entries(f.perm)

@@ -30,18 +30,8 @@ class NotPositiveDefinite(ValueError):
     """The matrix has a non-positive pivot: it is singular or indefinite."""
 
 
-def _permuted(a, perm):
-    """P A P^T for perm[new] = old, CSC with sorted indices."""
-    inverse = np.empty_like(perm)
-    inverse[perm] = np.arange(len(perm))
-    coo = a.tocoo()
-    out = sp.csc_matrix((coo.data, (inverse[coo.row], inverse[coo.col])), shape=a.shape)
-    out.sort_indices()
-    return out
-
-
 class SupernodalCholesky:
-    """P A P^T = L L^T of a sparse symmetric positive definite matrix A (n, n).
+    """P A P^T = L L^T of a sparse symmetric positive definite matrix A (n, n) (both triangles given).
 
     coords: (n, d) positions of the unknowns (guides the ordering), or None.
     Raises NotPositiveDefinite for a matrix that is not positive definite.
@@ -50,22 +40,20 @@ class SupernodalCholesky:
     def __init__(self, matrix, coords=None):
         k = jit.kernels("engine.supernodal_kernels")
         a = sp.csc_matrix(matrix, dtype=np.float64)
-        a.sort_indices()
+        a.sum_duplicates()
         n = self.n = a.shape[0]
         coords = np.empty((n, 0)) if coords is None else np.ascontiguousarray(coords, dtype=np.float64)
-        idx = a.indptr.astype(np.int64), a.indices.astype(np.int64)
-        perm = k.nested_dissection(*idx, coords, k.LEAF)
-        up = sp.triu(_permuted(a, perm), 1, format="csc")
-        parent, _ = k.elimination_tree(n, up.indptr.astype(np.int64), up.indices.astype(np.int64))
+        csc = a.indptr.astype(np.int64), a.indices.astype(np.int64), a.data
+        perm = k.nested_dissection(*csc[:2], coords, k.LEAF)
+        pattern = k.permute_symmetric(*csc, perm)[:2]
+        parent, _ = k.elimination_tree(n, *pattern)
         self.perm = perm = np.ascontiguousarray(perm[k.postorder(parent)])
-        pa = _permuted(a, perm)
-        up = sp.triu(pa, 1, format="csc")
-        parent, counts = k.elimination_tree(n, up.indptr.astype(np.int64), up.indices.astype(np.int64))
-        low = sp.tril(pa, 0, format="csc")
-        low_idx = low.indptr.astype(np.int64), low.indices.astype(np.int64)
-        self.first, sizes = k.relaxed_supernodes(k.fundamental_supernodes(parent, counts), parent, counts)
-        rp, rows, head, nxt = k.supernode_structure(n, self.first, sizes, parent, *low_idx)
-        self.lp, self.lx, bad = k.multifrontal_factor(n, self.first, rp, rows, head, nxt, *low_idx, low.data)
+        ptr, idx, val = k.permute_symmetric(*csc, perm)
+        parent, counts = k.elimination_tree(n, ptr, idx)
+        self.first, sizes = k.relaxed_supernodes(k.fundamental_supernodes(parent, counts), parent, counts,
+                                                  k.RELAX_COLUMNS, k.RELAX_ZEROS)
+        rp, rows, head, nxt = k.supernode_structure(n, self.first, sizes, parent, ptr, idx)
+        self.lp, self.lx, bad = k.multifrontal_factor(n, self.first, rp, rows, head, nxt, ptr, idx, val)
         if bad >= 0:
             raise NotPositiveDefinite(
                 f"the matrix is not positive definite (pivot of unknown {int(perm[bad])} is not positive)")

@@ -94,7 +94,7 @@ def nested_dissection(indptr, indices, coords, leaf):
                 lv = level[sub[i]]
                 key[i] = lv if lv >= 0 else n + 1.0  # other components: after the reached one
             stamp += 1
-        order = np.argsort(key, kind="mergesort")
+        order = np.argsort(key)
         for i in range(m):
             tmp[i] = sub[order[i]]
         half = m // 2
@@ -138,15 +138,39 @@ def nested_dissection(indptr, indices, coords, leaf):
 
 
 @_jit
-def elimination_tree(n, up_ptr, up_idx):
+def permute_symmetric(indptr, indices, data, perm):
+    """P A P^T by columns (indptr, indices, data; rows unsorted) for perm[new] = old."""
+    n = len(indptr) - 1
+    inverse = np.empty(n, np.int64)
+    for i in range(n):
+        inverse[perm[i]] = i
+    ptr = np.zeros(n + 1, np.int64)
+    for j in range(n):
+        ptr[inverse[j] + 1] = indptr[j + 1] - indptr[j]
+    for j in range(n):
+        ptr[j + 1] += ptr[j]
+    idx = np.empty(ptr[n], np.int64)
+    val = np.empty(ptr[n])
+    for new in range(n):
+        old = perm[new]
+        w = ptr[new]
+        for p in range(indptr[old], indptr[old + 1]):
+            idx[w] = inverse[indices[p]]
+            val[w] = data[p]
+            w += 1
+    return ptr, idx, val
+
+
+@_jit
+def elimination_tree(n, ptr, idx):
     """Parent of every column in the elimination tree (-1: a root) and the number of
-    off-diagonal entries of every column of L, from the strictly upper pattern by columns
-    (row subtrees, O(nnz(L)))."""
+    off-diagonal entries of every column of L, from the symmetric pattern by columns (entries
+    above the diagonal used; row subtrees, O(nnz(L)))."""
     parent = np.full(n, -1, np.int64)
     ancestor = np.full(n, -1, np.int64)
     for k in range(n):
-        for p in range(up_ptr[k], up_ptr[k + 1]):
-            i = up_idx[p]
+        for p in range(ptr[k], ptr[k + 1]):
+            i = idx[p]
             while i != -1 and i < k:  # path compression towards k
                 nxt = ancestor[i]
                 ancestor[i] = k
@@ -157,9 +181,9 @@ def elimination_tree(n, up_ptr, up_idx):
     mark = np.full(n, -1, np.int64)
     for k in range(n):
         mark[k] = k
-        for p in range(up_ptr[k], up_ptr[k + 1]):
-            i = up_idx[p]
-            while mark[i] != k:  # row k of L: the path from i up to k
+        for p in range(ptr[k], ptr[k + 1]):
+            i = idx[p]
+            while i < k and mark[i] != k:  # row k of L: the path from i up to k
                 counts[i] += 1
                 mark[i] = k
                 i = parent[i]
@@ -217,13 +241,20 @@ def fundamental_supernodes(parent, counts):
     return first[: ns + 1].copy()
 
 
+#: relaxed supernodes (CHOLMOD's default thresholds): a merge of up to RELAX_COLUMNS[i] columns is
+#: allowed with a share of explicit zeros below RELAX_ZEROS[i] (1: always), beyond the last count
+#: below RELAX_ZEROS[-1]. Measured against milder settings (fewer zeros, more supernodes): the
+#: same solve speed within noise, the fastest factor.
+RELAX_COLUMNS = np.array([4, 16, 48])
+RELAX_ZEROS = np.array([1.0, 0.8, 0.1, 0.05])
+
+
 @_jit
-def relaxed_supernodes(first, parent, counts):
+def relaxed_supernodes(first, parent, counts, relax_columns, relax_zeros):
     """Amalgamate supernodes (first, from fundamental_supernodes) with their last child where
-    that stores few explicit zeros (thresholds as in CHOLMOD's defaults: always up to 4 columns,
-    < 80% zeros up to 16, < 10% up to 48, < 5% beyond). Fewer, larger dense blocks: fewer row
-    indices and longer inner loops in the factor and the solves. Returns (first, sizes): the new
-    first columns and each supernode's number of rows."""
+    that stores few explicit zeros (relax_columns / relax_zeros: see RELAX_COLUMNS). Fewer, larger
+    dense blocks: fewer row indices and longer inner loops in the factor and the solves.
+    Returns (first, sizes): the new first columns and each supernode's number of rows."""
     ns = len(first) - 1
     start = np.empty(ns, np.int64)
     cols = np.empty(ns, np.int64)
@@ -240,7 +271,11 @@ def relaxed_supernodes(first, parent, counts):
             mm = cols[g] + m
             zeros = mc * mm - (cols[g] * size[g] + c * m)
             frac = zeros / (mc * mm)
-            if mc <= 4 or (mc <= 16 and frac < 0.8) or (mc <= 48 and frac < 0.1) or frac < 0.05:
+            limit = relax_zeros[len(relax_columns)]
+            for i in range(len(relax_columns) - 1, -1, -1):
+                if mc <= relax_columns[i]:
+                    limit = relax_zeros[i]
+            if frac < limit or limit >= 1.0:
                 start[s], cols[s], size[s] = start[g], mc, mm
                 kept[g] = False
     count = 0
@@ -259,7 +294,7 @@ def relaxed_supernodes(first, parent, counts):
 
 
 @_jit
-def supernode_structure(n, first, sizes, parent, low_ptr, low_idx):
+def supernode_structure(n, first, sizes, parent, ptr, idx):
     """Row structures of the supernodes (rp, rows: sorted; sizes[s] rows each) and their tree
     (children lists child_head / child_next, -1 terminated)."""
     ns = len(first) - 1
@@ -288,8 +323,8 @@ def supernode_structure(n, first, sizes, parent, low_ptr, low_idx):
             mark[j] = s
             w += 1
         for j in range(f, end):  # the matrix's own entries below the supernode
-            for p in range(low_ptr[j], low_ptr[j + 1]):
-                i = low_idx[p]
+            for p in range(ptr[j], ptr[j + 1]):
+                i = idx[p]
                 if i >= end and mark[i] != s:
                     mark[i] = s
                     rows[w] = i
@@ -381,8 +416,9 @@ def _store_rows(ft, c, blk):
 
 
 @_jit
-def multifrontal_factor(n, first, rp, rows, child_head, child_next, low_ptr, low_idx, low_val):
-    """The numeric factor L (lp, lx) of the permuted matrix (its lower triangle by columns), by
+def multifrontal_factor(n, first, rp, rows, child_head, child_next, ptr, idx, val):
+    """The numeric factor L (lp, lx) of the permuted matrix (by columns, entries below the
+    diagonal used), by
     the multifrontal method: each supernode's front gathers its columns of the matrix and its
     children's update matrices (extend-add), then eliminates its columns. Returns (lp, lx, bad):
     bad = -1, or the first column whose pivot was not positive (the matrix is not positive
@@ -406,8 +442,9 @@ def multifrontal_factor(n, first, rp, rows, child_head, child_next, low_ptr, low
             pos[r[i]] = i
         ft = np.zeros((m, m))
         for j in range(f, f + c):
-            for p in range(low_ptr[j], low_ptr[j + 1]):
-                ft[j - f, pos[low_idx[p]]] += low_val[p]
+            for p in range(ptr[j], ptr[j + 1]):
+                if idx[p] >= j:
+                    ft[j - f, pos[idx[p]]] += val[p]
         ch = child_head[s]
         while ch != -1:  # extend-add: the child's front below its own columns
             u = updates[ch]
