@@ -5,6 +5,8 @@ Everything here is batched over simplices: arrays of shape (m, d, d) with d = 2
 """
 import numpy as np
 
+from . import jit
+
 __all__ = [
     "edge_matrices",
     "affine_maps",
@@ -66,7 +68,7 @@ def affine_maps(source, target, simplices):
     return e_q @ batched_inv(e_p)
 
 
-def polar_decomposition(a, *, tol=1e-13, max_iter=60):
+def polar_decomposition(a, *, tol=1e-13, max_iter=60, compiled=None):
     """Factor A = R S with R a proper rotation and S symmetric (eq. 3).
 
     For det A > 0, S is positive definite and R is the closest rotation to A.
@@ -76,11 +78,23 @@ def polar_decomposition(a, *, tol=1e-13, max_iter=60):
     LAPACK call per simplex. Simplices with det A <= 0 (flipped maps) fall back
     to an SVD whose rotation is forced proper, so S then has a negative eigenvalue
     and no reflection is ever produced.
+    compiled: 3x3 by the compiled kernel (core.engine.polar_kernels, each simplex iterating
+    until it has converged); None: when compiled kernels pay for this many simplices.
 
     Returns (R, S), both of shape (m, d, d).
     """
     a = np.asarray(a, dtype=np.float64)
     d = a.shape[-1]
+    if compiled is None:
+        compiled = a.ndim == 3 and jit.worth_compiling(len(a))
+    if d == 3 and compiled:
+        r, s, good = jit.kernels("engine.polar_kernels").polar_3x3(np.ascontiguousarray(a), tol, max_iter)
+        if not np.all(good):
+            u, _, vt = proper_svd(a[~good])
+            r[~good] = u @ vt
+            bad = np.swapaxes(r[~good], -1, -2) @ a[~good]
+            s[~good] = 0.5 * (bad + np.swapaxes(bad, -1, -2))
+        return r, s
     if d == 2:
         ang = np.arctan2(a[..., 1, 0] - a[..., 0, 1], a[..., 0, 0] + a[..., 1, 1])
         r = rotation_2d(ang)
