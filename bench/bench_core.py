@@ -12,8 +12,8 @@ loading them from a disk cache.
 Configurations: "baseline" = numpy path + SciPy SuperLU (a straightforward implementation),
 "numpy" = numpy path + cholespy (the engine before the compiled pass), "cholespy" = one compiled
 pass per frame + cholespy, with unknowns private to one simplex condensed out (Surface mode's
-apexes), "compiled" = the same on the compiled supernodal factor (the engine now; the add-on's
-"auto" from 20k unknowns). One BLAS thread; medians (the machine is shared).
+apexes), "compiled" = the engine now as the add-on runs it (kernels in a disk cache, factor "auto":
+the compiled supernodal factor from 20k unknowns). One BLAS thread; medians (the machine is shared).
 """
 import argparse
 import json
@@ -42,7 +42,7 @@ CONFIGS = {  # name: (kernel, solver, condense unknowns private to one simplex)
     "baseline": ("numpy", "superlu", False),
     "numpy": ("numpy", "cholesky", False),
     "cholespy": ("compiled", "cholesky", True),
-    "compiled": ("compiled", "supernodal", True),  # what the add-on uses from 20k unknowns
+    "compiled": ("compiled", "auto", True),  # as in the add-on: the supernodal factor from 20k unknowns
 }
 
 
@@ -87,7 +87,8 @@ def run_case(kind, size, frames):
 
     p, q, t = build(kind, size)
     share = condensation.MIN_SHARE
-    if jit.available():  # compile the kernels before timing
+    if jit.available():  # compile the kernels before timing, into a disk cache as the add-on does
+        jit.configure(tempfile.mkdtemp(prefix="arap-bench-kernels-"))
         ARAPInterpolator(*build("tet", (3, 3, 3)) if p.shape[1] == 3 else build("tri", (3, 3)),
                          kernel="compiled", solver="supernodal", allow_flipped=True)
     morphs, res = {}, {}

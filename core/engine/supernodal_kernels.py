@@ -476,10 +476,15 @@ def _make_solve(K):
     def solve(first, rp, rows, lp, lx, perm, b, out):
         """out = A^-1 b for b, out (n, K): forward L y = P b, back L^T z = y, out = P^T z.
 
-        Per supernode and row of its block: one dot product with the supernode's own unknowns
+        Per supernode, its unknowns are copied out by column (t0, t1, t2: contiguous), solved
+        with its dense triangle, and each row of its block below costs one dot product with them
         (forward, scattered to the row's unknown) or one update of them (back, gathered)."""
         ns = len(first) - 1
         n = b.shape[0]
+        widest = 1
+        for s in range(ns):
+            widest = max(widest, first[s + 1] - first[s])
+        t0, t1, t2 = np.empty(widest), np.empty(widest), np.empty(widest)
         x = np.empty((n, K))
         for i in range(n):
             for q in range(K):
@@ -490,49 +495,67 @@ def _make_solve(K):
             m = rp[s + 1] - rp[s]
             r = rows[rp[s] : rp[s + 1]]
             blk = lx[lp[s] : lp[s + 1]]
-            xs = x[f : f + c]
-            for i in range(c):  # the dense triangle
+            for k in range(c):
+                t0[k] = x[f + k, 0]
+                if K > 1:
+                    t1[k] = x[f + k, 1]
+                if K > 2:
+                    t2[k] = x[f + k, 2]
+            for i in range(c):  # the dense triangle, by rows
                 lr = blk[i * c : i * c + i]
-                a0 = xs[i, 0]
-                a1 = xs[i, 1] if K > 1 else 0.0
-                a2 = xs[i, 2] if K > 2 else 0.0
+                a0, a1, a2 = t0[i], 0.0, 0.0
+                if K > 1:
+                    a1 = t1[i]
+                if K > 2:
+                    a2 = t2[i]
                 for k in range(i):
                     li = lr[k]
-                    a0 -= li * xs[k, 0]
+                    a0 -= li * t0[k]
                     if K > 1:
-                        a1 -= li * xs[k, 1]
+                        a1 -= li * t1[k]
                     if K > 2:
-                        a2 -= li * xs[k, 2]
+                        a2 -= li * t2[k]
                 inv = 1.0 / blk[i * c + i]
-                xs[i, 0] = a0 * inv
+                t0[i] = a0 * inv
                 if K > 1:
-                    xs[i, 1] = a1 * inv
+                    t1[i] = a1 * inv
                 if K > 2:
-                    xs[i, 2] = a2 * inv
+                    t2[i] = a2 * inv
             for i in range(c, m):  # the rows below
                 lr = blk[i * c : i * c + c]
                 a0, a1, a2 = 0.0, 0.0, 0.0
                 for k in range(c):
                     li = lr[k]
-                    a0 += li * xs[k, 0]
+                    a0 += li * t0[k]
                     if K > 1:
-                        a1 += li * xs[k, 1]
+                        a1 += li * t1[k]
                     if K > 2:
-                        a2 += li * xs[k, 2]
+                        a2 += li * t2[k]
                 ri = r[i]
                 x[ri, 0] -= a0
                 if K > 1:
                     x[ri, 1] -= a1
                 if K > 2:
                     x[ri, 2] -= a2
+            for k in range(c):
+                x[f + k, 0] = t0[k]
+                if K > 1:
+                    x[f + k, 1] = t1[k]
+                if K > 2:
+                    x[f + k, 2] = t2[k]
         for s in range(ns - 1, -1, -1):
             f = first[s]
             c = first[s + 1] - f
             m = rp[s + 1] - rp[s]
             r = rows[rp[s] : rp[s + 1]]
             blk = lx[lp[s] : lp[s + 1]]
-            xs = x[f : f + c]
-            for i in range(c, m):
+            for k in range(c):
+                t0[k] = x[f + k, 0]
+                if K > 1:
+                    t1[k] = x[f + k, 1]
+                if K > 2:
+                    t2[k] = x[f + k, 2]
+            for i in range(c, m):  # the rows below
                 lr = blk[i * c : i * c + c]
                 ri = r[i]
                 y0 = x[ri, 0]
@@ -540,29 +563,35 @@ def _make_solve(K):
                 y2 = x[ri, 2] if K > 2 else 0.0
                 for k in range(c):
                     li = lr[k]
-                    xs[k, 0] -= li * y0
+                    t0[k] -= li * y0
                     if K > 1:
-                        xs[k, 1] -= li * y1
+                        t1[k] -= li * y1
                     if K > 2:
-                        xs[k, 2] -= li * y2
-            for i in range(c - 1, -1, -1):
+                        t2[k] -= li * y2
+            for i in range(c - 1, -1, -1):  # the dense triangle, transposed
                 lr = blk[i * c : i * c + i]
                 inv = 1.0 / blk[i * c + i]
-                y0 = xs[i, 0] * inv
-                y1 = xs[i, 1] * inv if K > 1 else 0.0
-                y2 = xs[i, 2] * inv if K > 2 else 0.0
-                xs[i, 0] = y0
+                y0 = t0[i] * inv
+                y1 = t1[i] * inv if K > 1 else 0.0
+                y2 = t2[i] * inv if K > 2 else 0.0
+                t0[i] = y0
                 if K > 1:
-                    xs[i, 1] = y1
+                    t1[i] = y1
                 if K > 2:
-                    xs[i, 2] = y2
+                    t2[i] = y2
                 for k in range(i):
                     li = lr[k]
-                    xs[k, 0] -= li * y0
+                    t0[k] -= li * y0
                     if K > 1:
-                        xs[k, 1] -= li * y1
+                        t1[k] -= li * y1
                     if K > 2:
-                        xs[k, 2] -= li * y2
+                        t2[k] -= li * y2
+            for k in range(c):
+                x[f + k, 0] = t0[k]
+                if K > 1:
+                    x[f + k, 1] = t1[k]
+                if K > 2:
+                    x[f + k, 2] = t2[k]
         for i in range(n):
             for q in range(K):
                 out[perm[i], q] = x[i, q]
