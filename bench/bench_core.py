@@ -16,10 +16,12 @@ apexes), "compiled" = the engine now as the add-on runs it (kernels in a disk ca
 the compiled supernodal factor from 20k unknowns). One BLAS thread; medians (the machine is shared).
 """
 import argparse
+import atexit
 import json
 import os
 import platform
 import resource
+import shutil
 import subprocess
 import sys
 import tempfile
@@ -88,7 +90,9 @@ def run_case(kind, size, frames):
     p, q, t = build(kind, size)
     share = condensation.MIN_SHARE
     if jit.available():  # compile the kernels before timing, into a disk cache as the add-on does
-        jit.configure(tempfile.mkdtemp(prefix="arap-bench-kernels-"))
+        cache = tempfile.mkdtemp(prefix="arap-bench-kernels-")
+        atexit.register(shutil.rmtree, cache, True)
+        jit.configure(cache)
         ARAPInterpolator(*build("tet", (3, 3, 3)) if p.shape[1] == 3 else build("tri", (3, 3)),
                          kernel="compiled", solver="supernodal", allow_flipped=True)
     morphs, res = {}, {}
@@ -153,13 +157,16 @@ t3 = time.perf_counter()
 from core.volume.mesh_checks import self_intersections
 self_intersections(p, [[0, 1, 2], [3, 4, 5]], compiled=True)
 t4 = time.perf_counter()
-print(t2 - t1, t3 - t2, t4 - t3)
+ARAPInterpolator(p, p * [2.0, 1.0, 1.0], t, kernel='compiled', solver='supernodal')(0.5)
+t5 = time.perf_counter()
+print(t2 - t1, t3 - t2, t4 - t3, t5 - t4)
 """
 
 
 def warm_up():
-    """Seconds to get the 2D pass, the 3D pass and the face-crossing test ready in a fresh process:
-    compiled (no disk cache), compiled into a cache folder, loaded from it."""
+    """Seconds to get the 2D pass, the 3D pass, the face-crossing test and the supernodal factor
+    (with its solve) ready in a fresh process: compiled (no disk cache), compiled into a cache
+    folder, loaded from it."""
     env = {k: v for k, v in os.environ.items() if k != "NUMBA_CACHE_DIR"}
     rows = {}
     with tempfile.TemporaryDirectory() as cache:
@@ -207,9 +214,9 @@ def main():
                   f"{c['frames']:>8.2f} {c['block']:>5} {c['flips']:>5} {target:>14}", flush=True)
         print(f"{'':<14} {r['n']} vertices, {r['m']} simplices, peak {r['peak_mb']:.0f} MB (all configurations)")
     if jit.available():
-        print("\ncompiled kernels, fresh process: s for the 2D pass / 3D pass / face-crossing test")
-        for label, (a, b, c) in warm_up().items():
-            print(f"  {label:<24} {a:6.2f} {b:6.2f} {c:6.2f}")
+        print("\ncompiled kernels, fresh process: s for the 2D pass / 3D pass / face-crossing test / supernodal factor")
+        for label, (a, b, c, e) in warm_up().items():
+            print(f"  {label:<24} {a:6.2f} {b:6.2f} {c:6.2f} {e:6.2f}")
 
 
 if __name__ == "__main__":

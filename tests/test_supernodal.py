@@ -145,3 +145,29 @@ def test_concurrent_frames_of_a_morph_equal_a_loop_also_with_cut_rows():
     m._overlap = True  # whole frames two at a time, as frames() chooses when that pays
     np.testing.assert_array_equal(m.frames(ts), loop)
     np.testing.assert_array_equal(m.frames(ts, rows=17), loop[:, :17])
+
+
+def test_solves_loaded_from_a_disk_cache_keep_their_column_counts(tmp_path):
+    """The 1-, 2- and 3-column solves are one closure compiled three times: a second process that
+    loads them from the disk cache must get each one back, not another's machine code."""
+    import subprocess
+    import sys
+
+    from datapaths import ROOT
+
+    code = (
+        "import numpy as np, scipy.sparse as sp\n"
+        "from core.engine import jit\n"
+        f"jit.configure({str(tmp_path)!r})\n"
+        "from core.engine.supernodal import SupernodalCholesky\n"
+        "a = sp.random(60, 60, density=0.1, random_state=1); a = (a @ a.T + sp.eye(60) * 3).tocsc()\n"
+        "f = SupernodalCholesky(a)\n"
+        "rng = np.random.default_rng(0)\n"
+        "for k in (3, 1, 2):\n"
+        "    b = rng.normal(size=(60, k))\n"
+        "    print(np.abs(a @ f.solve(b) - b).max())\n"
+    )
+    for _ in range(2):  # compiled into the cache, then loaded from it
+        res = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True, cwd=ROOT, check=True)
+        assert [float(v) < 1e-12 for v in res.stdout.split()] == [True] * 3, res.stdout
+    assert any(tmp_path.rglob("*solve*.nbi"))
