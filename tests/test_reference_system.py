@@ -173,3 +173,19 @@ def test_frames_overlapped_if_faster_fill_every_frame_and_decide_once(overlap, c
     assert choice in (True, False) if overlap is None else choice is overlap
     # too few frames to measure: looped, still undecided
     assert frames_overlapped_if_faster(ts[:3], lambda t: np.array([[t]]), finish, out[:3]) is None
+
+
+def test_compiled_assembly_of_h_equals_scipys(monkeypatch):
+    """H (eq. 9) assembled by the compiled pass: the same matrix, sorted CSC, on triangles and tets."""
+    if not jit.available():
+        pytest.skip("numba is not installed")
+    from core.engine.primitives import tetra_box
+
+    p2, t2 = _grid()
+    for p, t in ((p2, t2), tetra_box(4, 3, 3)):
+        mats = {}
+        for compiled in (False, True):
+            monkeypatch.setattr(jit, "worth_compiling", lambda size, threshold=None, c=compiled: c)
+            mats[compiled] = ReferenceEnergy.from_shape(p, t).h
+        assert mats[True].has_sorted_indices and mats[True].nnz == mats[False].nnz
+        assert abs(mats[True] - mats[False]).max() < 1e-14 * abs(mats[False]).max()

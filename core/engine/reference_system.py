@@ -62,9 +62,13 @@ class ReferenceEnergy:
         self.weighted_gradients = np.ascontiguousarray(vals)  # w_f G_f, (m, d+1, d): what a compiled pass scatters
         self._ktw = None
         local = np.einsum("mij,mkj->mik", vals, grad)  # element matrices w_f G_f G_f^T, (m, d+1, d+1)
-        hr = np.repeat(simplices, d + 1, axis=1).ravel()
-        hc = np.tile(simplices, (1, d + 1)).ravel()
-        self.h = sp.csc_matrix((local.ravel(), (hr, hc)), shape=(n, n))
+        if jit.worth_compiling(m):
+            csc = jit.kernels("engine.assembly_kernels").assemble(self.simplices.astype(np.int64), local, n)
+            self.h = sp.csc_matrix(csc[::-1], shape=(n, n))
+        else:
+            hr = np.repeat(simplices, d + 1, axis=1).ravel()
+            hc = np.tile(simplices, (1, d + 1)).ravel()
+            self.h = sp.csc_matrix((local.ravel(), (hr, hc)), shape=(n, n))
         # lumped vertex masses for the centroid gauge
         self.masses = np.bincount(simplices.ravel(), np.repeat(volumes, d + 1), minlength=n) / (d + 1)
 
