@@ -69,7 +69,7 @@ def test_the_ordering_is_a_permutation_and_cuts_fill():
     def exact_entries(perm):
         a = sp.csc_matrix(h)
         ptr, idx, _ = kernels.permute_symmetric(a.indptr.astype(np.int64), a.indices.astype(np.int64), a.data, perm)
-        _, counts = kernels.elimination_tree(n, ptr, idx)
+        _, counts = kernels.elimination_tree(n, ptr, idx, True)
         return n + counts.sum()
 
     nested = exact_entries(f.perm)

@@ -46,10 +46,10 @@ class SupernodalCholesky:
         csc = a.indptr.astype(np.int64), a.indices.astype(np.int64), a.data
         perm = k.nested_dissection(*csc[:2], coords, k.LEAF)
         pattern = k.permute_symmetric(*csc, perm)[:2]
-        parent, _ = k.elimination_tree(n, *pattern)
+        parent, _ = k.elimination_tree(n, *pattern, False)
         self.perm = perm = np.ascontiguousarray(perm[k.postorder(parent)])
         ptr, idx, val = k.permute_symmetric(*csc, perm)
-        parent, counts = k.elimination_tree(n, ptr, idx)
+        parent, counts = k.elimination_tree(n, ptr, idx, True)
         self.first, sizes = k.relaxed_supernodes(k.fundamental_supernodes(parent, counts), parent, counts,
                                                   k.RELAX_COLUMNS, k.RELAX_ZEROS)
         rp, rows, head, nxt = k.supernode_structure(n, self.first, sizes, parent, ptr, idx)

@@ -162,10 +162,10 @@ def permute_symmetric(indptr, indices, data, perm):
 
 
 @_jit
-def elimination_tree(n, ptr, idx):
-    """Parent of every column in the elimination tree (-1: a root) and the number of
-    off-diagonal entries of every column of L, from the symmetric pattern by columns (entries
-    above the diagonal used; row subtrees, O(nnz(L)))."""
+def elimination_tree(n, ptr, idx, with_counts):
+    """Parent of every column in the elimination tree (-1: a root) and, if with_counts, the
+    number of off-diagonal entries of every column of L, from the symmetric pattern by columns
+    (entries above the diagonal used; row subtrees, O(nnz(L)))."""
     parent = np.full(n, -1, np.int64)
     ancestor = np.full(n, -1, np.int64)
     for k in range(n):
@@ -178,6 +178,8 @@ def elimination_tree(n, ptr, idx):
                     parent[i] = k
                 i = nxt
     counts = np.zeros(n, np.int64)
+    if not with_counts:
+        return parent, counts
     mark = np.full(n, -1, np.int64)
     for k in range(n):
         mark[k] = k
@@ -350,7 +352,7 @@ def _partial_cholesky(ft, c):
     used): afterwards ft[:c] holds the columns of L and ft[c:, c:] the update matrix
     F22 - L21 L21^T. Right-looking in panels of PANEL columns: a panel is factored, copied
     row-wise (q[i] = its row i), and the trailing front is updated by dot products of those rows,
-    two columns at a time. False if a pivot is not positive."""
+    two columns by two rows at a time. False if a pivot is not positive."""
     m = ft.shape[0]
     q = np.empty((m, PANEL))
     for k0 in range(0, c, PANEL):
@@ -375,30 +377,43 @@ def _partial_cholesky(ft, c):
             rk = ft[k0 + kk]
             for i in range(k1, m):
                 q[i, kk] = rk[i]
-        j = k1
-        while j < m:
+        for j in range(k1, m):  # the diagonal of the trailing front
             qa = q[j, :w]
-            ra = ft[j]
-            if j + 1 == m:
-                t = 0.0
-                for kk in range(w):
-                    t += qa[kk] * qa[kk]
-                ra[j] -= t
-                break
-            qb = q[j + 1, :w]
-            rb = ft[j + 1]
             t = 0.0
             for kk in range(w):
                 t += qa[kk] * qa[kk]
-            ra[j] -= t
-            for i in range(j + 1, m):
-                qi = q[i, :w]
-                sa, sb = 0.0, 0.0
+            ft[j, j] -= t
+        j = k1
+        while j + 1 < m:  # below it, 2 columns x 2 rows per step: each loaded row used twice
+            qa, qb = q[j, :w], q[j + 1, :w]
+            ra, rb = ft[j], ft[j + 1]
+            t = 0.0
+            for kk in range(w):
+                t += qb[kk] * qa[kk]
+            ra[j + 1] -= t
+            i = j + 2
+            while i + 1 < m:
+                qi, qk = q[i, :w], q[i + 1, :w]
+                s00, s01, s10, s11 = 0.0, 0.0, 0.0, 0.0
                 for kk in range(w):
-                    sa += qi[kk] * qa[kk]
-                    sb += qi[kk] * qb[kk]
-                ra[i] -= sa
-                rb[i] -= sb
+                    x, y = qi[kk], qk[kk]
+                    s00 += x * qa[kk]
+                    s01 += x * qb[kk]
+                    s10 += y * qa[kk]
+                    s11 += y * qb[kk]
+                ra[i] -= s00
+                rb[i] -= s01
+                ra[i + 1] -= s10
+                rb[i + 1] -= s11
+                i += 2
+            if i < m:
+                qi = q[i, :w]
+                s00, s01 = 0.0, 0.0
+                for kk in range(w):
+                    s00 += qi[kk] * qa[kk]
+                    s01 += qi[kk] * qb[kk]
+                ra[i] -= s00
+                rb[i] -= s01
             j += 2
     return True
 
