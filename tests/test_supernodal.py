@@ -171,3 +171,51 @@ def test_solves_loaded_from_a_disk_cache_keep_their_column_counts(tmp_path):
         res = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True, cwd=ROOT, check=True)
         assert [float(v) < 1e-12 for v in res.stdout.split()] == [True] * 3, res.stdout
     assert any(tmp_path.rglob("*solve*.nbi"))
+
+
+def test_the_factor_on_two_threads_equals_the_factor_on_one(monkeypatch):
+    """Two independent subtrees factored at once, then their ancestors: the same L bit for bit,
+    and the split really has two parts whose subtrees do not meet."""
+    from core.engine import supernodal
+
+    h, coords = _system(*tetra_box(14, 5, 5, (3.0, 1.0, 1.0)))
+    monkeypatch.setattr(supernodal, "TWO_THREADS_WORK", float("inf"))
+    one = _factor(h, coords)
+    monkeypatch.setattr(supernodal, "TWO_THREADS_WORK", 0.0)
+    two = _factor(h, coords)
+    np.testing.assert_array_equal(one.lx, two.lx)
+    kernels = jit.kernels("engine.supernodal_kernels")
+    sizes = np.diff(two.rp)
+    parents = np.array([-1] * (len(two.first) - 1))
+    rp, rows = two.rp, two.rows
+    for s in range(len(parents)):  # the parent supernode holds the first row below s's columns
+        c = two.first[s + 1] - two.first[s]
+        if sizes[s] > c:
+            parents[s] = np.searchsorted(two.first, rows[rp[s] + c], side="right") - 1
+    work = np.diff(two.first) * sizes.astype(float) ** 2
+    a, b, top = kernels.two_parts(parents, work, supernodal.MAX_TOP)
+    assert len(a) and len(b)
+    np.testing.assert_array_equal(np.sort(np.concatenate([a, b, top])), np.arange(len(parents)))
+
+    def ancestors(s):
+        while parents[s] != -1:
+            s = parents[s]
+            yield s
+
+    in_a, in_b = set(a.tolist()), set(b.tolist())
+    for s in a:
+        assert not in_b.intersection(ancestors(s))
+    for s in b:
+        assert not in_a.intersection(ancestors(s))
+    assert max(work[a].sum(), work[b].sum()) <= 0.65 * (work[a].sum() + work[b].sum())
+
+
+def test_a_non_positive_pivot_in_a_threaded_part_is_a_clear_error(monkeypatch):
+    from core.engine import supernodal
+
+    h, coords = _system(*tetra_box(14, 5, 5, (3.0, 1.0, 1.0)))
+    h = h.tolil()
+    h[3, 3] = -1.0
+    monkeypatch.setattr(supernodal, "TWO_THREADS_WORK", 0.0)
+    with pytest.raises(supernodal.NotPositiveDefinite, match="not positive definite"):
+        _factor(h.tocsc(), coords)

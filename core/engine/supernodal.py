@@ -18,10 +18,18 @@ Compared with a simplicial factor with the same kind of ordering this factors 3-
 the same speed; unlike the other backends, its solve releases the GIL, so two frames can be solved
 at once on two cores (core.engine.frame_blocks).
 """
+from concurrent.futures import ThreadPoolExecutor
+
 import numpy as np
 import scipy.sparse as sp
 
 from . import jit
+
+#: the factorisation runs on two threads (two independent subtrees of the elimination tree, then
+#: their ancestors) from this many multiply-adds of work; below, one thread
+TWO_THREADS_WORK = 20e6
+#: at most this many supernodes are moved above the split while looking for two balanced subtrees
+MAX_TOP = 64
 
 __all__ = ["SupernodalCholesky", "NotPositiveDefinite"]
 
@@ -53,12 +61,45 @@ class SupernodalCholesky:
         self.first, sizes = k.relaxed_supernodes(k.fundamental_supernodes(parent, counts), parent, counts,
                                                   k.RELAX_COLUMNS, k.RELAX_ZEROS)
         rp, rows, head, nxt = k.supernode_structure(n, self.first, sizes, parent, ptr, idx)
-        self.lp, self.lx, bad = k.multifrontal_factor(n, self.first, rp, rows, head, nxt, ptr, idx, val)
+        cols = np.diff(self.first)
+        self.lp = np.concatenate([[0], np.cumsum(cols * sizes)])
+        self.lx = np.empty(self.lp[-1])
+        bad = self._factor(k, (n, self.first, rp, rows, head, nxt, ptr, idx, val, self.lp, self.lx),
+                           k.supernode_parents(head, nxt), cols * sizes.astype(np.float64) ** 2)
         if bad >= 0:
             raise NotPositiveDefinite(
                 f"the matrix is not positive definite (pivot of unknown {int(perm[bad])} is not positive)")
         self.rp, self.rows = rp, rows.astype(np.int32)
         self._solves = k.SOLVES
+
+    @staticmethod
+    def _factor(k, args, sparent, work):
+        """Run the multifrontal factorisation (kernels.multifrontal_part) into args' lx: two
+        independent parts of the tree in two threads (the kernel releases the GIL), then the
+        supernodes above them with the fronts the parts left. Returns the kernel's `bad`."""
+        from numba import types
+        from numba.typed import List
+
+        def carry():
+            return List.empty_list(types.float64[:, ::1])
+
+        ns = len(sparent)
+        at = np.full(ns, -1, np.int64)
+        part_a, part_b, top = (np.empty(0, np.int64),) * 2 + (np.arange(ns),)
+        if work.sum() >= TWO_THREADS_WORK:
+            part_a, part_b, top = k.two_parts(sparent, work, MAX_TOP)
+        fronts = carry()
+        if len(part_a):
+            with ThreadPoolExecutor(2, thread_name_prefix="arap-factor") as pool:
+                done = list(pool.map(lambda part: k.multifrontal_part(part, *args, carry(), at), (part_a, part_b)))
+            at = at.copy()
+            for bad, left, ids in done:
+                if bad >= 0:
+                    return bad
+                for front, s in zip(left, ids):
+                    at[s] = len(fronts)
+                    fronts.append(front)
+        return k.multifrontal_part(top, *args, fronts, at)[0]
 
     @property
     def entries(self):

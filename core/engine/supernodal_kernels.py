@@ -431,24 +431,84 @@ def _store_rows(ft, c, blk):
 
 
 @_jit
-def multifrontal_factor(n, first, rp, rows, child_head, child_next, ptr, idx, val):
-    """The numeric factor L (lp, lx) of the permuted matrix (by columns, entries below the
-    diagonal used), by
-    the multifrontal method: each supernode's front gathers its columns of the matrix and its
-    children's update matrices (extend-add), then eliminates its columns. Returns (lp, lx, bad):
-    bad = -1, or the first column whose pivot was not positive (the matrix is not positive
-    definite)."""
-    ns = len(first) - 1
-    lp = np.zeros(ns + 1, np.int64)
+def supernode_parents(child_head, child_next):
+    """The parent supernode of every supernode (-1: a root), from the children lists."""
+    ns = len(child_head)
+    parent = np.full(ns, -1, np.int64)
     for s in range(ns):
-        lp[s + 1] = lp[s] + (rp[s + 1] - rp[s]) * (first[s + 1] - first[s])
-    lx = np.empty(lp[ns])
+        c = child_head[s]
+        while c != -1:
+            parent[c] = s
+            c = child_next[c]
+    return parent
+
+
+@_jit
+def two_parts(sparent, work, max_top):
+    """Split the supernode tree for two threads: (part_a, part_b, top), supernode ids in
+    ascending (post)order. part_a and part_b are unions of whole subtrees with about equal
+    work (no supernode of one is a descendant of the other's), top is the rest (their
+    ancestors), processed after both. Found by moving the heaviest subtree root into top while
+    it outweighs half of all remaining subtrees, at most max_top times; part_a is empty if no
+    balanced split was found."""
+    ns = len(sparent)
+    sub = work.astype(np.float64)
+    low = np.arange(ns)  # the lowest supernode of each subtree (postorder: a contiguous run)
+    for s in range(ns):
+        p = sparent[s]
+        if p != -1:
+            sub[p] += sub[s]
+            low[p] = min(low[p], low[s])
+    in_top = np.zeros(ns, np.bool_)
+    frontier = np.zeros(ns, np.bool_)
+    for s in range(ns):
+        frontier[s] = sparent[s] == -1
+    for _ in range(max_top):
+        total, heavy, best = 0.0, -1, -1.0
+        for s in range(ns):
+            if frontier[s]:
+                total += sub[s]
+                if sub[s] > best:
+                    heavy, best = s, sub[s]
+        if heavy == -1 or best <= 0.5 * total:
+            break
+        frontier[heavy] = False
+        in_top[heavy] = True
+        for s in range(low[heavy], heavy):
+            if sparent[s] == heavy:
+                frontier[s] = True
+    roots = np.flatnonzero(frontier)
+    order = roots[np.argsort(-sub[roots])]
+    group = np.zeros(ns, np.int64)
+    load_a, load_b = 0.0, 0.0
+    for x in order:  # heaviest first, to the lighter part
+        g = 1 if load_a <= load_b else 2
+        if g == 1:
+            load_a += sub[x]
+        else:
+            load_b += sub[x]
+        for s in range(low[x], x + 1):
+            group[s] = g
+    if max(load_a, load_b) > 0.65 * (load_a + load_b):
+        return np.empty(0, np.int64), np.empty(0, np.int64), np.arange(ns)
+    return np.flatnonzero(group == 1), np.flatnonzero(group == 2), np.flatnonzero(group == 0)
+
+
+@_jit
+def multifrontal_part(order, n, first, rp, rows, child_head, child_next, ptr, idx, val, lp, lx, carry, carry_at):
+    """The multifrontal factorisation of the supernodes `order` (ascending) into lx (blocks at
+    lp): each supernode's front gathers its columns of the matrix and its children's update
+    matrices (extend-add), then eliminates its columns. A child done by an earlier call passes
+    its front in carry[carry_at[child]]. Returns (bad, fronts, ids): bad = -1, or the first
+    column whose pivot was not positive (the matrix is not positive definite); fronts / ids: the
+    fronts whose update matrices no supernode of this call consumed (for a later call)."""
+    ns = len(first) - 1
     pos = np.empty(n, np.int64)
+    empty = np.zeros((0, 0))
     updates = List()
-    empty = np.empty((0, 0))
     for s in range(ns):
         updates.append(empty)
-    for s in range(ns):
+    for s in order:
         f = first[s]
         c = first[s + 1] - f
         m = rp[s + 1] - rp[s]
@@ -462,7 +522,7 @@ def multifrontal_factor(n, first, rp, rows, child_head, child_next, ptr, idx, va
                     ft[j - f, pos[idx[p]]] += val[p]
         ch = child_head[s]
         while ch != -1:  # extend-add: the child's front below its own columns
-            u = updates[ch]
+            u = updates[ch] if carry_at[ch] < 0 else carry[carry_at[ch]]
             cc = first[ch + 1] - first[ch]
             below = rows[rp[ch] + cc : rp[ch + 1]]
             mu = len(below)
@@ -477,11 +537,24 @@ def multifrontal_factor(n, first, rp, rows, child_head, child_next, ptr, idx, va
             updates[ch] = empty
             ch = child_next[ch]
         if not _partial_cholesky(ft, c):
-            return lp, lx, f
+            return f, List([empty]), np.empty(0, np.int64)
         _store_rows(ft, c, lx[lp[s] : lp[s + 1]])
         if m > c:
             updates[s] = ft
-    return lp, lx, -1
+    fronts = List([empty])
+    fronts.pop()
+    count = 0
+    for s in order:
+        if updates[s].shape[0] > 0:
+            fronts.append(updates[s])
+            count += 1
+    ids = np.empty(count, np.int64)
+    count = 0
+    for s in order:
+        if updates[s].shape[0] > 0:
+            ids[count] = s
+            count += 1
+    return -1, fronts, ids
 
 
 def _make_solve(K):
