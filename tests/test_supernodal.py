@@ -219,3 +219,19 @@ def test_a_non_positive_pivot_in_a_threaded_part_is_a_clear_error(monkeypatch):
     monkeypatch.setattr(supernodal, "TWO_THREADS_WORK", 0.0)
     with pytest.raises(supernodal.NotPositiveDefinite, match="not positive definite"):
         _factor(h.tocsc(), coords)
+
+
+def test_solves_on_two_threads_equal_solves_on_one(monkeypatch):
+    from core.engine import supernodal
+
+    h, coords = _system(*tetra_box(14, 5, 5, (3.0, 1.0, 1.0)))
+    one = _factor(h, coords)
+    monkeypatch.setattr(supernodal, "TWO_THREADS_SOLVE", 0)
+    two = _factor(h, coords)
+    assert one._parts is None and two._parts is not None
+    rng = np.random.default_rng(5)
+    for k in (1, 2, 3, 5):
+        b = rng.normal(size=(h.shape[0], k))
+        x = two.solve(b)
+        np.testing.assert_allclose(x, one.solve(b), rtol=0, atol=1e-12 * np.abs(x).max())
+        assert np.abs(h @ x - b).max() < 1e-9 * np.abs(b).max()

@@ -111,7 +111,7 @@ def frames_overlapped_if_faster(ts, rhs, finish, out, overlap=None, concurrent=F
     the threads costs more than it saves. Returns None while too few frames came to decide.
     """
     overlapped = concurrent_frames if concurrent else overlapped_frames
-    if overlap is not None or len(ts) < 8:
+    if overlap is not None or len(ts) < 6:
         (overlapped if overlap else _looped_frames)(ts, rhs, finish, out)
         return overlap
     t0 = time.perf_counter()

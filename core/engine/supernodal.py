@@ -18,6 +18,7 @@ Compared with a simplicial factor with the same kind of ordering this factors 3-
 the same speed; unlike the other backends, its solve releases the GIL, so two frames can be solved
 at once on two cores (core.engine.frame_blocks).
 """
+import threading
 from concurrent.futures import ThreadPoolExecutor
 
 import numpy as np
@@ -30,6 +31,20 @@ from . import jit
 TWO_THREADS_WORK = 20e6
 #: at most this many supernodes are moved above the split while looking for two balanced subtrees
 MAX_TOP = 64
+#: solves run their two independent parts on two threads from this many stored entries of L
+TWO_THREADS_SOLVE = 2_000_000
+
+_pool = None
+_pool_lock = threading.Lock()
+
+
+def _second_thread():
+    """The one worker thread that every two-thread solve shares (created on first use)."""
+    global _pool
+    with _pool_lock:
+        if _pool is None:
+            _pool = ThreadPoolExecutor(1, thread_name_prefix="arap-solve")
+        return _pool
 
 __all__ = ["SupernodalCholesky", "NotPositiveDefinite"]
 
@@ -70,7 +85,16 @@ class SupernodalCholesky:
             raise NotPositiveDefinite(
                 f"the matrix is not positive definite (pivot of unknown {int(perm[bad])} is not positive)")
         self.rp, self.rows = rp, rows.astype(np.int32)
-        self._solves = k.SOLVES
+        self._solves, self._passes = k.SOLVES, k.PASSES
+        self._parts = None  # the solve's split over two threads, if it pays
+        if self.entries >= TWO_THREADS_SOLVE:
+            part_a, part_b, top = k.two_parts(k.supernode_parents(head, nxt), cols * sizes.astype(np.float64), MAX_TOP)
+            if len(part_a):
+                owner = np.zeros(len(cols), np.int64)
+                owner[part_a], owner[part_b] = 1, 2
+                owner = np.repeat(owner, cols)  # per column (unknown): 1, 2 or 0 (above both parts)
+                self._parts = (part_a, part_b, top, owner, np.flatnonzero(owner == 0),
+                               *(np.ascontiguousarray(part[::-1]) for part in (part_a, part_b, top)))
 
     @staticmethod
     def _factor(k, args, sparent, work):
@@ -101,6 +125,26 @@ class SupernodalCholesky:
                     fronts.append(front)
         return k.multifrontal_part(top, *args, fronts, at)[0]
 
+    def _solve_on_two_threads(self, b, out):
+        """out = A^-1 b (n, k <= 3): the two parts' forward substitutions at once (each keeps
+        its updates of the rows above both parts to itself), those rows, then back down."""
+        forward, back = self._passes[b.shape[1]]
+        part_a, part_b, top, owner, top_rows, down_a, down_b, down_top = self._parts
+        blocks = self.first, self.rp, self.rows, self.lp, self.lx
+        x = np.ascontiguousarray(b[self.perm])
+        acc_a, acc_b = np.zeros_like(x), np.zeros_like(x)
+        other = _second_thread().submit(forward, part_a, *blocks, x, acc_a, owner, 1)
+        forward(part_b, *blocks, x, acc_b, owner, 2)
+        other.result()
+        x[top_rows] += acc_a[top_rows] + acc_b[top_rows]
+        forward(top, *blocks, x, x, owner, -1)
+        back(down_top, *blocks, x)
+        other = _second_thread().submit(back, down_a, *blocks, x)
+        back(down_b, *blocks, x)
+        other.result()
+        out[self.perm] = x
+        return out
+
     @property
     def entries(self):
         """Stored entries of L (the dense blocks, including their zero upper triangles)."""
@@ -115,7 +159,10 @@ class SupernodalCholesky:
             w = min(3, cols.shape[1] - j)
             bj = np.ascontiguousarray(cols[:, j : j + w])
             xj = x if w == cols.shape[1] else np.empty((self.n, w))
-            self._solves[w](self.first, self.rp, self.rows, self.lp, self.lx, self.perm, bj, xj)
+            if self._parts is None:
+                self._solves[w](self.first, self.rp, self.rows, self.lp, self.lx, self.perm, bj, xj)
+            else:
+                self._solve_on_two_threads(bj, xj)
             if xj is not x:
                 x[:, j : j + w] = xj
         return x if b.ndim == 2 or out is not None else x[:, 0]

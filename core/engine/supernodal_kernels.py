@@ -557,27 +557,24 @@ def multifrontal_part(order, n, first, rp, rows, child_head, child_next, ptr, id
     return -1, fronts, ids
 
 
-def _make_solve(K):
-    """The solve for K right-hand-side columns (K a compile-time constant)."""
+def _make_passes(K):
+    """The substitutions for K right-hand-side columns (K a compile-time constant): forward and
+    back over a list of supernodes, and the whole solve. x (n, K) holds the permuted unknowns.
+
+    Per supernode, its unknowns are copied out by column (t0, t1, t2: contiguous), solved with
+    its dense triangle, and each row of its block below costs one dot product with them
+    (forward, scattered to the row's unknown) or one update of them (back, gathered)."""
 
     @_jit_fast
-    def solve(first, rp, rows, lp, lx, perm, b, out):
-        """out = A^-1 b for b, out (n, K): forward L y = P b, back L^T z = y, out = P^T z.
-
-        Per supernode, its unknowns are copied out by column (t0, t1, t2: contiguous), solved
-        with its dense triangle, and each row of its block below costs one dot product with them
-        (forward, scattered to the row's unknown) or one update of them (back, gathered)."""
-        ns = len(first) - 1
-        n = b.shape[0]
+    def forward(order, first, rp, rows, lp, lx, x, acc, owner, me):
+        """L y = x for the supernodes `order` (ascending), in place. me >= 0: rows whose owner
+        is not `me` (the ancestors' columns, shared with another thread) get their updates in
+        acc instead of x."""
         widest = 1
-        for s in range(ns):
+        for s in order:
             widest = max(widest, first[s + 1] - first[s])
         t0, t1, t2 = np.empty(widest), np.empty(widest), np.empty(widest)
-        x = np.empty((n, K))
-        for i in range(n):
-            for q in range(K):
-                x[i, q] = b[perm[i], q]
-        for s in range(ns):
+        for s in order:
             f = first[s]
             c = first[s + 1] - f
             m = rp[s + 1] - rp[s]
@@ -620,18 +617,27 @@ def _make_solve(K):
                     if K > 2:
                         a2 += li * t2[k]
                 ri = r[i]
-                x[ri, 0] -= a0
+                y = x if me < 0 or owner[ri] == me else acc
+                y[ri, 0] -= a0
                 if K > 1:
-                    x[ri, 1] -= a1
+                    y[ri, 1] -= a1
                 if K > 2:
-                    x[ri, 2] -= a2
+                    y[ri, 2] -= a2
             for k in range(c):
                 x[f + k, 0] = t0[k]
                 if K > 1:
                     x[f + k, 1] = t1[k]
                 if K > 2:
                     x[f + k, 2] = t2[k]
-        for s in range(ns - 1, -1, -1):
+
+    @_jit_fast
+    def back(order, first, rp, rows, lp, lx, x):
+        """L^T z = x for the supernodes `order` (descending), in place."""
+        widest = 1
+        for s in order:
+            widest = max(widest, first[s + 1] - first[s])
+        t0, t1, t2 = np.empty(widest), np.empty(widest), np.empty(widest)
+        for s in order:
             f = first[s]
             c = first[s + 1] - f
             m = rp[s + 1] - rp[s]
@@ -680,13 +686,29 @@ def _make_solve(K):
                     x[f + k, 1] = t1[k]
                 if K > 2:
                     x[f + k, 2] = t2[k]
+
+    @_jit_fast
+    def solve(first, rp, rows, lp, lx, perm, b, out):
+        """out = A^-1 b for b, out (n, K): forward L y = P b, back L^T z = y, out = P^T z."""
+        ns = len(first) - 1
+        n = b.shape[0]
+        x = np.empty((n, K))
+        for i in range(n):
+            for q in range(K):
+                x[i, q] = b[perm[i], q]
+        everything = np.arange(ns)
+        forward(everything, first, rp, rows, lp, lx, x, x, perm, -1)
+        back(everything[::-1], first, rp, rows, lp, lx, x)
         for i in range(n):
             for q in range(K):
                 out[perm[i], q] = x[i, q]
         return out
 
-    return solve
+    return forward, back, solve
 
 
+_PASSES = {k: _make_passes(k) for k in (1, 2, 3)}
 #: solves for 1, 2 and 3 columns (more columns: blocks of these)
-SOLVES = {k: _make_solve(k) for k in (1, 2, 3)}
+SOLVES = {k: passes[2] for k, passes in _PASSES.items()}
+#: (forward, back) substitutions over a list of supernodes, for 1, 2 and 3 columns
+PASSES = {k: passes[:2] for k, passes in _PASSES.items()}
