@@ -1,8 +1,9 @@
 """Factorisation backends on the engine's own matrices: factor and solve measured separately.
 
-For the free block of H (eq. 9) of each bench_core case: cholespy (simplicial LL^T, nested
-dissection), SciPy SuperLU (minimum degree on A^T + A) and, when the cvxopt package is
-installed, its CHOLMOD (simplicial LDL^T or supernodal LL^T, AMD ordering). Prints the best of
+For the free block of H (eq. 9) of each bench_core case: the compiled supernodal factor (on two
+threads, and on one), cholespy (simplicial LL^T, nested dissection), SciPy SuperLU (minimum
+degree on A^T + A) and, when the cvxopt package is installed, its CHOLMOD (simplicial LDL^T or
+supernodal LL^T, AMD ordering). Prints the best of
 a few runs of the factorisation and of one solve with d right-hand-side columns (one frame).
 
     .venv/bin/python bench/bench_factor.py [--cases "tri 90k" "horse surface"]
@@ -18,8 +19,9 @@ import scipy.sparse as sp
 sys.path.insert(0, os.path.dirname(os.path.abspath(__file__)))
 from bench_core import CASES, HORSE, build  # noqa: E402
 
-from core import ARAPInterpolator  # noqa: E402
+from core.engine import supernodal  # noqa: E402
 from core.engine.linear_solve import SPDFactor, available_backends  # noqa: E402
+from core.engine.reference_system import ReferenceEnergy, ReferenceSystem  # noqa: E402
 
 
 def best(fn, reps):
@@ -41,15 +43,15 @@ def cvxopt_rows(h, b, reps):
     low = sp.tril(h).tocoo()
     a = cvxopt.spmatrix(low.data, low.row.tolist(), low.col.tolist(), h.shape)
     rows = []
-    for label, supernodal in (("cvxopt simplicial", 0), ("cvxopt supernodal", 2)):
-        cholmod.options["supernodal"] = supernodal
+    for label, mode in (("cvxopt simplicial", 0), ("cvxopt supernodal", 2)):
+        cholmod.options["supernodal"] = mode
 
         def factor():
             f = cholmod.symbolic(a)
             cholmod.numeric(a, f)
             return f
 
-        tf, f = best(factor, 1 if supernodal == 0 and h.shape[0] > 40_000 else reps)
+        tf, f = best(factor, 1 if mode == 0 and h.shape[0] > 40_000 else reps)
 
         def solve():
             x = cvxopt.matrix(b)
@@ -72,14 +74,26 @@ def main():
         if kind == "horse" and not os.path.isdir(HORSE):
             continue
         p, q, t = build(kind, size)
-        m = ARAPInterpolator(p, q, t, allow_flipped=True, kernel="numpy")
-        h = m._system.free_block(m._fwd_energy.h).tocsc()
+        energy = ReferenceEnergy.from_shape(p, t)
+        system = ReferenceSystem(energy, factor=False)
+        h, coords = system.free_block(energy.h).tocsc(), p[system.free]
         b = np.random.default_rng(0).normal(size=(h.shape[0], p.shape[1]))
         rows = []
         for backend in available_backends():
-            tf, f = best(lambda: SPDFactor(h, backend=backend), args.reps)
-            ts, _ = best(lambda: f.solve(b), 5)
-            rows.append((backend, tf, ts))
+            variants = [(backend, {})]
+            if backend == "supernodal":
+                SPDFactor(h[:500][:, :500], backend=backend)  # compiled before timing
+                variants = [("supernodal", {}), ("supernodal 1 thread", {"TWO_THREADS_WORK": np.inf,
+                                                                         "TWO_THREADS_SOLVE": np.inf})]
+            for label, limits in variants:
+                saved = {k: vars(supernodal)[k] for k in limits}
+                for k, v in limits.items():
+                    setattr(supernodal, k, v)
+                tf, f = best(lambda: SPDFactor(h, backend=backend, coords=coords), args.reps)
+                ts, _ = best(lambda: f.solve(b), 5)
+                for k, v in saved.items():
+                    setattr(supernodal, k, v)
+                rows.append((label, tf, ts))
         rows += cvxopt_rows(h, b, args.reps)
         for label, tf, ts in rows:
             print(f"{name:<14} {h.shape[0]:>8} {h.nnz:>8}  {label:<18} {tf:>8.3f} {1e3 * ts:>8.2f}", flush=True)
