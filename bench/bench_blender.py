@@ -3,8 +3,9 @@
 Suzanne subdivided 4 times (~126k vertices) morphs into a copy twisted 120° about its vertical axis
 over 100 frames. Each case runs in a fresh process (bpy can be imported once per process; the built
 extension is installed once into a temporary Blender user folder, scripts/extension_env.py, and a
-small warm-up bake compiles the numba kernels into the extension's user folder, as a user's first
-bake does: the cases then load them, as every later session does; ``--cold`` installs afresh for
+warm-up bake of ~32k vertices compiles the numba kernels, the supernodal factor's among them, into
+the extension's user folder, as a user's first bake does: the cases then load them, as every later
+session does; ``--cold`` installs afresh for
 every case, so each compiles them) and reports: the precompute and the whole operator run (from the
 operator's own report; and the process' CPU time of the operator run, steadier than the wall
 clock on a shared machine), scrubbing (depsgraph evaluation of the result per frame), the peak memory of
@@ -176,7 +177,7 @@ def run_cases(args, user: str | None):
     print(head)
     cases = [c for c in args.cases if c != "warmup"]
     for case in (["warmup"] if user else []) + cases:
-        levels = 1 if case == "warmup" else args.levels
+        levels = min(3, args.levels) if case == "warmup" else args.levels  # 3: ~32k vertices, the supernodal factor
         proc = subprocess.run([sys.executable, __file__, "--_run", case, "--levels", str(levels)]
                               + (["--_user", user] if user else []),
                               capture_output=True, text=True, env=dict(os.environ, PYTHONUNBUFFERED="1"))
