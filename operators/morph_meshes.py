@@ -26,7 +26,8 @@ from .common import (
 from .errors import MorphError
 from .heap import release_free_memory
 from .mesh_io import check_same_topology, matrix_np, new_mesh_object_from, read_mesh_object
-from .mode_report import mode_messages
+from .mode_report import mode_messages, report_warnings
+from .role_names import name_roles
 from .runner import (
     BakeResult,
     Job,
@@ -69,12 +70,14 @@ def precompute_cache_path(context, src_name, tgt_name, key) -> str:
 
 
 def build_mesh_morph(src, tgt, faces, *, method, mode, edge_length, names, cache_path, progress,
-                     use_cache=True):
+                     use_cache=True, labels=None):
     """The morph (``.frames(ts)``) of two same-topology meshes; cached per object pair, in memory and
     as a VolumeMorph .npz at ``cache_path`` (a template with ``{key}``). No bpy: thread-safe.
 
     The cache key covers the names, both meshes, the options and ``core.__version__``, so a cache
     written by another version of the numerics is never reused. Returns (morph, PrecomputeInfo).
+    ``labels``: how messages name the two shapes after the role word (default: the quoted ``names``;
+    see :func:`.role_names.name_roles`).
     """
     core = import_core()
     info = PrecomputeInfo()
@@ -107,7 +110,8 @@ def build_mesh_morph(src, tgt, faces, *, method, mode, edge_length, names, cache
         morph = core.VolumeMorph(src, tgt, faces, mode=mode.lower(), symmetric=symmetric,
                                  progress=progress_and_trim, edge_length=edge_length)
     except ValueError as exc:
-        raise MorphError(f"Cannot morph '{names[0]}' into '{names[1]}': {exc}") from exc
+        labels = labels or (f"'{names[0]}'", f"'{names[1]}'")
+        raise MorphError(f"Cannot morph {labels[0]} into {labels[1]}: {name_roles(str(exc), *labels)}") from exc
     if use_cache:
         try:
             morph.save(path)
@@ -195,12 +199,7 @@ baking the animation on a new object"""
             use_cache=work.use_cache, progress=scaled(progress, 0.02, 0.4))
         info.seconds = time.perf_counter() - t0
         messages = mode_messages(work, morph)
-        report = morph.report
-        if report is not None:
-            messages += [('WARNING', str(w)) for w in report.warnings[:3]]
-            if report.inverted_target_tets:
-                hint = "; try a larger Tet Edge Length" if work.mode == 'VOLUME' else ""
-                messages.append(('WARNING', f"{report.inverted_target_tets} target tetrahedra are inverted{hint}"))
+        messages += report_warnings(morph.report, f"'{work.source_name}'", f"'{work.target_name}'", work.mode)
         n = len(work.source_co)
         diagonal = float(np.linalg.norm(np.ptp(work.source_co, axis=0)))
         playback = compute_output(job, morph, n, diagonal, scaled(progress, 0.42, 0.58), is_cancelled)

@@ -45,6 +45,7 @@ from .morph_shape_keys import (
     remove_shape_key_morph,
     write_inbetweens,
 )
+from .role_names import name_keys
 from .runner import (
     AUTO_SAMPLES,
     MAX_AUTO_INBETWEENS,
@@ -300,7 +301,8 @@ keys of one mesh), each key at its frame, all played by one Morph control t"""
         progress(0.02, "precomputing the sequence (tetrahedralisation, key fits, factorisation)")
         (path, info), messages = build_auto(work, scaled(progress, 0.02, 0.4))
         info.seconds = time.perf_counter() - t0
-        messages += [('WARNING', str(w)) for w in (path.report.warnings[:3] if path.report is not None else [])]
+        messages += [('WARNING', name_keys(str(w), work.names))
+                     for w in (path.report.warnings[:3] if path.report is not None else [])]
         n = work.keys.shape[1]
         diagonal = float(np.linalg.norm(np.ptp(work.keys[0], axis=0)))
         if plan.output == 'SHAPE_KEYS':

@@ -29,6 +29,7 @@ from .common import (
 )
 from .errors import MorphError
 from .mesh_io import check_shape, set_coords
+from .mode_report import report_warnings
 from .morph_meshes import build_mesh_morph, precompute_cache_path
 from .runner import (
     BakeResult,
@@ -212,12 +213,13 @@ class ARAP_MORPH_OT_morph_shape_keys(MorphRunner, PathSettings, VolumeSettings, 
         t0 = time.perf_counter()
         progress(0.02, "precomputing (tetrahedralisation, factorisation)")
         names = (f"{work.source_name}:{work.source_key}", f"{work.source_name}:{work.target_key}")
+        labels = tuple(f"key '{key}' of '{work.source_name}'" for key in (work.source_key, work.target_key))
         morph, info = build_mesh_morph(work.source_co, work.target_co, work.faces, method=work.method,
                                        mode=work.mode, edge_length=work.edge_length, names=names,
                                        cache_path=work.cache_path, use_cache=work.use_cache,
-                                       progress=scaled(progress, 0.02, 0.4))
+                                       progress=scaled(progress, 0.02, 0.4), labels=labels)
         info.seconds = time.perf_counter() - t0
-        messages = [('WARNING', str(w)) for w in (morph.report.warnings[:3] if morph.report else [])]
+        messages = report_warnings(morph.report, *labels, work.mode)
         diagonal = float(np.linalg.norm(np.ptp(work.source_co, axis=0)))
         playback = compute_output(job, morph, len(work.source_co), diagonal, scaled(progress, 0.42, 0.58),
                                   is_cancelled)

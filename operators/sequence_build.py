@@ -10,6 +10,7 @@ import numpy as np
 
 from .common import import_core, pair_key, volume_mode_available
 from .errors import MorphError
+from .role_names import name_keys
 from .runner import PrecomputeInfo, Work
 
 
@@ -92,10 +93,7 @@ def build_sequence(work: SequenceWork, progress):
                                   mode=work.mode.lower(), edge_length=work.edge_length, progress=progress)
     except (ValueError, RuntimeError) as exc:
         hint = "; try Surface mode" if work.mode == 'VOLUME' else ""
-        text = str(exc)
-        for i, name in enumerate(work.names):  # the core numbers the keys from 0
-            text = text.replace(f"key shape {i}:", f"key '{name}':").replace(f"key shape {i} ", f"key '{name}' ")
-        raise MorphError(f"Cannot morph this sequence: {text}{hint}") from exc
+        raise MorphError(f"Cannot morph this sequence: {name_keys(str(exc), work.names)}{hint}") from exc
     _LAST.clear()
     if work.use_cache:
         _LAST[key] = seq

@@ -407,7 +407,8 @@ def test_a_key_masked_by_a_vertex_group_is_named(bpy, capfd):
 def test_a_refusal_of_the_numerics_names_both_objects(bpy, pair):
     v, f = tube(rings=4, segments=8)
     mesh_object(bpy, "Flat", v * [1.0, 1.0, 0.0], f, location=(2, 0, 0))
-    refused(bpy, bpy.ops.arap_morph.morph_meshes, r"Cannot morph 'A' into 'Flat': target simplices .* have zero size",
+    refused(bpy, bpy.ops.arap_morph.morph_meshes,
+            r"Cannot morph 'A' into 'Flat': target 'Flat' simplices .* have zero size",
             source="A", target="Flat", mode='SURFACE', method='ARAP_SYMMETRIC')
 
 
