@@ -6,14 +6,16 @@ from ..operators.bake import T_PATH, T_PROPERTY, control_path
 from ..operators.common import get_prefs, volume_mode_available
 from ..operators.curve_outlines import CURVE_TYPES
 from ..operators.morph_shape_keys import RECORD
-from ..operators.selection import check_pair, selected_and_active
+from ..operators.pair_status import panel_status
+from ..operators.selection import selected_and_active
 from ..operators.settings import CURVE_SETTINGS, MESH_SETTINGS, SHAPE_KEY_SETTINGS, copy_settings, draw_curve_settings
 
 
 def selection_status(context, kind, space='WORLD', evaluated=False):
-    """Whether the selection qualifies for the operator of ``kind`` ('MESH' or 'CURVE'), by the
-    operators' own checker. Returns (ok, source, target, message)."""
-    check = check_pair(context, kind, space=space, evaluated=evaluated)
+    """Whether the button of the operator of ``kind`` ('MESH' or 'CURVE') would start the morph of
+    the selection with the sidebar's settings, by the operators' own checks (geometry included,
+    cached; see operators/pair_status.py). Returns (ok, source, target, message)."""
+    check = panel_status(context, kind, context.scene.arap_morph, space=space, evaluated=evaluated)
     return check.ok, check.source, check.target, check.message
 
 

@@ -12,7 +12,8 @@ import bpy
 import numpy as np
 
 from .common import frame_range, import_core, link_like, make_active, scaled
-from .curve_outlines import filled_shape_warning, object_word, read_outlines
+from .curve_outlines import filled_shape_warning
+from .curve_pair import check_anchors, check_parts, read_curve_pair
 from .errors import MorphCancelled, MorphError
 from .mesh_io import add_uv_map, matrix_np, new_mesh_object
 from .runner import (
@@ -28,7 +29,6 @@ from .runner import (
 from .selection import check_pair
 from .settings import CurveSettings, draw_curve_settings
 
-PLANARITY_TOLERANCE = 1e-4  # relative to the outline's bounding-box diagonal
 STRETCH = {'AUTO': "auto", 'LINEAR': "linear", 'LOG': "log"}
 
 
@@ -78,43 +78,6 @@ class CurveResult(BakeResult):
     flipped: dict = field(default_factory=dict)  # t -> flipped or degenerate triangles
 
 
-def _anchor_samples(ctrl: np.ndarray, selected: np.ndarray) -> list[int]:
-    out = []
-    for c in selected:
-        hit = np.flatnonzero(ctrl == c)
-        if len(hit):
-            out.append(int(hit[0]))
-    return out
-
-
-def _check_plane(src_obj, tgt_obj, pa: np.ndarray, pb: np.ndarray, core):
-    """The plane of the source outlines; MorphError unless both shapes are planar, enclose area and
-    lie in parallel planes."""
-    diag = float(np.linalg.norm(np.ptp(np.vstack([pa, pb]), axis=0)))
-    tol = PLANARITY_TOLERANCE * max(diag, 1e-12)
-    plane_a, plane_b = core.plane_frame(pa), core.plane_frame(pb)
-    for ob, plane in ((src_obj, plane_a), (tgt_obj, plane_b)):
-        if plane.flatness < 1e-9:
-            raise MorphError(f"{object_word(ob)} '{ob.name}' encloses no area (its points lie on a line or coincide)")
-    for ob, plane in ((src_obj, plane_a), (tgt_obj, plane_b)):
-        if plane.deviation > tol:
-            raise MorphError(f"{object_word(ob)} '{ob.name}' is not planar (points up to {plane.deviation:.4g} off "
-                             "its plane); flatten it, e.g. scale by 0 along its normal")
-    cos_angle = abs(float(plane_a.n @ plane_b.n))
-    if cos_angle < 1 - 1e-6:
-        angle = np.degrees(np.arccos(min(1.0, cos_angle)))
-        raise MorphError(f"{object_word(src_obj)} '{src_obj.name}' and {object_word(tgt_obj).lower()} "
-                         f"'{tgt_obj.name}' lie in planes {angle:.1f}° apart; they must be parallel")
-    return plane_a
-
-
-def _mirrored(outlines: list) -> list:
-    """The outlines flipped left to right about the middle of their bounding box (in place)."""
-    lo, hi = np.min([o.min(axis=0) for o in outlines], axis=0), np.max([o.max(axis=0) for o in outlines], axis=0)
-    cx = 0.5 * (lo[0] + hi[0])
-    return [np.column_stack([2.0 * cx - o[:, 0], o[:, 1]]) for o in outlines]
-
-
 def mirror_message(info: dict, names: tuple, mirror: bool) -> str:
     """The report line of the mirror check (``match_contours(..., return_info=True)`` on the
     target as morphed), empty when the target as morphed keeps parts in place well enough."""
@@ -157,36 +120,20 @@ of both shapes"""
         src_obj, tgt_obj = check_pair(context, 'CURVE', space=self.space, source_name=self.source,
                                       target_name=self.target).require()
         fs, fe = frame_range(self, context)
-        depsgraph = context.evaluated_depsgraph_get()
-        sa = read_outlines(src_obj, depsgraph, self.space)
-        sb = read_outlines(tgt_obj, depsgraph, self.space)
-        plane = _check_plane(src_obj, tgt_obj, np.vstack([o.points for o in sa]),
-                             np.vstack([o.points for o in sb]), core)
-        anchors = None
-        if self.use_anchors:
-            if len(sa) != 1 or len(sb) != 1:
-                raise MorphError(f"Anchors from Selection needs one outline on each side (source '{src_obj.name}' "
-                                 f"has {len(sa)}, target '{tgt_obj.name}' has {len(sb)}); turn it off")
-            ia, ib = _anchor_samples(sa[0].control, sa[0].selected), _anchor_samples(sb[0].control, sb[0].selected)
-            if len(ia) != len(ib):
-                raise MorphError(f"Anchors: select the same number of control points on both curves "
-                                 f"(source '{src_obj.name}': {len(ia)}, target '{tgt_obj.name}': {len(ib)})")
-            anchors = list(zip(ia, ib)) or None
+        pair = read_curve_pair(src_obj, tgt_obj, context.evaluated_depsgraph_get(), self.space,
+                               mirror=self.mirror_target, core=core)
+        check_parts(pair, self.pairing.lower(), core)
+        anchors = check_anchors(pair, src_obj, tgt_obj) if self.use_anchors else None
         to_local = np.linalg.inv(matrix_np(src_obj.matrix_world)) if self.space == 'WORLD' else None
         plan = self.output_plan(context, fs, fe, f"{src_obj.name}_ARAP_{tgt_obj.name}", to_local)
-        pb = np.vstack([o.points for o in sb])
-        target_xy = [plane.to_plane(o.points) for o in sb]
         return CurveWork(
             source_name=src_obj.name, target_name=tgt_obj.name, method=self.method, space=self.space,
-            plan=plan, source_xy=[plane.to_plane(o.points) for o in sa],
-            target_xy=_mirrored(target_xy) if self.mirror_target else target_xy, plane=plane,
-            offset=float(np.mean(plane.height(pb))), anchors=anchors, max_edge=self.max_edge,
-            detail=self.detail, smooth=self.smooth, mirror=self.mirror_target, pairing=self.pairing.lower(),
-            stretch=STRETCH[self.stretch],
+            plan=plan, source_xy=pair.source_xy, target_xy=pair.target_xy, plane=pair.plane, offset=pair.offset,
+            anchors=anchors, max_edge=self.max_edge, detail=self.detail, smooth=self.smooth, mirror=self.mirror_target,
+            pairing=self.pairing.lower(), stretch=STRETCH[self.stretch],
             messages=[('WARNING', w) for w in (filled_shape_warning(src_obj, "source"),
                                                filled_shape_warning(tgt_obj, "target")) if w],
-            names=(f"source {object_word(src_obj).lower()} '{src_obj.name}'",
-                   f"target {object_word(tgt_obj).lower()} '{tgt_obj.name}'"))
+            names=pair.names)
 
     @staticmethod
     def triangulate(work: CurveWork, core) -> CurveMesh:

@@ -1,6 +1,7 @@
 """A second round of everyday scenes through the installed extension: what the sidebar says before
 the button is pressed, messages of the numerics with the objects named, and scenes not tried in
 test_everyday_scenes.py. Results are checked numerically against what Blender shows."""
+import re
 import sys
 
 import numpy as np
@@ -75,3 +76,153 @@ def test_shape_key_and_sequence_warnings_name_the_keys(bpy, capfd):
                                              "frame": 5}, {"name": "K3", "frame": 9}]) == {'FINISHED'}
     out = capfd.readouterr().out
     assert "key 'K3' surface self-intersects" in out and "key shape" not in out
+
+
+# ---------------------------------------------------------------------------------------------
+# the sidebar says what the button would do: "Ready" only when the operator would start
+# ---------------------------------------------------------------------------------------------
+
+def text_object(bpy, name, body, *, location=(0, 0, 0), resolution=4):
+    cu = bpy.data.curves.new(name, 'FONT')
+    cu.body, cu.resolution_u = body, resolution
+    ob = bpy.data.objects.new(name, cu)
+    ob.location = location
+    bpy.context.scene.collection.objects.link(ob)
+    return ob
+
+
+def panel_line(bpy, blender, src, tgt, kind):
+    panels = addon_module(blender, "arap_morph_addon.panels")
+    s = bpy.context.scene.arap_morph
+    with bpy.context.temp_override(active_object=src, selected_objects=[src, tgt]):
+        ok, _, _, msg = panels.selection_status(bpy.context, kind, s.space, evaluated=s.use_evaluated)
+    return ok, msg
+
+
+def operator_error(bpy, src, tgt, kind):
+    """The operator's refusal for the pair with the sidebar's settings ('' when it runs)."""
+    s = bpy.context.scene.arap_morph
+    op = bpy.ops.arap_morph.morph_meshes if kind == 'MESH' else bpy.ops.arap_morph.morph_curves
+    kw = dict(source=src.name, target=tgt.name, t_min=s.t_min, t_max=s.t_max, inbetweens=s.inbetweens)
+    if not s.use_scene_range:
+        kw.update(frame_start=s.frame_start, frame_end=s.frame_end)
+    if kind == 'MESH':
+        kw.update(mode='SURFACE', use_evaluated=s.use_evaluated)
+    else:
+        kw.update(mirror_target=s.mirror_target, pairing=s.pairing, use_anchors=s.use_anchors)
+    before = snapshot(bpy)
+    try:
+        op(**kw)
+    except RuntimeError as exc:
+        assert repr(snapshot(bpy)) == repr(before)
+        return str(exc).removeprefix("Error: ").strip()
+    return ""
+
+
+def mesh_case(bpy, case):
+    v, f = tube(rings=4, segments=8)
+    src = mesh_object(bpy, "Src", v, f)
+    if case == "no area":
+        tgt = mesh_object(bpy, "Tgt", v * 0.0 + [1, 2, 3], f)
+    elif case == "vertex order":
+        tgt = mesh_object(bpy, "Tgt", v, [tuple(reversed(face)) for face in f], location=(2, 0, 0))
+    elif case == "nan":
+        w = v.copy()
+        w[5, 1] = np.nan
+        tgt = mesh_object(bpy, "Tgt", w, f, location=(2, 0, 0))
+    elif case == "shown flat":  # flat only as shown: through a shape key at 1
+        tgt = mesh_object(bpy, "Tgt", v, f, location=(2, 0, 0))
+        tgt.shape_key_add(name="Basis", from_mix=False)
+        kb = tgt.shape_key_add(name="Flat", from_mix=False)
+        kb.data.foreach_set("co", (v * [1.0, 0.0, 0.0]).astype(np.float32).ravel())
+        kb.value = 1.0
+    else:
+        tgt = mesh_object(bpy, "Tgt", v * [1.0, 1.0, 1.3], f, location=(2, 0, 0))
+    return src, tgt
+
+
+@pytest.mark.parametrize("case, want", [
+    ("no area", "Mesh 'Tgt' has no area"),
+    ("vertex order", r"Topology differs: face 0 uses vertices \(0, 1, 9, 8\) in 'Src' but \(8, 9, 1, 0\) in 'Tgt'"),
+    ("nan", "Mesh 'Tgt' has NaN or infinite coordinates at vertex 5"),
+    ("shown flat", "Mesh 'Tgt' has no area"),
+    ("fine", "Ready: 34 vertices, 40 faces each"),
+])
+def test_the_panel_reads_the_meshes_as_the_operator_does(bpy, blender, case, want):
+    src, tgt = mesh_case(bpy, case)
+    ok, msg = panel_line(bpy, blender, src, tgt, 'MESH')
+    assert re.match(want, msg), msg
+    assert ok == (case == "fine")
+    assert operator_error(bpy, src, tgt, 'MESH') == ("" if ok else msg)
+
+
+@pytest.mark.parametrize("a, b, want", [
+    ("i", "O", r"source text 'Src' has 2 islands, target text 'Tgt' has 1 island"),
+    ("O", "C", r"island 0: source text 'Src' has 1 hole, target text 'Tgt' has 0 holes"),
+    ("O", "Q", r"Ready"),
+])
+def test_the_panel_counts_parts_and_holes_of_text(bpy, blender, a, b, want):
+    src, tgt = text_object(bpy, "Src", a), text_object(bpy, "Tgt", b, location=(2, 0, 0))
+    ok, msg = panel_line(bpy, blender, src, tgt, 'CURVE')
+    assert re.match(want, msg) and ok == (want == "Ready"), msg
+    err = operator_error(bpy, src, tgt, 'CURVE')
+    assert err == ("" if ok else msg)
+
+
+def test_the_panel_names_a_curve_that_crosses_itself_or_leaves_its_plane(bpy, blender):
+    from bhelpers import bezier_outline, blob, star
+    a = bezier_outline(bpy, "A", [[0, 0], [3, 1], [3, 0], [0, 2]], kind='POLY')  # a bow tie, lobes unequal
+    b = bezier_outline(bpy, "B", star(), location=(3, 0, 0))
+    ok, msg = panel_line(bpy, blender, a, b, 'CURVE')
+    assert not ok and msg.startswith("source curve 'A': self-intersecting outline"), msg
+    assert operator_error(bpy, a, b, 'CURVE') == msg
+    c = bezier_outline(bpy, "C", blob())
+    b.rotation_euler = (np.pi / 2, 0, 0)
+    ok, msg = panel_line(bpy, blender, c, b, 'CURVE')
+    assert not ok and "lie in planes 90.0° apart" in msg
+    assert operator_error(bpy, c, b, 'CURVE') == msg
+
+
+@pytest.mark.parametrize("setting, value, want", [
+    ("t_max", -1.0, r"T Max \(-1\) must be above T Min \(0\)"),
+    ("t_min", 11.0, r"T Min \(11\) must be a number from -10 to 10"),
+    ("inbetweens", 1, "In-betweens: need 0 \\(automatic\\) or at least 2"),
+    ("use_scene_range", False, r"Frame End \(1\) must be after Frame Start \(5\)"),
+    ("scene_end", 1, r"Frame End \(1\) must be after Frame Start \(1\)"),
+])
+def test_the_panel_checks_the_settings_the_operator_refuses(bpy, blender, setting, value, want):
+    src, tgt = mesh_case(bpy, "fine")
+    s = bpy.context.scene.arap_morph
+    if setting == "use_scene_range":
+        s.use_scene_range, s.frame_start, s.frame_end = False, 5, 1
+    elif setting == "scene_end":
+        bpy.context.scene.frame_end = 1
+    else:
+        setattr(s, setting, value)
+    ok, msg = panel_line(bpy, blender, src, tgt, 'MESH')
+    assert not ok and re.match(want, msg), msg
+    assert operator_error(bpy, src, tgt, 'MESH') == msg
+
+
+def test_the_panel_reads_the_shapes_again_only_when_they_change(bpy, blender, monkeypatch):
+    pair_status = addon_module(blender, "operators.pair_status")
+    reads = []
+    original = pair_status.read_mesh_object
+    monkeypatch.setattr(pair_status, "read_mesh_object", lambda obj, *a, **kw: reads.append(obj.name) or
+                        original(obj, *a, **kw))
+    src, tgt = mesh_case(bpy, "fine")
+    bpy.context.view_layer.update()
+    assert panel_line(bpy, blender, src, tgt, 'MESH')[0]
+    assert reads == ["Src", "Tgt"]
+    for _ in range(3):  # redraws: no reading
+        assert panel_line(bpy, blender, src, tgt, 'MESH')[0]
+    assert len(reads) == 2
+    co = np.zeros(3 * len(tgt.data.vertices), dtype=np.float32)
+    tgt.data.vertices.foreach_set("co", co)  # squashed to a point
+    tgt.data.update()
+    bpy.context.view_layer.update()
+    ok, msg = panel_line(bpy, blender, src, tgt, 'MESH')
+    assert not ok and msg.startswith("Mesh 'Tgt' has no area") and len(reads) == 4
+    bpy.context.scene.frame_set(2)  # a frame change may move what is shown
+    panel_line(bpy, blender, src, tgt, 'MESH')
+    assert len(reads) == 6

@@ -1,0 +1,124 @@
+# SPDX-License-Identifier: GPL-3.0-or-later
+"""What the sidebar says about the selected pair before the button is pressed: the checks the
+operator runs before its numerics, in its words, so "Ready" means the button will start the morph.
+
+:func:`panel_status` runs :func:`.selection.check_pair` (selection, types, counts), the settings
+checks (frame range, t range, In-betweens, Tet Edge Length), and then reads both shapes as the
+operator reads them: meshes for vertex order, NaN and area (:func:`.mesh_io.check_same_topology`;
+with Viewport Shapes the shown meshes, also where the operator runs on the cages below the same
+topology modifiers, whose output has one topology when the cages have), curves and text for
+planes, valid outlines and paired parts and holes (:mod:`.curve_pair`). No triangulation, no
+tetrahedralisation, no factorisation.
+
+Reading the shapes is the costly part, so its outcome is cached under a cheap key: the two
+objects, the settings that change what is read, the frame, and a generation number that a
+depsgraph handler bumps whenever geometry or a transform changes (and on file load, undo, redo).
+"""
+from __future__ import annotations
+
+import bpy
+from bpy.app.handlers import persistent
+
+from .common import check_inbetweens, check_t_range, check_tet_detail, import_core
+from .curve_pair import check_anchors, check_parts, read_curve_pair
+from .errors import MorphError
+from .mesh_io import check_same_topology, read_mesh_object
+from .selection import PairCheck, check_pair
+
+_generation = 0
+_cache: dict = {}  # the last key -> problem ("" when none)
+
+
+def _bump() -> None:
+    global _generation
+    _generation += 1
+    _cache.clear()
+
+
+@persistent
+def _on_depsgraph_update(scene, depsgraph) -> None:
+    if any(u.is_updated_geometry or u.is_updated_transform for u in depsgraph.updates):
+        _bump()
+
+
+@persistent
+def _on_reload(*_args) -> None:
+    _bump()
+
+
+_HANDLERS = ((bpy.app.handlers.depsgraph_update_post, _on_depsgraph_update),
+             (bpy.app.handlers.load_post, _on_reload), (bpy.app.handlers.undo_post, _on_reload),
+             (bpy.app.handlers.redo_post, _on_reload))
+
+
+def settings_problem(context, settings, kind: str) -> str:
+    """The first setting of ``settings`` (the sidebar's) that the operator would refuse, or ""."""
+    scene = context.scene
+    fs, fe = (scene.frame_start, scene.frame_end) if settings.use_scene_range else \
+        (settings.frame_start, settings.frame_end)
+    try:
+        if fe <= fs:
+            raise MorphError(f"Frame End ({fe}) must be after Frame Start ({fs})")
+        if kind == 'MESH' and settings.mode in {'AUTO', 'VOLUME', 'DEFAULT'}:
+            check_tet_detail(settings.tet_detail)
+        check_t_range(settings.t_min, settings.t_max)
+        if settings.output == 'SHAPE_KEYS':
+            check_inbetweens(settings.inbetweens)
+    except MorphError as exc:
+        return str(exc)
+    return ""
+
+
+def geometry_problem(context, check: PairCheck, kind: str, settings, space: str, evaluated: bool) -> str:
+    """What the operator would refuse after reading the two shapes, or "" (cached, see the module)."""
+    src, tgt = check.source, check.target
+    key = (kind, src.as_pointer(), tgt.as_pointer(), src.name, tgt.name, space, evaluated,
+           settings.mirror_target, settings.pairing, settings.use_anchors, context.scene.frame_current,
+           _generation)
+    if key in _cache:
+        return _cache[key]
+    depsgraph = context.evaluated_depsgraph_get()
+    try:
+        if kind == 'MESH':
+            check_same_topology(read_mesh_object(src, depsgraph, evaluated=evaluated, space=space),
+                                read_mesh_object(tgt, depsgraph, evaluated=evaluated, space=space))
+        else:
+            core = import_core()
+            pair = read_curve_pair(src, tgt, depsgraph, space, mirror=settings.mirror_target, core=core)
+            check_parts(pair, settings.pairing.lower(), core)
+            if settings.use_anchors:
+                check_anchors(pair, src, tgt)
+        problem = ""
+    except MorphError as exc:
+        problem = str(exc)
+    except Exception as exc:  # the operator reports these as unexpected failures: so does the panel
+        problem = f"Cannot read the shapes: {type(exc).__name__}: {exc}"
+    _cache.clear()
+    _cache[key] = problem
+    return problem
+
+
+def panel_status(context, kind: str, settings, *, space: str, evaluated: bool) -> PairCheck:
+    """The :class:`PairCheck` of the selected pair with every cheap check of the operator of
+    ``kind`` ('MESH' or 'CURVE') and the sidebar's ``settings``: ``ok`` only when its button would
+    start the morph (the numerics may still refuse, e.g. a failed tetrahedralisation)."""
+    check = check_pair(context, kind, space=space, evaluated=evaluated)
+    if check.ok:
+        check.problem = settings_problem(context, settings, kind) or \
+            geometry_problem(context, check, kind, settings, space, evaluated and kind == 'MESH')
+    return check
+
+
+def register():
+    unregister()
+    for handlers, fn in _HANDLERS:
+        handlers.append(fn)
+
+
+def unregister():
+    """Remove the handlers, also those of an earlier load of this module (matched by module)."""
+    for handlers, _ in _HANDLERS:
+        for fn in list(handlers):
+            if getattr(fn, "__module__", None) == __name__:
+                handlers.remove(fn)
+    _cache.clear()
