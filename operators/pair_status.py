@@ -69,33 +69,41 @@ def settings_problem(context, settings, kind: str) -> str:
     return ""
 
 
+def cached_problem(context, key: tuple, check) -> str:
+    """The message of the MorphError that ``check()`` raises ("" when none), computed once per
+    ``key``, frame and generation (see the module docstring)."""
+    key = key + (context.scene.frame_current, _generation)
+    if key not in _cache:
+        try:
+            check()
+            problem = ""
+        except MorphError as exc:
+            problem = str(exc)
+        except Exception as exc:  # the operator reports these as unexpected failures: so does the panel
+            problem = f"Cannot read the shapes: {type(exc).__name__}: {exc}"
+        _cache.clear()
+        _cache[key] = problem
+    return _cache[key]
+
+
 def geometry_problem(context, check: PairCheck, kind: str, settings, space: str, evaluated: bool) -> str:
-    """What the operator would refuse after reading the two shapes, or "" (cached, see the module)."""
+    """What the operator would refuse after reading the two shapes, or "" (cached)."""
     src, tgt = check.source, check.target
-    key = (kind, src.as_pointer(), tgt.as_pointer(), src.name, tgt.name, space, evaluated,
-           settings.mirror_target, settings.pairing, settings.use_anchors, context.scene.frame_current,
-           _generation)
-    if key in _cache:
-        return _cache[key]
-    depsgraph = context.evaluated_depsgraph_get()
-    try:
+
+    def read_and_check():
+        depsgraph = context.evaluated_depsgraph_get()
         if kind == 'MESH':
             check_same_topology(read_mesh_object(src, depsgraph, evaluated=evaluated, space=space),
                                 read_mesh_object(tgt, depsgraph, evaluated=evaluated, space=space))
-        else:
-            core = import_core()
-            pair = read_curve_pair(src, tgt, depsgraph, space, mirror=settings.mirror_target, core=core)
-            check_parts(pair, settings.pairing.lower(), core)
-            if settings.use_anchors:
-                check_anchors(pair, src, tgt)
-        problem = ""
-    except MorphError as exc:
-        problem = str(exc)
-    except Exception as exc:  # the operator reports these as unexpected failures: so does the panel
-        problem = f"Cannot read the shapes: {type(exc).__name__}: {exc}"
-    _cache.clear()
-    _cache[key] = problem
-    return problem
+            return
+        core = import_core()
+        pair = read_curve_pair(src, tgt, depsgraph, space, mirror=settings.mirror_target, core=core)
+        check_parts(pair, settings.pairing.lower(), core)
+        if settings.use_anchors:
+            check_anchors(pair, src, tgt)
+    key = (kind, src.as_pointer(), tgt.as_pointer(), src.name, tgt.name, space, evaluated,
+           settings.mirror_target, settings.pairing, settings.use_anchors)
+    return cached_problem(context, key, read_and_check)
 
 
 def panel_status(context, kind: str, settings, *, space: str, evaluated: bool) -> PairCheck:

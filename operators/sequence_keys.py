@@ -1,16 +1,16 @@
 # SPDX-License-Identifier: GPL-3.0-or-later
 """Which keys a sequence runs on, in which order and at which frames, and whether they qualify: one
 checker for the sidebar list and the operator (:func:`sequence_status` says "Ready" only for keys
-the operator does not refuse for a reason known before reading the meshes; the operator then reads
-them and checks the rest: vertex order, finite coordinates)."""
+the operator does not refuse before its numerics: it also reads the key shapes, cached)."""
 from __future__ import annotations
 
 import bpy
 import numpy as np
 
 from .errors import MorphError
-from .mesh_io import MeshData, check_shape
-from .morph_shape_keys import RECORD, check_relative_keys
+from .mesh_io import MeshData, check_shape, read_mesh_object
+from .morph_shape_keys import RECORD, check_relative_keys, key_coords
+from .pair_status import cached_problem
 from .selection import check_scale, selected_and_active, type_phrase
 from .viewport_shapes import ShownPair, evaluated_counts, plan_shown_pair, topology_message, topology_tail
 
@@ -153,20 +153,50 @@ def shown_topology_message(objs, counts):
     return lambda i: topology_message(objs[0], objs[i], (counts[0][0], counts[i][0]))
 
 
+def check_key_shapes(context, objs, space: str, evaluated: bool) -> None:
+    """MorphError where a key mesh, read as the operator reads it (with Viewport Shapes: as shown),
+    differs from the first key in vertex order, or has NaN coordinates or no area."""
+    depsgraph = context.evaluated_depsgraph_get()
+    meshes = [read_mesh_object(o, depsgraph, evaluated=evaluated, space=space) for o in objs]
+    for m in meshes:
+        check_key_topology(meshes[0], m)
+
+
+def check_shape_key_shapes(obj, blocks, names: list[str]) -> None:
+    """MorphError for a shape key (of ``names``) of ``obj`` with NaN coordinates or no area."""
+    mesh = obj.data
+    mesh.calc_loop_triangles()
+    faces = np.empty(3 * len(mesh.loop_triangles), dtype=np.int32)
+    mesh.loop_triangles.foreach_get("vertices", faces)
+    if len(faces) == 0:
+        raise MorphError(f"Mesh '{obj.name}' has no faces")
+    for name in names:
+        check_shape(f"Shape key '{name}' of '{obj.name}'", key_coords(blocks[name]), faces.reshape(-1, 3))
+
+
 def sequence_status(context, seq, space: str, evaluated: bool) -> tuple[bool, str]:
-    """Whether the sidebar list ``seq`` qualifies, by the operator's own checks (the cheap ones:
-    names, types, frames, counts). Returns (ok, the problem or "Ready: ...")."""
+    """Whether the sidebar list ``seq`` qualifies, by the operator's own checks: names, types,
+    frames, counts, and the key shapes read as the operator reads them (cached until geometry, a
+    transform or the frame changes). Returns (ok, the problem or "Ready: ...")."""
     try:
         items = ordered_keys([(k.name, k.frame) for k in seq.keys])
         names = [n for n, _ in items]
         if seq.key_source == 'SHAPE_KEYS':
             obj = shape_key_object(context, seq.object)
-            shape_key_blocks(obj, names)
+            blocks = shape_key_blocks(obj, names)
+            problem = cached_problem(context, ('SHAPE_KEYS', obj.as_pointer(), obj.name, tuple(names)),
+                                     lambda: check_shape_key_shapes(obj, blocks, names))
+            if problem:
+                raise MorphError(problem)
             return True, f"Ready: {len(names)} shape keys of '{obj.name}'"
         objs = key_objects(names, space)
         counts = shown_key_counts(context, objs, space) if evaluated else \
             [(len(o.data.vertices), len(o.data.polygons)) for o in objs]
         check_key_counts(names, counts, shown_topology_message(objs, counts) if evaluated else None)
+        problem = cached_problem(context, ('OBJECTS', tuple(o.as_pointer() for o in objs), tuple(names), space,
+                                           evaluated), lambda: check_key_shapes(context, objs, space, evaluated))
+        if problem:
+            raise MorphError(problem)
     except MorphError as exc:
         return False, str(exc)
     return True, f"Ready: {len(names)} keys, {counts[0][0]} vertices each"

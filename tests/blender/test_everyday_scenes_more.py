@@ -226,3 +226,35 @@ def test_the_panel_reads_the_shapes_again_only_when_they_change(bpy, blender, mo
     bpy.context.scene.frame_set(2)  # a frame change may move what is shown
     panel_line(bpy, blender, src, tgt, 'MESH')
     assert len(reads) == 6
+
+
+def test_the_sequence_panel_reads_the_keys_as_the_operator_does(bpy, blender):
+    sequence_keys = addon_module(blender, "operators.sequence_keys")
+    v, f = tube(rings=4, segments=8)
+    for name, co in (("K1", v), ("K2", v * [1.0, 1.0, 1.2]), ("K3", v * [1.0, 0.0, 0.0])):
+        mesh_object(bpy, name, co, f)
+    mesh_object(bpy, "K4", v, [tuple(reversed(face)) for face in f])
+    seq = bpy.context.scene.arap_morph_sequence
+    for keys, want in ((("K1", "K2"), "Ready: 2 keys, 34 vertices each"), (("K1", "K3"), "Mesh 'K3' has no area"),
+                       (("K1", "K4"), "Topology differs: face 0 of key 'K4' uses other vertices")):
+        seq.keys.clear()
+        for i, name in enumerate(keys):
+            item = seq.keys.add()
+            item.name, item.frame = name, 1 + 4 * i
+        ok, msg = sequence_keys.sequence_status(bpy.context, seq, 'WORLD', True)
+        assert msg.startswith(want) and ok == want.startswith("Ready"), msg
+        if not ok:
+            with pytest.raises(RuntimeError, match=re.escape(msg)):
+                bpy.ops.arap_morph.morph_sequence(mode='SURFACE', keys=[{"name": k, "frame": 1 + 4 * i}
+                                                                        for i, k in enumerate(keys)])
+    ob = bpy.data.objects["K1"]
+    ob.shape_key_add(name="Basis", from_mix=False)
+    kb = ob.shape_key_add(name="Line", from_mix=False)
+    kb.data.foreach_set("co", (v * [1.0, 0.0, 0.0]).astype(np.float32).ravel())
+    seq.key_source, seq.object = 'SHAPE_KEYS', "K1"
+    seq.keys.clear()
+    for i, name in enumerate(("Basis", "Line")):
+        item = seq.keys.add()
+        item.name, item.frame = name, 1 + 4 * i
+    ok, msg = sequence_keys.sequence_status(bpy.context, seq, 'WORLD', False)
+    assert not ok and msg.startswith("Shape key 'Line' of 'K1' has no area"), msg
