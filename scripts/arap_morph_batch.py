@@ -122,7 +122,24 @@ def output_problems(args) -> list[str]:
             out.append(f"{option} {path} is a folder; give a {ext} file name")
         elif os.path.realpath(path) in inputs:
             out.append(f"{option} {path} is an input file; write the result to another file")
+        else:
+            problem = folder_problem(os.path.dirname(os.path.abspath(path)))
+            if problem:
+                out.append(f"{option} {path}: {problem}")
     return out
+
+
+def folder_problem(folder: str) -> str:
+    """Why an output cannot be written into ``folder`` (made if missing), or "": the nearest existing
+    folder on its path is a file, or is not writable."""
+    existing = folder
+    while not os.path.lexists(existing):
+        existing = os.path.dirname(existing)
+    if not os.path.isdir(existing):
+        return f"'{existing}' is a file, not a folder"
+    if not os.access(existing, os.W_OK | os.X_OK):
+        return f"the folder '{existing}' is not writable"
+    return ""
 
 
 class StagedOutput:

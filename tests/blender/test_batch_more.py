@@ -1,0 +1,55 @@
+"""The batch script on outputs a user may give: folders with spaces and non-ASCII names, an output
+folder that cannot be made; a refused or failed run never replaces a good earlier file."""
+import os
+import subprocess
+import sys
+
+import numpy as np
+import pytest
+from bhelpers import ROOT, evaluated_coords, tube
+
+core = pytest.importorskip("core")
+SCRIPT = ROOT / "scripts" / "arap_morph_batch.py"
+
+
+@pytest.fixture
+def objs(tmp_path):
+    v, f = tube()
+    tris = np.array([(q[0], q[i], q[i + 1]) for q in f for i in range(1, len(q) - 1)])
+    core.write_obj(tmp_path / "rest.obj", v, tris)
+    core.write_obj(tmp_path / "pose.obj", v * [1.0, 1.0, 1.3] + [0.5, 0, 0], tris)
+    return tmp_path
+
+
+def run(blender, *args, cwd):
+    env = dict(os.environ, BLENDER_USER_RESOURCES=str(blender.user_resources))
+    return subprocess.run([sys.executable, str(SCRIPT), *map(str, args)], capture_output=True, text=True,
+                          cwd=cwd, env=env, timeout=300)
+
+
+def test_outputs_in_a_folder_with_spaces_and_unicode_play_back(blender, bpy, objs):
+    from core.io.cache_formats import read_pc2
+    folder = objs / "shots and takes" / "Überblendung ✓"
+    res = run(blender, "--obj", "rest.obj", "pose.obj", "--output-blend", folder / "take ö 1.blend", "--pc2",
+              folder / "take ö 1.pc2", "--frames", 1, 6, "--mode", "surface", cwd=objs)
+    assert res.returncode == 0, res.stderr
+    assert sorted(p.name for p in folder.iterdir()) == ["take ö 1.blend", "take ö 1.pc2"]
+    cache = read_pc2(folder / "take ö 1.pc2")
+    bpy.ops.wm.open_mainfile(filepath=str(folder / "take ö 1.blend"))
+    new = bpy.data.objects["rest_ARAP_pose_target"]
+    assert new.modifiers[0].filepath == "//take ö 1.pc2"
+    for frame in (1, 4, 6):
+        np.testing.assert_allclose(evaluated_coords(bpy, new, frame), cache.frames[frame - 1], atol=1e-6)
+
+
+def test_an_output_folder_that_cannot_be_made_is_refused_before_any_work(blender, objs):
+    (objs / "notes").write_text("a file where the output folder should be")
+    good = objs / "good.blend"
+    good.write_bytes(b"BLENDER-v500 an earlier good result")
+    res = run(blender, "--obj", "rest.obj", "pose.obj", "--output-blend", good, "--pc2", "notes/takes/x.pc2",
+              "--mode", "surface", cwd=objs)
+    assert res.returncode == 2, res.stderr
+    assert f"--pc2 notes/takes/x.pc2: '{objs / 'notes'}' is a file, not a folder" in res.stderr
+    assert "Traceback" not in res.stderr and "ARAP Morph from" not in res.stdout  # nothing was started
+    assert good.read_bytes() == b"BLENDER-v500 an earlier good result"
+    assert sorted(p.name for p in objs.iterdir()) == ["good.blend", "notes", "pose.obj", "rest.obj"]
