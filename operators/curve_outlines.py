@@ -5,8 +5,8 @@ A curve object's splines are read from its data (Bézier and Poly control points
 anchors of Anchors from Selection); a text object is read as Blender evaluates it, through the
 depsgraph (``Object.to_curve``): the glyph outlines as Bézier splines, in the object's frame.
 Bézier splines are sampled as Blender draws them (``resolution_u`` points per segment, the first
-at the control point), cyclic NURBS splines as rational B-splines with uniform periodic knots
-(``resolution_u`` points per span), Poly splines at their points.
+at the control point), cyclic NURBS splines as rational B-splines with Blender's knot vector
+(Endpoint and Bézier options; ``resolution_u`` points per control point), Poly splines at their points.
 """
 from __future__ import annotations
 
@@ -115,19 +115,70 @@ def _cardinal_bspline(x: np.ndarray, degree: int) -> np.ndarray:
             + (degree + 1 - x) * _cardinal_bspline(x - 1, degree - 1)) / degree
 
 
+def _uniform_basis(n: int, order: int, resolution: int):
+    """(rows (n, resolution, order) of control point indices, basis (resolution, order)): the cyclic
+    spline with uniform knots, span j over control points j .. j + order - 1."""
+    degree = order - 1
+    s = np.arange(resolution, dtype=np.float64) / resolution
+    basis = np.stack([_cardinal_bspline(s + degree - i, degree) for i in range(order)], axis=1)
+    idx = (np.arange(n)[:, None] + np.arange(order)[None, :]) % n
+    return idx, basis
+
+
+def cyclic_knots(n: int, order: int, endpoint: bool, bezier: bool) -> np.ndarray:
+    """The knot vector Blender uses for a cyclic NURBS spline of ``n`` points (its Endpoint and Bézier
+    options; n + 2 order - 1 knots for the n + order - 1 points of the wrapped control polygon).
+    Inner knots repeat once, or order - 1 times with Bézier; the last 2 order - 1 knots repeat the
+    spacing of the first ones, which closes the spline smoothly."""
+    repeat_inner = order - 1 if bezier else 1
+    head = order - 1 if endpoint else (min(2, repeat_inner) if bezier else 1)
+    count, tail = n + 2 * order - 1, 2 * order - 1
+    knots = np.zeros(count)
+    start = 1 if endpoint else 0
+    current, left = float(start), head
+    for i in range(start, count - tail):
+        knots[i] = current
+        left -= 1
+        if left == 0:
+            current, left = current + 1.0, repeat_inner
+    knots[count - tail:] = current + (knots[:tail] - knots[0])
+    return knots
+
+
+def bspline_basis(knots: np.ndarray, order: int, u: np.ndarray) -> np.ndarray:
+    """(len(u), len(knots) - order) B-spline basis functions of ``order`` at the parameters ``u``
+    (Cox-de Boor recursion)."""
+    m = len(knots) - 1
+    basis = ((knots[None, :-1] <= u[:, None]) & (u[:, None] < knots[None, 1:])).astype(np.float64)
+    for k in range(2, order + 1):
+        left, right = knots[k - 1:m] - knots[:m - k + 1], knots[k:m + 1] - knots[1:m - k + 2]
+        with np.errstate(divide="ignore", invalid="ignore"):
+            a = np.where(left > 0, (u[:, None] - knots[None, :m - k + 1]) / left, 0.0)
+            b = np.where(right > 0, (knots[None, k:m + 1] - u[:, None]) / right, 0.0)
+        basis = a * basis[:, :-1] + b * basis[:, 1:]
+    return basis
+
+
 def nurbs_samples(spline, resolution: int) -> np.ndarray:
-    """Closed NURBS spline (uniform periodic knots, weights from the 4th coordinate) sampled with
-    ``resolution`` points per span: (k, 3)."""
+    """Closed NURBS spline sampled as Blender draws it: its knot vector (Endpoint, Bézier), weights
+    from the 4th coordinate, ``resolution`` points per control point, evenly in the parameter: (k, 3).
+    MorphError for Bézier knots that Blender cannot draw (it shows nothing then)."""
     co4 = _get(spline.points, "co", 4)
     n = len(co4)
-    degree = max(1, min(int(spline.order_u), n) - 1)
-    s = np.arange(resolution, dtype=np.float64) / resolution
-    # span j covers control points j .. j + degree (cyclically); basis N_i(s) = B(s + degree - i)
-    basis = np.stack([_cardinal_bspline(s + degree - i, degree) for i in range(degree + 1)], axis=1)
-    idx = (np.arange(n)[:, None] + np.arange(degree + 1)[None, :]) % n          # (n, degree + 1)
-    w = co4[:, 3]
-    hom = np.concatenate([co4[:, :3] * w[:, None], w[:, None]], axis=1)         # homogeneous points
-    pts = np.einsum("rk,jkc->jrc", basis, hom[idx]).reshape(-1, 4)
+    order = max(2, min(int(spline.order_u), n))
+    if spline.use_bezier_u and order > 2 and n % (order - 1):
+        raise MorphError(f"a NURBS spline with Bézier knots and order {order} needs a multiple of {order - 1} "
+                         f"points (it has {n}), so Blender draws nothing; add or remove points, change the "
+                         "order or turn off Bézier")
+    hom = np.concatenate([co4[:, :3] * co4[:, 3:], co4[:, 3:]], axis=1)  # homogeneous points
+    if not (spline.use_endpoint_u or spline.use_bezier_u):  # uniform knots: the cardinal B-spline per span
+        idx, basis = _uniform_basis(n, order, resolution)
+        pts = np.einsum("rk,jkc->jrc", basis, hom[idx]).reshape(-1, 4)
+    else:
+        knots = cyclic_knots(n, order, spline.use_endpoint_u, spline.use_bezier_u)
+        u0, u1 = knots[order - 1], knots[n + order - 1]
+        u = u0 + (u1 - u0) * np.arange(n * resolution) / (n * resolution)
+        pts = bspline_basis(knots, order, u) @ hom[np.arange(n + order - 1) % n]
     if np.any(pts[:, 3] <= 0):
         raise MorphError("a NURBS spline has non-positive weights")
     return pts[:, :3] / pts[:, 3:]
@@ -166,7 +217,14 @@ def read_outlines(obj, depsgraph, space: str) -> list[SplineOutline]:
     # and deform modifiers applied to the control points (the splines are the data's, one for one)
     curve = evaluated.to_curve(depsgraph, apply_modifiers=obj.type == 'CURVE')
     try:
-        outlines = [sample_spline(sp, curve.resolution_u) for sp in curve.splines if sp.use_cyclic_u]
+        splines = [sp for sp in curve.splines if sp.use_cyclic_u]
+        outlines = []
+        for k, sp in enumerate(splines):
+            try:
+                outlines.append(sample_spline(sp, curve.resolution_u))
+            except MorphError as exc:
+                where = f"Spline {k} of curve '{obj.name}'" if len(splines) > 1 else f"Curve '{obj.name}'"
+                raise MorphError(f"{where}: {exc}") from exc
     finally:
         evaluated.to_curve_clear()
     if not outlines:

@@ -6,7 +6,7 @@ import sys
 
 import numpy as np
 import pytest
-from bhelpers import mesh_object, snapshot, tube
+from bhelpers import blob, mesh_object, snapshot, tube
 
 core = pytest.importorskip("core")
 
@@ -258,3 +258,43 @@ def test_the_sequence_panel_reads_the_keys_as_the_operator_does(bpy, blender):
         item.name, item.frame = name, 1 + 4 * i
     ok, msg = sequence_keys.sequence_status(bpy.context, seq, 'WORLD', False)
     assert not ok and msg.startswith("Shape key 'Line' of 'K1' has no area"), msg
+
+
+# ---------------------------------------------------------------------------------------------
+# Morph Curves: NURBS as Blender draws them, parents, bevel and extrude
+# ---------------------------------------------------------------------------------------------
+
+def nurbs_circle(bpy, name, *, endpoint, bezier, order=3, location=(0, 0, 0)):
+    """Blender's NURBS circle (8 weighted points; Add ▸ Curve ▸ Nurbs Circle has Endpoint and Bézier
+    on), filled."""
+    bpy.ops.curve.primitive_nurbs_circle_add(radius=1.0, location=location)
+    ob = bpy.context.object
+    ob.name = name
+    ob.data.dimensions, ob.data.fill_mode = '2D', 'BOTH'
+    sp = ob.data.splines[0]
+    sp.use_endpoint_u, sp.use_bezier_u, sp.order_u = endpoint, bezier, order
+    return ob
+
+
+@pytest.mark.parametrize("endpoint, bezier, order", [(True, True, 3), (True, False, 4), (False, True, 3)])
+def test_nurbs_splines_with_endpoint_or_bezier_knots_morph_as_shown(bpy, endpoint, bezier, order):
+    from test_curve_shapes import check_morph
+    src = nurbs_circle(bpy, "Ring", endpoint=endpoint, bezier=bezier, order=order)
+    tgt = bezier_outline_filled(bpy, "Blob", blob(7, 1.3, 0.8), location=(3, 0, 0), kind='BEZIER', resolution=12)
+    check_morph(bpy, src, tgt)  # ends on the shown shapes (area, outline), no flips, the core's path
+    check_morph(bpy, tgt, src)
+
+
+def bezier_outline_filled(bpy, name, points, kind='POLY', **kw):
+    from bhelpers import bezier_outline
+    ob = bezier_outline(bpy, name, points, kind=kind, **kw)
+    ob.data.dimensions, ob.data.fill_mode = '2D', 'BOTH'
+    return ob
+
+
+def test_nurbs_bezier_knots_that_blender_cannot_draw_are_named(bpy):
+    src = nurbs_circle(bpy, "Ring", endpoint=False, bezier=True, order=4)  # 8 points: not a multiple of 3
+    bezier_outline_filled(bpy, "Quad", [[3, -1], [5, -0.8], [4.8, 1.2], [3.2, 0.9]])
+    refused(bpy, bpy.ops.arap_morph.morph_curves, r"Curve 'Ring': a NURBS spline with Bézier knots and order 4 "
+            r"needs a multiple of 3 points \(it has 8\), so Blender draws nothing", source=src.name, target="Quad",
+            frame_start=1, frame_end=5)
