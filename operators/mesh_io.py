@@ -144,8 +144,10 @@ def new_mesh_object_from(src, *, name: str, base_co: np.ndarray, keep_modifiers:
     return obj
 
 
-def new_mesh_object(name: str, co: np.ndarray, triangles: np.ndarray, matrix=None):
-    """A new mesh object with the given vertices (local coords) and triangles, not yet linked."""
+def new_mesh_object(name: str, co: np.ndarray, triangles: np.ndarray, like=None):
+    """A new mesh object with the given vertices (local coords) and triangles, not yet linked;
+    placed like the object ``like`` (its parent and transform, so the world matrix is the same
+    even where a non-uniformly scaled parent shears it)."""
     mesh = bpy.data.meshes.new(name)
     n, m = len(co), len(triangles)
     mesh.vertices.add(n)
@@ -157,8 +159,14 @@ def new_mesh_object(name: str, co: np.ndarray, triangles: np.ndarray, matrix=Non
     mesh.update(calc_edges=True)
     mesh.validate(verbose=False)
     obj = bpy.data.objects.new(name, mesh)
-    if matrix is not None:
-        obj.matrix_world = matrix
+    if like is not None:
+        obj.parent, obj.parent_type = like.parent, like.parent_type
+        if like.parent_type == 'BONE':
+            obj.parent_bone = like.parent_bone
+        elif like.parent_type in {'VERTEX', 'VERTEX_3'}:
+            obj.parent_vertices = like.parent_vertices[:]
+        obj.matrix_parent_inverse = like.matrix_parent_inverse.copy()
+        obj.matrix_basis = like.matrix_basis.copy()
     return obj
 
 

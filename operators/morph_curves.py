@@ -218,8 +218,7 @@ of both shapes"""
         src_obj = bpy.data.objects.get(work.source_name)
         if src_obj is None:
             raise MorphError(f"The source '{work.source_name}' was removed during the morph")
-        new_obj = new_mesh_object(work.plan.new_name, result.base, result.triangles,
-                                  matrix=src_obj.matrix_world.copy())
+        new_obj = new_mesh_object(work.plan.new_name, result.base, result.triangles, like=src_obj)
         self.adopt(new_obj)
         mesh = new_obj.data
         for mat in src_obj.data.materials:

@@ -298,3 +298,23 @@ def test_nurbs_bezier_knots_that_blender_cannot_draw_are_named(bpy):
     refused(bpy, bpy.ops.arap_morph.morph_curves, r"Curve 'Ring': a NURBS spline with Bézier knots and order 4 "
             r"needs a multiple of 3 points \(it has 8\), so Blender draws nothing", source=src.name, target="Quad",
             frame_start=1, frame_end=5)
+
+
+def test_curves_under_a_sheared_parent_end_on_the_shown_shapes_and_keep_the_parent(bpy):
+    """Text parented to a rotated, non-uniformly scaled empty (its world matrix shears): the
+    result is placed like the source (same parent), so its ends are the shapes as shown."""
+    from test_curve_shapes import check_morph, text_object, world_frames
+    rig = bpy.data.objects.new("Rig", None)
+    bpy.context.scene.collection.objects.link(rig)
+    rig.location, rig.rotation_euler, rig.scale = (1, 2, 3), (0.4, 0.9, -0.3), (1.5, 0.7, 1.2)
+    src = text_object(bpy, "Src", "i", rotation=(0, 0, 0.3))
+    tgt = text_object(bpy, "Tgt", "j", location=(2.5, 0.5, 0))
+    for ob in (src, tgt):
+        ob.parent = rig
+    new, frames, _ = check_morph(bpy, src, tgt)
+    assert new.parent == rig
+    np.testing.assert_allclose(np.array(new.matrix_world), np.array(src.matrix_world), atol=1e-6)
+    rig.location = (-2, 0, 1)  # the result follows its parent like the source does
+    bpy.context.view_layer.update()
+    moved = world_frames(bpy, new, [1])[1]
+    np.testing.assert_allclose(moved - frames[1], np.broadcast_to([-3, -2, -2], moved.shape), atol=1e-5)
