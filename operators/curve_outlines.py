@@ -84,6 +84,33 @@ def filled_shape_warning(obj, role: str) -> str | None:
     return text + "turn on its Apply on Spline (in the modifier's header) to morph the curve as deformed"
 
 
+def solid_settings(obj) -> list[str]:
+    """The curve settings that make Blender show ``obj`` with thickness ("Extrude", "Bevel")."""
+    cu = obj.data
+    bevel = cu.bevel_depth > 0 or (cu.bevel_mode == 'OBJECT' and cu.bevel_object is not None)
+    return [name for name, on in (("Extrude", cu.extrude > 0), ("Bevel", bevel)) if on]
+
+
+def thickness_plan(src, tgt) -> tuple[float, str]:
+    """(Solidify thickness for the result, warning) for shapes shown with Extrude or Bevel: the morph
+    is of the flat filled shapes; the result gets the source's extrusion back as a Solidify
+    modifier (2 × Extrude, centred like Blender's extrusion); a bevel is not morphed."""
+    shown = [(obj, role, solid_settings(obj)) for obj, role in ((src, "source"), (tgt, "target"))]
+    shown = [(obj, role, names) for obj, role, names in shown if names]
+    if not shown:
+        return 0.0, ""
+    thickness = 2.0 * src.data.extrude
+    said = "; ".join(f"the {role} '{obj.name}' is shown with {' and '.join(names)}" for obj, role, names in shown)
+    text = f"{said[0].upper()}{said[1:]}: the morph is of the flat filled shapes"
+    if thickness > 0:
+        text += f"; the result gets a Solidify modifier {thickness:g} thick (the source's Extrude)"
+        if tgt.data.extrude != src.data.extrude:
+            text += f", not the target's {2.0 * tgt.data.extrude:g}"
+    if any("Bevel" in names for _, _, names in shown):
+        text += "; the bevel is not morphed"
+    return thickness, text
+
+
 # --------------------------------------------------------------------------------------------
 # sampling
 # --------------------------------------------------------------------------------------------

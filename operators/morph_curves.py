@@ -12,7 +12,7 @@ import bpy
 import numpy as np
 
 from .common import frame_range, import_core, link_like, make_active, scaled
-from .curve_outlines import filled_shape_warning
+from .curve_outlines import filled_shape_warning, thickness_plan
 from .curve_pair import check_anchors, check_parts, read_curve_pair
 from .errors import MorphCancelled, MorphError
 from .mesh_io import add_uv_map, matrix_np, new_mesh_object
@@ -48,6 +48,7 @@ class CurveWork(Work):
     pairing: str = "auto"
     stretch: str = "auto"
     names: tuple = ("source", "target")   # how messages call the two shapes
+    thickness: float = 0.0                # > 0: the result gets a Solidify modifier this thick
 
 
 @dataclass
@@ -126,13 +127,15 @@ of both shapes"""
         anchors = check_anchors(pair, src_obj, tgt_obj) if self.use_anchors else None
         to_local = np.linalg.inv(matrix_np(src_obj.matrix_world)) if self.space == 'WORLD' else None
         plan = self.output_plan(context, fs, fe, f"{src_obj.name}_ARAP_{tgt_obj.name}", to_local)
+        thickness, solid_note = thickness_plan(src_obj, tgt_obj)
         return CurveWork(
             source_name=src_obj.name, target_name=tgt_obj.name, method=self.method, space=self.space,
             plan=plan, source_xy=pair.source_xy, target_xy=pair.target_xy, plane=pair.plane, offset=pair.offset,
             anchors=anchors, max_edge=self.max_edge, detail=self.detail, smooth=self.smooth, mirror=self.mirror_target,
             pairing=self.pairing.lower(), stretch=STRETCH[self.stretch],
             messages=[('WARNING', w) for w in (filled_shape_warning(src_obj, "source"),
-                                               filled_shape_warning(tgt_obj, "target")) if w],
+                                               filled_shape_warning(tgt_obj, "target"), solid_note) if w],
+            thickness=thickness,
             names=pair.names)
 
     @staticmethod
@@ -240,6 +243,9 @@ of both shapes"""
             "mirror_target": work.mirror,
         }
         what = self.bake_into(new_obj, job)
+        if work.thickness > 0:  # after a point cache's Mesh Cache, which needs the flat mesh
+            solid = new_obj.modifiers.new("Solidify", 'SOLIDIFY')
+            solid.thickness, solid.offset, solid.use_even_offset = work.thickness, 0.0, True
         make_active(context, new_obj)
         parts = f"{result.n_islands} part{'s' * (result.n_islands != 1)}, {result.n_holes} " \
                 f"hole{'s' * (result.n_holes != 1)}"

@@ -318,3 +318,29 @@ def test_curves_under_a_sheared_parent_end_on_the_shown_shapes_and_keep_the_pare
     bpy.context.view_layer.update()
     moved = world_frames(bpy, new, [1])[1]
     np.testing.assert_allclose(moved - frames[1], np.broadcast_to([-3, -2, -2], moved.shape), atol=1e-5)
+
+
+@pytest.mark.parametrize("output", ['SHAPE_KEYS', 'POINT_CACHE'])
+def test_extruded_curves_give_a_solid_morph_of_the_flat_shapes(bpy, capfd, output):
+    """A curve shown with Extrude (and Bevel): the morph is of the flat filled shapes, and the result
+    is as thick as the source's extrusion (a Solidify modifier, centred on the plane), said so."""
+    from bhelpers import bezier_outline, evaluated_coords, star
+    src = bezier_outline(bpy, "A", blob(8))
+    tgt = bezier_outline(bpy, "B", star(), location=(3, 0, 0))
+    for ob in (src, tgt):
+        ob.data.dimensions, ob.data.fill_mode = '2D', 'BOTH'
+    src.data.extrude, src.data.bevel_depth = 0.3, 0.05
+    assert bpy.ops.arap_morph.morph_curves(source="A", target="B", output=output, frame_start=1, frame_end=5,
+                                           inbetweens=5 if output == 'SHAPE_KEYS' else 0) == {'FINISHED'}
+    out = capfd.readouterr().out
+    assert ("The source 'A' is shown with Extrude and Bevel: the morph is of the flat filled shapes; the result "
+            "gets a Solidify modifier 0.6 thick (the source's Extrude), not the target's 0; the bevel is not "
+            "morphed") in out
+    new = bpy.data.objects["A_ARAP_B"]
+    assert [m.type for m in new.modifiers][-1] == 'SOLIDIFY'
+    for frame in (1, 3, 5):
+        z = evaluated_coords(bpy, new, frame)[:, 2]
+        np.testing.assert_allclose([z.min(), z.max()], [-0.3, 0.3], atol=1e-5)  # as thick as the extrusion
+    new.modifiers["Solidify"].show_viewport = False
+    flat = evaluated_coords(bpy, new, 5)
+    assert np.ptp(flat[:, 2]) < 1e-6 and abs(flat[:, 0].mean() - 3) < 0.2  # the flat target shape at the end
