@@ -4,11 +4,12 @@ modifier; both driven by one animatable Morph control t on the new object."""
 from __future__ import annotations
 
 import os
+import shutil
 
 import bpy
 import numpy as np
 
-from .errors import MorphCancelled
+from .errors import MorphCancelled, MorphError
 from .mesh_io import set_coords
 
 SHAPE_KEY_PREFIX = "ARAP"
@@ -174,6 +175,23 @@ def add_mesh_cache_modifier(obj, filepath: str, n_frames: int, t_min: float, t_m
     if len(obj.modifiers) > 1:  # no operator: works for objects outside the view layer, too
         obj.modifiers.move(len(obj.modifiers) - 1, 0)
     return mod
+
+
+def point_cache_bytes(n_frames: int, vertex_count: int) -> int:
+    """Size of a PC2 file: a 32-byte header, then three float32 per vertex and frame."""
+    return 32 + 12 * int(n_frames) * int(vertex_count)
+
+
+def check_room(path: str, n_frames: int, vertex_count: int) -> None:
+    """MorphError before anything is written when the point cache would not fit on its disk."""
+    folder = os.path.dirname(os.path.abspath(path))
+    while not os.path.isdir(folder) and os.path.dirname(folder) != folder:
+        folder = os.path.dirname(folder)
+    need, free = point_cache_bytes(n_frames, vertex_count), shutil.disk_usage(folder).free
+    if need > free:
+        raise MorphError(f"The point cache '{path}' would take {need / 1e6:,.1f} MB ({n_frames:,} frames of "
+                         f"{vertex_count:,} vertices) but only {free / 1e6:,.1f} MB are free there; shorten "
+                         "the frame range, free some space, or use Shape Keys")
 
 
 def write_point_cache(path: str, frames_iter, vertex_count: int, frame_start: float, progress=None,

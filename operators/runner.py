@@ -243,6 +243,7 @@ def compute_output(job: Job, morph, n_vertices: int, diagonal: float, progress: 
         release_free_memory()  # the evaluated samples: writing the keys needs the room
         return Playback(ib.ts, local(np.asarray(ib.shapes, dtype=np.float64)), ib.deviation, ib.measured)
     ts = plan.cache_ts
+    bake.check_room(plan.cache_file, len(ts), n_vertices)
     # the frames at the ends of the measured intervals are kept as they stream by (not evaluated again)
     pick = core.measured_intervals(len(ts), MEASURED_CACHE_INTERVALS)
     ends = KeptFrames(np.union1d(pick, pick + 1))

@@ -3,6 +3,7 @@ the button is pressed, messages of the numerics with the objects named, and scen
 test_everyday_scenes.py. Results are checked numerically against what Blender shows."""
 import re
 import sys
+import types
 
 import numpy as np
 import pytest
@@ -344,3 +345,25 @@ def test_extruded_curves_give_a_solid_morph_of_the_flat_shapes(bpy, capfd, outpu
     new.modifiers["Solidify"].show_viewport = False
     flat = evaluated_coords(bpy, new, 5)
     assert np.ptp(flat[:, 2]) < 1e-6 and abs(flat[:, 0].mean() - 3) < 0.2  # the flat target shape at the end
+
+
+# ---------------------------------------------------------------------------------------------
+# huge values
+# ---------------------------------------------------------------------------------------------
+
+def test_a_point_cache_that_would_not_fit_on_the_disk_is_refused_before_writing(bpy, blender, pair, monkeypatch,
+                                                                                tmp_path):
+    import collections
+    bake = addon_module(blender, "operators.bake")
+    usage = collections.namedtuple("usage", "total used free")
+    monkeypatch.setattr(bake, "shutil", types.SimpleNamespace(disk_usage=lambda path: usage(10**9, 10**9 - 10**6,
+                                                                                             10**6)))
+    cache = tmp_path / "shot" / "big.pc2"
+    msg = refused(bpy, bpy.ops.arap_morph.morph_meshes, "would take", source="A", target="B", mode='SURFACE',
+                  output='POINT_CACHE', cache_path=str(cache), frame_start=1, frame_end=5000)
+    assert (f"The point cache '{cache}' would take 2.0 MB (5,000 frames of 34 vertices) but only 1.0 MB are free "
+            "there; shorten the frame range, free some space, or use Shape Keys") in msg
+    assert not cache.exists() and not any(tmp_path.rglob("*.pc2"))
+    assert bpy.ops.arap_morph.morph_meshes(source="A", target="B", mode='SURFACE', output='POINT_CACHE',
+                                           cache_path=str(cache), frame_start=1, frame_end=2000) == {'FINISHED'}
+    assert cache.stat().st_size == 32 + 12 * 2000 * 34  # what fits is written
