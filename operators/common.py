@@ -94,9 +94,16 @@ def check_tet_detail(value: float) -> None:
                          "(relative to the bounding-box diagonal)")
 
 
+#: In-betweens beyond this many shape keys make every frame change slow (each key is a driven blend).
+MAX_INBETWEENS = 1000
+
+
 def check_inbetweens(count: int) -> None:
     if count == 1:
         raise MorphError("In-betweens: need 0 (automatic) or at least 2 shapes (the two ends)")
+    if count > MAX_INBETWEENS:
+        raise MorphError(f"In-betweens ({count}): at most {MAX_INBETWEENS} shape keys (every one is blended on "
+                         "each frame); for one exact shape per frame use Output: Point Cache")
 
 
 # --------------------------------------------------------------------------------------------

@@ -367,3 +367,19 @@ def test_a_point_cache_that_would_not_fit_on_the_disk_is_refused_before_writing(
     assert bpy.ops.arap_morph.morph_meshes(source="A", target="B", mode='SURFACE', output='POINT_CACHE',
                                            cache_path=str(cache), frame_start=1, frame_end=2000) == {'FINISHED'}
     assert cache.stat().st_size == 32 + 12 * 2000 * 34  # what fits is written
+
+
+def test_a_huge_in_between_count_is_refused_by_every_operator(bpy, pair):
+    v, f = tube(rings=4, segments=8)
+    ob = mesh_object(bpy, "Keyed", v, f, location=(5, 0, 0))
+    ob.shape_key_add(name="Basis", from_mix=False)
+    ob.shape_key_add(name="Pose", from_mix=False).data.foreach_set("co", (v * 1.2).astype(np.float32).ravel())
+    want = r"In-betweens \(100000\): at most 1000 shape keys .*; for one exact shape per frame use Output: Point Cache"
+    for op, kw in ((bpy.ops.arap_morph.morph_meshes, dict(source="A", target="B")),
+                   (bpy.ops.arap_morph.morph_shape_keys, dict(object="Keyed", source_key="Basis", target_key="Pose")),
+                   (bpy.ops.arap_morph.morph_sequence,
+                    dict(keys=[{"name": "A", "frame": 1}, {"name": "B", "frame": 9}]))):
+        refused(bpy, op, want, mode='SURFACE', inbetweens=100000, **kw)
+    assert bpy.ops.arap_morph.morph_meshes(source="A", target="B", mode='SURFACE', inbetweens=1000,
+                                           frame_start=1, frame_end=9) == {'FINISHED'}
+    assert len(bpy.data.objects["A_ARAP_B"].data.shape_keys.key_blocks) == 1 + 1000  # the basis and the 1000
