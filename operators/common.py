@@ -94,6 +94,22 @@ def check_tet_detail(value: float) -> None:
                          "(relative to the bounding-box diagonal)")
 
 
+#: Morph Curves: Detail up to this (about 80,000 vertices on a simple shape, half a minute), and Max
+#: Edge 0 (from Detail) or this range relative to the bounding-box diagonal.
+DETAIL_MAX = 400.0
+MAX_EDGE_RANGE = (0.002, 1.0)
+
+
+def check_curve_detail(detail: float, max_edge: float) -> None:
+    if not detail <= DETAIL_MAX:
+        raise MorphError(f"Detail ({detail:g}) must be from 1 to {DETAIL_MAX:g} (the triangle count grows with it: "
+                         f"{DETAIL_MAX:g} gives about 80,000 vertices on a simple shape)")
+    low, high = MAX_EDGE_RANGE
+    if max_edge != 0 and not low <= max_edge <= high:
+        raise MorphError(f"Max Edge ({max_edge:g}) must be 0 (from Detail) or from {low:g} to {high:g} "
+                         "(relative to the bounding-box diagonal)")
+
+
 #: In-betweens beyond this many shape keys make every frame change slow (each key is a driven blend).
 MAX_INBETWEENS = 1000
 

@@ -11,7 +11,7 @@ from dataclasses import dataclass, field
 import bpy
 import numpy as np
 
-from .common import frame_range, import_core, link_like, make_active, scaled
+from .common import check_curve_detail, frame_range, import_core, link_like, make_active, scaled
 from .curve_outlines import filled_shape_warning, thickness_plan
 from .curve_pair import check_anchors, check_parts, read_curve_pair
 from .errors import MorphCancelled, MorphError
@@ -118,6 +118,7 @@ of both shapes"""
 
     def prepare(self, context) -> CurveWork:
         core = import_core()
+        check_curve_detail(self.detail, self.max_edge)
         src_obj, tgt_obj = check_pair(context, 'CURVE', space=self.space, source_name=self.source,
                                       target_name=self.target).require()
         fs, fe = frame_range(self, context)

@@ -19,7 +19,7 @@ from __future__ import annotations
 import bpy
 from bpy.app.handlers import persistent
 
-from .common import check_inbetweens, check_t_range, check_tet_detail, import_core
+from .common import check_curve_detail, check_inbetweens, check_t_range, check_tet_detail, import_core
 from .curve_pair import check_anchors, check_parts, read_curve_pair
 from .errors import MorphError
 from .mesh_io import check_same_topology, read_mesh_object
@@ -61,6 +61,8 @@ def settings_problem(context, settings, kind: str) -> str:
             raise MorphError(f"Frame End ({fe}) must be after Frame Start ({fs})")
         if kind == 'MESH' and settings.mode in {'AUTO', 'VOLUME', 'DEFAULT'}:
             check_tet_detail(settings.tet_detail)
+        if kind == 'CURVE':
+            check_curve_detail(settings.detail, settings.max_edge)
         check_t_range(settings.t_min, settings.t_max)
         if settings.output == 'SHAPE_KEYS':
             check_inbetweens(settings.inbetweens)

@@ -383,3 +383,20 @@ def test_a_huge_in_between_count_is_refused_by_every_operator(bpy, pair):
     assert bpy.ops.arap_morph.morph_meshes(source="A", target="B", mode='SURFACE', inbetweens=1000,
                                            frame_start=1, frame_end=9) == {'FINISHED'}
     assert len(bpy.data.objects["A_ARAP_B"].data.shape_keys.key_blocks) == 1 + 1000  # the basis and the 1000
+
+
+@pytest.mark.parametrize("kw, want", [
+    (dict(detail=1e6), r"Detail \(1e\+06\) must be from 1 to 400 \(the triangle count grows with it"),
+    (dict(max_edge=1e-9), r"Max Edge \(1e-09\) must be 0 \(from Detail\) or from 0.002 to 1"),
+    (dict(max_edge=5.0), r"Max Edge \(5\) must be 0 \(from Detail\) or from 0.002 to 1"),
+])
+def test_huge_curve_detail_is_refused_not_a_crash(bpy, blender, kw, want):
+    """Detail 1e6 (or a tiny Max Edge) asked for billions of triangles and the session died."""
+    from bhelpers import bezier_outline, star
+    a, b = bezier_outline(bpy, "C1", blob(8)), bezier_outline(bpy, "C2", star(), location=(3, 0, 0))
+    refused(bpy, bpy.ops.arap_morph.morph_curves, want, source="C1", target="C2", frame_start=1, frame_end=5, **kw)
+    s = bpy.context.scene.arap_morph
+    for name, value in kw.items():
+        setattr(s, name, value)
+    ok, msg = panel_line(bpy, blender, a, b, 'CURVE')
+    assert not ok and re.match(want, msg)
