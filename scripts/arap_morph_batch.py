@@ -99,8 +99,8 @@ def number_problems(args) -> list[str]:
     if not (el == 0 or (math.isfinite(el) and 1e-3 <= el <= 1)):
         out.append(f"--tet-edge-length: 0 (automatic) or 0.001 to 1 (relative to the bounding-box "
                    f"diagonal), got {el}")
-    if not (math.isfinite(args.max_edge) and 0 <= args.max_edge <= 1):
-        out.append(f"--max-edge: 0 (automatic) or up to 1 (relative to the shape size), got {args.max_edge}")
+    if not (args.max_edge == 0 or (math.isfinite(args.max_edge) and 0.002 <= args.max_edge <= 1)):
+        out.append(f"--max-edge: 0 (automatic) or 0.002 to 1 (relative to the shape size), got {args.max_edge}")
     return out
 
 

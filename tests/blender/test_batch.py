@@ -170,7 +170,7 @@ def test_successful_run_leaves_no_partial_files(blender, obj_pair):
     (("--pc2", "rest.pc2", "--t-range", 0, 1e38), "--t-range: TMIN and TMAX must be from -10 to 10"),
     (("--pc2", "rest.pc2", "--tet-edge-length", -1), "--tet-edge-length: 0 (automatic) or 0.001 to 1"),
     (("--pc2", "rest.pc2", "--tet-edge-length", "inf"), "--tet-edge-length: 0 (automatic) or 0.001 to 1"),
-    (("--pc2", "rest.pc2", "--max-edge", "nan"), "--max-edge: 0 (automatic) or up to 1"),
+    (("--pc2", "rest.pc2", "--max-edge", "nan"), "--max-edge: 0 (automatic) or 0.002 to 1"),
     (("--pc2", "outdir.pc2"), "--pc2 outdir.pc2 is a folder"),
 ])
 def test_batch_refuses_bad_outputs_and_numbers(blender, obj_pair, args, message):

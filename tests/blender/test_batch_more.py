@@ -53,3 +53,9 @@ def test_an_output_folder_that_cannot_be_made_is_refused_before_any_work(blender
     assert "Traceback" not in res.stderr and "ARAP Morph from" not in res.stdout  # nothing was started
     assert good.read_bytes() == b"BLENDER-v500 an earlier good result"
     assert sorted(p.name for p in objs.iterdir()) == ["good.blend", "notes", "pose.obj", "rest.obj"]
+
+
+def test_a_tiny_max_edge_is_a_bad_argument(blender, objs):
+    res = run(blender, "--obj", "rest.obj", "pose.obj", "--pc2", "x.pc2", "--max-edge", "1e-9", cwd=objs)
+    assert res.returncode == 2 and "--max-edge: 0 (automatic) or 0.002 to 1 (relative to the shape size), got 1e-09" \
+        in res.stderr
