@@ -319,8 +319,12 @@ class ARAP_MORPH_OT_remove_shape_key_morph(bpy.types.Operator):
 
     def execute(self, context):
         obj = bpy.data.objects.get(self.object) if self.object else context.active_object
-        if obj is None or RECORD not in obj:
-            self.report({'ERROR'}, f"'{obj.name if obj else self.object}' has no ARAP shape-key morph")
+        if obj is None:
+            self.report({'ERROR'}, f"No object named '{self.object}'" if self.object else
+                        "No active object; select the object whose shape-key morph to remove, or give its name")
+            return {'CANCELLED'}
+        if RECORD not in obj:
+            self.report({'ERROR'}, f"'{obj.name}' has no ARAP shape-key morph")
             return {'CANCELLED'}
         names = [self.morph] if self.morph else list(obj[RECORD].keys())
         if self.morph and self.morph not in obj[RECORD]:

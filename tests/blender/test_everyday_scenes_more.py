@@ -400,3 +400,12 @@ def test_huge_curve_detail_is_refused_not_a_crash(bpy, blender, kw, want):
         setattr(s, name, value)
     ok, msg = panel_line(bpy, blender, a, b, 'CURVE')
     assert not ok and re.match(want, msg)
+
+
+def test_remove_shape_key_morph_of_a_missing_object_says_so(bpy, pair):
+    before = snapshot(bpy)
+    with pytest.raises(RuntimeError, match=r"No object named 'Zzz'$"):
+        bpy.ops.arap_morph.remove_shape_key_morph(object="Zzz", morph="x")
+    with pytest.raises(RuntimeError, match=r"'A' has no ARAP shape-key morph"):
+        bpy.ops.arap_morph.remove_shape_key_morph(object="A")
+    assert snapshot(bpy) == before
