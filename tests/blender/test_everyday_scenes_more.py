@@ -409,3 +409,19 @@ def test_remove_shape_key_morph_of_a_missing_object_says_so(bpy, pair):
     with pytest.raises(RuntimeError, match=r"'A' has no ARAP shape-key morph"):
         bpy.ops.arap_morph.remove_shape_key_morph(object="A")
     assert snapshot(bpy) == before
+
+
+def test_the_panel_status_follows_a_file_loaded_in_the_same_session(bpy, blender, tmp_path):
+    """Two .blend files with the same object names, one pair fine and one with a flat target: the
+    cached status of the first file is not shown for the second (nor after File ▸ New)."""
+    src, tgt = mesh_case(bpy, "fine")
+    bpy.ops.wm.save_as_mainfile(filepath=str(tmp_path / "fine.blend"))
+    tgt.data.vertices.foreach_set("co", np.zeros(3 * len(tgt.data.vertices), dtype=np.float32))
+    bpy.ops.wm.save_as_mainfile(filepath=str(tmp_path / "flat.blend"))
+    for name, want in (("fine", "Ready"), ("flat", "Mesh 'Tgt' has no area"), ("fine", "Ready")):
+        bpy.ops.wm.open_mainfile(filepath=str(tmp_path / f"{name}.blend"))
+        ok, msg = panel_line(bpy, blender, bpy.data.objects["Src"], bpy.data.objects["Tgt"], 'MESH')
+        assert msg.startswith(want), (name, msg)
+    bpy.ops.wm.read_homefile(use_empty=True)
+    src, tgt = mesh_case(bpy, "no area")
+    assert panel_line(bpy, blender, src, tgt, 'MESH')[1].startswith("Mesh 'Tgt' has no area")
