@@ -425,3 +425,48 @@ def test_the_panel_status_follows_a_file_loaded_in_the_same_session(bpy, blender
     bpy.ops.wm.read_homefile(use_empty=True)
     src, tgt = mesh_case(bpy, "no area")
     assert panel_line(bpy, blender, src, tgt, 'MESH')[1].startswith("Mesh 'Tgt' has no area")
+
+
+# ---------------------------------------------------------------------------------------------
+# Morph Sequence on the horse gallop: uneven frames, retiming, a re-run after editing one key
+# ---------------------------------------------------------------------------------------------
+
+def test_gallop_sequence_retimed_and_rerun_after_editing_one_key(bpy, blender, shared_data):
+    from bhelpers import coords, evaluated_coords
+    folder = shared_data / "3d" / "sumner_horse_gallop_cragl"
+    keys = []
+    for name in ("0001", "0003", "0005", "0007"):
+        v, f = core.read_obj(folder / f"{name}.obj")
+        keys.append(v)
+        mesh_object(bpy, f"Gallop{name}", v, f)
+    d = float(np.linalg.norm(np.ptp(keys[0], axis=0)))
+    spec = [{"name": "Gallop0001", "frame": 1}, {"name": "Gallop0003", "frame": 7},
+            {"name": "Gallop0005", "frame": 20}, {"name": "Gallop0007", "frame": 24}]   # uneven spacing
+
+    def error(obj, frame, key):
+        return np.linalg.norm(evaluated_coords(bpy, obj, frame) - key, axis=1).max() / d
+
+    assert bpy.ops.arap_morph.morph_sequence(keys=spec, mode='SURFACE') == {'FINISHED'}
+    first = bpy.data.objects["Gallop0001_ARAP_Sequence"]
+    for item, key in zip(spec, keys):
+        assert error(first, item["frame"], key) <= 1e-5, item
+    # retime: drag the third key's keyframe of t from frame 20 to frame 14; that pose plays there now
+    fc = first.animation_data.action.layers[0].strips[0].channelbags[0].fcurves[0]
+    kp = next(k for k in fc.keyframe_points if k.co[0] == 20)
+    kp.co.x, kp.handle_left.x, kp.handle_right.x = 14.0, 14.0, 14.0
+    fc.update()
+    assert error(first, 14, keys[2]) <= 1e-5 and error(first, 24, keys[3]) <= 1e-5
+    # edit one key (lift the second pose by a tenth of the diagonal) and bake again: the new bake
+    # goes through the edited key, the first bake and the other keys are as they were
+    edited = bpy.data.objects["Gallop0003"]
+    edited.data.vertices.foreach_set("co", (keys[1] + [0, 0, 0.1 * d]).astype(np.float32).ravel())
+    edited.data.update()
+    before = evaluated_coords(bpy, first, 7)
+    assert bpy.ops.arap_morph.morph_sequence(keys=spec, mode='SURFACE') == {'FINISHED'}
+    second = bpy.data.objects["Gallop0001_ARAP_Sequence.001"]
+    assert error(second, 7, keys[1] + [0, 0, 0.1 * d]) <= 1e-5
+    for item, key in zip(spec[::2], keys[::2]):
+        assert error(second, item["frame"], key) <= 1e-5
+    np.testing.assert_allclose(evaluated_coords(bpy, first, 7), before, atol=1e-6)
+    for name, key in (("Gallop0001", keys[0]), ("Gallop0007", keys[3])):
+        np.testing.assert_allclose(coords(bpy.data.objects[name].data), key, atol=1e-6)
