@@ -59,3 +59,27 @@ def test_a_tiny_max_edge_is_a_bad_argument(blender, objs):
     res = run(blender, "--obj", "rest.obj", "pose.obj", "--pc2", "x.pc2", "--max-edge", "1e-9", cwd=objs)
     assert res.returncode == 2 and "--max-edge: 0 (automatic) or 0.002 to 1 (relative to the shape size), got 1e-09" \
         in res.stderr
+
+
+def test_a_scripted_list_of_pairs_with_a_bad_name_in_the_middle(blender, bpy, objs):
+    """A shell loop over three pairs of one .blend, the middle one misspelt: the good runs write their
+    outputs, the bad one exits 2 naming the object and leaves its earlier good output as it was."""
+    from bhelpers import mesh_object
+    v, f = tube()
+    for name, scale in (("Rest", 1.0), ("PoseA", 1.2), ("PoseB", 1.4), ("PoseC", 0.8)):
+        mesh_object(bpy, name, v * [1.0, 1.0, scale], f)
+    bpy.ops.wm.save_as_mainfile(filepath=str(objs / "shots.blend"))
+    earlier = objs / "out" / "PoseB.pc2"
+    earlier.parent.mkdir()
+    earlier.write_bytes(b"POINTCACHE2\0 a good earlier take")
+    codes = []
+    for target in ("PoseA", "PoseBB", "PoseC"):
+        out = objs / "out" / ("PoseB.pc2" if target == "PoseBB" else f"{target}.pc2")  # the typo's take
+        res = run(blender, "--blend", "shots.blend", "--objects", "Rest", target, "--pc2", out, "--frames", 1, 4,
+                  "--mode", "surface", cwd=objs)
+        codes.append(res.returncode)
+        if target == "PoseBB":
+            assert "shots.blend has no object named 'PoseBB' (objects: PoseA, PoseB, PoseC, Rest)" in res.stderr
+    assert codes == [0, 2, 0]
+    assert earlier.read_bytes() == b"POINTCACHE2\0 a good earlier take"
+    assert sorted(p.name for p in (objs / "out").iterdir()) == ["PoseA.pc2", "PoseB.pc2", "PoseC.pc2"]
