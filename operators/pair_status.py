@@ -73,7 +73,13 @@ def settings_problem(context, settings, kind: str) -> str:
 
 def cached_problem(context, key: tuple, check) -> str:
     """The message of the MorphError that ``check()`` raises ("" when none), computed once per
-    ``key``, frame and generation (see the module docstring)."""
+    ``key``, frame and generation (see the module docstring). While the animation plays, the last
+    outcome for ``key`` is kept (no reading on every frame of the playback)."""
+    screen = context.screen
+    if screen is not None and screen.is_animation_playing:
+        for (*old_key, _, _), problem in _cache.items():
+            if tuple(old_key) == key:
+                return problem
     key = key + (context.scene.frame_current, _generation)
     if key not in _cache:
         try:
