@@ -11,9 +11,9 @@ planes, valid outlines and paired parts and holes (:mod:`.curve_pair`). No trian
 tetrahedralisation, no factorisation.
 
 Reading the shapes is the costly part, so its outcome is cached under a cheap key: the two
-objects, the settings that change what is read, the frame, and a generation number that a
-depsgraph handler bumps whenever geometry or a transform changes (and on file load, undo, redo).
-"""
+objects, the settings that change what is read, the frame, and generation numbers that a
+depsgraph handler bumps whenever geometry changes (and, for curves in World space, whose planes a
+transform moves, whenever an object moves; all on file load, undo, redo)."""
 from __future__ import annotations
 
 import bpy
@@ -25,20 +25,23 @@ from .errors import MorphError
 from .mesh_io import check_same_topology, read_mesh_object
 from .selection import PairCheck, check_pair
 
-_generation = 0
-_cache: dict = {}  # the last key -> problem ("" when none)
+#: Bumped by the depsgraph handler: "geometry" when a mesh or curve changed (edits, modifiers, shape
+#: keys, poses), "transform" when an object moved. A mesh's checks need only the first (a transform
+#: cannot change vertex order, NaN or area, and a zero or mirroring scale is checked on every draw).
+_generation = {"geometry": 0, "transform": 0}
+_cache: dict = {}  # key -> problem ("" when none), for the last few keys
 
 
-def _bump() -> None:
-    global _generation
-    _generation += 1
-    _cache.clear()
+def _bump(kinds=tuple(_generation)) -> None:
+    for kind in kinds:
+        _generation[kind] += 1
 
 
 @persistent
 def _on_depsgraph_update(scene, depsgraph) -> None:
-    if any(u.is_updated_geometry or u.is_updated_transform for u in depsgraph.updates):
-        _bump()
+    updates = depsgraph.updates
+    _bump([kind for kind, changed in (("geometry", any(u.is_updated_geometry for u in updates)),
+                                      ("transform", any(u.is_updated_transform for u in updates))) if changed])
 
 
 @persistent
@@ -71,16 +74,18 @@ def settings_problem(context, settings, kind: str) -> str:
     return ""
 
 
-def cached_problem(context, key: tuple, check) -> str:
+def cached_problem(context, key: tuple, check, *, transforms: bool = False) -> str:
     """The message of the MorphError that ``check()`` raises ("" when none), computed once per
-    ``key``, frame and generation (see the module docstring). While the animation plays, the last
-    outcome for ``key`` is kept (no reading on every frame of the playback)."""
+    ``key``, frame and generation (see the module docstring; ``transforms``: also when an object
+    moved, for checks in World space that a transform changes, e.g. the planes of curves). While the
+    animation plays, the last outcome for ``key`` is kept (no reading on every frame of the playback)."""
     screen = context.screen
     if screen is not None and screen.is_animation_playing:
-        for (*old_key, _, _), problem in _cache.items():
+        for (*old_key, _, _), problem in reversed(_cache.items()):
             if tuple(old_key) == key:
                 return problem
-    key = key + (context.scene.frame_current, _generation)
+    moved = _generation["transform"] if transforms else 0
+    key = key + (context.scene.frame_current, (_generation["geometry"], moved))
     if key not in _cache:
         try:
             check()
@@ -89,7 +94,8 @@ def cached_problem(context, key: tuple, check) -> str:
             problem = str(exc)
         except Exception as exc:  # the operator reports these as unexpected failures: so does the panel
             problem = f"Cannot read the shapes: {type(exc).__name__}: {exc}"
-        _cache.clear()
+        if len(_cache) >= 8:
+            del _cache[next(iter(_cache))]
         _cache[key] = problem
     return _cache[key]
 
@@ -111,7 +117,7 @@ def geometry_problem(context, check: PairCheck, kind: str, settings, space: str,
             check_anchors(pair, src, tgt)
     key = (kind, src.as_pointer(), tgt.as_pointer(), src.name, tgt.name, space, evaluated,
            settings.mirror_target, settings.pairing, settings.use_anchors)
-    return cached_problem(context, key, read_and_check)
+    return cached_problem(context, key, read_and_check, transforms=kind == 'CURVE' and space == 'WORLD')
 
 
 def panel_status(context, kind: str, settings, *, space: str, evaluated: bool) -> PairCheck:

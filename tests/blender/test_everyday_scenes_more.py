@@ -178,7 +178,9 @@ def test_the_panel_names_a_curve_that_crosses_itself_or_leaves_its_plane(bpy, bl
     assert not ok and msg.startswith("source curve 'A': self-intersecting outline"), msg
     assert operator_error(bpy, a, b, 'CURVE') == msg
     c = bezier_outline(bpy, "C", blob())
-    b.rotation_euler = (np.pi / 2, 0, 0)
+    assert panel_line(bpy, blender, c, b, 'CURVE')[0]
+    b.rotation_euler = (np.pi / 2, 0, 0)  # a transform moves a curve's plane: read again
+    bpy.context.view_layer.update()
     ok, msg = panel_line(bpy, blender, c, b, 'CURVE')
     assert not ok and "lie in planes 90.0° apart" in msg
     assert operator_error(bpy, c, b, 'CURVE') == msg
@@ -217,6 +219,9 @@ def test_the_panel_reads_the_shapes_again_only_when_they_change(bpy, blender, mo
     assert reads == ["Src", "Tgt"]
     for _ in range(3):  # redraws: no reading
         assert panel_line(bpy, blender, src, tgt, 'MESH')[0]
+    tgt.location = (3, 1, 0)  # moving a mesh changes none of its checks: no reading
+    bpy.context.view_layer.update()
+    assert panel_line(bpy, blender, src, tgt, 'MESH')[0]
     assert len(reads) == 2
     co = np.zeros(3 * len(tgt.data.vertices), dtype=np.float32)
     tgt.data.vertices.foreach_set("co", co)  # squashed to a point
