@@ -74,10 +74,11 @@ def settings_problem(context, settings, kind: str) -> str:
     return ""
 
 
-def cached_problem(context, key: tuple, check, *, transforms: bool = False) -> str:
+def cached_problem(context, key: tuple, check, *, transforms: bool = False, shown: bool = True) -> str:
     """The message of the MorphError that ``check()`` raises ("" when none), computed once per
     ``key``, frame and generation (see the module docstring; ``transforms``: also when an object
-    moved, for checks in World space that a transform changes, e.g. the planes of curves). While the
+    moved, for checks in World space that a transform changes, e.g. the planes of curves; ``shown``:
+    the shapes are read as shown, so also when the frame changes). While the
     animation plays, the last outcome for ``key`` is kept (no reading on every frame of the playback)."""
     screen = context.screen
     if screen is not None and screen.is_animation_playing:
@@ -85,7 +86,7 @@ def cached_problem(context, key: tuple, check, *, transforms: bool = False) -> s
             if tuple(old_key) == key:
                 return problem
     moved = _generation["transform"] if transforms else 0
-    key = key + (context.scene.frame_current, (_generation["geometry"], moved))
+    key = key + (context.scene.frame_current if shown else None, (_generation["geometry"], moved))
     if key not in _cache:
         try:
             check()
@@ -117,7 +118,8 @@ def geometry_problem(context, check: PairCheck, kind: str, settings, space: str,
             check_anchors(pair, src, tgt)
     key = (kind, src.as_pointer(), tgt.as_pointer(), src.name, tgt.name, space, evaluated,
            settings.mirror_target, settings.pairing, settings.use_anchors)
-    return cached_problem(context, key, read_and_check, transforms=kind == 'CURVE' and space == 'WORLD')
+    return cached_problem(context, key, read_and_check, transforms=kind == 'CURVE' and space == 'WORLD',
+                          shown=evaluated or kind == 'CURVE')
 
 
 def panel_status(context, kind: str, settings, *, space: str, evaluated: bool) -> PairCheck:

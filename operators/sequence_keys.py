@@ -185,7 +185,7 @@ def sequence_status(context, seq, space: str, evaluated: bool) -> tuple[bool, st
             obj = shape_key_object(context, seq.object)
             blocks = shape_key_blocks(obj, names)
             problem = cached_problem(context, ('SHAPE_KEYS', obj.as_pointer(), obj.name, tuple(names)),
-                                     lambda: check_shape_key_shapes(obj, blocks, names))
+                                     lambda: check_shape_key_shapes(obj, blocks, names), shown=False)
             if problem:
                 raise MorphError(problem)
             return True, f"Ready: {len(names)} shape keys of '{obj.name}'"
@@ -194,7 +194,8 @@ def sequence_status(context, seq, space: str, evaluated: bool) -> tuple[bool, st
             [(len(o.data.vertices), len(o.data.polygons)) for o in objs]
         check_key_counts(names, counts, shown_topology_message(objs, counts) if evaluated else None)
         problem = cached_problem(context, ('OBJECTS', tuple(o.as_pointer() for o in objs), tuple(names), space,
-                                           evaluated), lambda: check_key_shapes(context, objs, space, evaluated))
+                                           evaluated), lambda: check_key_shapes(context, objs, space, evaluated),
+                                 shown=evaluated)
         if problem:
             raise MorphError(problem)
     except MorphError as exc:

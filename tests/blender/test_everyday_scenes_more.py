@@ -232,6 +232,11 @@ def test_the_panel_reads_the_shapes_again_only_when_they_change(bpy, blender, mo
     bpy.context.scene.frame_set(2)  # a frame change may move what is shown
     panel_line(bpy, blender, src, tgt, 'MESH')
     assert len(reads) == 6
+    bpy.context.scene.arap_morph.use_evaluated = False  # the base meshes: read once, whatever the frame
+    panel_line(bpy, blender, src, tgt, 'MESH')
+    bpy.context.scene.frame_set(3)
+    panel_line(bpy, blender, src, tgt, 'MESH')
+    assert len(reads) == 8
 
 
 def test_the_sequence_panel_reads_the_keys_as_the_operator_does(bpy, blender):
