@@ -235,3 +235,17 @@ def test_solves_on_two_threads_equal_solves_on_one(monkeypatch):
         x = two.solve(b)
         np.testing.assert_allclose(x, one.solve(b), rtol=0, atol=1e-12 * np.abs(x).max())
         assert np.abs(h @ x - b).max() < 1e-9 * np.abs(b).max()
+
+
+def test_a_pattern_with_one_sided_entries_factors():
+    """A condensed (Schur complement) matrix can hold an entry on one side of the diagonal whose
+    mirror cancelled to an absent one: the factor treats the pattern as symmetric."""
+    h, coords = _system(*triangle_grid(30, 12, 3.0, 1.2))
+    n = h.shape[0]
+    for i, j in ((0, n - 1), (n - 1, 0), (3, n // 2)):  # far apart: in different halves of the dissection
+        one_sided = h.tolil()
+        one_sided[i, j] = 1e-18
+        one_sided = one_sided.tocsc()
+        f = _factor(one_sided, coords)
+        b = np.random.default_rng(1).normal(size=(n, 2))
+        assert np.abs(one_sided @ f.solve(b) - b).max() < 1e-9 * np.abs(b).max()

@@ -63,8 +63,10 @@ class ReferenceEnergy:
         self._ktw = None
         local = np.einsum("mij,mkj->mik", vals, grad)  # element matrices w_f G_f G_f^T, (m, d+1, d+1)
         if jit.worth_compiling(m):
-            csc = jit.kernels("engine.assembly_kernels").assemble(self.simplices.astype(np.int64), local, n)
-            self.h = sp.csc_matrix(csc[::-1], shape=(n, n))
+            indptr, indices, data = jit.kernels("engine.assembly_kernels").assemble(
+                self.simplices.astype(np.int64), local, n)
+            index = np.int32 if indptr[-1] < 2**31 else np.int64  # as scipy would store them
+            self.h = sp.csc_matrix((data, indices.astype(index), indptr.astype(index)), shape=(n, n))
         else:
             hr = np.repeat(simplices, d + 1, axis=1).ravel()
             hc = np.tile(simplices, (1, d + 1)).ravel()

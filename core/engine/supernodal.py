@@ -54,7 +54,8 @@ class NotPositiveDefinite(ValueError):
 
 
 class SupernodalCholesky:
-    """P A P^T = L L^T of a sparse symmetric positive definite matrix A (n, n) (both triangles given).
+    """P A P^T = L L^T of a sparse symmetric positive definite matrix A (n, n) (both triangles given;
+    factored as (A + A^T) / 2, so that an entry present on one side only still counts).
 
     coords: (n, d) positions of the unknowns (guides the ordering), or None.
     Raises NotPositiveDefinite for a matrix that is not positive definite.
@@ -63,6 +64,7 @@ class SupernodalCholesky:
     def __init__(self, matrix, coords=None):
         k = jit.kernels("engine.supernodal_kernels")
         a = sp.csc_matrix(matrix, dtype=np.float64)
+        a = ((a + a.T) * 0.5).tocsc()  # a symmetric pattern (a Schur complement may have one-sided entries)
         a.sum_duplicates()
         n = self.n = a.shape[0]
         coords = np.empty((n, 0)) if coords is None else np.ascontiguousarray(coords, dtype=np.float64)
