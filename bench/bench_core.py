@@ -93,8 +93,14 @@ def run_case(kind, size, frames):
         cache = tempfile.mkdtemp(prefix="arap-bench-kernels-")
         atexit.register(shutil.rmtree, cache, True)
         jit.configure(cache)
-        ARAPInterpolator(*build("tet", (3, 3, 3)) if p.shape[1] == 3 else build("tri", (3, 3)),
-                         kernel="compiled", solver="supernodal", allow_flipped=True)
+        from core.engine import supernodal
+
+        limits = supernodal.TWO_THREADS_WORK, supernodal.TWO_THREADS_SOLVE
+        supernodal.TWO_THREADS_WORK = supernodal.TWO_THREADS_SOLVE = 0  # the two-thread paths too
+        warm = ARAPInterpolator(*build("tet", (6, 4, 4)) if p.shape[1] == 3 else build("tri", (12, 8)),
+                                kernel="compiled", solver="supernodal", allow_flipped=True)
+        warm.frames(np.linspace(0.0, 1.0, 8))
+        supernodal.TWO_THREADS_WORK, supernodal.TWO_THREADS_SOLVE = limits
     morphs, res = {}, {}
     for config, (kernel, solver, condense) in CONFIGS.items():
         if kernel == "compiled" and not jit.available():

@@ -68,6 +68,7 @@ def test_the_ordering_is_a_permutation_and_cuts_fill():
 
     def exact_entries(perm):
         a = sp.csc_matrix(h)
+        a.eliminate_zeros()  # as the factor does (a grid's right triangles give zero weights)
         ptr, idx, _ = kernels.permute_symmetric(a.indptr.astype(np.int64), a.indices.astype(np.int64), a.data, perm)
         _, counts = kernels.elimination_tree(n, ptr, idx, True)
         return n + counts.sum()
@@ -235,6 +236,11 @@ def test_solves_on_two_threads_equal_solves_on_one(monkeypatch):
         x = two.solve(b)
         np.testing.assert_allclose(x, one.solve(b), rtol=0, atol=1e-12 * np.abs(x).max())
         assert np.abs(h @ x - b).max() < 1e-9 * np.abs(b).max()
+    # the first solves alternated one thread and two (both ran above), then one was chosen
+    assert {two for two, _ in two._trials} == {False, True} and two._two_threads in (False, True)
+    for choice in (False, True):
+        two._two_threads = choice
+        np.testing.assert_allclose(two.solve(b), one.solve(b), rtol=0, atol=1e-12 * np.abs(x).max())
 
 
 def test_a_pattern_with_one_sided_entries_factors():

@@ -79,6 +79,10 @@ class SPDFactor:
             raise ValueError(f"factorisation backend {backend!r} is not available here: {available_backends()}")
         self.backend = backend
         self.shape = matrix.shape
+        matrix = sp.csc_matrix(matrix)
+        if not np.all(matrix.data):  # stored zeros (e.g. zero cotangent weights) would only add fill
+            matrix = matrix.copy()  # the caller's matrix stays as it is
+            matrix.eliminate_zeros()
         if backend == "supernodal":
             from .supernodal import SupernodalCholesky
 

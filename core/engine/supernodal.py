@@ -19,6 +19,7 @@ the same speed; unlike the other backends, its solve releases the GIL, so two fr
 at once on two cores (core.engine.frame_blocks).
 """
 import threading
+import time
 from concurrent.futures import ThreadPoolExecutor
 
 import numpy as np
@@ -31,8 +32,10 @@ from . import jit
 TWO_THREADS_WORK = 20e6
 #: at most this many supernodes are moved above the split while looking for two balanced subtrees
 MAX_TOP = 64
-#: solves run their two independent parts on two threads from this many stored entries of L
+#: solves run their two independent parts on two threads from this many stored entries of L, if
+#: the first TRIALS solves measured that to pay
 TWO_THREADS_SOLVE = 2_000_000
+TRIALS = 4
 
 _pool = None
 _pool_lock = threading.Lock()
@@ -66,6 +69,7 @@ class SupernodalCholesky:
         a = sp.csc_matrix(matrix, dtype=np.float64)
         a = ((a + a.T) * 0.5).tocsc()  # a symmetric pattern (a Schur complement may have one-sided entries)
         a.sum_duplicates()
+        a.eliminate_zeros()
         n = self.n = a.shape[0]
         coords = np.empty((n, 0)) if coords is None else np.ascontiguousarray(coords, dtype=np.float64)
         csc = a.indptr.astype(np.int64), a.indices.astype(np.int64), a.data
@@ -89,6 +93,7 @@ class SupernodalCholesky:
         self.rp, self.rows = rp, rows.astype(np.int32)
         self._solves, self._passes = k.SOLVES, k.PASSES
         self._parts = None  # the solve's split over two threads, if it pays
+        self._two_threads, self._trials, self._trial_lock = None, [], threading.Lock()
         if self.entries >= TWO_THREADS_SOLVE:
             part_a, part_b, top = k.two_parts(k.supernode_parents(head, nxt), cols * sizes.astype(np.float64), MAX_TOP)
             if len(part_a):
@@ -127,6 +132,28 @@ class SupernodalCholesky:
                     fronts.append(front)
         return k.multifrontal_part(top, *args, fronts, at)[0]
 
+    def _solve_measured(self, b, out):
+        """out = A^-1 b on one thread or two. Decided by measurement: the first TRIALS solves
+        alternate one thread and two, and two threads stay only if their best is >= 10% faster
+        (they lose when the other core is busy)."""
+        with self._trial_lock:
+            choice = self._two_threads
+            two = choice if choice is not None else len(self._trials) % 2 == 1
+        t0 = time.perf_counter()
+        if two:
+            self._solve_on_two_threads(b, out)
+        else:
+            self._solve_on_one_thread(b, out)
+        if choice is None:
+            with self._trial_lock:
+                self._trials.append((two, time.perf_counter() - t0))
+                if len(self._trials) >= TRIALS and self._two_threads is None:
+                    best = {k: min(t for w, t in self._trials if w == k) for k in (False, True)}
+                    self._two_threads = best[True] < 0.9 * best[False]
+
+    def _solve_on_one_thread(self, b, out):
+        self._solves[b.shape[1]](self.first, self.rp, self.rows, self.lp, self.lx, self.perm, b, out)
+
     def _solve_on_two_threads(self, b, out):
         """out = A^-1 b (n, k <= 3): the two parts' forward substitutions at once (each keeps
         its updates of the rows above both parts to itself), those rows, then back down."""
@@ -161,10 +188,7 @@ class SupernodalCholesky:
             w = min(3, cols.shape[1] - j)
             bj = np.ascontiguousarray(cols[:, j : j + w])
             xj = x if w == cols.shape[1] else np.empty((self.n, w))
-            if self._parts is None:
-                self._solves[w](self.first, self.rp, self.rows, self.lp, self.lx, self.perm, bj, xj)
-            else:
-                self._solve_on_two_threads(bj, xj)
+            (self._solve_on_one_thread if self._parts is None else self._solve_measured)(bj, xj)
             if xj is not x:
                 x[:, j : j + w] = xj
         return x if b.ndim == 2 or out is not None else x[:, 0]
