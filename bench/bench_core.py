@@ -12,8 +12,9 @@ loading them from a disk cache.
 Configurations: "baseline" = numpy path + SciPy SuperLU (a straightforward implementation),
 "numpy" = numpy path + cholespy (the engine before the compiled pass), "cholespy" = one compiled
 pass per frame + cholespy, with unknowns private to one simplex condensed out (Surface mode's
-apexes), "compiled" = the engine now as the add-on runs it (kernels in a disk cache, factor "auto":
-the compiled supernodal factor from 20k unknowns). One BLAS thread; medians (the machine is shared).
+apexes), "supernodal" = the same on the compiled supernodal factor; kernels in a disk cache, as the
+add-on runs them. The target column marks the configuration that the factor "auto" picks (as the
+add-on does). One BLAS thread; medians (the machine is shared).
 """
 import argparse
 import atexit
@@ -44,7 +45,7 @@ CONFIGS = {  # name: (kernel, solver, condense unknowns private to one simplex)
     "baseline": ("numpy", "superlu", False),
     "numpy": ("numpy", "cholesky", False),
     "cholespy": ("compiled", "cholesky", True),
-    "compiled": ("compiled", "auto", True),  # as in the add-on: the supernodal factor from 20k unknowns
+    "supernodal": ("compiled", "supernodal", True),
 }
 
 
@@ -75,6 +76,13 @@ def build(kind, size):
     return ps, pt, tets
 
 
+def _auto(p, t):
+    """The factor that solver="auto" picks for this case (with a disk cache, as in the add-on)."""
+    from core.engine.reference_system import ReferenceEnergy, ReferenceSystem
+
+    return ReferenceSystem(ReferenceEnergy.from_shape(p, t), coords=p).factor.backend
+
+
 def run_case(kind, size, frames):
     """All configurations of one case in one process, frames measured round-robin.
 
@@ -102,6 +110,7 @@ def run_case(kind, size, frames):
         warm.frames(np.linspace(0.0, 1.0, 8))
         supernodal.TWO_THREADS_WORK, supernodal.TWO_THREADS_SOLVE = limits
     morphs, res = {}, {}
+    auto = _auto(p, t)
     for config, (kernel, solver, condense) in CONFIGS.items():
         if kernel == "compiled" and not jit.available():
             continue
@@ -110,6 +119,7 @@ def run_case(kind, size, frames):
         morphs[config] = ARAPInterpolator(p, q, t, kernel=kernel, solver=solver, allow_flipped=True)
         condensation.MIN_SHARE = share
         res[config] = {"setup": time.perf_counter() - t0, "backend": morphs[config]._system.factor.backend,
+                       "auto": kernel == "compiled" and morphs[config]._system.factor.backend == auto,
                        "rhs": [], "solve": [], "frame": [], "loop": [], "frames": []}
     ts = np.linspace(0.05, 0.95, frames)
     rhs = {c: m._rhs_forward(0.3)[m._system.free] for c, m in morphs.items()}
@@ -139,7 +149,7 @@ def run_case(kind, size, frames):
     out = {}
     for c, r in res.items():
         out[c] = {k: 1e3 * float(np.median(v)) for k, v in r.items() if isinstance(v, list)}
-        out[c].update(setup=r["setup"], backend=r["backend"], block=morphs[c]._block_frames,
+        out[c].update(setup=r["setup"], backend=r["backend"], auto=r["auto"], block=morphs[c]._block_frames,
                       flips=int(morphs[c].flipped(0.5)) - len(morphs[c].flipped_input))
     peak = resource.getrusage(resource.RUSAGE_SELF).ru_maxrss / 1024.0
     return {"n": len(p), "m": len(t), "peak_mb": peak, "configs": out}
@@ -201,7 +211,7 @@ def main():
         cases = {k: v for k, v in cases.items() if v[0] != "horse"}
     print(f"ARAP Morph core benchmark -- {time.strftime('%Y-%m-%d')}, {platform.machine()}, "
           f"{os.cpu_count()} cores, Python {platform.python_version()}, one BLAS thread")
-    hdr = (f"{'case':<14} {'config':<9} {'factor':<9} {'setup s':>7} {'rhs ms':>7} {'solve ms':>8} "
+    hdr = (f"{'case':<14} {'config':<10} {'factor':<10} {'setup s':>7} {'rhs ms':>7} {'solve ms':>8} "
            f"{'frame ms':>8} {'x base':>6} {'loop ms':>7} {'frames()':>8} {'block':>5} {'flips':>5} {'target':>14}")
     print(hdr)
     print("-" * len(hdr))
@@ -214,8 +224,8 @@ def main():
         r = json.loads(out.stdout.strip().splitlines()[-1])
         base = r["configs"]["baseline"]["frame"]
         for config, c in r["configs"].items():
-            target = f"<={tset}s <={tframe:g}ms" if tset and config == "compiled" else ""
-            print(f"{name:<14} {config:<9} {c['backend']:<9} {c['setup']:>7.2f} {c['rhs']:>7.2f} "
+            target = f"<={tset}s <={tframe:g}ms" if tset and c["auto"] else ""
+            print(f"{name:<14} {config:<10} {c['backend']:<10} {c['setup']:>7.2f} {c['rhs']:>7.2f} "
                   f"{c['solve']:>8.2f} {c['frame']:>8.2f} {base / c['frame']:>6.1f} {c['loop']:>7.2f} "
                   f"{c['frames']:>8.2f} {c['block']:>5} {c['flips']:>5} {target:>14}", flush=True)
         print(f"{'':<14} {r['n']} vertices, {r['m']} simplices, peak {r['peak_mb']:.0f} MB (all configurations)")

@@ -255,3 +255,20 @@ def test_a_pattern_with_one_sided_entries_factors():
         f = _factor(one_sided, coords)
         b = np.random.default_rng(1).normal(size=(n, 2))
         assert np.abs(one_sided @ f.solve(b) - b).max() < 1e-9 * np.abs(b).max()
+
+
+def test_auto_picks_the_supernodal_factor_for_large_volumes_only(monkeypatch):
+    """Measured choice: a volume's factor dominates its cost (supernodal); a surface's or a 2D
+    mesh's solves do (cholespy, when it is installed)."""
+    from core.engine import linear_solve
+
+    monkeypatch.setattr(linear_solve, "SUPERNODAL_MIN", 100)
+    monkeypatch.setattr(jit, "worth_compiling", lambda size, threshold=None: True)
+    p3, t3 = tetra_box(8, 5, 5)  # 200 vertices
+    p2, t2 = triangle_grid(12, 12)
+    volume = ReferenceSystem(ReferenceEnergy.from_shape(p3, t3), coords=p3)
+    flat = ReferenceSystem(ReferenceEnergy.from_shape(p2, t2), coords=p2)
+    assert volume.factor.backend == "supernodal"
+    assert flat.factor.backend == ("cholesky" if "cholesky" in linear_solve.available_backends() else "supernodal")
+    monkeypatch.setattr(linear_solve, "SUPERNODAL_MIN", 10**9)
+    assert ReferenceSystem(ReferenceEnergy.from_shape(p3, t3)).factor.backend != "supernodal"

@@ -185,7 +185,8 @@ class ReferenceSystem:
             if self.condensation is not None:
                 h_free = self.condensation.reduced(h_free)
                 coords = None if coords is None else coords[self.condensation.kept]
-            self.factor = SPDFactor(h_free, backend=solver, coords=coords)
+            volume = energy.dim == 3 and self.condensation is None  # Surface mode's is a surface's
+            self.factor = SPDFactor(h_free, backend=solver, coords=coords, volume=volume)
 
     def free_block(self, h):
         """The rows and columns of the free unknowns of an (n, n) matrix, for SPDFactor."""
