@@ -178,7 +178,7 @@ def test_common_diagonals_are_valid_in_both_and_reduce_steiner():
     assert not (((p < r) & (r < q) & (q < s)) | ((r < p) & (p < s) & (s < q))).any()
     kw = dict(smooth=False, max_edge=float("inf"))
     shared = compatible_triangulation(a2, b2, share_diagonals=True, **kw)
-    plain = compatible_triangulation(a2, b2, share_diagonals=False, **kw)
+    plain = compatible_triangulation(a2, b2, share_diagonals=False, few_crossings=None, **kw)
     check_compatible(shared)
     assert shared.n_steiner < plain.n_steiner
 

@@ -7,7 +7,8 @@ Pipeline (:func:`compatible_triangulation`):
    by default with common diagonals (chords of the two CDTs valid in both polygons) used as
    constraints in both, which removes their crossings from the overlay (an addition in the
    spirit of "similar regions in the shapes will result in similar triangulations"), see
-   :mod:`.diagonals`;
+   :mod:`.diagonals`, and where they still cross a lot, re-chosen to cross little, see
+   :mod:`.crossings`;
 2. overlay on the unit circle (Aronov-Seidel-Souvaine), see :mod:`.overlay`;
 3. compatible mesh smoothing, see :mod:`.smoothing`;
 4. edge splitting: "split long edges to avoid long skinny triangles ... After each edge split, the
@@ -29,6 +30,7 @@ from ..engine import jit
 from .boundary import fan_split_boundary, split_boundary
 from .compatible_mesh import CompatibleTriangulation, check_compatible, min_angles
 from .contours import find_self_intersection, match_contours, signed_area
+from .crossings import crossing_count, fewer_crossings
 from .dense import dense_triangulation, resample_matched
 from .diagonals import common_diagonals, triangulate_with_chords
 from .distortion import refit_interior, stretch
@@ -69,7 +71,11 @@ class CompatibleOptions:
         up to ``quality_rounds`` rounds, each followed by smoothing; the stage is kept only if it
         raises the overall minimum angle.  None: length criterion only.
     max_vertices : int, optional
-        Cap on the vertex count during splitting (default max(30 n, 3000)).
+        Cap on the vertex count during splitting: default n + 4.5 n (so that the repair's few
+        additions keep the Steiner points under 5 per boundary vertex) or 600 vertices for
+        outlines with few vertices, whichever is larger.  On the most anisotropic real pairs the
+        splitting otherwise adds 6-7 Steiner points per boundary vertex without raising the
+        minimum angle (measured: capped lower, same or higher angle).
     collapse : bool
         After smoothing, merge interior vertices of bad triangles into a neighbour when that is
         valid in both shapes and raises the minimum angle (:func:`.refinement.collapse_bad_vertices`).
@@ -104,6 +110,11 @@ class CompatibleOptions:
         sharing a cut edge must).
     seed : int
         Seed of the random independent sets used by the smoothing.
+    few_crossings : float or None
+        Default 1.5: when the two initial triangulations cross more than this many times per
+        boundary vertex (each crossing is an overlay Steiner point), both are re-chosen to cross
+        little (:mod:`.crossings`; 5-10x fewer on the real pairs where it triggers).  None: keep
+        them (the paper's scheme).  The coarse build of dense outlines keeps them.
     coarsen : bool or None
         Build the interior from a coarse boundary (:mod:`.dense`); default: above 300 boundary
         vertices.
@@ -129,6 +140,7 @@ class CompatibleOptions:
     repair_rounds: int = 2
     repair_boundary: bool = True
     seed: int = 0
+    few_crossings: float | None = 1.5
     coarsen: bool | None = None
     kernel: str = "auto"
 
@@ -211,6 +223,9 @@ def _initial_overlay(a, b, stats, opts, t0):
     else:
         ta = constrained_delaunay(a) if method == "delaunay" else ear_clipping(a)
         tb = constrained_delaunay(b) if method == "delaunay" else ear_clipping(b)
+    stats["crossings_initial"] = crossing_count(ta, tb, n)
+    if opts.few_crossings is not None and stats["crossings_initial"] > opts.few_crossings * n:
+        ta, tb = fewer_crossings(a, b, ta, tb)
     t1 = time.perf_counter()
     ov = overlay_triangulations(a, b, ta, tb)
     P, Q, T = ov.points_a, ov.points_b, ov.triangles
@@ -236,6 +251,8 @@ def _initial_overlay(a, b, stats, opts, t0):
 
 _DENSE_N = 300      # boundary vertex count above which the interior is built from a coarse boundary
 _DENSE_VERTS = 8    # vertex cap relative to the boundary count for dense outlines
+_STEINER_RATIO = 4.5   # Steiner points per boundary vertex the splitting may add (the repair adds a few)
+_MIN_VERTICES = 600    # ... or this many vertices in all, for outlines with few vertices
 
 
 def _resampled(a, b, bound_p, bound_q, names, opts, stats, t_start):
@@ -421,7 +438,8 @@ def compatible_triangulation(a, b, *, max_edge=None, names=("source", "target"),
     -------
     CompatibleTriangulation
         ``stats`` holds ``time_triangulate``, ``time_overlay``, ``time_smooth``, ``time_split``,
-        ``time_total`` (s), ``steiner_overlay``, ``triangles_overlay``, ``shared_diagonals``,
+        ``time_total`` (s), ``crossings_initial`` (chord crossings of the initial triangulations),
+        ``steiner_overlay``, ``triangles_overlay``, ``shared_diagonals``,
         ``min_angle_initial`` (the two initial triangulations), ``min_angle_overlay``,
         ``min_angle_smoothed`` (before splitting), ``min_angle_final`` (degrees) and
         ``min_area_relative`` (smallest triangle area / bounding-box diagonal^2 of both shapes;
@@ -443,8 +461,10 @@ def compatible_triangulation(a, b, *, max_edge=None, names=("source", "target"),
     coarsen = n_input > _DENSE_N if opts.coarsen is None else opts.coarsen
     dense = None
     if coarsen:
+        # the coarse build keeps its Delaunay chords (few_crossings=None): the fine chains are
+        # fanned into its boundary triangles, and long min-crossing chords there fail the fan check
         coarse_opts = dataclasses.replace(opts, coarsen=False, max_vertices=None, split_boundary=False,
-                                          repair_boundary=False)
+                                          repair_boundary=False, few_crossings=None)
 
         def build(ac, bc):
             return compatible_triangulation(ac, bc, max_edge=(bound_p, bound_q), names=names,
@@ -463,7 +483,7 @@ def compatible_triangulation(a, b, *, max_edge=None, names=("source", "target"),
     if split:
         max_vertices = opts.max_vertices
         if max_vertices is None:
-            max_vertices = max(30 * n, 3000) if dense is None else _DENSE_VERTS * n
+            max_vertices = max(int(_STEINER_RATIO * n) + n, _MIN_VERTICES) if dense is None else _DENSE_VERTS * n
         P, Q, T, n, new_b = _refine(P, Q, T, n, (bound_p, bound_q), max_vertices, opts, stats)
         if new_b.any():
             corners = np.nonzero(~new_b)[0][corners]
