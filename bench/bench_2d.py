@@ -8,7 +8,9 @@ Prints one markdown row per case, then a table of the targets with the measured 
 
 - shared + more pairs (7 + 50 real pairs, 100-300 boundary points): every pair valid or a
   specific message; 0 flipped triangles at t = 0.1 ... 0.9 (one-directional and symmetric
-  morph, paper §2.3); minimum angle >= 10 deg in both shapes on >= 95% of the pairs; <= 2 s
+  morph, paper §2.3); minimum angle >= 10 deg in both shapes on >= 95% of the pairs (also
+  counted against the sharpest outline corner and against :func:`fan_bound`, the most any
+  triangulation of the matched outlines can reach); <= 2 s
   median and <= 5 s worst; Steiner points <= 5x the boundary count;
 - simple outlines: U -> T <= 1 s, >= 10 deg, <= 800 vertices; I -> L and square -> quad
   <= 0.5 s and <= 300 vertices;
@@ -101,6 +103,22 @@ def sharpest_corner(*outlines):
     return out
 
 
+def fan_bound(a, b):
+    """Largest minimum angle (degrees) any compatible triangulation of the matched outlines can
+    have: the k triangles at boundary vertex i are the same in both shapes and split its corner
+    angles c_a, c_b, each piece below 180 deg, so k >= floor(c / 180) + 1 in either shape and
+    the smallest piece is at most min(c_a, c_b) / k (a corner sharp in one shape where the other
+    is straight must be split in two)."""
+    def corners(p):
+        p = np.asarray(p, float)
+        u, v = np.roll(p, -1, axis=0) - p, np.roll(p, 1, axis=0) - p
+        ang = np.degrees(np.arctan2(u[:, 0] * v[:, 1] - u[:, 1] * v[:, 0], (u * v).sum(1))) % 360.0
+        return 360.0 - ang if ang.sum() > 180.0 * len(p) else ang
+    ca, cb = corners(a), corners(b)
+    k = np.maximum(np.floor(ca / 180.0), np.floor(cb / 180.0)) + 1
+    return float((np.minimum(ca, cb) / k).min())
+
+
 def morph_flips(ct, symmetric):
     """Flipped or degenerate triangles summed over t = 0.1 ... 0.9, and CPU ms per frame."""
     t0 = time.process_time()
@@ -124,7 +142,7 @@ def run_case(group, label, a, b, *, morph=True, **kw):
     row.update(time=time.process_time() - c0, wall=time.perf_counter() - w0, n=ct.n_boundary,
                verts=len(ct.source_points), steiner=ct.n_steiner, angle=s["min_angle_final"],
                coarse=s.get("coarse_boundary"), mirror=info["mirror_ratio"],
-               area=s["min_area_relative"], corner=sharpest_corner(a2, b2))
+               area=s["min_area_relative"], corner=sharpest_corner(a2, b2), fan=fan_bound(a2, b2))
     if morph:
         row["flips"], row["ms_frame"] = morph_flips(ct, False)
         row["flips_sym"], row["ms_frame_sym"] = morph_flips(ct, True)
@@ -133,8 +151,8 @@ def run_case(group, label, a, b, *, morph=True, **kw):
 
 COLS = [("group", "{}"), ("case", "{}"), ("N/M", "{}"), ("n", "{}"), ("coarse", "{}"),
         ("time", "{:.2f}"), ("wall", "{:.2f}"), ("verts", "{}"), ("steiner", "{}"), ("angle", "{:.1f}"),
-        ("corner", "{:.1f}"), ("area", "{:.0e}"), ("flips", "{}"), ("flips_sym", "{}"), ("ms_frame", "{:.1f}"),
-        ("ms_frame_sym", "{:.1f}"), ("mirror", "{:.2f}"), ("error", "{}")]
+        ("corner", "{:.1f}"), ("fan", "{:.1f}"), ("area", "{:.0e}"), ("flips", "{}"), ("flips_sym", "{}"),
+        ("ms_frame", "{:.1f}"), ("ms_frame_sym", "{:.1f}"), ("mirror", "{:.2f}"), ("error", "{}")]
 
 
 def print_row(row):
@@ -169,6 +187,9 @@ def targets(rows):
         ang_c = sum(r["angle"] >= min(10.0, r["corner"]) - 0.05 for r in good)
         out.append((">= min(10 deg, sharpest outline corner) on >= 95% of the pairs", _share(ang_c, len(real)),
                     ang_c >= 0.95 * len(real)))
+        ang_f = sum(r["angle"] >= min(10.0, r["fan"]) - 0.05 for r in good)
+        out.append((">= min(10 deg, fan bound of the matched outlines) on >= 95% of the pairs",
+                    _share(ang_f, len(real)), ang_f >= 0.95 * len(real)))
         out.append(("<= 2 s median, <= 5 s worst", f"{np.median(times):.2f} / {times.max():.2f} s",
                     np.median(times) <= 2.0 and times.max() <= 5.0))
         st = sum(r["steiner"] <= 5 * r["n"] for r in good)

@@ -26,17 +26,19 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from ..engine import jit
+from ..engine import ARAPInterpolator, jit
 from .boundary import fan_split_boundary, split_boundary
-from .compatible_mesh import CompatibleTriangulation, check_compatible, min_angles
+from .compatible_mesh import CompatibleTriangulation, check_compatible, min_angles, near_vertices
 from .contours import find_self_intersection, match_contours, signed_area
 from .crossings import crossing_count, fewer_crossings
 from .dense import dense_triangulation, resample_matched
 from .diagonals import common_diagonals, triangulate_with_chords
 from .distortion import refit_interior, stretch
+from .flip_free import CHECK_TS
 from .overlay import overlay_triangulations
 from .refinement import collapse_bad_vertices, split_long_edges
 from .repair import repair_bad_triangles
+from .shape_refit import refit_shape
 from .smoothing import smooth_compatible
 from .triangulate import constrained_delaunay, ear_clipping, signed_areas
 
@@ -103,6 +105,12 @@ class CompatibleOptions:
         Most moves the repair tries per 100 boundary vertices and round (default 30).
     repair_rounds : int
         Default 2: rounds of the repair, the mesh smoothed between them.
+    shape_refit : bool
+        Default True: between repair rounds, the interior vertices of each shape around the
+        triangles still below ``repair_angle`` are moved all at once towards the worst triangles
+        (:mod:`.shape_refit`), kept only if the smallest angle rises; this frees the vertices
+        the one-at-a-time smoothing holds (measured on the 57 real pairs, compiled smoothing:
+        >= 10 deg on 51 -> 53 pairs).  Runs only where the repair has not reached its target.
     repair_boundary : bool
         Default True: the repair may also insert boundary vertices (collinear, at the same
         fraction of a boundary edge in both shapes, like the boundary splitting; not with
@@ -141,6 +149,7 @@ class CompatibleOptions:
     repair_boundary: bool = True
     seed: int = 0
     few_crossings: float | None = 1.5
+    shape_refit: bool = True
     coarsen: bool | None = None
     kernel: str = "auto"
 
@@ -345,10 +354,57 @@ def _dense_stats(dense, n, stats, t0):
     return P, Q, T, t3
 
 
+_REFIT_RINGS = 4     # the joint refit moves the interior vertices this many rings around bad triangles
+_REFIT_MARGIN = 2.0  # degrees above the repair angle that still count as bad for the refit
+
+
+def _inbetween_flips(P, Q, T):
+    """Flipped triangles summed over the in-betweens t = 0.1 ... 0.9 of the one-directional and
+    of the symmetric ARAP morph (paper §2.2, §2.3)."""
+    out = []
+    for symmetric in (False, True):
+        morph = ARAPInterpolator(P, Q, T, symmetric=symmetric, kernel="numpy")
+        out.append(sum(morph.flipped(v) for v in morph.frames(np.asarray(CHECK_TS))))
+    return out
+
+
+def _refit_shapes(P, Q, T, n, angle):
+    """Joint refit (:mod:`.shape_refit`) of each shape's interior vertices near the triangles
+    below ``angle`` + ``_REFIT_MARGIN`` degrees (either shape); never lowers a minimum angle.
+    Each shape is refitted on its own, ignoring the map between them, so a refit is kept only if
+    neither the one-directional nor the symmetric morph flips more triangles in between.  Tried
+    in turn: both shapes at the end of their refit paths, both half-way and a quarter of the way
+    along them, the source alone, the target alone; else neither."""
+    bad = np.minimum(min_angles(P, T), min_angles(Q, T)) < np.radians(angle + _REFIT_MARGIN)
+    near = near_vertices(T, np.unique(T[bad]), len(P), rings=_REFIT_RINGS)
+    path_p, path_q = [P], [Q]
+    refit_shape(P, T, n, movable=near, path=path_p)
+    refit_shape(Q, T, n, movable=near, path=path_q)
+    if len(path_p) == len(path_q) == 1:
+        return P, Q
+    cands = []
+    for f in (1.0, 0.5, 0.25):
+        cands.append((path_p[round(f * (len(path_p) - 1))], path_q[round(f * (len(path_q) - 1))]))
+    cands += [(path_p[-1], Q), (P, path_q[-1])]
+    before = None
+    seen = set()
+    for cp, cq in cands:
+        key = (id(cp), id(cq))
+        if key in seen or (cp is P and cq is Q):
+            continue
+        seen.add(key)
+        before = _inbetween_flips(P, Q, T) if before is None else before
+        after = _inbetween_flips(cp, cq, T)
+        if after[0] <= before[0] and after[1] <= before[1]:
+            return cp, cq
+    return P, Q
+
+
 def _repair(P, Q, T, n, opts, compiled, stats):
     """Up to ``repair_rounds`` rounds of the repair of bad triangles (:mod:`.repair`), the mesh
-    smoothed between rounds (the smoothing uses the room the moves made); none once every angle
-    is at least ``repair_angle``.  Returns (P, Q, T, n, new):
+    refitted (:mod:`.shape_refit`, with ``shape_refit``) and smoothed between rounds (both use
+    the room the moves made); none once every angle is at least ``repair_angle``.
+    Returns (P, Q, T, n, new):
     ``new`` marks the inserted boundary vertices among the n."""
     new_b = np.zeros(n, dtype=bool)
     total = dict(trials=0, splits=0, collapses=0, boundary_splits=0)
@@ -356,6 +412,8 @@ def _repair(P, Q, T, n, opts, compiled, stats):
         if _both_min_angle(P, Q, T) >= opts.repair_angle:
             break
         if r:
+            if opts.shape_refit:
+                P, Q = _refit_shapes(P, Q, T, n, opts.repair_angle)
             P, Q, T = smooth_compatible(P, Q, T, n, seed=opts.seed + 5 + r, compiled=compiled)
         report = {}
         P, Q, T, n, added = repair_bad_triangles(
