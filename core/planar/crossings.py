@@ -120,7 +120,7 @@ def crossing_count(ta, tb, n):
     return len(chord_crossings(ca, cb)[0])
 
 
-def fewer_crossings(a, b, ta, tb, *, mu=0.05, rounds=2):
+def fewer_crossings(a, b, ta, tb, *, mu=0.1, rounds=2):
     """Re-triangulate the matched CCW polygons a and b in turn (b against ``ta``, then a against
     the new b, ``rounds`` times) by :func:`min_weight_triangulation`; returns the pair (ta, tb)
     with the fewest crossings (:func:`crossing_count`) seen, the given one if none has fewer."""
