@@ -98,12 +98,14 @@ def test_fewer_crossings_never_adds_crossings_and_keeps_valid_triangulations():
 
 def test_pipeline_with_few_crossings_is_compatible_and_has_fewer_overlay_points():
     a, b = _band_pair()
-    on = compatible_triangulation(a, b, few_crossings=0.0)
-    off = compatible_triangulation(a, b, few_crossings=None)
+    # independent Delaunay triangulations (no shared diagonals): they cross > 2x per vertex
+    on = compatible_triangulation(a, b, share_diagonals=False)
+    off = compatible_triangulation(a, b, share_diagonals=False, few_crossings=None)
     for ct in (on, off):
         check_compatible(ct)
-    assert on.stats["steiner_overlay"] < off.stats["steiner_overlay"]
-    assert on.stats["crossings_initial"] == off.stats["crossings_initial"]
+    assert on.stats["crossings_initial"] == off.stats["crossings_initial"] > 2 * len(a)
+    assert off.stats["steiner_overlay"] == off.stats["crossings_initial"]
+    assert on.stats["steiner_overlay"] < 0.5 * off.stats["steiner_overlay"]
 
 
 @pytest.mark.parametrize("pair", [("deer-4", "deer-8"), ("lizzard-8", "lizzard-9")], ids="->".join)
