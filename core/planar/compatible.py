@@ -358,7 +358,7 @@ _REFIT_RINGS = 4     # the joint refit moves the interior vertices this many rin
 _REFIT_MARGIN = 2.0  # degrees above the repair angle that still count as bad for the refit
 
 
-def _inbetween_flips(P, Q, T):
+def inbetween_flips(P, Q, T):
     """Flipped triangles summed over the in-betweens t = 0.1 ... 0.9 of the one-directional and
     of the symmetric ARAP morph (paper §2.2, §2.3)."""
     out = []
@@ -393,8 +393,8 @@ def _refit_shapes(P, Q, T, n, angle):
         if key in seen or (cp is P and cq is Q):
             continue
         seen.add(key)
-        before = _inbetween_flips(P, Q, T) if before is None else before
-        after = _inbetween_flips(cp, cq, T)
+        before = inbetween_flips(P, Q, T) if before is None else before
+        after = inbetween_flips(cp, cq, T)
         if after[0] <= before[0] and after[1] <= before[1]:
             return cp, cq
     return P, Q

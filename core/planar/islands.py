@@ -23,6 +23,7 @@ from dataclasses import dataclass, field
 import numpy as np
 
 from . import CompatibleOptions, compatible_triangulation, match_contours  # the single-polygon pipeline
+from .compatible import inbetween_flips
 from .hole_cuts import cut_island
 from .island_pairing import classify_outlines, pair_islands
 from .mesh_measures import boundary_edges, min_triangle_angle, polygon_area, triangle_areas
@@ -149,6 +150,25 @@ def _check_mesh(S, G, T, loops, what):
     return out
 
 
+def _mesh_pieces(pcs, tris, bounds, options, names, what):
+    """Compatible triangulation of every piece of a cut island, welded: (S, G, T, maps)."""
+    tris = list(tris)
+    for k, f in enumerate(pcs.pieces):
+        ct = compatible_triangulation(pcs.source_points[f], pcs.target_points[f], max_edge=bounds,
+                                      options=options,
+                                      names=(f"{names[0]} {what} piece {k}", f"{names[1]} {what} piece {k}"))
+        tris.append((ct.source_points, ct.target_points, ct.triangles))
+    return weld_pieces(tris)
+
+
+def _default_morph_flips(S, G, T):
+    """Flipped triangles summed over t = 0.1 ... 0.9 of the one-directional morph if it flips
+    none, else of the one-directional or the symmetric morph, whichever flips fewer (the choice
+    of :func:`.flip_free.flip_free_interpolator` before it tries the log stretch)."""
+    one_way, symmetric = inbetween_flips(S, G, T)
+    return min(one_way, symmetric)
+
+
 def compatible_islands(source, target, *, pairing="auto", max_edge=None, detail=_DETAIL, options=None,
                        names=("source", "target")):
     """Compatible triangulation of two shapes given as lists of closed outlines - the entry point
@@ -257,13 +277,18 @@ def compatible_islands(source, target, *, pairing="auto", max_edge=None, detail=
         # pieces sharing a cut edge must keep its split points: no boundary vertex may be added
         piece_opts = dataclasses.replace(options or CompatibleOptions(), repair_boundary=False) \
             if len(pcs.cuts) else options
-        for k, f in enumerate(pcs.pieces):
-            ct = compatible_triangulation(pcs.source_points[f], pcs.target_points[f], max_edge=bounds,
-                                          options=piece_opts,
-                                          names=(f"{names[0]} {what} piece {k}", f"{names[1]} {what} piece {k}"))
-            tris.append((ct.source_points, ct.target_points, ct.triangles))
+        S, G, T, maps = _mesh_pieces(pcs, tris, bounds, piece_opts, names, what)
+        if (piece_opts or CompatibleOptions()).few_crossings is not None:
+            flips = _default_morph_flips(S, G, T)
+            if flips:
+                # few-crossing triangulations change a piece's mesh a lot; where the island's
+                # in-betweens flip, the plain Delaunay overlay (and the old vertex cap) is tried too
+                plain = dataclasses.replace(piece_opts or CompatibleOptions(), few_crossings=None,
+                                            max_vertices=max(30 * len(pcs.source_points), 3000))
+                alt = _mesh_pieces(pcs, tris, bounds, plain, names, what)
+                if _default_morph_flips(*alt[:3]) < flips:
+                    S, G, T, maps = alt
         t4 = time.perf_counter()
-        S, G, T, maps = weld_pieces(tris)
         loops = _check_mesh(S, G, T, [maps[0][lp] for lp in pcs.loops], what)
         cuts = np.array([maps[0][list(c.ends)] for c in pcs.cuts], dtype=np.int64).reshape(-1, 2)
         info = IslandInfo(
