@@ -6,6 +6,7 @@ import pytest
 from glyph_data import GLYPHS, glyph_outlines
 
 from core import ARAPInterpolator, compatible_islands, flip_free_interpolator
+from core.planar import CompatibleOptions
 from core.planar.flip_free import CHECK_TS, most_flipped
 
 pytestmark = pytest.mark.skipif(not GLYPHS.exists(), reason="glyph outlines not generated")
@@ -39,11 +40,14 @@ def test_switches_to_the_symmetric_variant_when_the_one_directional_morph_flips(
 
 
 def test_takes_the_log_stretch_when_the_symmetric_morph_still_flips():
-    """"e" -> "o" at detail 6: the one-directional and the symmetric morph (stretch "auto", linear
-    inside [0, 1]) both flip in between; the symmetric morph with the log stretch flips none."""
+    """"e" -> "o" at detail 6, meshed by the plain overlay without the vertex budget (the default
+    mesh, from few-crossing triangulations, no longer flips in the symmetric morph): the
+    one-directional and the symmetric morph (stretch "auto", linear inside [0, 1]) both flip in
+    between; the symmetric morph with the log stretch flips none."""
     with warnings.catch_warnings():
         warnings.simplefilter("ignore", RuntimeWarning)
-        r = compatible_islands(glyph_outlines("e", 4), glyph_outlines("o", 4), detail=6.0)
+        r = compatible_islands(glyph_outlines("e", 4), glyph_outlines("o", 4), detail=6.0,
+                               options=CompatibleOptions(few_crossings=None, max_vertices=10**6))
     P, Q, T = r.source_points, r.target_points, r.triangles
     assert most_flipped(ARAPInterpolator(P, Q, T, symmetric=True)) > 0
     choice = flip_free_interpolator(P, Q, T)
