@@ -1,11 +1,16 @@
 """Initial triangulations with few overlay crossings (core/planar/crossings.py)."""
+import warnings
+
 import numpy as np
 import pytest
+from glyph_data import glyph_outlines
 
+from core import compatible_islands, flip_free_interpolator
 from core.planar.compatible import check_compatible, compatible_triangulation
 from core.planar.contours import match_contours, signed_area
 from core.planar.crossings import _crossing_matrix, crossing_count, fewer_crossings, min_weight_triangulation
 from core.planar.diagonals import valid_diagonals
+from core.planar.flip_free import CHECK_TS
 from core.planar.overlay import interior_chords
 from core.planar.triangulate import constrained_delaunay, signed_areas, triangle_angles
 
@@ -126,3 +131,15 @@ def test_crossing_count_counts_shared_chords_once():
     tb = np.array([(0, 1, 5), (1, 2, 5), (2, 4, 5), (2, 3, 4)])
     # chords (0, 2), (0, 3), (3, 5) against (1, 5), (2, 5), (2, 4): crossings by hand
     assert crossing_count(ta, tb, n) == 5
+
+
+def test_word_glyphs_keep_a_flip_free_default_morph():
+    """"bad" -> "pod": pieces with 2-4 crossings per boundary vertex take the few-crossing
+    triangulations; the welded mesh stays valid and the default morph flips no triangle."""
+    with warnings.catch_warnings():
+        warnings.simplefilter("ignore", RuntimeWarning)
+        r = compatible_islands(glyph_outlines("bad", 4), glyph_outlines("pod", 4))
+    P, Q, T = r.source_points, r.target_points, r.triangles
+    assert (signed_areas(P, T) > 0).all() and (signed_areas(Q, T) > 0).all()
+    choice = flip_free_interpolator(P, Q, T)
+    assert all(choice.morph.flipped(t) == 0 for t in CHECK_TS)
