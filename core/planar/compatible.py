@@ -109,8 +109,9 @@ class CompatibleOptions:
         Default True: between repair rounds, the interior vertices of each shape around the
         triangles still below ``repair_angle`` are moved all at once towards the worst triangles
         (:mod:`.shape_refit`), kept only if the smallest angle rises; this frees the vertices
-        the one-at-a-time smoothing holds (measured on the 57 real pairs, compiled smoothing:
-        >= 10 deg on 51 -> 53 pairs).  Runs only where the repair has not reached its target.
+        the one-at-a-time smoothing holds, and only if no in-between of the morph flips more
+        (measured on the 57 real pairs, with the few-crossing step: >= 10 deg on 51 -> 52 pairs on
+        both smoothing paths).  Runs only where the repair has not reached its target.
     repair_boundary : bool
         Default True: the repair may also insert boundary vertices (collinear, at the same
         fraction of a boundary edge in both shapes, like the boundary splitting; not with
