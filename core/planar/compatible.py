@@ -7,7 +7,8 @@ Pipeline (:func:`compatible_triangulation`):
    by default with common diagonals (chords of the two CDTs valid in both polygons) used as
    constraints in both, which removes their crossings from the overlay (an addition in the
    spirit of "similar regions in the shapes will result in similar triangulations"), see
-   :mod:`.diagonals`;
+   :mod:`.diagonals`, and where they still cross a lot, re-chosen to cross little, see
+   :mod:`.crossings`;
 2. overlay on the unit circle (Aronov-Seidel-Souvaine), see :mod:`.overlay`;
 3. compatible mesh smoothing, see :mod:`.smoothing`;
 4. edge splitting: "split long edges to avoid long skinny triangles ... After each edge split, the
@@ -25,16 +26,19 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from ..engine import jit
+from ..engine import ARAPInterpolator, jit
 from .boundary import fan_split_boundary, split_boundary
-from .compatible_mesh import CompatibleTriangulation, check_compatible, min_angles
+from .compatible_mesh import CompatibleTriangulation, check_compatible, min_angles, near_vertices
 from .contours import find_self_intersection, match_contours, signed_area
+from .crossings import crossing_count, fewer_crossings
 from .dense import dense_triangulation, resample_matched
 from .diagonals import common_diagonals, triangulate_with_chords
 from .distortion import refit_interior, stretch
+from .flip_free import CHECK_TS
 from .overlay import overlay_triangulations
 from .refinement import collapse_bad_vertices, split_long_edges
 from .repair import repair_bad_triangles
+from .shape_refit import refit_shape
 from .smoothing import smooth_compatible
 from .triangulate import constrained_delaunay, ear_clipping, signed_areas
 
@@ -69,7 +73,11 @@ class CompatibleOptions:
         up to ``quality_rounds`` rounds, each followed by smoothing; the stage is kept only if it
         raises the overall minimum angle.  None: length criterion only.
     max_vertices : int, optional
-        Cap on the vertex count during splitting (default max(30 n, 3000)).
+        Cap on the vertex count during splitting: default n + 4.5 n (so that the repair's few
+        additions keep the Steiner points under 5 per boundary vertex) or 600 vertices for
+        outlines with few vertices, whichever is larger.  On the most anisotropic real pairs the
+        splitting otherwise adds 6-7 Steiner points per boundary vertex without raising the
+        minimum angle (measured: capped lower, same or higher angle).
     collapse : bool
         After smoothing, merge interior vertices of bad triangles into a neighbour when that is
         valid in both shapes and raises the minimum angle (:func:`.refinement.collapse_bad_vertices`).
@@ -97,6 +105,13 @@ class CompatibleOptions:
         Most moves the repair tries per 100 boundary vertices and round (default 30).
     repair_rounds : int
         Default 2: rounds of the repair, the mesh smoothed between them.
+    shape_refit : bool
+        Default True: between repair rounds, the interior vertices of each shape around the
+        triangles still below ``repair_angle`` are moved all at once towards the worst triangles
+        (:mod:`.shape_refit`), kept only if the smallest angle rises; this frees the vertices
+        the one-at-a-time smoothing holds, and only if no in-between of the morph flips more
+        (measured on the 57 real pairs, with the few-crossing step: >= 10 deg on 51 -> 52 pairs on
+        both smoothing paths).  Runs only where the repair has not reached its target.
     repair_boundary : bool
         Default True: the repair may also insert boundary vertices (collinear, at the same
         fraction of a boundary edge in both shapes, like the boundary splitting; not with
@@ -104,6 +119,11 @@ class CompatibleOptions:
         sharing a cut edge must).
     seed : int
         Seed of the random independent sets used by the smoothing.
+    few_crossings : float or None
+        Default 1.5: when the two initial triangulations cross more than this many times per
+        boundary vertex (each crossing is an overlay Steiner point), both are re-chosen to cross
+        little (:mod:`.crossings`; 5-10x fewer on the real pairs where it triggers).  None: keep
+        them (the paper's scheme).  The coarse build of dense outlines keeps them.
     coarsen : bool or None
         Build the interior from a coarse boundary (:mod:`.dense`); default: above 300 boundary
         vertices.
@@ -129,6 +149,8 @@ class CompatibleOptions:
     repair_rounds: int = 2
     repair_boundary: bool = True
     seed: int = 0
+    few_crossings: float | None = 1.5
+    shape_refit: bool = True
     coarsen: bool | None = None
     kernel: str = "auto"
 
@@ -211,6 +233,9 @@ def _initial_overlay(a, b, stats, opts, t0):
     else:
         ta = constrained_delaunay(a) if method == "delaunay" else ear_clipping(a)
         tb = constrained_delaunay(b) if method == "delaunay" else ear_clipping(b)
+    stats["crossings_initial"] = crossing_count(ta, tb, n)
+    if opts.few_crossings is not None and stats["crossings_initial"] > opts.few_crossings * n:
+        ta, tb = fewer_crossings(a, b, ta, tb)
     t1 = time.perf_counter()
     ov = overlay_triangulations(a, b, ta, tb)
     P, Q, T = ov.points_a, ov.points_b, ov.triangles
@@ -236,6 +261,8 @@ def _initial_overlay(a, b, stats, opts, t0):
 
 _DENSE_N = 300      # boundary vertex count above which the interior is built from a coarse boundary
 _DENSE_VERTS = 8    # vertex cap relative to the boundary count for dense outlines
+_STEINER_RATIO = 4.5   # Steiner points per boundary vertex the splitting may add (the repair adds a few)
+_MIN_VERTICES = 600    # ... or this many vertices in all, for outlines with few vertices
 
 
 def _resampled(a, b, bound_p, bound_q, names, opts, stats, t_start):
@@ -328,10 +355,57 @@ def _dense_stats(dense, n, stats, t0):
     return P, Q, T, t3
 
 
+_REFIT_RINGS = 4     # the joint refit moves the interior vertices this many rings around bad triangles
+_REFIT_MARGIN = 2.0  # degrees above the repair angle that still count as bad for the refit
+
+
+def inbetween_flips(P, Q, T):
+    """Flipped triangles summed over the in-betweens t = 0.1 ... 0.9 of the one-directional and
+    of the symmetric ARAP morph (paper §2.2, §2.3)."""
+    out = []
+    for symmetric in (False, True):
+        morph = ARAPInterpolator(P, Q, T, symmetric=symmetric, kernel="numpy")
+        out.append(sum(morph.flipped(v) for v in morph.frames(np.asarray(CHECK_TS))))
+    return out
+
+
+def _refit_shapes(P, Q, T, n, angle):
+    """Joint refit (:mod:`.shape_refit`) of each shape's interior vertices near the triangles
+    below ``angle`` + ``_REFIT_MARGIN`` degrees (either shape); never lowers a minimum angle.
+    Each shape is refitted on its own, ignoring the map between them, so a refit is kept only if
+    neither the one-directional nor the symmetric morph flips more triangles in between.  Tried
+    in turn: both shapes at the end of their refit paths, both half-way and a quarter of the way
+    along them, the source alone, the target alone; else neither."""
+    bad = np.minimum(min_angles(P, T), min_angles(Q, T)) < np.radians(angle + _REFIT_MARGIN)
+    near = near_vertices(T, np.unique(T[bad]), len(P), rings=_REFIT_RINGS)
+    path_p, path_q = [P], [Q]
+    refit_shape(P, T, n, movable=near, path=path_p)
+    refit_shape(Q, T, n, movable=near, path=path_q)
+    if len(path_p) == len(path_q) == 1:
+        return P, Q
+    cands = []
+    for f in (1.0, 0.5, 0.25):
+        cands.append((path_p[round(f * (len(path_p) - 1))], path_q[round(f * (len(path_q) - 1))]))
+    cands += [(path_p[-1], Q), (P, path_q[-1])]
+    before = None
+    seen = set()
+    for cp, cq in cands:
+        key = (id(cp), id(cq))
+        if key in seen or (cp is P and cq is Q):
+            continue
+        seen.add(key)
+        before = inbetween_flips(P, Q, T) if before is None else before
+        after = inbetween_flips(cp, cq, T)
+        if after[0] <= before[0] and after[1] <= before[1]:
+            return cp, cq
+    return P, Q
+
+
 def _repair(P, Q, T, n, opts, compiled, stats):
     """Up to ``repair_rounds`` rounds of the repair of bad triangles (:mod:`.repair`), the mesh
-    smoothed between rounds (the smoothing uses the room the moves made); none once every angle
-    is at least ``repair_angle``.  Returns (P, Q, T, n, new):
+    refitted (:mod:`.shape_refit`, with ``shape_refit``) and smoothed between rounds (both use
+    the room the moves made); none once every angle is at least ``repair_angle``.
+    Returns (P, Q, T, n, new):
     ``new`` marks the inserted boundary vertices among the n."""
     new_b = np.zeros(n, dtype=bool)
     total = dict(trials=0, splits=0, collapses=0, boundary_splits=0)
@@ -339,6 +413,8 @@ def _repair(P, Q, T, n, opts, compiled, stats):
         if _both_min_angle(P, Q, T) >= opts.repair_angle:
             break
         if r:
+            if opts.shape_refit:
+                P, Q = _refit_shapes(P, Q, T, n, opts.repair_angle)
             P, Q, T = smooth_compatible(P, Q, T, n, seed=opts.seed + 5 + r, compiled=compiled)
         report = {}
         P, Q, T, n, added = repair_bad_triangles(
@@ -421,7 +497,8 @@ def compatible_triangulation(a, b, *, max_edge=None, names=("source", "target"),
     -------
     CompatibleTriangulation
         ``stats`` holds ``time_triangulate``, ``time_overlay``, ``time_smooth``, ``time_split``,
-        ``time_total`` (s), ``steiner_overlay``, ``triangles_overlay``, ``shared_diagonals``,
+        ``time_total`` (s), ``crossings_initial`` (chord crossings of the initial triangulations),
+        ``steiner_overlay``, ``triangles_overlay``, ``shared_diagonals``,
         ``min_angle_initial`` (the two initial triangulations), ``min_angle_overlay``,
         ``min_angle_smoothed`` (before splitting), ``min_angle_final`` (degrees) and
         ``min_area_relative`` (smallest triangle area / bounding-box diagonal^2 of both shapes;
@@ -443,8 +520,10 @@ def compatible_triangulation(a, b, *, max_edge=None, names=("source", "target"),
     coarsen = n_input > _DENSE_N if opts.coarsen is None else opts.coarsen
     dense = None
     if coarsen:
+        # the coarse build keeps its Delaunay chords (few_crossings=None): the fine chains are
+        # fanned into its boundary triangles, and long min-crossing chords there fail the fan check
         coarse_opts = dataclasses.replace(opts, coarsen=False, max_vertices=None, split_boundary=False,
-                                          repair_boundary=False)
+                                          repair_boundary=False, few_crossings=None)
 
         def build(ac, bc):
             return compatible_triangulation(ac, bc, max_edge=(bound_p, bound_q), names=names,
@@ -463,7 +542,7 @@ def compatible_triangulation(a, b, *, max_edge=None, names=("source", "target"),
     if split:
         max_vertices = opts.max_vertices
         if max_vertices is None:
-            max_vertices = max(30 * n, 3000) if dense is None else _DENSE_VERTS * n
+            max_vertices = max(int(_STEINER_RATIO * n) + n, _MIN_VERTICES) if dense is None else _DENSE_VERTS * n
         P, Q, T, n, new_b = _refine(P, Q, T, n, (bound_p, bound_q), max_vertices, opts, stats)
         if new_b.any():
             corners = np.nonzero(~new_b)[0][corners]
