@@ -170,7 +170,8 @@ def test_frames_overlapped_if_faster_fill_every_frame_and_decide_once(overlap, c
 
     choice = frames_overlapped_if_faster(ts, lambda t: np.array([[3.0 * t]]), finish, out, overlap, concurrent)
     np.testing.assert_array_equal(out[:, 0, 0], 3.0 * ts)
-    assert choice in (True, False) if overlap is None else choice is overlap
+    assert choice in ((True, False, "concurrent") if concurrent else (True, False)) if overlap is None else (
+        choice is overlap)
     # too few frames to measure: looped, still undecided
     assert frames_overlapped_if_faster(ts[:3], lambda t: np.array([[t]]), finish, out[:3]) is None
 

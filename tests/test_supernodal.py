@@ -143,7 +143,7 @@ def test_concurrent_frames_of_a_morph_equal_a_loop_also_with_cut_rows():
     m = ARAPInterpolator(p, q, t, solver="supernodal", kernel="compiled")
     ts = np.linspace(0.0, 1.0, 12)
     loop = np.array([m(x) for x in ts])
-    m._overlap = True  # whole frames two at a time, as frames() chooses when that pays
+    m._overlap = "concurrent"  # whole frames two at a time, as frames() chooses when that pays
     np.testing.assert_array_equal(m.frames(ts), loop)
     np.testing.assert_array_equal(m.frames(ts, rows=17), loop[:, :17])
 

@@ -101,24 +101,29 @@ def _looped_frames(ts, rhs, finish, out):
 
 
 def frames_overlapped_if_faster(ts, rhs, finish, out, overlap=None, concurrent=False):
-    """Fill out like overlapped_frames, overlapped or as a plain loop; return the choice.
+    """Fill out like overlapped_frames -- overlapped, concurrent or as a plain loop; return the choice.
 
-    concurrent: the solve in finish releases the GIL, so overlap by concurrent_frames (whole
-    frames at once) instead of overlapped_frames (right-hand sides only).
-    overlap: the choice of an earlier call, or None: measure it on these frames -- two frames
-    looped, then four overlapped; overlapping is kept only if clearly (>= 10%) cheaper per frame.
-    It pays when a core is free; on a machine whose cores are all busy, handing the GIL between
-    the threads costs more than it saves. Returns None while too few frames came to decide.
+    concurrent: the solve in finish releases the GIL, so concurrent_frames (whole frames at once)
+    is a candidate too.
+    overlap: the choice of an earlier call (False: a loop, True: overlapped_frames, "concurrent":
+    concurrent_frames), or None: measure it on these frames -- two frames looped, two overlapped
+    (and, if concurrent, two concurrent: 7 frames decide); the cheapest per frame is kept if it is
+    clearly (>= 10%) cheaper than the loop. Overlapping pays when a core is free; on a machine
+    whose cores are all busy, handing the GIL between threads costs more than it saves. Returns
+    None while too few frames came to decide.
     """
-    overlapped = concurrent_frames if concurrent else overlapped_frames
-    if overlap is not None or len(ts) < 6:
-        (overlapped if overlap else _looped_frames)(ts, rhs, finish, out)
+    ways = {False: _looped_frames, True: overlapped_frames, "concurrent": concurrent_frames}
+    trials = [(False, 2), (True, 2)] + ([("concurrent", 2)] if concurrent else [])
+    if overlap is not None or len(ts) < sum(k for _, k in trials) + 1:
+        ways[overlap or False](ts, rhs, finish, out)
         return overlap
-    t0 = time.perf_counter()
-    _looped_frames(ts[:2], rhs, finish, out[:2])
-    t1 = time.perf_counter()
-    overlapped(ts[2:6], rhs, finish, out[2:6])
-    t2 = time.perf_counter()
-    overlap = (t2 - t1) / 4 < 0.9 * (t1 - t0) / 2
-    (overlapped if overlap else _looped_frames)(ts[6:], rhs, finish, out[6:])
+    start, cost = 0, {}
+    for way, k in trials:
+        t0 = time.perf_counter()
+        ways[way](ts[start : start + k], rhs, finish, out[start : start + k])
+        cost[way] = (time.perf_counter() - t0) / k
+        start += k
+    best = min(cost, key=cost.get)
+    overlap = best if cost[best] < 0.9 * cost[False] else False
+    ways[overlap](ts[start:], rhs, finish, out[start:])
     return overlap

@@ -82,7 +82,9 @@ class SPDFactor:
         self.backend = backend
         self.shape = matrix.shape
         matrix = sp.csc_matrix(matrix)
-        if not np.all(matrix.data):  # stored zeros (e.g. zero cotangent weights) would only add fill
+        # stored zeros (e.g. zero cotangent weights) would only add fill; the supernodal factor's
+        # symmetrisation drops them itself
+        if backend != "supernodal" and not np.all(matrix.data):
             matrix = matrix.copy()  # the caller's matrix stays as it is
             matrix.eliminate_zeros()
         if backend == "supernodal":
