@@ -178,3 +178,15 @@ def add_uv_map(mesh, name: str, vertex_uv: np.ndarray):
     mesh.loops.foreach_get("vertex_index", corners)
     layer.data.foreach_set("uv", np.ascontiguousarray(vertex_uv[corners], dtype=np.float32).ravel())
     return layer
+
+
+def triangle_faces(obj) -> np.ndarray:
+    """(m, 3) int64 vertex indices of the loop triangles of ``obj``'s own mesh (its base mesh, as
+    its shape keys use it); MorphError naming the object if it has no faces."""
+    mesh = obj.data
+    mesh.calc_loop_triangles()
+    faces = np.empty(3 * len(mesh.loop_triangles), dtype=np.int32)
+    mesh.loop_triangles.foreach_get("vertices", faces)
+    if len(faces) == 0:
+        raise MorphError(f"Mesh '{obj.name}' has no faces")
+    return faces.reshape(-1, 3).astype(np.int64)

@@ -37,7 +37,7 @@ from .common import (
     volume_mode_available,
 )
 from .errors import MorphError
-from .mesh_io import check_shape, matrix_np, new_mesh_object_from, read_mesh_object
+from .mesh_io import check_shape, matrix_np, new_mesh_object_from, read_mesh_object, triangle_faces
 from .morph_shape_keys import (
     fitted_prefix,
     key_coords,
@@ -231,14 +231,9 @@ keys of one mesh), each key at its frame, all played by one Morph control t"""
     def read_shape_keys(self, context, work: SequenceWork) -> None:
         obj = shape_key_object(context, self.object)
         blocks = shape_key_blocks(obj, work.names)
-        mesh = obj.data
-        mesh.calc_loop_triangles()
-        faces = np.empty(3 * len(mesh.loop_triangles), dtype=np.int32)
-        mesh.loop_triangles.foreach_get("vertices", faces)
-        if len(faces) == 0:
-            raise MorphError(f"Mesh '{obj.name}' has no faces")
+        faces = triangle_faces(obj)
         work.keys = np.stack([key_coords(blocks[name]) for name in work.names])
-        work.faces = faces.reshape(-1, 3).astype(np.int64)
+        work.faces = faces
         for name, co in zip(work.names, work.keys):
             check_shape(f"Shape key '{name}' of '{obj.name}'", co, work.faces)
         work.object_name = obj.name

@@ -28,7 +28,7 @@ from .common import (
     volume_mode_available,
 )
 from .errors import MorphError
-from .mesh_io import check_shape, set_coords
+from .mesh_io import check_shape, set_coords, triangle_faces
 from .mode_report import report_warnings
 from .morph_meshes import build_mesh_morph, precompute_cache_path
 from .runner import (
@@ -180,14 +180,8 @@ class ARAP_MORPH_OT_morph_shape_keys(MorphRunner, PathSettings, VolumeSettings, 
         if self.method != 'LINEAR' and mode == 'VOLUME' and not volume_mode_available():
             messages.append(('WARNING', "pytetwild (fTetWild) is not available on this platform: using Surface mode"))
             mode = 'SURFACE'
-        mesh = obj.data
-        mesh.calc_loop_triangles()
-        faces = np.empty(3 * len(mesh.loop_triangles), dtype=np.int32)
-        mesh.loop_triangles.foreach_get("vertices", faces)
-        if len(faces) == 0:
-            raise MorphError(f"Mesh '{obj.name}' has no faces")
+        faces = triangle_faces(obj)
         a, b = key_coords(src), key_coords(tgt)
-        faces = faces.reshape(-1, 3).astype(np.int64)
         for kb, co in ((src, a), (tgt, b)):
             check_shape(f"Shape key '{kb.name}' of '{obj.name}'", co, faces)
         messages += [('WARNING', masked_key_message(kb)) for kb in (src, tgt) if kb.vertex_group]

@@ -8,7 +8,7 @@ import bpy
 import numpy as np
 
 from .errors import MorphError
-from .mesh_io import MeshData, check_shape, read_mesh_object
+from .mesh_io import MeshData, check_shape, read_mesh_object, triangle_faces
 from .morph_shape_keys import RECORD, check_relative_keys, key_coords
 from .pair_status import cached_problem
 from .selection import check_scale, selected_and_active, type_phrase
@@ -164,14 +164,9 @@ def check_key_shapes(context, objs, space: str, evaluated: bool) -> None:
 
 def check_shape_key_shapes(obj, blocks, names: list[str]) -> None:
     """MorphError for a shape key (of ``names``) of ``obj`` with NaN coordinates or no area."""
-    mesh = obj.data
-    mesh.calc_loop_triangles()
-    faces = np.empty(3 * len(mesh.loop_triangles), dtype=np.int32)
-    mesh.loop_triangles.foreach_get("vertices", faces)
-    if len(faces) == 0:
-        raise MorphError(f"Mesh '{obj.name}' has no faces")
+    faces = triangle_faces(obj)
     for name in names:
-        check_shape(f"Shape key '{name}' of '{obj.name}'", key_coords(blocks[name]), faces.reshape(-1, 3))
+        check_shape(f"Shape key '{name}' of '{obj.name}'", key_coords(blocks[name]), faces)
 
 
 def sequence_status(context, seq, space: str, evaluated: bool) -> tuple[bool, str]:

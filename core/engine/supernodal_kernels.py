@@ -557,6 +557,39 @@ def multifrontal_part(order, n, first, rp, rows, child_head, child_next, ptr, id
     return -1, fronts, ids
 
 
+@_jit
+def _column_buffers(order, first):
+    """Three buffers as long as the widest supernode of `order` (one per right-hand side)."""
+    widest = 1
+    for s in order:
+        widest = max(widest, first[s + 1] - first[s])
+    return np.empty(widest), np.empty(widest), np.empty(widest)
+
+
+@_jit
+def _columns_out(x, f, c, t0, t1, t2):
+    """t_q[k] = x[f + k, q] for the supernode's c unknowns (columns q < x.shape[1])."""
+    k3 = x.shape[1]
+    for k in range(c):
+        t0[k] = x[f + k, 0]
+        if k3 > 1:
+            t1[k] = x[f + k, 1]
+        if k3 > 2:
+            t2[k] = x[f + k, 2]
+
+
+@_jit
+def _columns_in(x, f, c, t0, t1, t2):
+    """x[f + k, q] = t_q[k]: the inverse of _columns_out."""
+    k3 = x.shape[1]
+    for k in range(c):
+        x[f + k, 0] = t0[k]
+        if k3 > 1:
+            x[f + k, 1] = t1[k]
+        if k3 > 2:
+            x[f + k, 2] = t2[k]
+
+
 def _make_passes(K):
     """The substitutions for K right-hand-side columns (K a compile-time constant): forward and
     back over a list of supernodes, and the whole solve. x (n, K) holds the permuted unknowns.
@@ -570,22 +603,14 @@ def _make_passes(K):
         """L y = x for the supernodes `order` (ascending), in place. me >= 0: rows whose owner
         is not `me` (the ancestors' columns, shared with another thread) get their updates in
         acc instead of x."""
-        widest = 1
-        for s in order:
-            widest = max(widest, first[s + 1] - first[s])
-        t0, t1, t2 = np.empty(widest), np.empty(widest), np.empty(widest)
+        t0, t1, t2 = _column_buffers(order, first)
         for s in order:
             f = first[s]
             c = first[s + 1] - f
             m = rp[s + 1] - rp[s]
             r = rows[rp[s] : rp[s + 1]]
             blk = lx[lp[s] : lp[s + 1]]
-            for k in range(c):
-                t0[k] = x[f + k, 0]
-                if K > 1:
-                    t1[k] = x[f + k, 1]
-                if K > 2:
-                    t2[k] = x[f + k, 2]
+            _columns_out(x, f, c, t0, t1, t2)
             for i in range(c):  # the dense triangle, by rows
                 lr = blk[i * c : i * c + i]
                 a0, a1, a2 = t0[i], 0.0, 0.0
@@ -623,32 +648,19 @@ def _make_passes(K):
                     y[ri, 1] -= a1
                 if K > 2:
                     y[ri, 2] -= a2
-            for k in range(c):
-                x[f + k, 0] = t0[k]
-                if K > 1:
-                    x[f + k, 1] = t1[k]
-                if K > 2:
-                    x[f + k, 2] = t2[k]
+            _columns_in(x, f, c, t0, t1, t2)
 
     @_jit_fast
     def back(order, first, rp, rows, lp, lx, x):
         """L^T z = x for the supernodes `order` (descending), in place."""
-        widest = 1
-        for s in order:
-            widest = max(widest, first[s + 1] - first[s])
-        t0, t1, t2 = np.empty(widest), np.empty(widest), np.empty(widest)
+        t0, t1, t2 = _column_buffers(order, first)
         for s in order:
             f = first[s]
             c = first[s + 1] - f
             m = rp[s + 1] - rp[s]
             r = rows[rp[s] : rp[s + 1]]
             blk = lx[lp[s] : lp[s + 1]]
-            for k in range(c):
-                t0[k] = x[f + k, 0]
-                if K > 1:
-                    t1[k] = x[f + k, 1]
-                if K > 2:
-                    t2[k] = x[f + k, 2]
+            _columns_out(x, f, c, t0, t1, t2)
             for i in range(c, m):  # the rows below
                 lr = blk[i * c : i * c + c]
                 ri = r[i]
@@ -680,12 +692,7 @@ def _make_passes(K):
                         t1[k] -= li * y1
                     if K > 2:
                         t2[k] -= li * y2
-            for k in range(c):
-                x[f + k, 0] = t0[k]
-                if K > 1:
-                    x[f + k, 1] = t1[k]
-                if K > 2:
-                    x[f + k, 2] = t2[k]
+            _columns_in(x, f, c, t0, t1, t2)
 
     @_jit_fast
     def solve(first, rp, rows, lp, lx, perm, b, out):
