@@ -87,8 +87,8 @@ def run_case(kind, size, frames):
     """All configurations of one case in one process, frames measured round-robin.
 
     Interleaving makes the comparison fair on a shared machine: a burst of load from other
-    jobs hits every configuration alike. Set-up is timed per configuration (compiling the
-    kernels happens before, on a tiny mesh: see the warm-up table).
+    jobs hits every configuration alike. Set-up is timed per configuration, best of two
+    (compiling the kernels happens before, on a tiny mesh: see the warm-up table).
     """
     import numpy as np
 
@@ -115,10 +115,14 @@ def run_case(kind, size, frames):
         if kernel == "compiled" and not jit.available():
             continue
         condensation.MIN_SHARE = share if condense else float("inf")
-        t0 = time.perf_counter()
-        morphs[config] = ARAPInterpolator(p, q, t, kernel=kernel, solver=solver, allow_flipped=True)
+        setup = []
+        for _ in range(2):  # best of two: the first may pay for fresh pages of memory
+            morphs.pop(config, None)
+            t0 = time.perf_counter()
+            morphs[config] = ARAPInterpolator(p, q, t, kernel=kernel, solver=solver, allow_flipped=True)
+            setup.append(time.perf_counter() - t0)
         condensation.MIN_SHARE = share
-        res[config] = {"setup": time.perf_counter() - t0, "backend": morphs[config]._system.factor.backend,
+        res[config] = {"setup": min(setup), "backend": morphs[config]._system.factor.backend,
                        "auto": kernel == "compiled" and morphs[config]._system.factor.backend == auto,
                        "rhs": [], "solve": [], "frame": [], "loop": [], "frames": []}
     ts = np.linspace(0.05, 0.95, frames)
