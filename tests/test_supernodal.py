@@ -272,3 +272,20 @@ def test_auto_picks_the_supernodal_factor_for_large_volumes_only(monkeypatch):
     assert flat.factor.backend == ("cholesky" if "cholesky" in linear_solve.available_backends() else "supernodal")
     monkeypatch.setattr(linear_solve, "SUPERNODAL_MIN", 10**9)
     assert ReferenceSystem(ReferenceEnergy.from_shape(p3, t3)).factor.backend != "supernodal"
+
+
+def test_solves_stay_on_one_thread_while_frames_are_overlapped(monkeypatch):
+    from core.engine import supernodal
+    from core.engine.core_use import second_core_busy, using_second_core
+
+    h, coords = _system(*tetra_box(14, 5, 5, (3.0, 1.0, 1.0)))
+    monkeypatch.setattr(supernodal, "TWO_THREADS_SOLVE", 0)
+    f = _factor(h, coords)
+    b = np.ones((h.shape[0], 3))
+    with using_second_core():
+        assert second_core_busy()
+        for _ in range(supernodal.TRIALS):
+            f.solve(b)
+    assert not second_core_busy() and f._trials == []  # no two-thread trial ran meanwhile
+    f.solve(b)
+    assert len(f._trials) == 1

@@ -13,6 +13,8 @@ from concurrent.futures import ThreadPoolExecutor
 
 import numpy as np
 
+from .core_use import using_second_core
+
 __all__ = ["frames_in_blocks", "overlapped_frames", "concurrent_frames", "frames_overlapped_if_faster"]
 
 #: frames in flight at once in concurrent_frames
@@ -68,7 +70,7 @@ def overlapped_frames(ts, rhs, finish, out):
         started.set()
         return rhs(t)
 
-    with ThreadPoolExecutor(1, thread_name_prefix="arap-rhs") as pool:
+    with using_second_core(), ThreadPoolExecutor(1, thread_name_prefix="arap-rhs") as pool:
         pending = pool.submit(rhs, ts[0])
         for i in range(len(ts)):
             b = pending.result()
@@ -90,7 +92,7 @@ def concurrent_frames(ts, rhs, finish, out):
     def frame(i):
         finish(rhs(ts[i]), ts[i], out[i : i + 1])
 
-    with ThreadPoolExecutor(WORKERS, thread_name_prefix="arap-frame") as pool:
+    with using_second_core(), ThreadPoolExecutor(WORKERS, thread_name_prefix="arap-frame") as pool:
         for done in [pool.submit(frame, i) for i in range(len(ts))]:
             done.result()  # re-raises a worker's exception here
 

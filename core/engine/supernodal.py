@@ -26,6 +26,7 @@ import numpy as np
 import scipy.sparse as sp
 
 from . import jit
+from .core_use import second_core_busy
 
 #: the factorisation runs on two threads (two independent subtrees of the elimination tree, then
 #: their ancestors) from this many multiply-adds of work; below, one thread
@@ -188,7 +189,8 @@ class SupernodalCholesky:
             w = min(3, cols.shape[1] - j)
             bj = np.ascontiguousarray(cols[:, j : j + w])
             xj = x if w == cols.shape[1] else np.empty((self.n, w))
-            (self._solve_on_one_thread if self._parts is None else self._solve_measured)(bj, xj)
+            one = self._parts is None or second_core_busy()  # overlapped frames have the other core
+            (self._solve_on_one_thread if one else self._solve_measured)(bj, xj)
             if xj is not x:
                 x[:, j : j + w] = xj
         return x if b.ndim == 2 or out is not None else x[:, 0]
