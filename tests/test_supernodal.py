@@ -11,6 +11,7 @@ from core.engine import jit
 from core.engine.linear_solve import SPDFactor
 from core.engine.primitives import bend, tetra_box, triangle_grid, twist
 from core.engine.reference_system import ReferenceEnergy, ReferenceSystem
+from core.volume.surface_tets import surface_tet_mesh
 
 pytestmark = pytest.mark.skipif(not jit.available(), reason="numba is not installed")
 
@@ -257,9 +258,9 @@ def test_a_pattern_with_one_sided_entries_factors():
         assert np.abs(one_sided @ f.solve(b) - b).max() < 1e-9 * np.abs(b).max()
 
 
-def test_auto_picks_the_supernodal_factor_for_large_volumes_only(monkeypatch):
-    """Measured choice: a volume's factor dominates its cost (supernodal); a surface's or a 2D
-    mesh's solves do (cholespy, when it is installed)."""
+def test_auto_picks_the_supernodal_factor_for_large_volumes_and_planar_meshes(monkeypatch):
+    """Measured choice: supernodal for volumes and planar meshes, cholespy (when it is installed)
+    for Surface mode's condensed surfaces."""
     from core.engine import linear_solve
 
     monkeypatch.setattr(linear_solve, "SUPERNODAL_MIN", 100)
@@ -268,8 +269,12 @@ def test_auto_picks_the_supernodal_factor_for_large_volumes_only(monkeypatch):
     p2, t2 = triangle_grid(12, 12)
     volume = ReferenceSystem(ReferenceEnergy.from_shape(p3, t3), coords=p3)
     flat = ReferenceSystem(ReferenceEnergy.from_shape(p2, t2), coords=p2)
-    assert volume.factor.backend == "supernodal"
-    assert flat.factor.backend == ("cholesky" if "cholesky" in linear_solve.available_backends() else "supernodal")
+    s3 = np.column_stack([p2, np.zeros(len(p2))])
+    ps, tets = surface_tet_mesh(s3, t2, None, 1.0, 0.1)
+    surface = ReferenceSystem(ReferenceEnergy.from_shape(ps, tets), coords=ps)
+    assert volume.factor.backend == "supernodal" and flat.factor.backend == "supernodal"
+    assert surface.condensation is not None
+    assert surface.factor.backend == ("cholesky" if "cholesky" in linear_solve.available_backends() else "supernodal")
     monkeypatch.setattr(linear_solve, "SUPERNODAL_MIN", 10**9)
     assert ReferenceSystem(ReferenceEnergy.from_shape(p3, t3)).factor.backend != "supernodal"
 

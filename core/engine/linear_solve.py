@@ -3,9 +3,9 @@
 Three backends, same results (to round-off):
 
 * ``"supernodal"`` -- the compiled supernodal Cholesky factor (core.engine.supernodal; needs
-  numba): nested-dissection ordering and dense supernode blocks, on two threads; factors 2-2.4x
-  faster than cholespy at 25k-90k unknowns, solves 1.3-1.6x slower, with the GIL released.
-  "auto" uses it for volumes from SUPERNODAL_MIN unknowns (see there).
+  numba): nested-dissection ordering and dense supernode blocks, on two threads; factors 1.5-2.6x
+  faster than cholespy at 25k-90k unknowns, solves at up to 1.6x its time, with the GIL released.
+  "auto" uses it for volumes and planar meshes from SUPERNODAL_MIN unknowns (see there).
 * ``"cholesky"`` -- cholespy's sparse Cholesky (BSD, a wheel on PyPI), used when it
   is installed: about half the memory of an LU factor and 2-3x faster back-substitution.
 * ``"superlu"`` -- SciPy's SuperLU with a symmetric ordering (minimum degree on
@@ -24,10 +24,11 @@ from . import jit
 
 __all__ = ["SPDFactor", "available_backends", "SUPERNODAL_MIN"]
 
-#: from this many unknowns "auto" prefers the supernodal factor for a volume's matrix when its
-#: compiled kernels are cached on disk. Measured: on a 48k-vertex tet bar it factors 2.4x faster
-#: than cholespy and solves 1.5x slower (ahead up to ~150 frames); on surfaces and in 2D cholespy
-#: is as fast to factor and faster to solve (a 126k-vertex Surface-mode bake: 5.2 s against 7.0 s)
+#: from this many unknowns "auto" prefers the supernodal factor, when its compiled kernels are
+#: cached on disk, for volumes and planar meshes. Measured (bench_core, idle): 48k tets set-up
+#: 1.12 s against cholespy's 2.95, frames() 23.7 against 22.2 ms; 90k triangles set-up 0.46
+#: against 0.71 s, frames() 8.5 against 8.8 ms. Not for Surface mode's condensed surfaces: a
+#: 126k-vertex Surface bake through the operator took 7.0 s against cholespy's 5.2 s.
 SUPERNODAL_MIN = 20_000
 #: without a disk cache, compiling the supernodal kernels costs ~10 s once per process: "auto"
 #: then prefers it only from this many unknowns
@@ -56,9 +57,9 @@ def available_backends():
         "superlu"]
 
 
-def _auto_backend(n, volume):
+def _auto_backend(n, surface):
     compiled = n >= SUPERNODAL_MIN and jit.worth_compiling(n, SUPERNODAL_UNCACHED_MIN)
-    if compiled and (volume or CholeskySolverD is None):
+    if compiled and (not surface or CholeskySolverD is None):
         return "supernodal"
     return "cholesky" if CholeskySolverD is not None else "superlu"
 
@@ -68,15 +69,16 @@ class SPDFactor:
 
     solve(b) accepts (n,) or (n, k) and solves all k columns in one call
     (the x, y(, z) coordinates share the matrix, paper §2.2).
-    backend: "auto" (default: cholesky if available; supernodal for a large volume's matrix, or
-    when cholespy is missing, if compiled kernels pay; else superlu), "supernodal", "cholesky" or
-    "superlu". coords: (n, d) positions of the unknowns, which guide the supernodal ordering.
-    volume: the matrix is a tetrahedral volume's (3D fill: factoring costs far more than solving).
+    backend: "auto" (default: supernodal for large volumes and planar meshes, or for any large
+    matrix when cholespy is missing, if compiled kernels pay -- see SUPERNODAL_MIN; else cholesky
+    if available, else superlu), "supernodal", "cholesky" or "superlu".
+    coords: (n, d) positions of the unknowns, which guide the supernodal ordering.
+    surface: the matrix is a Surface-mode surface's (condensed), for which "auto" keeps cholespy.
     """
 
-    def __init__(self, matrix, backend="auto", coords=None, volume=False):
+    def __init__(self, matrix, backend="auto", coords=None, surface=False):
         if backend == "auto":
-            backend = _auto_backend(matrix.shape[0], volume)
+            backend = _auto_backend(matrix.shape[0], surface)
         if backend not in available_backends():
             raise ValueError(f"factorisation backend {backend!r} is not available here: {available_backends()}")
         self.backend = backend

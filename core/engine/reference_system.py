@@ -185,8 +185,9 @@ class ReferenceSystem:
             if self.condensation is not None:
                 h_free = self.condensation.reduced(h_free)
                 coords = None if coords is None else coords[self.condensation.kept]
-            volume = energy.dim == 3 and self.condensation is None  # Surface mode's is a surface's
-            self.factor = SPDFactor(h_free, backend=solver, coords=coords, volume=volume)
+            # a volume's or a planar mesh's matrix, not a Surface-mode (condensed) surface's
+            self.factor = SPDFactor(h_free, backend=solver, coords=coords,
+                                    surface=self.condensation is not None)
 
     def free_block(self, h):
         """The rows and columns of the free unknowns of an (n, n) matrix, for SPDFactor."""
