@@ -12,6 +12,21 @@ _jit = numba.njit(cache=cache_enabled(), nogil=True)
 
 
 @_jit
+def _neighbours(v, simplices, around_v, mark, out):
+    """Write the distinct vertices of the simplices around_v (those of vertex v) into out, each
+    once (mark[u] == v once written); return how many."""
+    w = 0
+    for f in around_v:
+        for b in range(simplices.shape[1]):
+            u = simplices[f, b]
+            if mark[u] != v:
+                mark[u] = v
+                out[w] = u
+                w += 1
+    return w
+
+
+@_jit
 def assemble(simplices, local, n):
     """(indptr, indices, data) of the symmetric (n, n) matrix sum_f P_f^T local_f P_f, where
     simplex f = simplices[f] (m, k) scatters its (k, k) element matrix local[f]."""
@@ -33,30 +48,15 @@ def assemble(simplices, local, n):
             fill[v] += 1
     indptr = np.zeros(n + 1, np.int64)
     mark = np.full(n, -1, np.int64)
+    scratch = np.empty(n, np.int64)
     for v in range(n):  # pattern: the distinct vertices of the simplices around v
-        w = 0
-        for p in range(count[v], count[v + 1]):
-            f = around[p]
-            for b in range(k):
-                u = simplices[f, b]
-                if mark[u] != v:
-                    mark[u] = v
-                    w += 1
-        indptr[v + 1] = indptr[v] + w
+        indptr[v + 1] = indptr[v] + _neighbours(v, simplices, around[count[v] : count[v + 1]], mark, scratch)
     indices = np.empty(indptr[n], np.int64)
     data = np.zeros(indptr[n])
     pos = np.empty(n, np.int64)
     mark[:] = -1
     for v in range(n):
-        w = indptr[v]
-        for p in range(count[v], count[v + 1]):
-            f = around[p]
-            for b in range(k):
-                u = simplices[f, b]
-                if mark[u] != v:
-                    mark[u] = v
-                    indices[w] = u
-                    w += 1
+        _neighbours(v, simplices, around[count[v] : count[v + 1]], mark, indices[indptr[v] : indptr[v + 1]])
         col = indices[indptr[v] : indptr[v + 1]]
         col.sort()
         for i in range(len(col)):

@@ -163,3 +163,18 @@ def signed_areas_xy(co, tris):
 def polygon_area(p):
     x, y = p[:, 0], p[:, 1]
     return 0.5 * float(np.sum(x * np.roll(y, -1) - np.roll(x, -1) * y))
+
+
+BATCH_SCRIPT = ROOT / "scripts" / "arap_morph_batch.py"
+
+
+def run_batch(blender, *args, cwd):
+    """Run the batch script with these arguments in ``cwd``, with the installed extension's user
+    folder: the finished process (stdout, stderr, returncode)."""
+    import os
+    import subprocess
+    import sys
+
+    env = dict(os.environ, BLENDER_USER_RESOURCES=str(blender.user_resources))
+    return subprocess.run([sys.executable, str(BATCH_SCRIPT), *map(str, args)], capture_output=True, text=True,
+                          cwd=cwd, env=env, timeout=300)

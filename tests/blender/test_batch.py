@@ -1,15 +1,11 @@
 """The batch script end to end on OBJ files (python scripts/arap_morph_batch.py ... with the bpy module),
 using the built extension installed by the session fixture."""
-import os
-import subprocess
-import sys
 
 import numpy as np
 import pytest
-from bhelpers import ROOT, evaluated_coords, tube
+from bhelpers import evaluated_coords, run_batch, tube
 
 core = pytest.importorskip("core")
-SCRIPT = ROOT / "scripts" / "arap_morph_batch.py"
 
 
 def _triangulated(faces):
@@ -34,16 +30,10 @@ def obj_pair(tmp_path):
     return tmp_path
 
 
-def run(blender, *args, cwd):
-    env = dict(os.environ, BLENDER_USER_RESOURCES=str(blender.user_resources))
-    return subprocess.run([sys.executable, str(SCRIPT), *map(str, args)], capture_output=True, text=True,
-                          cwd=cwd, env=env, timeout=300)
-
-
 def test_batch_obj_to_blend_and_pc2(blender, bpy, obj_pair):
     from core.io.cache_formats import read_pc2
     d = obj_pair
-    res = run(blender, "--obj", "rest.obj", "twist.obj", "--output-blend", "out/morph.blend", "--pc2",
+    res = run_batch(blender, "--obj", "rest.obj", "twist.obj", "--output-blend", "out/morph.blend", "--pc2",
               "out/morph.pc2", "--frames", 1, 12, "--mode", "surface", cwd=d)
     assert res.returncode == 0, res.stderr
     assert "ARAP Morph from bl_ext.user_default.arap_morph" in res.stdout  # the installed extension
@@ -68,7 +58,7 @@ def test_batch_obj_to_blend_and_pc2(blender, bpy, obj_pair):
 
 def test_batch_shape_keys_blend(blender, bpy, obj_pair):
     d = obj_pair
-    res = run(blender, "--obj", "rest.obj", "twist.obj", "--output-blend", "keys.blend", "--frames", 1, 20,
+    res = run_batch(blender, "--obj", "rest.obj", "twist.obj", "--output-blend", "keys.blend", "--frames", 1, 20,
               "--inbetweens", 5, "--method", "linear", cwd=d)
     assert res.returncode == 0, res.stderr
     assert "5 shape keys" in res.stdout
@@ -86,14 +76,14 @@ def test_batch_shape_keys_blend(blender, bpy, obj_pair):
     (("--obj", "rest.obj", "twist.obj", "--pc2", "x.pc2", "--frames", 5, 5), 2, "must be after START"),
 ])
 def test_batch_bad_input(blender, obj_pair, args, code, message):
-    res = run(blender, *args, cwd=obj_pair)
+    res = run_batch(blender, *args, cwd=obj_pair)
     assert res.returncode == code
     assert message in res.stderr
     assert not (obj_pair / "x.pc2").exists()
 
 
 def test_batch_help(blender, obj_pair):
-    res = run(blender, "--help", cwd=obj_pair)
+    res = run_batch(blender, "--help", cwd=obj_pair)
     assert res.returncode == 0 and "--output-blend" in res.stdout and "blender -b --python" in res.stdout
 
 
@@ -104,7 +94,7 @@ def test_batch_curves_from_blend(blender, bpy, tmp_path):
     scene_file = tmp_path / "curves.blend"
     bpy.ops.wm.save_as_mainfile(filepath=str(scene_file))
     bpy.ops.wm.read_homefile(use_empty=True)
-    res = run(blender, "--blend", scene_file, "--objects", "Blob", "Star", "--curves",
+    res = run_batch(blender, "--blend", scene_file, "--objects", "Blob", "Star", "--curves",
               "--frames", 1, 6, "--max-edge", 0.3,
               "--output-blend", tmp_path / "morphed.blend", cwd=tmp_path)
     assert res.returncode == 0, res.stderr
@@ -112,7 +102,7 @@ def test_batch_curves_from_blend(blender, bpy, tmp_path):
     new = bpy.data.objects["Blob_ARAP_Star"]
     assert 3 <= len(new.data.shape_keys.key_blocks) <= 1 + 48 and len(new.data.uv_layers) == 2
     assert "arap_morph_t" in new
-    res = run(blender, "--blend", scene_file, "--objects", "Blob", "Nope", "--pc2", "x.pc2", cwd=tmp_path)
+    res = run_batch(blender, "--blend", scene_file, "--objects", "Blob", "Nope", "--pc2", "x.pc2", cwd=tmp_path)
     assert res.returncode == 2 and "has no object named 'Nope'" in res.stderr
 
 
@@ -121,11 +111,11 @@ def test_batch_unexpected_failure_is_a_message_and_exit_code(blender, obj_pair):
     one line on stderr and a non-zero exit code."""
     bad = obj_pair / "broken.blend"
     bad.write_bytes(b"BLENDER-v500 this is not a real .blend file")
-    res = run(blender, "--blend", bad, "--objects", "A", "B", "--pc2", "x.pc2", cwd=obj_pair)
+    res = run_batch(blender, "--blend", bad, "--objects", "A", "B", "--pc2", "x.pc2", cwd=obj_pair)
     assert res.returncode == 1, res.stderr
     assert "Traceback" not in res.stderr
     assert res.stderr.strip().splitlines()[-1].startswith("arap_morph_batch: error: ")
-    res = run(blender, "--obj", "rest.obj", "twist.obj", "--pc2", "x.pc2", "--inbetweens", "-3", cwd=obj_pair)
+    res = run_batch(blender, "--obj", "rest.obj", "twist.obj", "--pc2", "x.pc2", "--inbetweens", "-3", cwd=obj_pair)
     assert res.returncode == 2 and "--inbetweens" in res.stderr
 
 
@@ -133,7 +123,7 @@ def test_batch_replaces_its_own_pc2_output(blender, obj_pair):
     """An explicit --pc2 output is replaced on a re-run (like --output-blend), atomically."""
     out = obj_pair / "again.pc2"
     out.write_bytes(b"old")
-    res = run(blender, "--obj", "rest.obj", "twist.obj", "--pc2", out, "--frames", 1, 3, "--mode", "surface",
+    res = run_batch(blender, "--obj", "rest.obj", "twist.obj", "--pc2", out, "--frames", 1, 3, "--mode", "surface",
               "--method", "linear", cwd=obj_pair)
     assert res.returncode == 0, res.stderr
     assert out.read_bytes()[:12] == b"POINTCACHE2\0"
@@ -147,7 +137,7 @@ def test_failed_run_leaves_existing_outputs_byte_identical(blender, obj_pair):
     (out / "shot.blend").write_bytes(b"BLENDER-v500 the user's real scene")
     (out / "shot.pc2").write_bytes(b"POINTCACHE2\0 the user's real cache")
     before = {p.name: p.read_bytes() for p in out.iterdir()}
-    res = run(blender, "--obj", "rest.obj", "other.obj", "--output-blend", "out/shot.blend", "--pc2",
+    res = run_batch(blender, "--obj", "rest.obj", "other.obj", "--output-blend", "out/shot.blend", "--pc2",
               "out/shot.pc2", "--mode", "surface", cwd=obj_pair)
     assert res.returncode == 1 and "Topology differs" in res.stderr
     assert {p.name: p.read_bytes() for p in out.iterdir()} == before
@@ -155,8 +145,8 @@ def test_failed_run_leaves_existing_outputs_byte_identical(blender, obj_pair):
 
 def test_successful_run_leaves_no_partial_files(blender, obj_pair):
     for _ in range(2):  # the second run replaces the first run's outputs
-        res = run(blender, "--obj", "rest.obj", "twist.obj", "--output-blend", "res/m.blend", "--pc2", "res/m.pc2",
-                  "--frames", 1, 3, "--mode", "surface", cwd=obj_pair)
+        res = run_batch(blender, "--obj", "rest.obj", "twist.obj", "--output-blend", "res/m.blend",
+                        "--pc2", "res/m.pc2", "--frames", 1, 3, "--mode", "surface", cwd=obj_pair)
         assert res.returncode == 0, res.stderr
         assert sorted(p.name for p in (obj_pair / "res").iterdir()) == ["m.blend", "m.pc2"]
 
@@ -176,7 +166,7 @@ def test_successful_run_leaves_no_partial_files(blender, obj_pair):
 def test_batch_refuses_bad_outputs_and_numbers(blender, obj_pair, args, message):
     (obj_pair / "outdir.pc2").mkdir()
     before = sorted(p.name for p in obj_pair.rglob("*"))
-    res = run(blender, "--obj", "rest.obj", "twist.obj", *args, cwd=obj_pair)
+    res = run_batch(blender, "--obj", "rest.obj", "twist.obj", *args, cwd=obj_pair)
     assert res.returncode == 2, res.stderr
     assert message in res.stderr and "Traceback" not in res.stderr
     assert sorted(p.name for p in obj_pair.rglob("*")) == before
@@ -191,7 +181,7 @@ def test_batch_refuses_to_write_over_its_input(blender, bpy, obj_pair):
     bpy.ops.wm.save_as_mainfile(filepath=str(scene_file))
     bpy.ops.wm.read_homefile(use_empty=True)
     original = scene_file.read_bytes()
-    res = run(blender, "--blend", "scene.blend", "--objects", "A", "B", "--output-blend", "./scene.blend",
+    res = run_batch(blender, "--blend", "scene.blend", "--objects", "A", "B", "--output-blend", "./scene.blend",
               cwd=obj_pair)
     assert res.returncode == 2 and "--output-blend ./scene.blend is an input file" in res.stderr
     assert scene_file.read_bytes() == original
@@ -212,7 +202,7 @@ def test_batch_morphs_what_the_viewport_shows(blender, bpy, tmp_path):
     diag = np.linalg.norm(np.ptp(shown, axis=0))
     for extra, expected in (((), shown), (("--base-mesh",), v + [2, 0, 0])):
         out = tmp_path / f"morph{len(extra)}.blend"
-        res = run(blender, "--blend", scene_file, "--objects", "Rod", "RodBent", "--frames", 1, 10,
+        res = run_batch(blender, "--blend", scene_file, "--objects", "Rod", "RodBent", "--frames", 1, 10,
                   "--mode", "surface", "--output-blend", out, *extra, cwd=tmp_path)
         assert res.returncode == 0, res.stderr
         bpy.ops.wm.open_mainfile(filepath=str(out))

@@ -1,15 +1,11 @@
 """The batch script on outputs a user may give: folders with spaces and non-ASCII names, an output
 folder that cannot be made; a refused or failed run never replaces a good earlier file."""
-import os
-import subprocess
-import sys
 
 import numpy as np
 import pytest
-from bhelpers import ROOT, evaluated_coords, tube
+from bhelpers import evaluated_coords, run_batch, tube
 
 core = pytest.importorskip("core")
-SCRIPT = ROOT / "scripts" / "arap_morph_batch.py"
 
 
 @pytest.fixture
@@ -21,16 +17,10 @@ def objs(tmp_path):
     return tmp_path
 
 
-def run(blender, *args, cwd):
-    env = dict(os.environ, BLENDER_USER_RESOURCES=str(blender.user_resources))
-    return subprocess.run([sys.executable, str(SCRIPT), *map(str, args)], capture_output=True, text=True,
-                          cwd=cwd, env=env, timeout=300)
-
-
 def test_outputs_in_a_folder_with_spaces_and_unicode_play_back(blender, bpy, objs):
     from core.io.cache_formats import read_pc2
     folder = objs / "shots and takes" / "Überblendung ✓"
-    res = run(blender, "--obj", "rest.obj", "pose.obj", "--output-blend", folder / "take ö 1.blend", "--pc2",
+    res = run_batch(blender, "--obj", "rest.obj", "pose.obj", "--output-blend", folder / "take ö 1.blend", "--pc2",
               folder / "take ö 1.pc2", "--frames", 1, 6, "--mode", "surface", cwd=objs)
     assert res.returncode == 0, res.stderr
     assert sorted(p.name for p in folder.iterdir()) == ["take ö 1.blend", "take ö 1.pc2"]
@@ -46,7 +36,7 @@ def test_an_output_folder_that_cannot_be_made_is_refused_before_any_work(blender
     (objs / "notes").write_text("a file where the output folder should be")
     good = objs / "good.blend"
     good.write_bytes(b"BLENDER-v500 an earlier good result")
-    res = run(blender, "--obj", "rest.obj", "pose.obj", "--output-blend", good, "--pc2", "notes/takes/x.pc2",
+    res = run_batch(blender, "--obj", "rest.obj", "pose.obj", "--output-blend", good, "--pc2", "notes/takes/x.pc2",
               "--mode", "surface", cwd=objs)
     assert res.returncode == 2, res.stderr
     assert f"--pc2 notes/takes/x.pc2: '{objs / 'notes'}' is a file, not a folder" in res.stderr
@@ -56,7 +46,7 @@ def test_an_output_folder_that_cannot_be_made_is_refused_before_any_work(blender
 
 
 def test_a_tiny_max_edge_is_a_bad_argument(blender, objs):
-    res = run(blender, "--obj", "rest.obj", "pose.obj", "--pc2", "x.pc2", "--max-edge", "1e-9", cwd=objs)
+    res = run_batch(blender, "--obj", "rest.obj", "pose.obj", "--pc2", "x.pc2", "--max-edge", "1e-9", cwd=objs)
     assert res.returncode == 2 and "--max-edge: 0 (automatic) or 0.002 to 1 (relative to the shape size), got 1e-09" \
         in res.stderr
 
@@ -75,7 +65,7 @@ def test_a_scripted_list_of_pairs_with_a_bad_name_in_the_middle(blender, bpy, ob
     codes = []
     for target in ("PoseA", "PoseBB", "PoseC"):
         out = objs / "out" / ("PoseB.pc2" if target == "PoseBB" else f"{target}.pc2")  # the typo's take
-        res = run(blender, "--blend", "shots.blend", "--objects", "Rest", target, "--pc2", out, "--frames", 1, 4,
+        res = run_batch(blender, "--blend", "shots.blend", "--objects", "Rest", target, "--pc2", out, "--frames", 1, 4,
                   "--mode", "surface", cwd=objs)
         codes.append(res.returncode)
         if target == "PoseBB":
