@@ -84,7 +84,7 @@ class SupernodalCholesky:
                                                   k.RELAX_COLUMNS, k.RELAX_ZEROS)
         rp, rows, head, nxt = k.supernode_structure(n, self.first, sizes, parent, ptr, idx)
         cols = np.diff(self.first)
-        self.lp = np.concatenate([[0], np.cumsum(cols * sizes)])
+        self.lp = np.concatenate([[0], np.cumsum(cols * (cols + 1) // 2 + (sizes - cols) * cols)])
         self.lx = np.empty(self.lp[-1])
         bad = self._factor(k, (n, self.first, rp, rows, head, nxt, ptr, idx, val, self.lp, self.lx),
                            k.supernode_parents(head, nxt), cols * sizes.astype(np.float64) ** 2)
@@ -177,7 +177,7 @@ class SupernodalCholesky:
 
     @property
     def entries(self):
-        """Stored entries of L (the dense blocks, including their zero upper triangles)."""
+        """Stored entries of L (the lower trapezoids of the dense blocks)."""
         return len(self.lx)
 
     def solve(self, b, out=None):

@@ -7,8 +7,8 @@ Conventions: a matrix pattern is given by columns (indptr, indices); after the o
 matrix is P A P^T and "column j" means column j of the permuted matrix. Supernode s holds the
 consecutive columns first[s] .. first[s + 1] - 1, which share one row structure
 rows[rp[s] : rp[s + 1]] (sorted; its first entries are the supernode's own columns); its block of
-L is stored by rows, m_s x c_s (L[i, k] at lx[lp[s] + i c_s + k]; the entries above the
-diagonal are not used), at lx[lp[s] : lp[s + 1]].
+L is stored by rows, its lower trapezoid only (row i from lx[lp[s] + _row_start(i, c_s)]), at
+lx[lp[s] : lp[s + 1]].
 """
 import numba
 import numpy as np
@@ -420,14 +420,22 @@ def _partial_cholesky(ft, c):
 
 @_jit
 def _store_rows(ft, c, blk):
-    """blk[i c + k] = ft[k, i]: the front's first c columns of L, by rows, in tiles."""
+    """The front's first c columns of L (ft[k, i] = L[i, k]) into blk by rows, lower trapezoid
+    only (see _row_start), in tiles of rows."""
     m = ft.shape[0]
     for i0 in range(0, m, 64):
         i1 = min(i0 + 64, m)
         for k in range(c):
             rk = ft[k]
-            for i in range(i0, i1):
-                blk[i * c + k] = rk[i]
+            for i in range(max(i0, k), i1):
+                blk[_row_start(i, c) + k] = rk[i]
+
+
+@_jit
+def _row_start(i, c):
+    """Where row i of a supernode's block of c columns starts: rows i < c hold the i + 1 entries
+    up to the diagonal, the rows below all c."""
+    return i * (i + 1) // 2 if i < c else c * (c + 1) // 2 + (i - c) * c
 
 
 @_jit
@@ -610,9 +618,11 @@ def _make_passes(K):
             m = rp[s + 1] - rp[s]
             r = rows[rp[s] : rp[s + 1]]
             blk = lx[lp[s] : lp[s + 1]]
+            below = c * (c + 1) // 2  # where the rows below the triangle start
             _columns_out(x, f, c, t0, t1, t2)
             for i in range(c):  # the dense triangle, by rows
-                lr = blk[i * c : i * c + i]
+                start = i * (i + 1) // 2
+                lr = blk[start : start + i]
                 a0, a1, a2 = t0[i], 0.0, 0.0
                 if K > 1:
                     a1 = t1[i]
@@ -625,14 +635,14 @@ def _make_passes(K):
                         a1 -= li * t1[k]
                     if K > 2:
                         a2 -= li * t2[k]
-                inv = 1.0 / blk[i * c + i]
+                inv = 1.0 / blk[start + i]
                 t0[i] = a0 * inv
                 if K > 1:
                     t1[i] = a1 * inv
                 if K > 2:
                     t2[i] = a2 * inv
             for i in range(c, m):  # the rows below
-                lr = blk[i * c : i * c + c]
+                lr = blk[below + (i - c) * c : below + (i - c + 1) * c]
                 a0, a1, a2 = 0.0, 0.0, 0.0
                 for k in range(c):
                     li = lr[k]
@@ -660,9 +670,10 @@ def _make_passes(K):
             m = rp[s + 1] - rp[s]
             r = rows[rp[s] : rp[s + 1]]
             blk = lx[lp[s] : lp[s + 1]]
+            below = c * (c + 1) // 2  # where the rows below the triangle start
             _columns_out(x, f, c, t0, t1, t2)
             for i in range(c, m):  # the rows below
-                lr = blk[i * c : i * c + c]
+                lr = blk[below + (i - c) * c : below + (i - c + 1) * c]
                 ri = r[i]
                 y0 = x[ri, 0]
                 y1 = x[ri, 1] if K > 1 else 0.0
@@ -675,8 +686,9 @@ def _make_passes(K):
                     if K > 2:
                         t2[k] -= li * y2
             for i in range(c - 1, -1, -1):  # the dense triangle, transposed
-                lr = blk[i * c : i * c + i]
-                inv = 1.0 / blk[i * c + i]
+                start = i * (i + 1) // 2
+                lr = blk[start : start + i]
+                inv = 1.0 / blk[start + i]
                 y0 = t0[i] * inv
                 y1 = t1[i] * inv if K > 1 else 0.0
                 y2 = t2[i] * inv if K > 2 else 0.0
