@@ -13,10 +13,10 @@ frame is one forward and one back substitution (paper §2.2). Three steps:
    children's update matrices into a dense front and eliminates its columns in panels; the
    blocks of L are kept dense (no row index per entry).
 
-Compared with a simplicial factor with the same kind of ordering this factors 3-4x faster at
-50k-90k unknowns (dense panels instead of one column at a time) and back-substitutes at about
-the same speed; unlike the other backends, its solve releases the GIL, so two frames can be solved
-at once on two cores (core.engine.frame_blocks).
+Measured against cholespy (a simplicial factor with METIS ordering; bench/bench_factor.py): this
+factors 2-2.4x faster at 25k-90k unknowns; its nested-dissection fill is larger, so one solve
+alone takes 1.0-1.6x as long. Unlike the other backends, its solve releases the GIL, so two frames
+can be solved at once on two cores (core.engine.frame_blocks).
 """
 import threading
 import time

@@ -566,6 +566,15 @@ def multifrontal_part(order, n, first, rp, rows, child_head, child_next, ptr, id
 
 
 @_jit
+def _supernode(s, first, rp, rows, lp, lx):
+    """Supernode s: its first column f, c columns, m rows, row indices r, block blk, and where in
+    blk the rows below its triangle start."""
+    f = first[s]
+    c = first[s + 1] - f
+    return f, c, rp[s + 1] - rp[s], rows[rp[s] : rp[s + 1]], lx[lp[s] : lp[s + 1]], c * (c + 1) // 2
+
+
+@_jit
 def _column_buffers(order, first):
     """Three buffers as long as the widest supernode of `order` (one per right-hand side)."""
     widest = 1
@@ -613,12 +622,7 @@ def _make_passes(K):
         acc instead of x."""
         t0, t1, t2 = _column_buffers(order, first)
         for s in order:
-            f = first[s]
-            c = first[s + 1] - f
-            m = rp[s + 1] - rp[s]
-            r = rows[rp[s] : rp[s + 1]]
-            blk = lx[lp[s] : lp[s + 1]]
-            below = c * (c + 1) // 2  # where the rows below the triangle start
+            f, c, m, r, blk, below = _supernode(s, first, rp, rows, lp, lx)
             _columns_out(x, f, c, t0, t1, t2)
             for i in range(c):  # the dense triangle, by rows
                 start = i * (i + 1) // 2
@@ -665,12 +669,7 @@ def _make_passes(K):
         """L^T z = x for the supernodes `order` (descending), in place."""
         t0, t1, t2 = _column_buffers(order, first)
         for s in order:
-            f = first[s]
-            c = first[s + 1] - f
-            m = rp[s + 1] - rp[s]
-            r = rows[rp[s] : rp[s + 1]]
-            blk = lx[lp[s] : lp[s + 1]]
-            below = c * (c + 1) // 2  # where the rows below the triangle start
+            f, c, m, r, blk, below = _supernode(s, first, rp, rows, lp, lx)
             _columns_out(x, f, c, t0, t1, t2)
             for i in range(c, m):  # the rows below
                 lr = blk[below + (i - c) * c : below + (i - c + 1) * c]
