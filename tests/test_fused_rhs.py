@@ -65,12 +65,12 @@ def test_without_numba_auto_falls_back_and_compiled_is_refused(monkeypatch):
         ARAPInterpolator(p, q, t, kernel="cuda")
 
 
-def test_auto_compiles_for_large_meshes_or_with_a_disk_cache(monkeypatch):
+def test_auto_compiles_for_large_meshes_or_with_a_disk_cache(monkeypatch, tmp_path):
     p, q, t = _pair(2)
     assert ARAPInterpolator(p, q, t, rotation="svd", kernel="compiled").kernel == "numpy"  # polar only
     monkeypatch.setattr(jit, "COMPILE_THRESHOLD", 10**9)
     assert ARAPInterpolator(p, q, t).kernel == "numpy"
-    monkeypatch.setattr(jit, "cache_enabled", lambda: True)
+    monkeypatch.setattr(jit, "_cache_dir", str(tmp_path))  # kernels first imported here cache there
     assert ARAPInterpolator(p, q, t).kernel == "compiled"
     monkeypatch.setattr(jit, "cache_enabled", lambda: False)
     monkeypatch.setattr(jit, "COMPILE_THRESHOLD", len(t))

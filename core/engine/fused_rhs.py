@@ -21,7 +21,6 @@ and S(t) as full matrices.
 import math
 
 import numba
-import numpy as np
 
 from .jit import cache_enabled
 
@@ -85,37 +84,51 @@ def scatter_2d(f, a00, a01, a10, a11, simplices, wg, out, col):
 
 @_jit
 def scatter_3d(f, a, simplices, wg, out, col):
-    """Add w_f G_f A_f^T of tetrahedron f to the rows of its 4 vertices."""
+    """Add w_f G_f A_f^T of tetrahedron f to the rows of its 4 vertices (a: A_f row-major, 9 numbers)."""
     for i in range(4):
         v = simplices[f, i]
         w0 = wg[f, i, 0]
         w1 = wg[f, i, 1]
         w2 = wg[f, i, 2]
-        for k in range(3):
-            out[v, col + k] += w0 * a[k, 0] + w1 * a[k, 1] + w2 * a[k, 2]
+        out[v, col] += w0 * a[0] + w1 * a[1] + w2 * a[2]
+        out[v, col + 1] += w0 * a[3] + w1 * a[4] + w2 * a[5]
+        out[v, col + 2] += w0 * a[6] + w1 * a[7] + w2 * a[8]
 
 
 @_jit
-def rodrigues(c, s, u, n0, n1, n2, r):
-    """r = c I + s [n]x + u n n^T: Rodrigues' formula with c = cos, s = sin, u = 1 - cos for a unit
-    axis n, or c = cos, s = sinc, u = (1 - cos) / theta^2 for a rotation vector n = theta axis."""
-    r[0, 0] = c + u * n0 * n0
-    r[1, 1] = c + u * n1 * n1
-    r[2, 2] = c + u * n2 * n2
-    r[0, 1] = u * n0 * n1 - s * n2
-    r[1, 0] = u * n0 * n1 + s * n2
-    r[0, 2] = u * n0 * n2 + s * n1
-    r[2, 0] = u * n0 * n2 - s * n1
-    r[1, 2] = u * n1 * n2 - s * n0
-    r[2, 1] = u * n1 * n2 + s * n0
+def rodrigues(c, s, u, n0, n1, n2):
+    """R = c I + s [n]x + u n n^T, row-major (9 numbers): Rodrigues' formula with c = cos,
+    s = sin, u = 1 - cos for a unit axis n, or c = cos, s = sinc, u = (1 - cos) / theta^2 for a
+    rotation vector n = theta axis. Tuples stay in registers: no 3 x 3 array per simplex."""
+    return (c + u * n0 * n0, u * n0 * n1 - s * n2, u * n0 * n2 + s * n1,
+            u * n0 * n1 + s * n2, c + u * n1 * n1, u * n1 * n2 - s * n0,
+            u * n0 * n2 - s * n1, u * n1 * n2 + s * n0, c + u * n2 * n2)
 
 
 @_jit
-def product_3d(r, st, a):
-    """a = r st for 3x3 matrices."""
-    for i in range(3):
-        for j in range(3):
-            a[i, j] = r[i, 0] * st[0, j] + r[i, 1] * st[1, j] + r[i, 2] * st[2, j]
+def symmetric(s00, s01, s02, s11, s12, s22):
+    """The symmetric 3 x 3 matrix of the packed entries, row-major (9 numbers)."""
+    return (s00, s01, s02, s01, s11, s12, s02, s12, s22)
+
+
+@_jit
+def product_3d(r, m):
+    """r m for 3 x 3 matrices given row-major (9 numbers each)."""
+    return (r[0] * m[0] + r[1] * m[3] + r[2] * m[6],
+            r[0] * m[1] + r[1] * m[4] + r[2] * m[7],
+            r[0] * m[2] + r[1] * m[5] + r[2] * m[8],
+            r[3] * m[0] + r[4] * m[3] + r[5] * m[6],
+            r[3] * m[1] + r[4] * m[4] + r[5] * m[7],
+            r[3] * m[2] + r[4] * m[5] + r[5] * m[8],
+            r[6] * m[0] + r[7] * m[3] + r[8] * m[6],
+            r[6] * m[1] + r[7] * m[4] + r[8] * m[7],
+            r[6] * m[2] + r[7] * m[5] + r[8] * m[8])
+
+
+@_jit
+def _eigen_power_entry(f, i, j, g0, g1, g2, vec):
+    """Entry (i, j) of sum_k g_k q_k q_k^T, q_k = vec[f, :, k]."""
+    return g0 * vec[f, i, 0] * vec[f, j, 0] + g1 * vec[f, i, 1] * vec[f, j, 1] + g2 * vec[f, i, 2] * vec[f, j, 2]
 
 
 @_jit
@@ -123,32 +136,21 @@ def rhs_polar_3d(t, use_log, simplices, wg, theta, axis, sym, lam, vec, out, col
     """3D: out[:, col:col+3] = K^T W M(t); sym rows (s00, s01, s02, s11, s12, s22), S = vec diag(lam) vec^T."""
     zero_columns(out, col, 3)
     omt = 1.0 - t
-    r = np.empty((3, 3))
-    st = np.empty((3, 3))
-    a = np.empty((3, 3))
     for f in range(simplices.shape[0]):
         ang = t * theta[f]
         c = math.cos(ang)
-        rodrigues(c, math.sin(ang), 1.0 - c, axis[f, 0], axis[f, 1], axis[f, 2], r)
+        r = rodrigues(c, math.sin(ang), 1.0 - c, axis[f, 0], axis[f, 1], axis[f, 2])
         if use_log:
             g0 = _power(lam[f, 0], t, True)
             g1 = _power(lam[f, 1], t, True)
             g2 = _power(lam[f, 2], t, True)
-            for i in range(3):
-                for j in range(i, 3):
-                    x = g0 * vec[f, i, 0] * vec[f, j, 0] + g1 * vec[f, i, 1] * vec[f, j, 1] \
-                        + g2 * vec[f, i, 2] * vec[f, j, 2]
-                    st[i, j] = x
-                    st[j, i] = x
+            st = symmetric(_eigen_power_entry(f, 0, 0, g0, g1, g2, vec), _eigen_power_entry(f, 0, 1, g0, g1, g2, vec),
+                           _eigen_power_entry(f, 0, 2, g0, g1, g2, vec), _eigen_power_entry(f, 1, 1, g0, g1, g2, vec),
+                           _eigen_power_entry(f, 1, 2, g0, g1, g2, vec), _eigen_power_entry(f, 2, 2, g0, g1, g2, vec))
         else:
-            st[0, 0] = omt + t * sym[f, 0]
-            st[1, 1] = omt + t * sym[f, 3]
-            st[2, 2] = omt + t * sym[f, 5]
-            st[0, 1] = st[1, 0] = t * sym[f, 1]
-            st[0, 2] = st[2, 0] = t * sym[f, 2]
-            st[1, 2] = st[2, 1] = t * sym[f, 4]
-        product_3d(r, st, a)
-        scatter_3d(f, a, simplices, wg, out, col)
+            st = symmetric(omt + t * sym[f, 0], t * sym[f, 1], t * sym[f, 2],
+                           omt + t * sym[f, 3], t * sym[f, 4], omt + t * sym[f, 5])
+        scatter_3d(f, product_3d(r, st), simplices, wg, out, col)
 
 
 @_jit
@@ -169,15 +171,14 @@ def rhs_factors_2d(angle, stretch, simplices, wg, out, col):
 def rhs_factors_3d(rotvec, stretch, simplices, wg, out, col):
     """3D seam: out[:, col:col+3] = K^T W M for A_f = exp([rotvec_f]x) stretch_f."""
     zero_columns(out, col, 3)
-    r = np.empty((3, 3))
-    a = np.empty((3, 3))
     for f in range(simplices.shape[0]):
         x, y, z = rotvec[f, 0], rotvec[f, 1], rotvec[f, 2]
         th = math.sqrt(x * x + y * y + z * z)
         if th > 0.0:
             c = math.cos(th)
-            rodrigues(c, math.sin(th), 1.0 - c, x / th, y / th, z / th, r)
+            r = rodrigues(c, math.sin(th), 1.0 - c, x / th, y / th, z / th)
         else:
-            rodrigues(1.0, 0.0, 0.0, 0.0, 0.0, 0.0, r)
-        product_3d(r, stretch[f], a)
-        scatter_3d(f, a, simplices, wg, out, col)
+            r = rodrigues(1.0, 0.0, 0.0, 0.0, 0.0, 0.0)
+        m = stretch[f]
+        st = (m[0, 0], m[0, 1], m[0, 2], m[1, 0], m[1, 1], m[1, 2], m[2, 0], m[2, 1], m[2, 2])
+        scatter_3d(f, product_3d(r, st), simplices, wg, out, col)

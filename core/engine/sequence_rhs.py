@@ -18,7 +18,7 @@ import math
 import numba
 import numpy as np
 
-from .fused_rhs import product_3d, rodrigues, scatter_2d, scatter_3d, zero_columns
+from .fused_rhs import product_3d, rodrigues, scatter_2d, scatter_3d, symmetric, zero_columns
 from .jit import cache_enabled
 
 __all__ = ["sequence_rhs_2d", "sequence_rhs_3d"]
@@ -57,9 +57,6 @@ def sequence_rhs_3d(table, start, w, simplices, wg, out, col):
     """3D: out[:, col:col+3] = K^T W M(t); table rows (r_x, r_y, r_z, s00, s01, s02, s11, s12, s22)."""
     zero_columns(out, col, 3)
     p = np.empty(9)
-    r = np.empty((3, 3))
-    st = np.empty((3, 3))
-    a = np.empty((3, 3))
     for f in range(simplices.shape[0]):
         for k in range(9):
             p[k] = _parameter(table, start, w, k, f)
@@ -71,12 +68,6 @@ def sequence_rhs_3d(table, start, w, simplices, wg, out, col):
         cos = 1.0 - 2.0 * sh * sh
         sinc = 2.0 * h * ch
         vers = 2.0 * h * h
-        rodrigues(cos, sinc, vers, x, y, z, r)  # R = cos I + sinc [r]x + vers r r^T
-        st[0, 0] = p[3]
-        st[0, 1] = st[1, 0] = p[4]
-        st[0, 2] = st[2, 0] = p[5]
-        st[1, 1] = p[6]
-        st[1, 2] = st[2, 1] = p[7]
-        st[2, 2] = p[8]
-        product_3d(r, st, a)
-        scatter_3d(f, a, simplices, wg, out, col)
+        r = rodrigues(cos, sinc, vers, x, y, z)  # R = cos I + sinc [r]x + vers r r^T
+        st = symmetric(p[3], p[4], p[5], p[6], p[7], p[8])
+        scatter_3d(f, product_3d(r, st), simplices, wg, out, col)
