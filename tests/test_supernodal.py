@@ -90,6 +90,17 @@ def test_a_matrix_that_is_not_positive_definite_is_a_clear_error():
         _factor(sp.diags([1.0, -2.0, 3.0]).tocsc())
 
 
+def test_an_ill_conditioned_but_positive_definite_matrix_factors():
+    """Condition number 4e8 (a path graph's Laplacian plus 1e-8 I): the pivot check is relative
+    to each column's diagonal and leaves it alone; the solve is accurate."""
+    lap = sp.diags([np.full(49, -1.0), np.full(50, 2.0), np.full(49, -1.0)], [-1, 0, 1]).tolil()
+    lap[0, 0] = lap[49, 49] = 1.0
+    h = (lap + 1e-8 * sp.identity(50)).tocsc()
+    b = np.random.default_rng(3).normal(size=(50, 2))
+    x = _factor(h).solve(b)
+    assert np.abs(h @ x - b).max() < 1e-6 * np.abs(b).max()
+
+
 @pytest.mark.parametrize("n", [1, 2, 40])
 def test_small_and_dense_matrices(n):
     rng = np.random.default_rng(n)

@@ -4,8 +4,9 @@ The matrix H of the least-squares system (eqs. 9-10) is factored once as P H P^T
 frame is one forward and one back substitution (paper §2.2). Three steps:
 
 1. **Ordering** (fill reduction): nested dissection -- halve the graph of H, by the vertices'
-   coordinates when given (a mesh's reference positions) or by breadth-first levels, order the
-   halves first and the separator between them last, recursively. The elimination tree is then
+   coordinates when given (a mesh's reference positions; between two layers of a regular grid)
+   or by breadth-first levels, order the halves first and the separator between them last,
+   recursively down to single vertices. The elimination tree is then
    post-ordered, so that every subtree is a contiguous run of columns.
 2. **Symbolic analysis**: the elimination tree and the column counts of L (row subtrees), the
    fundamental supernodes (runs of columns whose structures nest exactly) and their row structures.
@@ -37,6 +38,9 @@ MAX_TOP = 64
 #: the first TRIALS solves measured that to pay
 TWO_THREADS_SOLVE = 2_000_000
 TRIALS = 4
+#: a pivot below this share of its column's diagonal entry in A means the matrix is singular to
+#: working precision (rounding leaves a singular matrix's last pivots a few ulps either side of 0)
+PIVOT_TOLERANCE = 1e-12
 
 _pool = None
 _pool_lock = threading.Lock()
@@ -88,6 +92,8 @@ class SupernodalCholesky:
         self.lx = np.empty(self.lp[-1])
         bad = self._factor(k, (n, self.first, rp, rows, head, nxt, ptr, idx, val, self.lp, self.lx),
                            k.supernode_parents(head, nxt), cols * sizes.astype(np.float64) ** 2)
+        if bad < 0:
+            bad = self._tiny_pivot(a.diagonal()[perm])
         if bad >= 0:
             raise NotPositiveDefinite(
                 f"the matrix is not positive definite (pivot of unknown {int(perm[bad])} is not positive)")
@@ -103,6 +109,15 @@ class SupernodalCholesky:
                 owner = np.repeat(owner, cols)  # per column (unknown): 1, 2 or 0 (above both parts)
                 self._parts = (part_a, part_b, top, owner, np.flatnonzero(owner == 0),
                                *(np.ascontiguousarray(part[::-1]) for part in (part_a, part_b, top)))
+
+    def _tiny_pivot(self, diagonal):
+        """The first column whose pivot L[j, j]^2 is below PIVOT_TOLERANCE times diagonal[j]
+        (A's diagonal, permuted), or -1."""
+        cols = np.diff(self.first)
+        i = np.arange(self.n) - np.repeat(self.first[:-1], cols)  # column within its supernode
+        where = np.repeat(self.lp[:-1], cols) + i * (i + 1) // 2 + i
+        small = np.flatnonzero(self.lx[where] ** 2 <= PIVOT_TOLERANCE * diagonal)
+        return int(small[0]) if len(small) else -1
 
     @staticmethod
     def _factor(k, args, sparent, work):

@@ -19,8 +19,11 @@ from .jit import cache_enabled
 _jit = numba.njit(cache=cache_enabled(), nogil=True)
 _jit_fast = numba.njit(cache=cache_enabled(), nogil=True, fastmath=True)
 
-#: parts of at most this many vertices are not dissected further
-LEAF = 32
+#: parts of at most this many vertices are not dissected further. Measured: dissecting down to
+#: single vertices gives the fastest solves; larger leaves in their given order, or ordered by
+#: minimum degree (less fill), give more and smaller supernodes, whose overhead costs more than
+#: the fill saved (90k triangles: 7.2 ms against 7.9-9.2 ms per solve)
+LEAF = 1
 #: columns per panel of the dense partial factorisation of a front
 PANEL = 32
 
@@ -44,6 +47,20 @@ def _bfs_levels(sub, indptr, indices, mark, stamp, start, level, queue):
                 queue[tail] = u
                 tail += 1
     return queue[tail - 1]
+
+
+@_jit
+def _split_between_ties(key, order):
+    """Where to halve the sorted part: the position nearest the middle, within its middle fifth,
+    where the key changes (vertices on one layer of a regular grid stay on one side), else the
+    middle."""
+    m = len(order)
+    half = m // 2
+    for off in range(m // 10 + 1):
+        for i in (half - off, half + off):
+            if 0 < i < m and key[order[i - 1]] < key[order[i]]:
+                return i
+    return half
 
 
 @_jit
@@ -94,10 +111,10 @@ def nested_dissection(indptr, indices, coords, leaf):
                 lv = level[sub[i]]
                 key[i] = lv if lv >= 0 else n + 1.0  # other components: after the reached one
             stamp += 1
-        order = np.argsort(key)
+        order = np.argsort(key, kind="mergesort")
         for i in range(m):
             tmp[i] = sub[order[i]]
-        half = m // 2
+        half = _split_between_ties(key, order)
         mark_a, mark_b = stamp, stamp + 1
         stamp += 2
         for i in range(m):
@@ -623,6 +640,26 @@ def _make_passes(K):
         t0, t1, t2 = _column_buffers(order, first)
         for s in order:
             f, c, m, r, blk, below = _supernode(s, first, rp, rows, lp, lx)
+            if c == 1:  # one column (most supernodes at the leaves of the tree): no buffers
+                inv = 1.0 / blk[0]
+                y0 = x[f, 0] * inv
+                y1 = x[f, 1] * inv if K > 1 else 0.0
+                y2 = x[f, 2] * inv if K > 2 else 0.0
+                x[f, 0] = y0
+                if K > 1:
+                    x[f, 1] = y1
+                if K > 2:
+                    x[f, 2] = y2
+                for i in range(1, m):
+                    li = blk[i]
+                    ri = r[i]
+                    y = x if me < 0 or owner[ri] == me else acc
+                    y[ri, 0] -= li * y0
+                    if K > 1:
+                        y[ri, 1] -= li * y1
+                    if K > 2:
+                        y[ri, 2] -= li * y2
+                continue
             _columns_out(x, f, c, t0, t1, t2)
             for i in range(c):  # the dense triangle, by rows
                 start = i * (i + 1) // 2
@@ -670,6 +707,25 @@ def _make_passes(K):
         t0, t1, t2 = _column_buffers(order, first)
         for s in order:
             f, c, m, r, blk, below = _supernode(s, first, rp, rows, lp, lx)
+            if c == 1:
+                y0 = x[f, 0]
+                y1 = x[f, 1] if K > 1 else 0.0
+                y2 = x[f, 2] if K > 2 else 0.0
+                for i in range(1, m):
+                    li = blk[i]
+                    ri = r[i]
+                    y0 -= li * x[ri, 0]
+                    if K > 1:
+                        y1 -= li * x[ri, 1]
+                    if K > 2:
+                        y2 -= li * x[ri, 2]
+                inv = 1.0 / blk[0]
+                x[f, 0] = y0 * inv
+                if K > 1:
+                    x[f, 1] = y1 * inv
+                if K > 2:
+                    x[f, 2] = y2 * inv
+                continue
             _columns_out(x, f, c, t0, t1, t2)
             for i in range(c, m):  # the rows below
                 lr = blk[below + (i - c) * c : below + (i - c + 1) * c]
