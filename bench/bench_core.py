@@ -9,7 +9,9 @@ loading them from a disk cache.
     .venv/bin/python bench/bench_core.py            # 90k triangles, 48k-vertex tets, horse surface
     .venv/bin/python bench/bench_core.py --quick    # small sizes (seconds)
 
-Configurations: "baseline" = numpy path + SciPy SuperLU (a straightforward implementation),
+Configurations: "plain" = a straightforward implementation independent of the engine
+(bench/straightforward.py: numpy, SciPy assembly and SuperLU; the yardstick: "x plain" is its
+single frame over the configuration's), "baseline" = the engine's numpy path + SciPy SuperLU,
 "numpy" = numpy path + cholespy (the engine before the compiled pass), "cholespy" = one compiled
 pass per frame + cholespy, with unknowns private to one simplex condensed out (Surface mode's
 apexes), "supernodal" = the same on the compiled supernodal factor; kernels in a disk cache, as the
@@ -41,6 +43,8 @@ QUICK = {
     "tri 10k": ("tri", (200, 50), None, None),
     "tet 5k": ("tet", (40, 12, 11), None, None),
 }
+#: the straightforward implementation (bench/straightforward.py), independent of the engine
+PLAIN = "plain"
 CONFIGS = {  # name: (kernel, solver, condense unknowns private to one simplex)
     "baseline": ("numpy", "superlu", False),
     "numpy": ("numpy", "cholesky", False),
@@ -91,6 +95,7 @@ def run_case(kind, size, frames):
     (compiling the kernels happens before, on a tiny mesh: see the warm-up table).
     """
     import numpy as np
+    from straightforward import StraightforwardARAP
 
     from core import ARAPInterpolator
     from core.engine import condensation, jit
@@ -125,8 +130,17 @@ def run_case(kind, size, frames):
         res[config] = {"setup": min(setup), "backend": morphs[config]._system.factor.backend,
                        "auto": kernel == "compiled" and morphs[config]._system.factor.backend == auto,
                        "rhs": [], "solve": [], "frame": [], "loop": [], "frames": []}
+    setup = []
+    for _ in range(2):
+        plain = None
+        t0 = time.perf_counter()
+        plain = StraightforwardARAP(p, q, t)
+        setup.append(time.perf_counter() - t0)
+    res[PLAIN] = {"setup": min(setup), "backend": "superlu", "auto": False,
+                  "rhs": [], "solve": [], "frame": [], "loop": [], "frames": []}
     ts = np.linspace(0.05, 0.95, frames)
     rhs = {c: m._rhs_forward(0.3)[m._system.free] for c, m in morphs.items()}
+    plain_rhs = plain.rhs(0.3)
     for x in ts:
         for c, m in morphs.items():
             r = res[c]
@@ -140,6 +154,17 @@ def run_case(kind, size, frames):
             r["rhs"].append(t1 - t0)
             r["solve"].append(t2 - t1)
             r["frame"].append(t3 - t2)
+        r = res[PLAIN]
+        t0 = time.perf_counter()
+        plain.rhs(x)
+        t1 = time.perf_counter()
+        plain.solve(plain_rhs, x)
+        t2 = time.perf_counter()
+        plain(x)
+        t3 = time.perf_counter()
+        r["rhs"].append(t1 - t0)
+        r["solve"].append(t2 - t1)
+        r["frame"].append(t3 - t2)
     for _ in range(2):  # frames() (the first call measures its block width) against a loop
         for c, m in morphs.items():
             t0 = time.perf_counter()
@@ -150,9 +175,17 @@ def run_case(kind, size, frames):
             t2 = time.perf_counter()
             res[c]["loop"].append((t1 - t0) / frames)
             res[c]["frames"].append((t2 - t1) / frames)
+        t0 = time.perf_counter()
+        for x in ts:
+            plain(x)
+        res[PLAIN]["loop"].append((time.perf_counter() - t0) / frames)
+    res[PLAIN]["frames"] = res[PLAIN]["loop"]  # it has no frames(): a loop
     out = {}
     for c, r in res.items():
         out[c] = {k: 1e3 * float(np.median(v)) for k, v in r.items() if isinstance(v, list)}
+        if c == PLAIN:
+            out[c].update(setup=r["setup"], backend=r["backend"], auto=False, block=1, flips=0)
+            continue
         out[c].update(setup=r["setup"], backend=r["backend"], auto=r["auto"], block=morphs[c]._block_frames,
                       flips=int(morphs[c].flipped(0.5)) - len(morphs[c].flipped_input))
     peak = resource.getrusage(resource.RUSAGE_SELF).ru_maxrss / 1024.0
@@ -216,7 +249,7 @@ def main():
     print(f"ARAP Morph core benchmark -- {time.strftime('%Y-%m-%d')}, {platform.machine()}, "
           f"{os.cpu_count()} cores, Python {platform.python_version()}, one BLAS thread")
     hdr = (f"{'case':<14} {'config':<10} {'factor':<10} {'setup s':>7} {'rhs ms':>7} {'solve ms':>8} "
-           f"{'frame ms':>8} {'x base':>6} {'loop ms':>7} {'frames()':>8} {'block':>5} {'flips':>5} {'target':>14}")
+           f"{'frame ms':>8} {'x plain':>7} {'loop ms':>7} {'frames()':>8} {'block':>5} {'flips':>5} {'target':>14}")
     print(hdr)
     print("-" * len(hdr))
     env = dict(os.environ, OPENBLAS_NUM_THREADS="1", OMP_NUM_THREADS="1", MKL_NUM_THREADS="1")
@@ -226,11 +259,11 @@ def main():
             capture_output=True, text=True, check=True, env=env,
         )
         r = json.loads(out.stdout.strip().splitlines()[-1])
-        base = r["configs"]["baseline"]["frame"]
+        base = r["configs"][PLAIN]["frame"]
         for config, c in r["configs"].items():
             target = f"<={tset}s <={tframe:g}ms" if tset and c["auto"] else ""
             print(f"{name:<14} {config:<10} {c['backend']:<10} {c['setup']:>7.2f} {c['rhs']:>7.2f} "
-                  f"{c['solve']:>8.2f} {c['frame']:>8.2f} {base / c['frame']:>6.1f} {c['loop']:>7.2f} "
+                  f"{c['solve']:>8.2f} {c['frame']:>8.2f} {base / c['frame']:>7.1f} {c['loop']:>7.2f} "
                   f"{c['frames']:>8.2f} {c['block']:>5} {c['flips']:>5} {target:>14}", flush=True)
         print(f"{'':<14} {r['n']} vertices, {r['m']} simplices, peak {r['peak_mb']:.0f} MB (all configurations)")
     if jit.available():

@@ -7,9 +7,10 @@ import pytest
 from core.engine import jit
 from core.engine.affine import rotation_2d
 from core.engine.frame_blocks import (
+    FrameSchedule,
     concurrent_frames,
     frames_in_blocks,
-    frames_overlapped_if_faster,
+    looped_frames,
     overlapped_frames,
 )
 from core.engine.primitives import triangle_grid
@@ -89,8 +90,9 @@ def test_overlapped_frames_pair_every_right_hand_side_with_its_frame():
     ts = np.linspace(-0.5, 1.5, 7)
     out = np.empty((len(ts), 2, 1))
 
-    def finish(b, t, row):
-        row[0] = b + t
+    def finish(b, chunk, row):
+        assert len(chunk) == 1
+        row[0] = b + chunk[0]
 
     overlapped_frames(ts, lambda t: np.array([[t], [2.0 * t]]), finish, out)
     np.testing.assert_array_equal(out[:, :, 0], np.column_stack([2.0 * ts, 3.0 * ts]))
@@ -103,7 +105,9 @@ def test_overlapped_frames_pass_on_an_error_of_the_worker():
         return np.zeros((1, 1))
 
     with pytest.raises(ValueError, match="bad frame"):
-        overlapped_frames(np.array([0.0, 1.0]), rhs, lambda b, t, row: None, np.empty((2, 1, 1)))
+        overlapped_frames(np.array([0.0, 1.0]), rhs, lambda b, chunk, row: None, np.empty((2, 1, 1)))
+    with pytest.raises(ValueError, match="one by one"):
+        overlapped_frames(np.array([0.0, 1.0]), rhs, lambda b, chunk, row: None, np.empty((2, 1, 1)), width=2)
 
 
 @pytest.mark.parametrize("anchor, ncomp", [(None, 3), (3, 3), (None, 1), (3, 1)])
@@ -130,50 +134,91 @@ def test_compiled_gauge_agrees_with_numpy(monkeypatch, anchor, ncomp):
             np.testing.assert_allclose(system.centroids(placed[True])[c], goal.centroids[c], atol=1e-12)
 
 
-def test_concurrent_frames_pair_every_right_hand_side_with_its_frame():
-    """Whole frames in two threads: frame i still gets finish(rhs(t_i), t_i) in its own row, and
-    both workers really ran (a frame waits until the other thread has started one)."""
+def _chunk_finish(rows=2):
+    """A finish for the frame-schedule functions: each frame i of a chunk gets its right-hand
+    side's columns i d .. (i + 1) d plus its t; records the chunk lengths and threads."""
+    seen = {"widths": [], "threads": set()}
+    lock = threading.Lock()
+
+    def finish(b, chunk, place):
+        with lock:
+            seen["widths"].append(len(chunk))
+            seen["threads"].add(threading.get_ident())
+        assert b.shape == (rows, len(chunk)) and place.shape[0] == len(chunk)
+        for i, t in enumerate(chunk):
+            place[i, :, 0] = b[:, i] + t
+
+    return finish, seen
+
+
+@pytest.mark.parametrize("width", [1, 2, 3])
+def test_concurrent_frames_pair_every_right_hand_side_with_its_frame(width):
+    """Whole chunks of frames in two threads: frame i still gets rhs(t_i) + t_i in its own row,
+    and both workers really ran (a chunk waits until the other thread has started one)."""
     ts = np.linspace(-0.5, 1.5, 9)
     out = np.full((len(ts), 2, 1), np.nan)
-    threads, lock, second = set(), threading.Lock(), threading.Event()
+    record, seen = _chunk_finish()
+    second = threading.Event()
 
-    def finish(b, t, row):
-        with lock:
-            threads.add(threading.get_ident())
-            if len(threads) == 2:
-                second.set()
+    def finish(b, chunk, place):
+        record(b, chunk, place)
+        if len(seen["threads"]) == 2:
+            second.set()
         assert second.wait(10), "the frames were not computed in two threads"
-        row[0] = b + t
 
-    concurrent_frames(ts, lambda t: np.array([[t], [2.0 * t]]), finish, out)
+    concurrent_frames(ts, lambda t: np.array([[t], [2.0 * t]]), finish, out, width)
     np.testing.assert_array_equal(out[:, :, 0], np.column_stack([2.0 * ts, 3.0 * ts]))
-    assert len(threads) == 2
+    widths = [width] * (9 // width) + ([9 % width] if 9 % width else [])
+    assert len(seen["threads"]) == 2 and sorted(seen["widths"]) == sorted(widths)
 
 
 def test_concurrent_frames_pass_on_an_error_of_a_worker():
-    def finish(b, t, row):
-        if t > 0.5:
+    def finish(b, chunk, row):
+        if chunk[0] > 0.5:
             raise ValueError("bad frame")
 
     with pytest.raises(ValueError, match="bad frame"):
-        concurrent_frames(np.array([0.0, 1.0]), lambda t: None, finish, np.empty((2, 1, 1)))
+        concurrent_frames(np.array([0.0, 1.0]), lambda t: np.zeros((1, 1)), finish, np.empty((2, 1, 1)))
+
+
+def test_looped_frames_in_chunks_stack_the_right_hand_sides():
+    ts = np.linspace(0.0, 1.0, 7)
+    out = np.full((len(ts), 2, 1), np.nan)
+    finish, seen = _chunk_finish()
+    looped_frames(ts, lambda t: np.array([[t], [2.0 * t]]), finish, out, 2)
+    np.testing.assert_array_equal(out[:, :, 0], np.column_stack([2.0 * ts, 3.0 * ts]))
+    assert seen["widths"] == [2, 2, 2, 1]
 
 
 @pytest.mark.parametrize("concurrent", [False, True])
-@pytest.mark.parametrize("overlap", [None, True, False])
-def test_frames_overlapped_if_faster_fill_every_frame_and_decide_once(overlap, concurrent):
-    ts = np.linspace(0.0, 1.0, 9)
-    out = np.full((len(ts), 1, 1), np.nan)
+def test_frame_schedule_measures_over_calls_then_keeps_its_choice(concurrent, monkeypatch):
+    """The trials (14 frames with concurrency, 8 without) may span calls; every frame is filled
+    right on the way; once decided, the choice stays, and only a clear win beats the loop."""
+    from core.engine import frame_blocks
 
-    def finish(b, t, row):
-        row[0] = b
-
-    choice = frames_overlapped_if_faster(ts, lambda t: np.array([[3.0 * t]]), finish, out, overlap, concurrent)
-    np.testing.assert_array_equal(out[:, 0, 0], 3.0 * ts)
-    assert choice in ((True, False, "concurrent") if concurrent else (True, False)) if overlap is None else (
-        choice is overlap)
-    # too few frames to measure: looped, still undecided
-    assert frames_overlapped_if_faster(ts[:3], lambda t: np.array([[t]]), finish, out[:3]) is None
+    schedule = FrameSchedule(concurrent)
+    finish, seen = _chunk_finish(rows=1)
+    ts = np.linspace(0.0, 1.0, 5)
+    for call in range(4):
+        out = np.full((len(ts), 1, 1), np.nan)
+        schedule.run(ts + call, lambda t: np.array([[3.0 * t]]), finish, out)
+        np.testing.assert_array_equal(out[:, 0, 0], 4.0 * (ts + call))
+    assert schedule.choice in frame_blocks.WAYS and not schedule.trials
+    tried = {"loop", "overlapped", "pairs"} | ({"concurrent", "concurrent pairs"} if concurrent else set())
+    assert set(schedule.cost) == tried
+    assert schedule.width == frame_blocks.WAYS[schedule.choice][1]
+    # a way 5% cheaper than the loop does not win
+    slow = FrameSchedule(concurrent, cost={w: 1.0 for w in frame_blocks.WAYS if concurrent or "concurrent" not in w})
+    slow.cost["pairs"] = 0.95
+    slow.run(ts[:1], lambda t: np.array([[3.0 * t]]), finish, np.empty((1, 1, 1)))
+    assert slow.choice == "loop"
+    slow = FrameSchedule(concurrent, cost=dict(slow.cost, pairs=0.5))
+    slow.run(ts[:1], lambda t: np.array([[3.0 * t]]), finish, np.empty((1, 1, 1)))
+    assert slow.choice == "pairs" and slow.width == 2
+    # too few frames for the next trial: looped, still undecided
+    fresh = FrameSchedule(concurrent)
+    fresh.run(ts[:1], lambda t: np.array([[t]]), finish, np.empty((1, 1, 1)))
+    assert fresh.choice is None and fresh.cost == {}
 
 
 def test_compiled_assembly_of_h_equals_scipys(monkeypatch):

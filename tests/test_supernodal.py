@@ -49,7 +49,7 @@ def test_solutions_equal_superlu_for_any_number_of_columns(case, use_coords):
     f = _factor(h, coords if use_coords else None)
     ref = SPDFactor(h, backend="superlu")
     rng = np.random.default_rng(0)
-    for k in (1, 2, 3, 4, 7):
+    for k in (1, 2, 3, 4, 6, 7):  # 4 and 6: two groups in one pass; 7: blocks of 3
         b = rng.normal(size=(h.shape[0], k))
         x = f.solve(b)
         np.testing.assert_allclose(x, ref.solve(b), rtol=0, atol=1e-10 * np.abs(x).max())
@@ -149,15 +149,18 @@ def test_a_morph_on_the_supernodal_factor_equals_cholespy_and_keeps_its_endpoint
     np.testing.assert_allclose(fast(1.0), q, rtol=0, atol=1e-10 * diag)
 
 
-def test_concurrent_frames_of_a_morph_equal_a_loop_also_with_cut_rows():
+def test_frames_of_a_morph_equal_a_loop_every_way_also_with_cut_rows():
+    from core.engine.frame_blocks import WAYS, FrameSchedule
+
     p, t = tetra_box(10, 3, 3, (4.0, 1.0, 1.0))
     q = bend(twist(p, 1.0), 1.5)
     m = ARAPInterpolator(p, q, t, solver="supernodal", kernel="compiled")
     ts = np.linspace(0.0, 1.0, 12)
     loop = np.array([m(x) for x in ts])
-    m._overlap = "concurrent"  # whole frames two at a time, as frames() chooses when that pays
-    np.testing.assert_array_equal(m.frames(ts), loop)
-    np.testing.assert_array_equal(m.frames(ts, rows=17), loop[:, :17])
+    for way in WAYS:  # as frames() may choose: e.g. whole frames or pairs two at a time
+        m._schedule = FrameSchedule(True, choice=way)
+        np.testing.assert_allclose(m.frames(ts), loop, rtol=0, atol=1e-13)
+        np.testing.assert_allclose(m.frames(ts, rows=17), loop[:, :17], rtol=0, atol=1e-13)
 
 
 def test_solves_loaded_from_a_disk_cache_keep_their_column_counts(tmp_path):
@@ -243,7 +246,7 @@ def test_solves_on_two_threads_equal_solves_on_one(monkeypatch):
     two = _factor(h, coords)
     assert one._parts is None and two._parts is not None
     rng = np.random.default_rng(5)
-    for k in (1, 2, 3, 5):
+    for k in (1, 2, 3, 5, 4, 6):
         b = rng.normal(size=(h.shape[0], k))
         x = two.solve(b)
         np.testing.assert_allclose(x, one.solve(b), rtol=0, atol=1e-12 * np.abs(x).max())

@@ -3,19 +3,22 @@ one right-hand side): measured, because whether solving several right-hand sides
 depends on the factorisation and the machine.
 
 Used by ARAPInterpolator.frames and ARAPSequence.frames. With the compiled right-hand side,
-frames are instead overlapped (overlapped_frames): the next frame's right-hand side is built on
-the second core while this one is back-substituted -- or, when the factor's solve releases the
-GIL too (the supernodal factor), two whole frames are computed at once (concurrent_frames).
+a FrameSchedule picks by measurement among: a plain loop; the next frame's right-hand side built
+on the second core while this one is back-substituted (overlapped_frames); frames in pairs, two
+right-hand sides solved in one pass over the factor (which streams it from memory once for both);
+and, when the factor's solve releases the GIL too (the supernodal factor), two whole frames or
+pairs computed at once (concurrent_frames).
 """
 import threading
 import time
 from concurrent.futures import ThreadPoolExecutor
+from dataclasses import dataclass, field
 
 import numpy as np
 
 from .core_use import using_second_core
 
-__all__ = ["frames_in_blocks", "overlapped_frames", "concurrent_frames", "frames_overlapped_if_faster"]
+__all__ = ["frames_in_blocks", "looped_frames", "overlapped_frames", "concurrent_frames", "FrameSchedule"]
 
 #: frames in flight at once in concurrent_frames
 WORKERS = 2
@@ -53,16 +56,39 @@ def frames_in_blocks(ts, solve_block, out, widest, width=None):
     return width
 
 
-def overlapped_frames(ts, rhs, finish, out):
-    """Fill out[i] by finish(rhs(ts[i]), ts[i], out[i : i + 1]) (which writes its frame there),
-    building the right-hand side of frame i + 1 in a worker thread while frame i is
-    back-substituted and placed.
+def _stacked(rhs, ts):
+    """The right-hand sides of the frames ts side by side (n, len(ts) d): one solver call."""
+    if len(ts) == 1:
+        return rhs(ts[0])
+    first = rhs(ts[0])
+    b = np.empty((first.shape[0], len(ts) * first.shape[1]))
+    d = first.shape[1]
+    b[:, :d] = first
+    for i in range(1, len(ts)):
+        b[:, i * d : (i + 1) * d] = rhs(ts[i])
+    return b
+
+
+def looped_frames(ts, rhs, finish, out, width=1):
+    """Fill out[i] in chunks of `width` frames: finish(b, chunk, out[chunk]) with b their
+    right-hand sides rhs(t) side by side (finish writes the chunk's frames)."""
+    for i in range(0, len(ts), width):
+        chunk = ts[i : i + width]
+        finish(_stacked(rhs, chunk), chunk, out[i : i + len(chunk)])
+
+
+def overlapped_frames(ts, rhs, finish, out, width=1):
+    """Fill out[i] by finish(rhs(ts[i]), ts[i : i + 1], out[i : i + 1]) (which writes its frame
+    there), building the right-hand side of frame i + 1 in a worker thread while frame i is
+    back-substituted and placed (frames one by one: width must be 1).
 
     The two overlap only if rhs releases the GIL for its work (the compiled pass does, and the
     factor's solve keeps the GIL for its whole call): the worker signals when it has started, so
     that the main thread enters the solve only once the worker is inside the compiled pass.
     Same numbers as a loop of single frames.
     """
+    if width != 1:
+        raise ValueError("overlapped_frames computes frames one by one")
     if len(ts) == 0:
         return
 
@@ -78,54 +104,79 @@ def overlapped_frames(ts, rhs, finish, out):
                 started = threading.Event()
                 pending = pool.submit(started_rhs, ts[i + 1], started)
                 started.wait()
-            finish(b, ts[i], out[i : i + 1])
+            finish(b, ts[i : i + 1], out[i : i + 1])
 
 
-def concurrent_frames(ts, rhs, finish, out):
-    """Fill out[i] by finish(rhs(ts[i]), ts[i], out[i : i + 1]) with WORKERS frames computed at
-    once in worker threads, each frame whole (right-hand side, solve and placement). Pays only if
-    both rhs and the solve in finish release the GIL; finish must be safe to run in two threads
-    at once (its own scratch per thread). Same numbers as a loop of single frames."""
+def concurrent_frames(ts, rhs, finish, out, width=1):
+    """Fill out like looped_frames, WORKERS chunks of `width` frames computed at once in worker
+    threads, each chunk whole (right-hand sides, solve and placement). Pays only if both rhs and
+    the solve in finish release the GIL; finish must be safe to run in two threads at once (its
+    own scratch per thread). Same numbers as a loop of single frames."""
     if len(ts) == 0:
         return
 
-    def frame(i):
-        finish(rhs(ts[i]), ts[i], out[i : i + 1])
+    def chunk(i):
+        part = ts[i : i + width]
+        finish(_stacked(rhs, part), part, out[i : i + len(part)])
 
     with using_second_core(), ThreadPoolExecutor(WORKERS, thread_name_prefix="arap-frame") as pool:
-        for done in [pool.submit(frame, i) for i in range(len(ts))]:
+        for done in [pool.submit(chunk, i) for i in range(0, len(ts), width)]:
             done.result()  # re-raises a worker's exception here
 
 
-def _looped_frames(ts, rhs, finish, out):
-    for i, t in enumerate(ts):
-        finish(rhs(t), t, out[i : i + 1])
+#: the ways a FrameSchedule tries: name -> (function, frames per chunk)
+WAYS = {
+    "loop": (looped_frames, 1),
+    "overlapped": (overlapped_frames, 1),
+    "pairs": (looped_frames, 2),
+    "concurrent": (concurrent_frames, 1),
+    "concurrent pairs": (concurrent_frames, 2),
+}
+#: frames each trial measures (two chunks, or one round of WORKERS chunks at once)
+TRIAL_FRAMES = {"loop": 2, "overlapped": 2, "pairs": 4, "concurrent": 2, "concurrent pairs": 4}
 
 
-def frames_overlapped_if_faster(ts, rhs, finish, out, overlap=None, concurrent=False):
-    """Fill out like overlapped_frames -- overlapped, concurrent or as a plain loop; return the choice.
+@dataclass
+class FrameSchedule:
+    """How frames() computes its frames with the compiled right-hand side: the way of WAYS that
+    measured cheapest per frame on the first frames, kept for every later call.
 
-    concurrent: the solve in finish releases the GIL, so concurrent_frames (whole frames at once)
-    is a candidate too.
-    overlap: the choice of an earlier call (False: a loop, True: overlapped_frames, "concurrent":
-    concurrent_frames), or None: measure it on these frames -- two frames looped, two overlapped
-    (and, if concurrent, two concurrent: 7 frames decide); the cheapest per frame is kept if it is
-    clearly (>= 10%) cheaper than the loop. Overlapping pays when a core is free; on a machine
-    whose cores are all busy, handing the GIL between threads costs more than it saves. Returns
-    None while too few frames came to decide.
+    The trials run in order over the first frames of one call or of several (a call too short
+    for the next trial loops its frames meanwhile): a loop, overlapped, pairs and -- if
+    `concurrent` (the solve releases the GIL) -- concurrent frames and concurrent pairs. The
+    cheapest is chosen if it is clearly (>= 10%) cheaper per frame than the loop. Overlapping and
+    concurrency pay when a core is free; on a machine whose cores are all busy, handing the GIL
+    between threads costs more than it saves, and only pairs may still win.
     """
-    ways = {False: _looped_frames, True: overlapped_frames, "concurrent": concurrent_frames}
-    trials = [(False, 2), (True, 2)] + ([("concurrent", 2)] if concurrent else [])
-    if overlap is not None or len(ts) < sum(k for _, k in trials) + 1:
-        ways[overlap or False](ts, rhs, finish, out)
-        return overlap
-    start, cost = 0, {}
-    for way, k in trials:
-        t0 = time.perf_counter()
-        ways[way](ts[start : start + k], rhs, finish, out[start : start + k])
-        cost[way] = (time.perf_counter() - t0) / k
-        start += k
-    best = min(cost, key=cost.get)
-    overlap = best if cost[best] < 0.9 * cost[False] else False
-    ways[overlap](ts[start:], rhs, finish, out[start:])
-    return overlap
+
+    concurrent: bool = False
+    choice: str | None = None
+    cost: dict = field(default_factory=dict)
+
+    @property
+    def trials(self):
+        ways = ["loop", "overlapped", "pairs"] + (["concurrent", "concurrent pairs"] if self.concurrent else [])
+        return [w for w in ways if w not in self.cost]
+
+    @property
+    def width(self):
+        """Frames per solver call of the choice (1 while undecided)."""
+        return WAYS[self.choice][1] if self.choice else 1
+
+    def run(self, ts, rhs, finish, out):
+        """Fill out[i] = frame ts[i]: finish(b, chunk, out[chunk]) gets the chunk's right-hand
+        sides rhs(t) side by side (rhs and finish as for looped_frames)."""
+        start = 0
+        while self.choice is None and self.trials and len(ts) - start >= TRIAL_FRAMES[self.trials[0]]:
+            way = self.trials[0]
+            k = TRIAL_FRAMES[way]
+            fn, width = WAYS[way]
+            t0 = time.perf_counter()
+            fn(ts[start : start + k], rhs, finish, out[start : start + k], width)
+            self.cost[way] = (time.perf_counter() - t0) / k
+            start += k
+        if self.choice is None and not self.trials:
+            best = min(self.cost, key=self.cost.get)
+            self.choice = best if self.cost[best] < 0.9 * self.cost["loop"] else "loop"
+        fn, width = WAYS[self.choice or "loop"]
+        fn(ts[start:], rhs, finish, out[start:], width)

@@ -38,7 +38,7 @@ from .affine import (
     proper_svd,
     rotation_2d,
 )
-from .frame_blocks import frames_in_blocks, frames_overlapped_if_faster
+from .frame_blocks import FrameSchedule, frames_in_blocks
 from .linear_solve import SPDFactor
 from .quality import count_flipped, rigidity_error
 from .reference_system import WEIGHTINGS, Placement, ReferenceEnergy, ReferenceSystem
@@ -254,7 +254,7 @@ class ARAPInterpolator:
         compiled = kernel == "compiled" or (kernel == "auto" and jit.worth_compiling(len(s)))
         self.kernel = "compiled" if compiled and rotation == "polar" else "numpy"
         self._block_frames = None  # frames per solve() call, measured by frames()
-        self._overlap = None  # compiled: overlap right-hand sides and solves in frames()? measured there
+        self._schedule = None  # compiled: how frames() computes its frames, measured there (FrameSchedule)
 
         diag = float(np.linalg.norm(np.ptp(np.vstack([p, q]), axis=0)))
         scale = max(diag, np.finfo(float).tiny)
@@ -380,9 +380,10 @@ class ARAPInterpolator:
         """V(t) for every t in ts, (k, n, d); rows: only the first `rows` vertices of each frame,
         (k, rows, d) (e.g. the surface of a Surface-mode tet mesh, without its apexes).
 
-        With the compiled pass, frame i + 1's right-hand side is built on a second core while
-        frame i is back-substituted (core.engine.frame_blocks.overlapped_frames) where the first
-        long enough call measured that to pay, else frames are looped. Otherwise
+        With the compiled pass, the first frames measure how to compute the rest
+        (core.engine.frame_blocks.FrameSchedule): a loop, the next right-hand side built on a
+        second core during each solve, pairs of frames per solve, or two frames or pairs at
+        once. Otherwise
         non-symmetric morphs may back-substitute several frames per solver call: the first long
         enough call measures whether that pays (core.engine.frame_blocks), later calls use the
         width found (1: a loop of morph(t)).
@@ -399,20 +400,22 @@ class ARAPInterpolator:
         out = np.empty((len(ts), rows, d))
         if self.kernel == "compiled":
             free = self._system.free
-            scratch = threading.local()  # one frame's scratch per thread when rows are cut
+            scratch = threading.local()  # one chunk's scratch per thread when rows are cut
 
-            def finish(b, t, row):
+            def finish(b, chunk, place):
                 if rows == n:
-                    self._back_substitute(b, [t], row)
+                    self._back_substitute(b, chunk, place)
                     return
-                if not hasattr(scratch, "whole"):
-                    scratch.whole = np.empty((1, n, d))
-                self._back_substitute(b, [t], scratch.whole)
-                row[0] = scratch.whole[0, :rows]
+                whole = scratch.__dict__.get("whole")
+                if whole is None or len(whole) != len(chunk):
+                    whole = scratch.whole = np.empty((len(chunk), n, d))
+                self._back_substitute(b, chunk, whole)
+                place[:] = whole[:, :rows]
 
-            self._overlap = frames_overlapped_if_faster(ts, lambda t: self._rhs_forward(t)[free], finish, out,
-                                                        self._overlap, self._system.factor.releases_gil)
-            self._block_frames = 1
+            if self._schedule is None:
+                self._schedule = FrameSchedule(self._system.factor.releases_gil)
+            self._schedule.run(ts, lambda t: self._rhs_forward(t)[free], finish, out)
+            self._block_frames = self._schedule.width
             return out
         widest = max(1, self._system.block_columns // d)
         solve_block = self._solve_block if rows == n else lambda chunk: self._solve_block(chunk)[:, :rows]

@@ -41,7 +41,7 @@ import numpy as np
 
 from . import jit
 from .affine import batched_det, batched_inv, edge_matrices, polar_decomposition
-from .frame_blocks import frames_in_blocks, frames_overlapped_if_faster
+from .frame_blocks import FrameSchedule, frames_in_blocks
 from .key_splines import KeySpline
 from .quality import count_flipped, rigidity_error, signed_volumes
 from .reference_system import Placement, ReferenceEnergy, ReferenceSystem
@@ -290,7 +290,7 @@ class ARAPSequence:
         if isinstance(anchor, int):
             self._anchor_table = self.spline.table(keys[:, anchor])
         self._block_frames = None  # frames per solver call, measured by frames()
-        self._overlap = None  # compiled: overlap right-hand sides and solves in frames()? measured there
+        self._schedule = None  # compiled: how frames() computes its frames, measured there (FrameSchedule)
         self._setup_pass(kernel)
 
     def _setup_pass(self, kernel):
@@ -385,18 +385,23 @@ class ARAPSequence:
         return self._solve_block([t])[0]
 
     def frames(self, ts):
-        """V(t) for every t in ts, (len(ts), n, d): overlapped on two cores with the compiled pass,
-        else several frames may share one solver call (both as for ARAPInterpolator.frames)."""
+        """V(t) for every t in ts, (len(ts), n, d): as a measured FrameSchedule computes them with
+        the compiled pass, else several frames may share one solver call (both as for
+        ARAPInterpolator.frames)."""
         ts = np.asarray(ts, dtype=np.float64).ravel()
         if not np.all(np.isfinite(ts)):
             raise ValueError("every t must be a finite number")
         n, d = self.keys.shape[1:]
         out = np.empty((len(ts), n, d))
-        if self._pass is not None:  # compiled: overlap each frame's right-hand side with the last one's solve
-            self._overlap = frames_overlapped_if_faster(
-                ts, lambda t: self._rhs([t]), lambda b, t, row: self._system.positions(b, [self._placement(t)], row),
-                out, self._overlap, self._system.factor.releases_gil)
-            self._block_frames = 1
+        if self._pass is not None:  # compiled: a measured FrameSchedule
+            if self._schedule is None:
+                self._schedule = FrameSchedule(self._system.factor.releases_gil)
+
+            def finish(b, chunk, place):
+                self._system.positions(b, [self._placement(t) for t in chunk], place)
+
+            self._schedule.run(ts, lambda t: self._rhs([t]), finish, out)
+            self._block_frames = self._schedule.width
             return out
         widest = max(1, self._system.block_columns // d)
         self._block_frames = frames_in_blocks(ts, self._solve_block, out, widest, self._block_frames)

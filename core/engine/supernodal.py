@@ -168,26 +168,27 @@ class SupernodalCholesky:
                     self._two_threads = best[True] < 0.9 * best[False]
 
     def _solve_on_one_thread(self, b, out):
-        self._solves[b.shape[1]](self.first, self.rp, self.rows, self.lp, self.lx, self.perm, b, out)
+        self._solves[_group_width(b.shape[1])](self.first, self.rp, self.rows, self.lp, self.lx, self.perm, b, out)
 
     def _solve_on_two_threads(self, b, out):
-        """out = A^-1 b (n, k <= 3): the two parts' forward substitutions at once (each keeps
-        its updates of the rows above both parts to itself), those rows, then back down."""
-        forward, back = self._passes[b.shape[1]]
+        """out = A^-1 b (n, G K): the two parts' forward substitutions at once (each keeps its
+        updates of the rows above both parts to itself), those rows, then back down."""
+        k = _group_width(b.shape[1])
+        forward, back = self._passes[k]
         part_a, part_b, top, owner, top_rows, down_a, down_b, down_top = self._parts
         blocks = self.first, self.rp, self.rows, self.lp, self.lx
-        x = np.ascontiguousarray(b[self.perm])
+        x = _grouped(b[self.perm], k)
         acc_a, acc_b = np.zeros_like(x), np.zeros_like(x)
         other = _second_thread().submit(forward, part_a, *blocks, x, acc_a, owner, 1)
         forward(part_b, *blocks, x, acc_b, owner, 2)
         other.result()
-        x[top_rows] += acc_a[top_rows] + acc_b[top_rows]
+        x[:, top_rows] += acc_a[:, top_rows] + acc_b[:, top_rows]
         forward(top, *blocks, x, x, owner, -1)
         back(down_top, *blocks, x)
         other = _second_thread().submit(back, down_a, *blocks, x)
         back(down_b, *blocks, x)
         other.result()
-        out[self.perm] = x
+        out[self.perm] = x.transpose(1, 0, 2).reshape(self.n, -1)
         return out
 
     @property
@@ -196,16 +197,37 @@ class SupernodalCholesky:
         return len(self.lx)
 
     def solve(self, b, out=None):
-        """x with A x = b for b (n,) or (n, k); into `out` ((n, k), C-contiguous) if given."""
+        """x with A x = b for b (n,) or (n, k); into `out` ((n, k), C-contiguous) if given.
+
+        The columns go through L in groups of 3 or 2 (the widest that divides k; else blocks of
+        3), all groups in one pass: two frames of a 3D morph (k = 6) cost one pass over L, not
+        two."""
         b = np.asarray(b, dtype=np.float64)
         cols = b if b.ndim == 2 else b[:, None]
         x = np.empty(cols.shape) if out is None else out
-        for j in range(0, cols.shape[1], 3):
-            w = min(3, cols.shape[1] - j)
+        k = cols.shape[1]
+        step = k if _group_width(k) > 1 or k == 1 else 3
+        for j in range(0, k, step):
+            w = min(step, k - j)
             bj = np.ascontiguousarray(cols[:, j : j + w])
-            xj = x if w == cols.shape[1] else np.empty((self.n, w))
+            xj = x if w == k else np.empty((self.n, w))
             one = self._parts is None or second_core_busy()  # overlapped frames have the other core
             (self._solve_on_one_thread if one else self._solve_measured)(bj, xj)
             if xj is not x:
                 x[:, j : j + w] = xj
         return x if b.ndim == 2 or out is not None else x[:, 0]
+
+
+def _group_width(k):
+    """The columns per group for k right-hand-side columns: 3 or 2 if it divides k, else k
+    itself when k < 3, else 1."""
+    for width in (3, 2):
+        if k % width == 0:
+            return width
+    return k if k < 3 else 1
+
+
+def _grouped(x, k):
+    """(n, G k) -> (G, n, k), C-contiguous: the layout of the compiled substitutions."""
+    n = x.shape[0]
+    return np.ascontiguousarray(x.reshape(n, -1, k).transpose(1, 0, 2))

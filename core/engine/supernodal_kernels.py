@@ -625,12 +625,14 @@ def _columns_in(x, f, c, t0, t1, t2):
 
 
 def _make_passes(K):
-    """The substitutions for K right-hand-side columns (K a compile-time constant): forward and
-    back over a list of supernodes, and the whole solve. x (n, K) holds the permuted unknowns.
+    """The substitutions for groups of K right-hand-side columns (K a compile-time constant):
+    forward and back over a list of supernodes, and the whole solve. x (G, n, K) holds the
+    permuted unknowns of G groups (e.g. G frames of K coordinates).
 
-    Per supernode, its unknowns are copied out by column (t0, t1, t2: contiguous), solved with
-    its dense triangle, and each row of its block below costs one dot product with them
-    (forward, scattered to the row's unknown) or one update of them (back, gathered)."""
+    Per supernode and group, its unknowns are copied out by column (t0, t1, t2: contiguous),
+    solved with its dense triangle, and each row of its block below costs one dot product with
+    them (forward, scattered to the row's unknown) or one update of them (back, gathered). The
+    groups take turns on each supernode, so its block is read from memory once for all of them."""
 
     @_jit_fast
     def forward(order, first, rp, rows, lp, lx, x, acc, owner, me):
@@ -640,66 +642,69 @@ def _make_passes(K):
         t0, t1, t2 = _column_buffers(order, first)
         for s in order:
             f, c, m, r, blk, below = _supernode(s, first, rp, rows, lp, lx)
-            if c == 1:  # one column (most supernodes at the leaves of the tree): no buffers
-                inv = 1.0 / blk[0]
-                y0 = x[f, 0] * inv
-                y1 = x[f, 1] * inv if K > 1 else 0.0
-                y2 = x[f, 2] * inv if K > 2 else 0.0
-                x[f, 0] = y0
-                if K > 1:
-                    x[f, 1] = y1
-                if K > 2:
-                    x[f, 2] = y2
-                for i in range(1, m):
-                    li = blk[i]
+            for g in range(x.shape[0]):
+                xg = x[g]
+                ag = acc[g]
+                if c == 1:  # one column (most supernodes at the leaves of the tree): no buffers
+                    inv = 1.0 / blk[0]
+                    y0 = xg[f, 0] * inv
+                    y1 = xg[f, 1] * inv if K > 1 else 0.0
+                    y2 = xg[f, 2] * inv if K > 2 else 0.0
+                    xg[f, 0] = y0
+                    if K > 1:
+                        xg[f, 1] = y1
+                    if K > 2:
+                        xg[f, 2] = y2
+                    for i in range(1, m):
+                        li = blk[i]
+                        ri = r[i]
+                        y = xg if me < 0 or owner[ri] == me else ag
+                        y[ri, 0] -= li * y0
+                        if K > 1:
+                            y[ri, 1] -= li * y1
+                        if K > 2:
+                            y[ri, 2] -= li * y2
+                    continue
+                _columns_out(xg, f, c, t0, t1, t2)
+                for i in range(c):  # the dense triangle, by rows
+                    start = i * (i + 1) // 2
+                    lr = blk[start : start + i]
+                    a0, a1, a2 = t0[i], 0.0, 0.0
+                    if K > 1:
+                        a1 = t1[i]
+                    if K > 2:
+                        a2 = t2[i]
+                    for k in range(i):
+                        li = lr[k]
+                        a0 -= li * t0[k]
+                        if K > 1:
+                            a1 -= li * t1[k]
+                        if K > 2:
+                            a2 -= li * t2[k]
+                    inv = 1.0 / blk[start + i]
+                    t0[i] = a0 * inv
+                    if K > 1:
+                        t1[i] = a1 * inv
+                    if K > 2:
+                        t2[i] = a2 * inv
+                for i in range(c, m):  # the rows below
+                    lr = blk[below + (i - c) * c : below + (i - c + 1) * c]
+                    a0, a1, a2 = 0.0, 0.0, 0.0
+                    for k in range(c):
+                        li = lr[k]
+                        a0 += li * t0[k]
+                        if K > 1:
+                            a1 += li * t1[k]
+                        if K > 2:
+                            a2 += li * t2[k]
                     ri = r[i]
-                    y = x if me < 0 or owner[ri] == me else acc
-                    y[ri, 0] -= li * y0
+                    y = xg if me < 0 or owner[ri] == me else ag
+                    y[ri, 0] -= a0
                     if K > 1:
-                        y[ri, 1] -= li * y1
+                        y[ri, 1] -= a1
                     if K > 2:
-                        y[ri, 2] -= li * y2
-                continue
-            _columns_out(x, f, c, t0, t1, t2)
-            for i in range(c):  # the dense triangle, by rows
-                start = i * (i + 1) // 2
-                lr = blk[start : start + i]
-                a0, a1, a2 = t0[i], 0.0, 0.0
-                if K > 1:
-                    a1 = t1[i]
-                if K > 2:
-                    a2 = t2[i]
-                for k in range(i):
-                    li = lr[k]
-                    a0 -= li * t0[k]
-                    if K > 1:
-                        a1 -= li * t1[k]
-                    if K > 2:
-                        a2 -= li * t2[k]
-                inv = 1.0 / blk[start + i]
-                t0[i] = a0 * inv
-                if K > 1:
-                    t1[i] = a1 * inv
-                if K > 2:
-                    t2[i] = a2 * inv
-            for i in range(c, m):  # the rows below
-                lr = blk[below + (i - c) * c : below + (i - c + 1) * c]
-                a0, a1, a2 = 0.0, 0.0, 0.0
-                for k in range(c):
-                    li = lr[k]
-                    a0 += li * t0[k]
-                    if K > 1:
-                        a1 += li * t1[k]
-                    if K > 2:
-                        a2 += li * t2[k]
-                ri = r[i]
-                y = x if me < 0 or owner[ri] == me else acc
-                y[ri, 0] -= a0
-                if K > 1:
-                    y[ri, 1] -= a1
-                if K > 2:
-                    y[ri, 2] -= a2
-            _columns_in(x, f, c, t0, t1, t2)
+                        y[ri, 2] -= a2
+                _columns_in(xg, f, c, t0, t1, t2)
 
     @_jit_fast
     def back(order, first, rp, rows, lp, lx, x):
@@ -707,82 +712,88 @@ def _make_passes(K):
         t0, t1, t2 = _column_buffers(order, first)
         for s in order:
             f, c, m, r, blk, below = _supernode(s, first, rp, rows, lp, lx)
-            if c == 1:
-                y0 = x[f, 0]
-                y1 = x[f, 1] if K > 1 else 0.0
-                y2 = x[f, 2] if K > 2 else 0.0
-                for i in range(1, m):
-                    li = blk[i]
+            for g in range(x.shape[0]):
+                xg = x[g]
+                if c == 1:
+                    y0 = xg[f, 0]
+                    y1 = xg[f, 1] if K > 1 else 0.0
+                    y2 = xg[f, 2] if K > 2 else 0.0
+                    for i in range(1, m):
+                        li = blk[i]
+                        ri = r[i]
+                        y0 -= li * xg[ri, 0]
+                        if K > 1:
+                            y1 -= li * xg[ri, 1]
+                        if K > 2:
+                            y2 -= li * xg[ri, 2]
+                    inv = 1.0 / blk[0]
+                    xg[f, 0] = y0 * inv
+                    if K > 1:
+                        xg[f, 1] = y1 * inv
+                    if K > 2:
+                        xg[f, 2] = y2 * inv
+                    continue
+                _columns_out(xg, f, c, t0, t1, t2)
+                for i in range(c, m):  # the rows below
+                    lr = blk[below + (i - c) * c : below + (i - c + 1) * c]
                     ri = r[i]
-                    y0 -= li * x[ri, 0]
+                    y0 = xg[ri, 0]
+                    y1 = xg[ri, 1] if K > 1 else 0.0
+                    y2 = xg[ri, 2] if K > 2 else 0.0
+                    for k in range(c):
+                        li = lr[k]
+                        t0[k] -= li * y0
+                        if K > 1:
+                            t1[k] -= li * y1
+                        if K > 2:
+                            t2[k] -= li * y2
+                for i in range(c - 1, -1, -1):  # the dense triangle, transposed
+                    start = i * (i + 1) // 2
+                    lr = blk[start : start + i]
+                    inv = 1.0 / blk[start + i]
+                    y0 = t0[i] * inv
+                    y1 = t1[i] * inv if K > 1 else 0.0
+                    y2 = t2[i] * inv if K > 2 else 0.0
+                    t0[i] = y0
                     if K > 1:
-                        y1 -= li * x[ri, 1]
+                        t1[i] = y1
                     if K > 2:
-                        y2 -= li * x[ri, 2]
-                inv = 1.0 / blk[0]
-                x[f, 0] = y0 * inv
-                if K > 1:
-                    x[f, 1] = y1 * inv
-                if K > 2:
-                    x[f, 2] = y2 * inv
-                continue
-            _columns_out(x, f, c, t0, t1, t2)
-            for i in range(c, m):  # the rows below
-                lr = blk[below + (i - c) * c : below + (i - c + 1) * c]
-                ri = r[i]
-                y0 = x[ri, 0]
-                y1 = x[ri, 1] if K > 1 else 0.0
-                y2 = x[ri, 2] if K > 2 else 0.0
-                for k in range(c):
-                    li = lr[k]
-                    t0[k] -= li * y0
-                    if K > 1:
-                        t1[k] -= li * y1
-                    if K > 2:
-                        t2[k] -= li * y2
-            for i in range(c - 1, -1, -1):  # the dense triangle, transposed
-                start = i * (i + 1) // 2
-                lr = blk[start : start + i]
-                inv = 1.0 / blk[start + i]
-                y0 = t0[i] * inv
-                y1 = t1[i] * inv if K > 1 else 0.0
-                y2 = t2[i] * inv if K > 2 else 0.0
-                t0[i] = y0
-                if K > 1:
-                    t1[i] = y1
-                if K > 2:
-                    t2[i] = y2
-                for k in range(i):
-                    li = lr[k]
-                    t0[k] -= li * y0
-                    if K > 1:
-                        t1[k] -= li * y1
-                    if K > 2:
-                        t2[k] -= li * y2
-            _columns_in(x, f, c, t0, t1, t2)
+                        t2[i] = y2
+                    for k in range(i):
+                        li = lr[k]
+                        t0[k] -= li * y0
+                        if K > 1:
+                            t1[k] -= li * y1
+                        if K > 2:
+                            t2[k] -= li * y2
+                _columns_in(xg, f, c, t0, t1, t2)
 
     @_jit_fast
     def solve(first, rp, rows, lp, lx, perm, b, out):
-        """out = A^-1 b for b, out (n, K): forward L y = P b, back L^T z = y, out = P^T z."""
+        """out = A^-1 b for b, out (n, G K): forward L y = P b, back L^T z = y, out = P^T z, the
+        G groups of K columns in one pass over L."""
         ns = len(first) - 1
         n = b.shape[0]
-        x = np.empty((n, K))
-        for i in range(n):
-            for q in range(K):
-                x[i, q] = b[perm[i], q]
+        groups = b.shape[1] // K
+        x = np.empty((groups, n, K))
+        for g in range(groups):
+            for i in range(n):
+                for q in range(K):
+                    x[g, i, q] = b[perm[i], g * K + q]
         everything = np.arange(ns)
         forward(everything, first, rp, rows, lp, lx, x, x, perm, -1)
         back(everything[::-1], first, rp, rows, lp, lx, x)
-        for i in range(n):
-            for q in range(K):
-                out[perm[i], q] = x[i, q]
+        for g in range(groups):
+            for i in range(n):
+                for q in range(K):
+                    out[perm[i], g * K + q] = x[g, i, q]
         return out
 
     return forward, back, solve
 
 
 _PASSES = {k: _make_passes(k) for k in (1, 2, 3)}
-#: solves for 1, 2 and 3 columns (more columns: blocks of these)
+#: solves of G groups of 1, 2 or 3 columns in one pass (G frames of a 1D, 2D or 3D problem)
 SOLVES = {k: passes[2] for k, passes in _PASSES.items()}
-#: (forward, back) substitutions over a list of supernodes, for 1, 2 and 3 columns
+#: (forward, back) substitutions over a list of supernodes, for groups of 1, 2 and 3 columns
 PASSES = {k: passes[:2] for k, passes in _PASSES.items()}
