@@ -10,11 +10,12 @@ loading them from a disk cache.
     .venv/bin/python bench/bench_core.py --quick    # small sizes (seconds)
 
 Configurations: "plain" = a straightforward implementation independent of the engine
-(bench/straightforward.py: numpy, SciPy assembly and SuperLU; the yardstick: "x plain" is its
-single frame over the configuration's), "baseline" = the engine's numpy path + SciPy SuperLU,
-"numpy" = numpy path + cholespy (the engine before the compiled pass), "cholespy" = one compiled
-pass per frame + cholespy, with unknowns private to one simplex condensed out (Surface mode's
-apexes), "supernodal" = the same on the compiled supernodal factor; kernels in a disk cache, as the
+(bench/straightforward.py: numpy, SciPy assembly and SuperLU; the yardstick: the first "x plain"
+is its single frame over the configuration's, the second its loop over the configuration's
+frames()), "baseline" = the engine's numpy path + SciPy SuperLU, "numpy" = numpy path +
+cholespy (the engine before the compiled pass), "cholespy" = one compiled pass per frame +
+cholespy, with unknowns private to one simplex condensed out (Surface mode's apexes),
+"supernodal" = the same on the compiled supernodal factor; kernels in a disk cache, as the
 add-on runs them. The target column marks the configuration that the factor "auto" picks (as the
 add-on does). One BLAS thread; medians (the machine is shared).
 """
@@ -249,7 +250,8 @@ def main():
     print(f"ARAP Morph core benchmark -- {time.strftime('%Y-%m-%d')}, {platform.machine()}, "
           f"{os.cpu_count()} cores, Python {platform.python_version()}, one BLAS thread")
     hdr = (f"{'case':<14} {'config':<10} {'factor':<10} {'setup s':>7} {'rhs ms':>7} {'solve ms':>8} "
-           f"{'frame ms':>8} {'x plain':>7} {'loop ms':>7} {'frames()':>8} {'block':>5} {'flips':>5} {'target':>14}")
+           f"{'frame ms':>8} {'x plain':>7} {'loop ms':>7} {'frames()':>8} {'x plain':>7} {'block':>5} {'flips':>5} "
+           f"{'target':>14}")
     print(hdr)
     print("-" * len(hdr))
     env = dict(os.environ, OPENBLAS_NUM_THREADS="1", OMP_NUM_THREADS="1", MKL_NUM_THREADS="1")
@@ -259,12 +261,13 @@ def main():
             capture_output=True, text=True, check=True, env=env,
         )
         r = json.loads(out.stdout.strip().splitlines()[-1])
-        base = r["configs"][PLAIN]["frame"]
+        base, base_loop = r["configs"][PLAIN]["frame"], r["configs"][PLAIN]["loop"]
         for config, c in r["configs"].items():
             target = f"<={tset}s <={tframe:g}ms" if tset and c["auto"] else ""
             print(f"{name:<14} {config:<10} {c['backend']:<10} {c['setup']:>7.2f} {c['rhs']:>7.2f} "
                   f"{c['solve']:>8.2f} {c['frame']:>8.2f} {base / c['frame']:>7.1f} {c['loop']:>7.2f} "
-                  f"{c['frames']:>8.2f} {c['block']:>5} {c['flips']:>5} {target:>14}", flush=True)
+                  f"{c['frames']:>8.2f} {base_loop / c['frames']:>7.1f} {c['block']:>5} {c['flips']:>5} {target:>14}",
+                  flush=True)
         print(f"{'':<14} {r['n']} vertices, {r['m']} simplices, peak {r['peak_mb']:.0f} MB (all configurations)")
     if jit.available():
         print("\ncompiled kernels, fresh process: s for the 2D pass / 3D pass / face-crossing test / supernodal factor")
