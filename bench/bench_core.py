@@ -1,9 +1,11 @@
 """Benchmark of the core engine: old (numpy path, SuperLU baseline) against new (compiled pass), one run.
 
 For each case (in its own subprocess) and configuration, prints set-up time, the parts of a
-frame (right-hand side, back-substitution), a single frame (median), frames() per frame against
-a loop of single frames, and the speed-up over the baseline; frames are measured round-robin over
-the configurations. Then the compiled kernels' warm-up: compiling in a fresh process, and
+frame (right-hand side, back-substitution), a single frame (median), frames() per frame once it
+has chosen how to compute them (its first call measures that) against a loop of single frames,
+and the speed-ups over the straightforward implementation; frames are measured round-robin over
+the configurations. Then, for the configuration "auto" picks, a fresh morph's frames(100) with
+its trials included against a loop of 100 frames. Then the compiled kernels' warm-up: compiling in a fresh process, and
 loading them from a disk cache.
 
     .venv/bin/python bench/bench_core.py            # 90k triangles, 48k-vertex tets, horse surface
@@ -166,7 +168,9 @@ def run_case(kind, size, frames):
         r["rhs"].append(t1 - t0)
         r["solve"].append(t2 - t1)
         r["frame"].append(t3 - t2)
-    for _ in range(2):  # frames() (the first call measures its block width) against a loop
+    for m in morphs.values():
+        m.frames(ts)  # the first call measures how frames() computes its frames: the columns show the rest
+    for _ in range(2):  # frames() against a loop
         for c, m in morphs.items():
             t0 = time.perf_counter()
             for x in ts:
@@ -181,6 +185,22 @@ def run_case(kind, size, frames):
             plain(x)
         res[PLAIN]["loop"].append((time.perf_counter() - t0) / frames)
     res[PLAIN]["frames"] = res[PLAIN]["loop"]  # it has no frames(): a loop
+    # a whole bake in a fresh morph: frames(100), its trials included, against a loop of 100 frames
+    bake = {}
+    for c, (kernel, solver, condense) in CONFIGS.items():
+        if c in morphs and res[c]["auto"]:
+            condensation.MIN_SHARE = share if condense else float("inf")
+            fresh = ARAPInterpolator(p, q, t, kernel=kernel, solver=solver, allow_flipped=True)
+            condensation.MIN_SHARE = share
+            t100 = np.linspace(0.0, 1.0, 100)
+            t0 = time.perf_counter()
+            fresh.frames(t100)
+            t1 = time.perf_counter()
+            for x in t100:
+                morphs[c](x)
+            t2 = time.perf_counter()
+            bake = {"config": c, "frames100": 10.0 * (t1 - t0), "loop100": 10.0 * (t2 - t1),
+                    "choice": fresh._schedule.choice if fresh._schedule else "blocks"}
     out = {}
     for c, r in res.items():
         out[c] = {k: 1e3 * float(np.median(v)) for k, v in r.items() if isinstance(v, list)}
@@ -190,7 +210,7 @@ def run_case(kind, size, frames):
         out[c].update(setup=r["setup"], backend=r["backend"], auto=r["auto"], block=morphs[c]._block_frames,
                       flips=int(morphs[c].flipped(0.5)) - len(morphs[c].flipped_input))
     peak = resource.getrusage(resource.RUSAGE_SELF).ru_maxrss / 1024.0
-    return {"n": len(p), "m": len(t), "peak_mb": peak, "configs": out}
+    return {"n": len(p), "m": len(t), "peak_mb": peak, "configs": out, "bake": bake}
 
 
 _WARM = """
@@ -269,6 +289,10 @@ def main():
                   f"{c['frames']:>8.2f} {base_loop / c['frames']:>7.1f} {c['block']:>5} {c['flips']:>5} {target:>14}",
                   flush=True)
         print(f"{'':<14} {r['n']} vertices, {r['m']} simplices, peak {r['peak_mb']:.0f} MB (all configurations)")
+        if r["bake"]:
+            b = r["bake"]
+            print(f"{'':<14} {b['config']}, a fresh morph: frames(100) {b['frames100']:.2f} ms per frame, its trials "
+                  f"included (chose {b['choice']}), against a loop of 100 frames {b['loop100']:.2f} ms")
     if jit.available():
         print("\ncompiled kernels, fresh process: s for the 2D pass / 3D pass / face-crossing test / supernodal factor")
         for label, (a, b, c, e) in warm_up().items():

@@ -204,8 +204,14 @@ def test_frame_schedule_measures_over_calls_then_keeps_its_choice(concurrent, mo
         schedule.run(ts + call, lambda t: np.array([[3.0 * t]]), finish, out)
         np.testing.assert_array_equal(out[:, 0, 0], 4.0 * (ts + call))
     assert schedule.choice in frame_blocks.WAYS and not schedule.trials
-    tried = {"loop", "overlapped", "pairs"} | ({"concurrent", "concurrent pairs"} if concurrent else set())
+    free = schedule.cost["overlapped"] < schedule.cost["loop"]  # the second core was free
+    tried = {"loop", "overlapped", "pairs"} | ({"concurrent", "concurrent pairs"} if concurrent and free else set())
     assert set(schedule.cost) == tried
+    # overlapped frames no cheaper than the loop: the concurrent ways are not tried
+    busy = FrameSchedule(concurrent, cost={"loop": 1.0, "overlapped": 1.2, "pairs": 1.0})
+    assert busy.trials == []
+    assert FrameSchedule(concurrent, cost={"loop": 1.0, "overlapped": 0.8, "pairs": 1.0}).trials == (
+        ["concurrent", "concurrent pairs"] if concurrent else [])
     assert schedule.width == frame_blocks.WAYS[schedule.choice][1]
     # a way 5% cheaper than the loop does not win
     slow = FrameSchedule(concurrent, cost={w: 1.0 for w in frame_blocks.WAYS if concurrent or "concurrent" not in w})

@@ -143,7 +143,8 @@ class FrameSchedule:
 
     The trials run in order over the first frames of one call or of several (a call too short
     for the next trial loops its frames meanwhile): a loop, overlapped, pairs and -- if
-    `concurrent` (the solve releases the GIL) -- concurrent frames and concurrent pairs. The
+    `concurrent` (the solve releases the GIL) and the second core proved free -- concurrent
+    frames and concurrent pairs. The
     cheapest is chosen if it is clearly (>= 10%) cheaper per frame than the loop. Overlapping and
     concurrency pay when a core is free; on a machine whose cores are all busy, handing the GIL
     between threads costs more than it saves, and only pairs may still win.
@@ -155,7 +156,12 @@ class FrameSchedule:
 
     @property
     def trials(self):
-        ways = ["loop", "overlapped", "pairs"] + (["concurrent", "concurrent pairs"] if self.concurrent else [])
+        """The ways still to measure. Overlapped frames no cheaper than the loop mean the second
+        core is busy: the concurrent ways, which need it too, are not tried then."""
+        second_core = "overlapped" not in self.cost or self.cost["overlapped"] < self.cost["loop"]
+        ways = ["loop", "overlapped", "pairs"]
+        if self.concurrent and second_core:
+            ways += ["concurrent", "concurrent pairs"]
         return [w for w in ways if w not in self.cost]
 
     @property
