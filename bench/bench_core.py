@@ -5,8 +5,8 @@ frame (right-hand side, back-substitution), a single frame (median), frames() pe
 has chosen how to compute them (its first call measures that) against a loop of single frames,
 and the speed-ups over the straightforward implementation; frames are measured round-robin over
 the configurations. Then, for the configuration "auto" picks, a fresh morph's frames(100) with
-its trials included against a loop of 100 frames. Then the compiled kernels' warm-up: compiling in a fresh process, and
-loading them from a disk cache.
+its trials included against a fresh morph's loop of 100 frames (best of two each). Then the
+compiled kernels' warm-up: compiling in a fresh process, and loading them from a disk cache.
 
     .venv/bin/python bench/bench_core.py            # 90k triangles, 48k-vertex tets, horse surface
     .venv/bin/python bench/bench_core.py --quick    # small sizes (seconds)
@@ -170,37 +170,47 @@ def run_case(kind, size, frames):
         r["frame"].append(t3 - t2)
     for m in morphs.values():
         m.frames(ts)  # the first call measures how frames() computes its frames: the columns show the rest
-    for _ in range(2):  # frames() against a loop
+    for _ in range(2):  # frames() against a loop (that keeps its frames too, as a bake does)
         for c, m in morphs.items():
             t0 = time.perf_counter()
-            for x in ts:
-                m(x)
+            kept = np.empty((len(ts),) + p.shape)
+            for i, x in enumerate(ts):
+                kept[i] = m(x)
             t1 = time.perf_counter()
             m.frames(ts)
             t2 = time.perf_counter()
             res[c]["loop"].append((t1 - t0) / frames)
             res[c]["frames"].append((t2 - t1) / frames)
         t0 = time.perf_counter()
-        for x in ts:
-            plain(x)
+        kept = np.empty((len(ts),) + p.shape)
+        for i, x in enumerate(ts):
+            kept[i] = plain(x)
         res[PLAIN]["loop"].append((time.perf_counter() - t0) / frames)
     res[PLAIN]["frames"] = res[PLAIN]["loop"]  # it has no frames(): a loop
-    # a whole bake in a fresh morph: frames(100), its trials included, against a loop of 100 frames
+    # a whole bake in fresh morphs: frames(100), its trials included, against a loop of 100 frames
+    # kept in one array (as a bake keeps them); best of two of each, alternated
     bake = {}
     for c, (kernel, solver, condense) in CONFIGS.items():
         if c in morphs and res[c]["auto"]:
-            condensation.MIN_SHARE = share if condense else float("inf")
-            fresh = ARAPInterpolator(p, q, t, kernel=kernel, solver=solver, allow_flipped=True)
-            condensation.MIN_SHARE = share
-            t100 = np.linspace(0.0, 1.0, 100)
-            t0 = time.perf_counter()
-            fresh.frames(t100)
-            t1 = time.perf_counter()
-            for x in t100:
-                morphs[c](x)
-            t2 = time.perf_counter()
-            bake = {"config": c, "frames100": 10.0 * (t1 - t0), "loop100": 10.0 * (t2 - t1),
-                    "choice": fresh._schedule.choice if fresh._schedule else "blocks"}
+            t100, runs = np.linspace(0.0, 1.0, 100), {"frames100": [], "loop100": []}
+            for rep in range(2):
+                for way in list(runs)[:: 1 - 2 * rep]:
+                    condensation.MIN_SHARE = share if condense else float("inf")
+                    fresh = ARAPInterpolator(p, q, t, kernel=kernel, solver=solver, allow_flipped=True)
+                    condensation.MIN_SHARE = share
+                    t0 = time.perf_counter()
+                    if way == "frames100":
+                        fresh.frames(t100)
+                        choice = fresh._schedule.choice if fresh._schedule else "blocks"
+                        cost = fresh._schedule.cost if fresh._schedule else {}
+                        trials = {k: round(1e3 * v, 2) for k, v in cost.items()}
+                    else:
+                        kept = np.empty((len(t100),) + p.shape)
+                        for i, x in enumerate(t100):
+                            kept[i] = fresh(x)
+                    runs[way].append(10.0 * (time.perf_counter() - t0))
+            bake = {"config": c, "choice": choice, "trials": trials, "runs": runs,
+                    **{way: min(v) for way, v in runs.items()}}
     out = {}
     for c, r in res.items():
         out[c] = {k: 1e3 * float(np.median(v)) for k, v in r.items() if isinstance(v, list)}
@@ -292,7 +302,7 @@ def main():
         if r["bake"]:
             b = r["bake"]
             print(f"{'':<14} {b['config']}, a fresh morph: frames(100) {b['frames100']:.2f} ms per frame, its trials "
-                  f"included (chose {b['choice']}), against a loop of 100 frames {b['loop100']:.2f} ms")
+                  f"included (chose {b['choice']}), against a loop of 100 frames {b['loop100']:.2f} ms (fresh morphs)")
     if jit.available():
         print("\ncompiled kernels, fresh process: s for the 2D pass / 3D pass / face-crossing test / supernodal factor")
         for label, (a, b, c, e) in warm_up().items():

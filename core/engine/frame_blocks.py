@@ -124,7 +124,7 @@ def concurrent_frames(ts, rhs, finish, out, width=1):
             done.result()  # re-raises a worker's exception here
 
 
-#: the ways a FrameSchedule tries: name -> (function, frames per chunk)
+#: the ways a FrameSchedule chooses from: name -> (function, frames per chunk)
 WAYS = {
     "loop": (looped_frames, 1),
     "overlapped": (overlapped_frames, 1),
@@ -132,8 +132,13 @@ WAYS = {
     "concurrent": (concurrent_frames, 1),
     "concurrent pairs": (concurrent_frames, 2),
 }
-#: frames each trial measures (two chunks, or one round of WORKERS chunks at once)
-TRIAL_FRAMES = {"loop": 2, "overlapped": 2, "pairs": 4, "concurrent": 2, "concurrent pairs": 4}
+#: the trials in order: (trial, way, frames measured: two chunks, or one round of WORKERS chunks
+#: at once). One unmeasured frame first pays for first-touch costs; the loop is measured before
+#: and after the others and counts its cheaper run, so that neither warm-up nor a drift of the
+#: machine's load favours a way.
+TRIALS = (("warm-up", "loop", 1), ("loop", "loop", 2), ("overlapped", "overlapped", 2), ("pairs", "pairs", 4),
+          ("concurrent", "concurrent", 2), ("concurrent pairs", "concurrent pairs", 4), ("loop again", "loop", 2))
+_CONCURRENT = ("concurrent", "concurrent pairs")
 
 
 @dataclass
@@ -141,13 +146,13 @@ class FrameSchedule:
     """How frames() computes its frames with the compiled right-hand side: the way of WAYS that
     measured cheapest per frame on the first frames, kept for every later call.
 
-    The trials run in order over the first frames of one call or of several (a call too short
-    for the next trial loops its frames meanwhile): a loop, overlapped, pairs and -- if
+    The trials (TRIALS) run in order over the first frames of one call or of several (a call
+    too short for the next trial loops its frames meanwhile): a loop, overlapped, pairs and -- if
     `concurrent` (the solve releases the GIL) and the second core proved free -- concurrent
-    frames and concurrent pairs. The
-    cheapest is chosen if it is clearly (>= 10%) cheaper per frame than the loop. Overlapping and
-    concurrency pay when a core is free; on a machine whose cores are all busy, handing the GIL
-    between threads costs more than it saves, and only pairs may still win.
+    frames and concurrent pairs, then the loop again. The cheapest is chosen if it is clearly
+    (>= 10%) cheaper per frame than the loop. Overlapping and concurrency pay when a core is
+    free; on a machine whose cores are all busy, handing the GIL between threads costs more than
+    it saves, and only pairs may still win.
     """
 
     concurrent: bool = False
@@ -156,13 +161,11 @@ class FrameSchedule:
 
     @property
     def trials(self):
-        """The ways still to measure. Overlapped frames no cheaper than the loop mean the second
-        core is busy: the concurrent ways, which need it too, are not tried then."""
+        """The trials still to run, (trial, way, frames). Overlapped frames no cheaper than the
+        loop mean the second core is busy: the concurrent ways, which need it too, are skipped."""
         second_core = "overlapped" not in self.cost or self.cost["overlapped"] < self.cost["loop"]
-        ways = ["loop", "overlapped", "pairs"]
-        if self.concurrent and second_core:
-            ways += ["concurrent", "concurrent pairs"]
-        return [w for w in ways if w not in self.cost]
+        skip = () if self.concurrent and second_core else _CONCURRENT
+        return [trial for trial in TRIALS if trial[0] not in self.cost and trial[0] not in skip]
 
     @property
     def width(self):
@@ -173,16 +176,17 @@ class FrameSchedule:
         """Fill out[i] = frame ts[i]: finish(b, chunk, out[chunk]) gets the chunk's right-hand
         sides rhs(t) side by side (rhs and finish as for looped_frames)."""
         start = 0
-        while self.choice is None and self.trials and len(ts) - start >= TRIAL_FRAMES[self.trials[0]]:
-            way = self.trials[0]
-            k = TRIAL_FRAMES[way]
+        while self.choice is None and self.trials and len(ts) - start >= self.trials[0][2]:
+            trial, way, k = self.trials[0]
             fn, width = WAYS[way]
             t0 = time.perf_counter()
             fn(ts[start : start + k], rhs, finish, out[start : start + k], width)
-            self.cost[way] = (time.perf_counter() - t0) / k
+            self.cost[trial] = (time.perf_counter() - t0) / k
             start += k
         if self.choice is None and not self.trials:
-            best = min(self.cost, key=self.cost.get)
-            self.choice = best if self.cost[best] < 0.9 * self.cost["loop"] else "loop"
+            loop = min(self.cost["loop"], self.cost["loop again"])
+            ways = {w: c for w, c in self.cost.items() if w in WAYS and w != "loop"}
+            best = min(ways, key=ways.get)
+            self.choice = best if ways[best] < 0.9 * loop else "loop"
         fn, width = WAYS[self.choice or "loop"]
         fn(ts[start:], rhs, finish, out[start:], width)
