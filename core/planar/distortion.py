@@ -66,10 +66,13 @@ def symmetric_dirichlet(P, Q, T, *, area=None):
 def _max_step(Q, dQ, T, frac=0.8):
     """Largest step s <= 1 such that every triangle keeps a positive determinant along Q + t dQ
     for t in [0, s / frac] (the smallest positive root of the quadratic det(t))."""
-    D, dD = _frames(Q, T), _frames(dQ, T)
-    a = dD[:, 0, 0] * dD[:, 1, 1] - dD[:, 0, 1] * dD[:, 1, 0]
-    b = D[:, 0, 0] * dD[:, 1, 1] + dD[:, 0, 0] * D[:, 1, 1] - D[:, 0, 1] * dD[:, 1, 0] - dD[:, 0, 1] * D[:, 1, 0]
-    c = D[:, 0, 0] * D[:, 1, 1] - D[:, 0, 1] * D[:, 1, 0]
+    q0, q1, q2 = Q[T[:, 0]], Q[T[:, 1]], Q[T[:, 2]]
+    d0, d1, d2 = dQ[T[:, 0]], dQ[T[:, 1]], dQ[T[:, 2]]
+    ux, uy, vx, vy = q1[:, 0] - q0[:, 0], q1[:, 1] - q0[:, 1], q2[:, 0] - q0[:, 0], q2[:, 1] - q0[:, 1]
+    dux, duy, dvx, dvy = d1[:, 0] - d0[:, 0], d1[:, 1] - d0[:, 1], d2[:, 0] - d0[:, 0], d2[:, 1] - d0[:, 1]
+    a = dux * dvy - dvx * duy
+    b = ux * dvy + dux * vy - vx * duy - dvx * uy
+    c = ux * vy - vx * uy
     t = np.full(len(T), np.inf)
     lin = np.abs(a) < 1e-300
     with np.errstate(divide="ignore", invalid="ignore"):

@@ -42,15 +42,14 @@ def soft_max_condition(X, T, p):
     w /= z
     F = top + np.log(z) / p
     k = len(X)
-    gx = np.zeros(k)
-    gy = np.zeros(k)
-    for corner, (e_in, e_out, opp) in enumerate(((e2, e1, e0), (e0, e2, e1), (e1, e0, e2))):
-        # d log kappa = dS / S - dA2 / A2; dS / dx = 2 (e_in - e_out), dA2 / dx = perp(opp)
-        c = w / S
-        a = w / A2
-        gx += np.bincount(T[:, corner], 2.0 * c * (e_in[:, 0] - e_out[:, 0]) - a * opp[:, 1], minlength=k)
-        gy += np.bincount(T[:, corner], 2.0 * c * (e_in[:, 1] - e_out[:, 1]) + a * opp[:, 0], minlength=k)
-    g = np.column_stack([gx, gy])
+    # per corner: d log kappa = dS / S - dA2 / A2; dS / dx = 2 (e_in - e_out), dA2 / dx = perp(opp)
+    c, a = 2.0 * w / S, w / A2
+    wx = np.concatenate([c * (e2[:, 0] - e1[:, 0]) - a * e0[:, 1], c * (e0[:, 0] - e2[:, 0]) - a * e1[:, 1],
+                         c * (e1[:, 0] - e0[:, 0]) - a * e2[:, 1]])
+    wy = np.concatenate([c * (e2[:, 1] - e1[:, 1]) + a * e0[:, 0], c * (e0[:, 1] - e2[:, 1]) + a * e1[:, 0],
+                         c * (e1[:, 1] - e0[:, 1]) + a * e2[:, 0]])
+    idx = T.T.ravel()
+    g = np.column_stack([np.bincount(idx, wx, minlength=k), np.bincount(idx, wy, minlength=k)])
     return float(F), g
 
 
@@ -59,21 +58,21 @@ _STALL = np.radians(0.01)   # least rise of the smallest angle per check interva
 
 
 def _lbfgs_direction(g, hist, lu):
-    """H g by the L-BFGS two-loop recursion, the initial inverse Hessian being the inverse graph
-    Laplacian ``lu`` (factored) scaled by the newest pair."""
+    """H g by the L-BFGS two-loop recursion (flat vectors), the initial inverse Hessian being the
+    inverse graph Laplacian ``lu`` (factored, on (k, 2) columns) scaled by the newest pair;
+    ``hist`` holds (s, y, 1 / y.s, y.L^-1 y) per pair."""
     q = g.copy()
     alpha = []
-    for sk, yk, rho in reversed(hist):
-        a = rho * float((sk * q).sum())
+    for sk, yk, rho, _ in reversed(hist):
+        a = rho * float(sk @ q)
         alpha.append(a)
         q -= a * yk
-    r = lu.solve(q)
+    r = lu.solve(q.reshape(-1, 2)).ravel()
     if hist:
-        sk, yk, rho = hist[-1]
-        Hy = lu.solve(yk)
-        r *= (1.0 / rho) / max(float((yk * Hy).sum()), 1e-300)
-    for (sk, yk, rho), a in zip(hist, reversed(alpha)):
-        b = rho * float((yk * r).sum())
+        _, _, rho, yHy = hist[-1]
+        r *= (1.0 / rho) / max(yHy, 1e-300)
+    for (sk, yk, rho, _), a in zip(hist, reversed(alpha)):
+        b = rho * float(yk @ r)
         r += (a - b) * sk
     return r
 
@@ -109,19 +108,20 @@ def refit_shape(X, T, n_boundary, *, movable=None, p=60.0, iterations=1000, tol=
     if not np.isfinite(F):
         return X, before, before
     lu = _laplacian(Y, sub, mov)
-    hist = []                                   # L-BFGS pairs (s, y, 1 / y.s) of the free coordinates
+    hist = []                                   # L-BFGS pairs of the free coordinates (flat)
     best = before
     for it in range(1, iterations + 1):
-        d = -_lbfgs_direction(g[mov], hist, lu)
-        slope = float((g[mov] * d).sum())
+        gm = g[mov].ravel()
+        d = -_lbfgs_direction(gm, hist, lu)
+        slope = float(gm @ d)
         if slope >= 0:
             hist.clear()
-            d = -lu.solve(g[mov])
-            slope = float((g[mov] * d).sum())
+            d = -lu.solve(g[mov]).ravel()
+            slope = float(gm @ d)
             if slope >= 0:
                 break
         D = np.zeros_like(Y)
-        D[mov] = d
+        D[mov] = d.reshape(-1, 2)
         s = _max_step(Y, D, sub)
         while s > 1e-12:
             Yn = Y + s * D
@@ -132,10 +132,10 @@ def refit_shape(X, T, n_boundary, *, movable=None, p=60.0, iterations=1000, tol=
         else:
             break
         done = F - Fn < tol
-        sk, yk = s * d, gn[mov] - g[mov]
-        ys = float((yk * sk).sum())
+        sk, yk = s * d, gn[mov].ravel() - gm
+        ys = float(yk @ sk)
         if ys > 1e-300:
-            hist.append((sk, yk, 1.0 / ys))
+            hist.append((sk, yk, 1.0 / ys, float(yk @ lu.solve(yk.reshape(-1, 2)).ravel())))
             if len(hist) > _MEMORY:
                 hist.pop(0)
         Y, F, g = Yn, Fn, gn
