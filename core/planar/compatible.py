@@ -109,9 +109,12 @@ class CompatibleOptions:
         Default True: between repair rounds, the interior vertices of each shape around the
         triangles still below ``repair_angle`` are moved all at once towards the worst triangles
         (:mod:`.shape_refit`), kept only if the smallest angle rises; this frees the vertices
-        the one-at-a-time smoothing holds, and only if no in-between of the morph flips more
-        (measured on the 57 real pairs, with the few-crossing step: >= 10 deg on 51 -> 52 pairs on
-        both smoothing paths).  Runs only where the repair has not reached its target.
+        the one-at-a-time smoothing holds, and only if no in-between of the flip-free default morph
+        flips more (see :func:`_refit_shapes`; measured on the 57 real pairs, with the few-crossing
+        step: >= 10 deg on 51 -> 52 pairs on both smoothing paths; letting a one-directional
+        morph that flips already flip more where the symmetric one flips none: beetle-8 ->
+        beetle-11 reaches 10 deg on both).  Runs only where the
+        repair has not reached its target.
     repair_boundary : bool
         Default True: the repair may also insert boundary vertices (collinear, at the same
         fraction of a boundary edge in both shapes, like the boundary splitting; not with
@@ -373,7 +376,11 @@ def _refit_shapes(P, Q, T, n, angle):
     """Joint refit (:mod:`.shape_refit`) of each shape's interior vertices near the triangles
     below ``angle`` + ``_REFIT_MARGIN`` degrees (either shape); never lowers a minimum angle.
     Each shape is refitted on its own, ignoring the map between them, so a refit is kept only if
-    neither the one-directional nor the symmetric morph flips more triangles in between.  Tried
+    the symmetric morph flips no more triangles in between, and the one-directional morph no more
+    either, unless it flipped some already and the symmetric one flips none (the flip-free
+    default, :func:`.flip_free.flip_free_interpolator`, plays the symmetric morph then; a
+    one-directional morph that flips nothing keeps flipping nothing), and only if the smallest
+    angle of the mesh (both shapes) rises.  Tried
     in turn: both shapes at the end of their refit paths, both half-way and a quarter of the way
     along them, the source alone, the target alone; else neither."""
     bad = np.minimum(min_angles(P, T), min_angles(Q, T)) < np.radians(angle + _REFIT_MARGIN)
@@ -389,14 +396,17 @@ def _refit_shapes(P, Q, T, n, angle):
     cands += [(path_p[-1], Q), (P, path_q[-1])]
     before = None
     seen = set()
+    start = _both_min_angle(P, Q, T)
     for cp, cq in cands:
         key = (id(cp), id(cq))
         if key in seen or (cp is P and cq is Q):
             continue
         seen.add(key)
+        if _both_min_angle(cp, cq, T) <= start + 1e-9:
+            continue                # the worst triangle lies outside the refit (a sharp corner)
         before = inbetween_flips(P, Q, T) if before is None else before
         after = inbetween_flips(cp, cq, T)
-        if after[0] <= before[0] and after[1] <= before[1]:
+        if after[1] <= before[1] and (after[0] <= before[0] or (before[0] and not after[1])):
             return cp, cq
     return P, Q
 
