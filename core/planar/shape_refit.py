@@ -18,7 +18,7 @@ from __future__ import annotations
 
 import numpy as np
 
-from .distortion import _laplacian, _max_step
+from .distortion import _laplacian
 from .triangulate import triangle_angles
 
 __all__ = ["refit_shape", "soft_max_condition"]
@@ -26,11 +26,15 @@ __all__ = ["refit_shape", "soft_max_condition"]
 _SQRT3_4 = 4.0 * np.sqrt(3.0)
 
 
-def soft_max_condition(X, T, p):
-    """F(X) of the module docstring and its gradient (k, 2); (inf, None) if a triangle is not
-    positive."""
+def _edges(X, T):
+    """The edges (m, 2) opposite each corner of the triangles: x1 - x2, x2 - x0, x0 - x1."""
     x0, x1, x2 = X[T[:, 0]], X[T[:, 1]], X[T[:, 2]]
-    e0, e1, e2 = x1 - x2, x2 - x0, x0 - x1            # the edge opposite each corner
+    return x1 - x2, x2 - x0, x0 - x1
+
+
+def _condition_of_edges(E, T, k, p):
+    """F and its gradient (k, 2) from the edges ``E`` of :func:`_edges` (k vertices)."""
+    e0, e1, e2 = E
     S = (e0 ** 2).sum(1) + (e1 ** 2).sum(1) + (e2 ** 2).sum(1)
     A2 = e1[:, 0] * e2[:, 1] - e1[:, 1] * e2[:, 0]     # twice the area: (x1 - x0) x (x2 - x0)
     if A2.min() <= 0:
@@ -41,7 +45,6 @@ def soft_max_condition(X, T, p):
     z = w.sum()
     w /= z
     F = top + np.log(z) / p
-    k = len(X)
     # per corner: d log kappa = dS / S - dA2 / A2; dS / dx = 2 (e_in - e_out), dA2 / dx = perp(opp)
     c, a = 2.0 * w / S, w / A2
     wx = np.concatenate([c * (e2[:, 0] - e1[:, 0]) - a * e0[:, 1], c * (e0[:, 0] - e2[:, 0]) - a * e1[:, 1],
@@ -51,6 +54,36 @@ def soft_max_condition(X, T, p):
     idx = T.T.ravel()
     g = np.column_stack([np.bincount(idx, wx, minlength=k), np.bincount(idx, wy, minlength=k)])
     return float(F), g
+
+
+def soft_max_condition(X, T, p):
+    """F(X) of the module docstring and its gradient (k, 2); (inf, None) if a triangle is not
+    positive."""
+    return _condition_of_edges(_edges(X, T), T, len(X), p)
+
+
+def _safe_step(E, dE, frac=0.8):
+    """Largest step s <= 1 such that every triangle with edges ``E`` keeps a positive area along
+    E + t dE for t in [0, s / frac] (the smallest positive root of the quadratic area(t); the
+    edges move linearly with the positions)."""
+    _, v, w = E
+    _, dv, dw = dE
+    a = dv[:, 0] * dw[:, 1] - dv[:, 1] * dw[:, 0]
+    b = v[:, 0] * dw[:, 1] + dv[:, 0] * w[:, 1] - v[:, 1] * dw[:, 0] - dv[:, 1] * w[:, 0]
+    c = v[:, 0] * w[:, 1] - v[:, 1] * w[:, 0]
+    t = np.full(len(c), np.inf)
+    lin = np.abs(a) < 1e-300
+    with np.errstate(divide="ignore", invalid="ignore"):
+        tl = -c / b
+        t[lin & (b < 0)] = tl[lin & (b < 0)]
+        disc = b * b - 4 * a * c
+        sq = np.sqrt(np.maximum(disc, 0.0))
+        r1, r2 = (-b - sq) / (2 * a), (-b + sq) / (2 * a)
+    quad = ~lin & (disc >= 0)
+    for r in (r1, r2):
+        ok = quad & (r > 0)
+        t[ok] = np.minimum(t[ok], r[ok])
+    return min(1.0, frac * float(t.min()))
 
 
 _MEMORY = 8      # L-BFGS pairs kept
@@ -104,7 +137,9 @@ def refit_shape(X, T, n_boundary, *, movable=None, p=60.0, iterations=1000, tol=
     sub = sub.reshape(-1, 3)
     Y, mov = X[verts].copy(), free[verts]
     before = float(triangle_angles(Y, sub).min())
-    F, g = soft_max_condition(Y, sub, p)
+    k = len(Y)
+    E = _edges(Y, sub)
+    F, g = _condition_of_edges(E, sub, k, p)
     if not np.isfinite(F):
         return X, before, before
     lu = _laplacian(Y, sub, mov)
@@ -122,15 +157,17 @@ def refit_shape(X, T, n_boundary, *, movable=None, p=60.0, iterations=1000, tol=
                 break
         D = np.zeros_like(Y)
         D[mov] = d.reshape(-1, 2)
-        s = _max_step(Y, D, sub)
+        dE = _edges(D, sub)
+        s = _safe_step(E, dE)
         while s > 1e-12:
-            Yn = Y + s * D
-            Fn, gn = soft_max_condition(Yn, sub, p)
+            En = tuple(e + s * de for e, de in zip(E, dE))
+            Fn, gn = _condition_of_edges(En, sub, k, p)
             if Fn <= F + 1e-4 * s * slope:
                 break
             s *= 0.5
         else:
             break
+        Yn = Y + s * D
         done = F - Fn < tol
         sk, yk = s * d, gn[mov].ravel() - gm
         ys = float(yk @ sk)
@@ -138,7 +175,7 @@ def refit_shape(X, T, n_boundary, *, movable=None, p=60.0, iterations=1000, tol=
             hist.append((sk, yk, 1.0 / ys, float(yk @ lu.solve(yk.reshape(-1, 2)).ravel())))
             if len(hist) > _MEMORY:
                 hist.pop(0)
-        Y, F, g = Yn, Fn, gn
+        Y, E, F, g = Yn, En, Fn, gn
         if done:
             break
         if it % check == 0:
