@@ -122,6 +122,14 @@ class CompatibleOptions:
         sharing a cut edge must).
     seed : int
         Seed of the random independent sets used by the smoothing.
+    restarts : int or None
+        Where the result ends less than ``_RESTART_WINDOW`` degrees below ``repair_angle``, the
+        pipeline is run again with other seeds, up to this many times, and the mesh with the
+        larger smallest angle is kept (the smoothing and the repair are randomised; a near miss
+        often clears the target with another draw).  Pairs further below (sharp outline
+        corners, strongly distorted maps) are not retried.  Default None: 1 with the compiled
+        smoothing, 0 with the numpy one (whose pipeline takes 2-4 s on the pairs that miss, so a
+        second run would break the 5 s per pair).
     few_crossings : float or None
         Default 1.5: when the two initial triangulations cross more than this many times per
         boundary vertex (each crossing is an overlay Steiner point), both are re-chosen to cross
@@ -152,6 +160,7 @@ class CompatibleOptions:
     repair_rounds: int = 2
     repair_boundary: bool = True
     seed: int = 0
+    restarts: int | None = None
     few_crossings: float | None = 1.5
     shape_refit: bool = True
     coarsen: bool | None = None
@@ -279,7 +288,7 @@ def _resampled(a, b, bound_p, bound_q, names, opts, stats, t_start):
             f"sampled for the coarse route and cannot be resampled to simple outlines; "
             f"resample them to fewer points (match_contours(count=...))")
     ct = compatible_triangulation(res[0], res[1], max_edge=(bound_p, bound_q), names=names,
-                                  options=dataclasses.replace(opts, coarsen=False))
+                                  options=dataclasses.replace(opts, coarsen=False, restarts=0))
     ct.stats.update(reversed=stats["reversed"], n_input=stats["n_input"])
     ct.stats["resampled_boundary"] = len(res[0])
     ct.stats["message"] = (f"{names[0]} and {names[1]}: {stats['n_input']} boundary points are too "
@@ -476,6 +485,21 @@ def _refine(P, Q, T, n, bounds, max_vertices, opts, stats):
     return P, Q, T, n, new_b
 
 
+_RESTART_WINDOW = 1.0   # degrees below repair_angle within which the refinement is run again
+_RESTART_SEED = 101     # seed offset of each restart
+
+
+_RESTART_WINDOW = 1.0   # degrees below repair_angle within which the pipeline is run again
+_RESTART_SEED = 101     # seed offset of each restart
+
+
+def _restarts(opts, n):
+    """How many times a near miss is run again (see ``CompatibleOptions.restarts``)."""
+    if opts.restarts is not None:
+        return opts.restarts
+    return 1 if _compiled(opts, n) else 0
+
+
 def compatible_triangulation(a, b, *, max_edge=None, names=("source", "target"), options=None,
                              **tuning):
     """Compatible triangulations of two MATCHED polygons (paper §3.1).
@@ -515,8 +539,29 @@ def compatible_triangulation(a, b, *, max_edge=None, names=("source", "target"),
         ARAPInterpolator rejects <= 1e-12), ``median_stretch`` (median singular value ratio of
         the triangle maps), ``n_input`` (input vertex count; the boundary can have more).
     """
-    t_start = time.perf_counter()
     opts = _options(options, tuning)
+    ct = _compatible_once(a, b, max_edge, names, opts)
+    target = opts.repair_angle
+    ct.stats["restarts"] = 0
+    dense = opts.coarsen if opts.coarsen is not None else len(a) > _DENSE_N
+    if not (target and opts.smooth) or dense:
+        return ct
+    for k in range(1, _restarts(opts, ct.n_boundary) + 1):
+        best = ct.stats["min_angle_final"]
+        if not target - _RESTART_WINDOW <= best < target:
+            break
+        alt = _compatible_once(a, b, max_edge, names,
+                               dataclasses.replace(opts, seed=opts.seed + _RESTART_SEED * k))
+        spent = ct.stats["time_total"] + alt.stats["time_total"]
+        if alt.stats["min_angle_final"] > best:
+            ct = alt
+        ct.stats.update(restarts=k, time_total=spent)
+    return ct
+
+
+def _compatible_once(a, b, max_edge, names, opts):
+    """One run of the pipeline of :func:`compatible_triangulation` with the options ``opts``."""
+    t_start = time.perf_counter()
     a, b, rev = _prepare_matched(a, b, names)
     n_input = len(a)
     bound_p, bound_q = _bounds(a, b, max_edge, opts.detail)
@@ -532,7 +577,7 @@ def compatible_triangulation(a, b, *, max_edge=None, names=("source", "target"),
     if coarsen:
         # the coarse build keeps its Delaunay chords (few_crossings=None): the fine chains are
         # fanned into its boundary triangles, and long min-crossing chords there fail the fan check
-        coarse_opts = dataclasses.replace(opts, coarsen=False, max_vertices=None, split_boundary=False,
+        coarse_opts = dataclasses.replace(opts, coarsen=False, restarts=0, max_vertices=None, split_boundary=False,
                                           repair_boundary=False, few_crossings=None)
 
         def build(ac, bc):
