@@ -168,3 +168,22 @@ def test_compiled_glyph_pairs_weld_and_morph_without_flips(a, b):
     assert_valid(r, src, tgt, spacing=0.1)
     choice = flip_free_interpolator(r.source_points, r.target_points, r.triangles)
     assert (choice.symmetric_flips if choice.symmetric else choice.one_way_flips) == 0
+
+
+def test_a_near_miss_runs_again_and_keeps_the_better_mesh():
+    """horse-1 -> horse-17 with a 16 deg target ends at about 15.3 deg, within 1 deg of it: one
+    restart with another seed is made, and the mesh kept is valid, flip-free and at least as good
+    as the first run; without restarts nothing is rerun."""
+    a, b = _bundled("horse-1", "horse-17")
+    first = compatible_triangulation(a, b, kernel="numpy", repair_angle=16.0, restarts=0)
+    assert first.stats["restarts"] == 0
+    assert 15.0 <= first.stats["min_angle_final"] < 16.0
+    ct = compatible_triangulation(a, b, kernel="numpy", repair_angle=16.0, restarts=1)
+    assert ct.stats["restarts"] == 1
+    assert check_compatible(ct) >= first.stats["min_angle_final"] - 1e-9
+    choice = flip_free_interpolator(ct.source_points, ct.target_points, ct.triangles)
+    assert (choice.symmetric_flips if choice.symmetric else choice.one_way_flips) == 0
+    # far below the target (a 30 deg target on these outlines): no restart
+    far = compatible_triangulation(a, b, kernel="numpy", repair_angle=30.0, restarts=1,
+                                   repair_rounds=1, shape_refit=False)
+    assert far.stats["min_angle_final"] < 29.0 and far.stats["restarts"] == 0
