@@ -169,7 +169,6 @@ def smooth_vertices(X, T, movable, rng, sweeps=6, tol=1e-4, other=None, laplace=
                 cls, RA, RB, valid = cls[sel], RA[sel], RB[sel], valid[sel]
             A, B = X[RA], X[RB]                                   # (c, D, 2)
             v = X[cls]
-            q0 = _ring_quality(v, A, B, valid, lim)
             w = valid[..., None]
             cnt = valid.sum(1)[:, None]
             cen = (A * w).sum(1) / cnt
@@ -191,7 +190,9 @@ def smooth_vertices(X, T, movable, rng, sweeps=6, tol=1e-4, other=None, laplace=
             ideal = (apex * w).sum(1) / cnt
             elen = np.sqrt(((e ** 2).sum(-1) * valid).sum(1) / cnt[:, 0])
             h = 1e-4 * elen[:, None]
-            qd = _ring_quality(np.stack([v + h * [1.0, 0.0], v + h * [0.0, 1.0]]), A, B, valid, lim)
+            # the current positions and the two difference steps in one evaluation
+            q3 = _ring_quality(np.stack([v, v + h * [1.0, 0.0], v + h * [0.0, 1.0]]), A, B, valid, lim)
+            q0, qd = q3[0], q3[1:]
             with np.errstate(invalid="ignore"):
                 g = (qd - q0[None]).T / h
             g = np.where(np.isfinite(g), g, 0.0)
