@@ -274,9 +274,14 @@ def compatible_islands(source, target, *, pairing="auto", max_edge=None, detail=
         pcs = cut_island(ls, lt, name=what)
         t3 = time.perf_counter()
         tris = [(pcs.source_points, pcs.target_points, np.zeros((0, 3), dtype=np.int64))]
-        # pieces sharing a cut edge must keep its split points: no boundary vertex may be added
-        piece_opts = dataclasses.replace(options or CompatibleOptions(), repair_boundary=False) \
-            if len(pcs.cuts) else options
+        # pieces sharing a cut edge must keep its split points: no boundary vertex may be added;
+        # and no piece is rerun for a near miss (CompatibleOptions.restarts) unless asked: the
+        # island's smallest angle is that of its worst piece, which a rerun of another leaves
+        piece_opts = options
+        if len(pcs.cuts):
+            piece_opts = options or CompatibleOptions()
+            piece_opts = dataclasses.replace(piece_opts, repair_boundary=False,
+                                             restarts=0 if piece_opts.restarts is None else piece_opts.restarts)
         S, G, T, maps = _mesh_pieces(pcs, tris, bounds, piece_opts, names, what)
         if (piece_opts or CompatibleOptions()).few_crossings is not None:
             flips = _default_morph_flips(S, G, T)
