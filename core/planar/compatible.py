@@ -423,7 +423,9 @@ def _refit_shapes(P, Q, T, n, angle):
 def _repair(P, Q, T, n, opts, compiled, stats):
     """Up to ``repair_rounds`` rounds of the repair of bad triangles (:mod:`.repair`), the mesh
     refitted (:mod:`.shape_refit`, with ``shape_refit``) and smoothed between rounds (both use
-    the room the moves made); none once every angle is at least ``repair_angle``.
+    the room the moves made); none once every angle is at least ``repair_angle``.  Where the last
+    round leaves triangles below it, a last refit and smoothing use the room its moves made
+    (numpy smoothing, 57 real pairs: beetle-8 -> beetle-11 9.3 -> 10.2 deg).
     Returns (P, Q, T, n, new):
     ``new`` marks the inserted boundary vertices among the n."""
     new_b = np.zeros(n, dtype=bool)
@@ -445,6 +447,10 @@ def _repair(P, Q, T, n, opts, compiled, stats):
         new_b = merged
         for key, value in report.items():
             total[key] += value
+    if opts.shape_refit and opts.repair_rounds > 1 and _both_min_angle(P, Q, T) < opts.repair_angle:
+        P2, Q2 = _refit_shapes(P, Q, T, n, opts.repair_angle)
+        if P2 is not P or Q2 is not Q:
+            P, Q, T = smooth_compatible(P2, Q2, T, n, seed=opts.seed + 9, compiled=compiled)
     stats["repair"] = total
     return P, Q, T, n, new_b
 
