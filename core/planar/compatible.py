@@ -115,6 +115,10 @@ class CompatibleOptions:
         morph that flips already flip more where the symmetric one flips none: beetle-8 ->
         beetle-11 reaches 10 deg on both).  Runs only where the
         repair has not reached its target.
+    polish : bool
+        Default True: where the repair rounds leave the mesh a near miss (less than
+        ``_NEAR_MISS`` degrees below ``repair_angle``), a last joint refit and smoothing
+        (:func:`_repair`; with ``shape_refit``).
     repair_boundary : bool
         Default True: the repair may also insert boundary vertices (collinear, at the same
         fraction of a boundary edge in both shapes, like the boundary splitting; not with
@@ -123,7 +127,7 @@ class CompatibleOptions:
     seed : int
         Seed of the random independent sets used by the smoothing.
     restarts : int or None
-        Where the result ends less than ``_RESTART_WINDOW`` degrees below ``repair_angle``, the
+        Where the result ends less than ``_NEAR_MISS`` degrees below ``repair_angle``, the
         pipeline is run again with other seeds, up to this many times, and the mesh with the
         larger smallest angle is kept (the smoothing and the repair are randomised; a near miss
         often clears the target with another draw).  Pairs further below (sharp outline
@@ -163,6 +167,7 @@ class CompatibleOptions:
     restarts: int | None = None
     few_crossings: float | None = 1.5
     shape_refit: bool = True
+    polish: bool = True
     coarsen: bool | None = None
     kernel: str = "auto"
 
@@ -420,12 +425,17 @@ def _refit_shapes(P, Q, T, n, angle):
     return P, Q
 
 
+_NEAR_MISS = 1.0   # degrees below repair_angle that count as a near miss (a last refit, a restart)
+
+
 def _repair(P, Q, T, n, opts, compiled, stats):
     """Up to ``repair_rounds`` rounds of the repair of bad triangles (:mod:`.repair`), the mesh
     refitted (:mod:`.shape_refit`, with ``shape_refit``) and smoothed between rounds (both use
     the room the moves made); none once every angle is at least ``repair_angle``.  Where the last
-    round leaves triangles below it, a last refit and smoothing use the room its moves made
-    (numpy smoothing, 57 real pairs: beetle-8 -> beetle-11 9.3 -> 10.2 deg).
+    round leaves the mesh a near miss (less than ``_NEAR_MISS`` degrees below it), a last refit
+    and smoothing use the room its moves made (numpy smoothing, 57 real pairs: beetle-8 ->
+    beetle-11 9.3 -> 10.2 deg; not further below, where it rarely reaches the target and costs
+    most: large glyph pieces).
     Returns (P, Q, T, n, new):
     ``new`` marks the inserted boundary vertices among the n."""
     new_b = np.zeros(n, dtype=bool)
@@ -447,7 +457,8 @@ def _repair(P, Q, T, n, opts, compiled, stats):
         new_b = merged
         for key, value in report.items():
             total[key] += value
-    if opts.shape_refit and opts.repair_rounds > 1 and _both_min_angle(P, Q, T) < opts.repair_angle:
+    if opts.shape_refit and opts.polish and opts.repair_rounds > 1 and \
+            opts.repair_angle - _NEAR_MISS <= _both_min_angle(P, Q, T) < opts.repair_angle:
         P2, Q2 = _refit_shapes(P, Q, T, n, opts.repair_angle)
         if P2 is not P or Q2 is not Q:
             P, Q, T = smooth_compatible(P2, Q2, T, n, seed=opts.seed + 9, compiled=compiled)
@@ -491,11 +502,8 @@ def _refine(P, Q, T, n, bounds, max_vertices, opts, stats):
     return P, Q, T, n, new_b
 
 
-_RESTART_WINDOW = 1.0   # degrees below repair_angle within which the refinement is run again
-_RESTART_SEED = 101     # seed offset of each restart
 
 
-_RESTART_WINDOW = 1.0   # degrees below repair_angle within which the pipeline is run again
 _RESTART_SEED = 101     # seed offset of each restart
 
 
@@ -554,7 +562,7 @@ def compatible_triangulation(a, b, *, max_edge=None, names=("source", "target"),
         return ct
     for k in range(1, _restarts(opts, ct.n_boundary) + 1):
         best = ct.stats["min_angle_final"]
-        if not target - _RESTART_WINDOW <= best < target:
+        if not target - _NEAR_MISS <= best < target:
             break
         alt = _compatible_once(a, b, max_edge, names,
                                dataclasses.replace(opts, seed=opts.seed + _RESTART_SEED * k))

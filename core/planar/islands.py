@@ -275,12 +275,12 @@ def compatible_islands(source, target, *, pairing="auto", max_edge=None, detail=
         t3 = time.perf_counter()
         tris = [(pcs.source_points, pcs.target_points, np.zeros((0, 3), dtype=np.int64))]
         # pieces sharing a cut edge must keep its split points: no boundary vertex may be added;
-        # and no piece is rerun for a near miss (CompatibleOptions.restarts) unless asked: the
-        # island's smallest angle is that of its worst piece, which a rerun of another leaves
+        # and near misses get no extra work (CompatibleOptions.polish; restarts unless set): the
+        # island's smallest angle is that of its worst piece, which the work on another leaves
         piece_opts = options
         if len(pcs.cuts):
             piece_opts = options or CompatibleOptions()
-            piece_opts = dataclasses.replace(piece_opts, repair_boundary=False,
+            piece_opts = dataclasses.replace(piece_opts, repair_boundary=False, polish=False,
                                              restarts=0 if piece_opts.restarts is None else piece_opts.restarts)
         S, G, T, maps = _mesh_pieces(pcs, tris, bounds, piece_opts, names, what)
         if (piece_opts or CompatibleOptions()).few_crossings is not None:
