@@ -109,9 +109,16 @@ class CompatibleOptions:
         Default True: between repair rounds, the interior vertices of each shape around the
         triangles still below ``repair_angle`` are moved all at once towards the worst triangles
         (:mod:`.shape_refit`), kept only if the smallest angle rises; this frees the vertices
-        the one-at-a-time smoothing holds, and only if no in-between of the morph flips more
-        (measured on the 57 real pairs, with the few-crossing step: >= 10 deg on 51 -> 52 pairs on
-        both smoothing paths).  Runs only where the repair has not reached its target.
+        the one-at-a-time smoothing holds, and only if no in-between of the flip-free default morph
+        flips more (see :func:`_refit_shapes`; measured on the 57 real pairs, with the few-crossing
+        step: >= 10 deg on 51 -> 52 pairs on both smoothing paths; letting a one-directional
+        morph that flips already flip more where the symmetric one flips none: beetle-8 ->
+        beetle-11 reaches 10 deg on both).  Runs only where the
+        repair has not reached its target.
+    polish : bool
+        Default True: where the repair rounds leave the mesh a near miss (less than
+        ``_NEAR_MISS`` degrees below ``repair_angle``), a last joint refit and smoothing
+        (:func:`_repair`; with ``shape_refit``).
     repair_boundary : bool
         Default True: the repair may also insert boundary vertices (collinear, at the same
         fraction of a boundary edge in both shapes, like the boundary splitting; not with
@@ -119,6 +126,14 @@ class CompatibleOptions:
         sharing a cut edge must).
     seed : int
         Seed of the random independent sets used by the smoothing.
+    restarts : int or None
+        Where the result ends less than ``_NEAR_MISS`` degrees below ``repair_angle``, the
+        pipeline is run again with other seeds, up to this many times, and the mesh with the
+        larger smallest angle is kept (the smoothing and the repair are randomised; a near miss
+        often clears the target with another draw).  Pairs further below (sharp outline
+        corners, strongly distorted maps) are not retried.  Default None: 1 with the compiled
+        smoothing, 0 with the numpy one (whose pipeline takes 2-4 s on the pairs that miss, so a
+        second run would break the 5 s per pair).
     few_crossings : float or None
         Default 1.5: when the two initial triangulations cross more than this many times per
         boundary vertex (each crossing is an overlay Steiner point), both are re-chosen to cross
@@ -149,8 +164,10 @@ class CompatibleOptions:
     repair_rounds: int = 2
     repair_boundary: bool = True
     seed: int = 0
+    restarts: int | None = None
     few_crossings: float | None = 1.5
     shape_refit: bool = True
+    polish: bool = True
     coarsen: bool | None = None
     kernel: str = "auto"
 
@@ -276,7 +293,7 @@ def _resampled(a, b, bound_p, bound_q, names, opts, stats, t_start):
             f"sampled for the coarse route and cannot be resampled to simple outlines; "
             f"resample them to fewer points (match_contours(count=...))")
     ct = compatible_triangulation(res[0], res[1], max_edge=(bound_p, bound_q), names=names,
-                                  options=dataclasses.replace(opts, coarsen=False))
+                                  options=dataclasses.replace(opts, coarsen=False, restarts=0))
     ct.stats.update(reversed=stats["reversed"], n_input=stats["n_input"])
     ct.stats["resampled_boundary"] = len(res[0])
     ct.stats["message"] = (f"{names[0]} and {names[1]}: {stats['n_input']} boundary points are too "
@@ -373,7 +390,11 @@ def _refit_shapes(P, Q, T, n, angle):
     """Joint refit (:mod:`.shape_refit`) of each shape's interior vertices near the triangles
     below ``angle`` + ``_REFIT_MARGIN`` degrees (either shape); never lowers a minimum angle.
     Each shape is refitted on its own, ignoring the map between them, so a refit is kept only if
-    neither the one-directional nor the symmetric morph flips more triangles in between.  Tried
+    the symmetric morph flips no more triangles in between, and the one-directional morph no more
+    either, unless it flipped some already and the symmetric one flips none (the flip-free
+    default, :func:`.flip_free.flip_free_interpolator`, plays the symmetric morph then; a
+    one-directional morph that flips nothing keeps flipping nothing), and only if the smallest
+    angle of the mesh (both shapes) rises.  Tried
     in turn: both shapes at the end of their refit paths, both half-way and a quarter of the way
     along them, the source alone, the target alone; else neither."""
     bad = np.minimum(min_angles(P, T), min_angles(Q, T)) < np.radians(angle + _REFIT_MARGIN)
@@ -389,22 +410,32 @@ def _refit_shapes(P, Q, T, n, angle):
     cands += [(path_p[-1], Q), (P, path_q[-1])]
     before = None
     seen = set()
+    start = _both_min_angle(P, Q, T)
     for cp, cq in cands:
         key = (id(cp), id(cq))
         if key in seen or (cp is P and cq is Q):
             continue
         seen.add(key)
+        if _both_min_angle(cp, cq, T) <= start + 1e-9:
+            continue                # the worst triangle lies outside the refit (a sharp corner)
         before = inbetween_flips(P, Q, T) if before is None else before
         after = inbetween_flips(cp, cq, T)
-        if after[0] <= before[0] and after[1] <= before[1]:
+        if after[1] <= before[1] and (after[0] <= before[0] or (before[0] and not after[1])):
             return cp, cq
     return P, Q
+
+
+_NEAR_MISS = 1.0   # degrees below repair_angle that count as a near miss (a last refit, a restart)
 
 
 def _repair(P, Q, T, n, opts, compiled, stats):
     """Up to ``repair_rounds`` rounds of the repair of bad triangles (:mod:`.repair`), the mesh
     refitted (:mod:`.shape_refit`, with ``shape_refit``) and smoothed between rounds (both use
-    the room the moves made); none once every angle is at least ``repair_angle``.
+    the room the moves made); none once every angle is at least ``repair_angle``.  Where the last
+    round leaves the mesh a near miss (less than ``_NEAR_MISS`` degrees below it), a last refit
+    and smoothing use the room its moves made (numpy smoothing, 57 real pairs: beetle-8 ->
+    beetle-11 9.3 -> 10.2 deg; not further below, where it rarely reaches the target and costs
+    most: large glyph pieces).
     Returns (P, Q, T, n, new):
     ``new`` marks the inserted boundary vertices among the n."""
     new_b = np.zeros(n, dtype=bool)
@@ -426,6 +457,11 @@ def _repair(P, Q, T, n, opts, compiled, stats):
         new_b = merged
         for key, value in report.items():
             total[key] += value
+    if opts.shape_refit and opts.polish and opts.repair_rounds > 1 and \
+            opts.repair_angle - _NEAR_MISS <= _both_min_angle(P, Q, T) < opts.repair_angle:
+        P2, Q2 = _refit_shapes(P, Q, T, n, opts.repair_angle)
+        if P2 is not P or Q2 is not Q:
+            P, Q, T = smooth_compatible(P2, Q2, T, n, seed=opts.seed + 9, compiled=compiled)
     stats["repair"] = total
     return P, Q, T, n, new_b
 
@@ -464,6 +500,18 @@ def _refine(P, Q, T, n, bounds, max_vertices, opts, stats):
         else:
             stats["quality_split"] = False
     return P, Q, T, n, new_b
+
+
+
+
+_RESTART_SEED = 101     # seed offset of each restart
+
+
+def _restarts(opts, n):
+    """How many times a near miss is run again (see ``CompatibleOptions.restarts``)."""
+    if opts.restarts is not None:
+        return opts.restarts
+    return 1 if _compiled(opts, n) else 0
 
 
 def compatible_triangulation(a, b, *, max_edge=None, names=("source", "target"), options=None,
@@ -505,8 +553,29 @@ def compatible_triangulation(a, b, *, max_edge=None, names=("source", "target"),
         ARAPInterpolator rejects <= 1e-12), ``median_stretch`` (median singular value ratio of
         the triangle maps), ``n_input`` (input vertex count; the boundary can have more).
     """
-    t_start = time.perf_counter()
     opts = _options(options, tuning)
+    ct = _compatible_once(a, b, max_edge, names, opts)
+    target = opts.repair_angle
+    ct.stats["restarts"] = 0
+    dense = opts.coarsen if opts.coarsen is not None else len(a) > _DENSE_N
+    if not (target and opts.smooth) or dense:
+        return ct
+    for k in range(1, _restarts(opts, ct.n_boundary) + 1):
+        best = ct.stats["min_angle_final"]
+        if not target - _NEAR_MISS <= best < target:
+            break
+        alt = _compatible_once(a, b, max_edge, names,
+                               dataclasses.replace(opts, seed=opts.seed + _RESTART_SEED * k))
+        spent = ct.stats["time_total"] + alt.stats["time_total"]
+        if alt.stats["min_angle_final"] > best:
+            ct = alt
+        ct.stats.update(restarts=k, time_total=spent)
+    return ct
+
+
+def _compatible_once(a, b, max_edge, names, opts):
+    """One run of the pipeline of :func:`compatible_triangulation` with the options ``opts``."""
+    t_start = time.perf_counter()
     a, b, rev = _prepare_matched(a, b, names)
     n_input = len(a)
     bound_p, bound_q = _bounds(a, b, max_edge, opts.detail)
@@ -522,7 +591,7 @@ def compatible_triangulation(a, b, *, max_edge=None, names=("source", "target"),
     if coarsen:
         # the coarse build keeps its Delaunay chords (few_crossings=None): the fine chains are
         # fanned into its boundary triangles, and long min-crossing chords there fail the fan check
-        coarse_opts = dataclasses.replace(opts, coarsen=False, max_vertices=None, split_boundary=False,
+        coarse_opts = dataclasses.replace(opts, coarsen=False, restarts=0, max_vertices=None, split_boundary=False,
                                           repair_boundary=False, few_crossings=None)
 
         def build(ac, bc):
