@@ -217,6 +217,9 @@ def run_case(kind, size, frames):
         if c == PLAIN:
             out[c].update(setup=r["setup"], backend=r["backend"], auto=False, block=1, flips=0)
             continue
+        schedule = morphs[c]._schedule
+        out[c]["trials"] = {k: round(1e3 * v, 2) for k, v in schedule.cost.items()} if schedule else {}
+        out[c]["choice"] = schedule.choice if schedule else None
         out[c].update(setup=r["setup"], backend=r["backend"], auto=r["auto"], block=morphs[c]._block_frames,
                       flips=int(morphs[c].flipped(0.5)) - len(morphs[c].flipped_input))
     peak = resource.getrusage(resource.RUSAGE_SELF).ru_maxrss / 1024.0

@@ -192,29 +192,29 @@ def test_looped_frames_in_chunks_stack_the_right_hand_sides():
 
 @pytest.mark.parametrize("concurrent", [False, True])
 def test_frame_schedule_measures_over_calls_then_keeps_its_choice(concurrent, monkeypatch):
-    """The trials (17 frames with concurrency, 11 without) may span calls; every frame is filled
+    """The trials (23 frames with concurrency, 11 without) may span calls; every frame is filled
     right on the way; once decided, the choice stays, and only a clear win beats the loop."""
     from core.engine import frame_blocks
 
     schedule = FrameSchedule(concurrent)
     finish, seen = _chunk_finish(rows=1)
     ts = np.linspace(0.0, 1.0, 5)
-    for call in range(6):
+    for call in range(9):
         out = np.full((len(ts), 1, 1), np.nan)
         schedule.run(ts + call, lambda t: np.array([[3.0 * t]]), finish, out)
         np.testing.assert_array_equal(out[:, 0, 0], 4.0 * (ts + call))
     assert schedule.choice in frame_blocks.WAYS and not schedule.trials
-    free = schedule.cost["overlapped"] < schedule.cost["loop"]  # the second core was free
+    free = schedule.cost["overlapped"] < frame_blocks.BUSY * schedule.cost["loop"]  # the second core was free
     tried = {"warm-up", "loop", "overlapped", "pairs", "loop again"}
     assert set(schedule.cost) == tried | ({"concurrent", "concurrent pairs"} if concurrent and free else set())
     assert schedule.width == frame_blocks.WAYS[schedule.choice][1]
-    # overlapped frames no cheaper than the loop: the concurrent ways are not tried
+    # overlapped frames clearly dearer than the loop: the concurrent ways are not tried
     measured = {"warm-up": 9.0, "loop": 1.0, "pairs": 1.0}
-    assert [t for t, _, _ in FrameSchedule(concurrent, cost=dict(measured, overlapped=1.2)).trials] == ["loop again"]
-    assert [t for t, _, _ in FrameSchedule(concurrent, cost=dict(measured, overlapped=0.8)).trials] == (
+    assert [t for t, _, _ in FrameSchedule(concurrent, cost=dict(measured, overlapped=1.3)).trials] == ["loop again"]
+    assert [t for t, _, _ in FrameSchedule(concurrent, cost=dict(measured, overlapped=1.1)).trials] == (
         ["concurrent", "concurrent pairs"] if concurrent else []) + ["loop again"]
     # a way 5% cheaper than the loop does not win; the loop counts its cheaper run
-    done = dict(measured, overlapped=1.2, **{"loop again": 1.0, "concurrent": 1.0, "concurrent pairs": 1.0})
+    done = dict(measured, overlapped=1.3, **{"loop again": 1.0, "concurrent": 1.0, "concurrent pairs": 1.0})
     for pairs, loop_again, choice in ((0.95, 1.0, "loop"), (0.5, 1.0, "pairs"), (0.85, 0.9, "loop")):
         decided = FrameSchedule(concurrent, cost=dict(done, pairs=pairs, **{"loop again": loop_again}))
         decided.run(ts[:1], lambda t: np.array([[3.0 * t]]), finish, np.empty((1, 1, 1)))

@@ -132,13 +132,16 @@ WAYS = {
     "concurrent": (concurrent_frames, 1),
     "concurrent pairs": (concurrent_frames, 2),
 }
-#: the trials in order: (trial, way, frames measured: two chunks, or one round of WORKERS chunks
-#: at once). One unmeasured frame first pays for first-touch costs; the loop is measured before
-#: and after the others and counts its cheaper run, so that neither warm-up nor a drift of the
-#: machine's load favours a way.
+#: the trials in order: (trial, way, frames measured: two chunks, or two rounds of WORKERS chunks
+#: at once so that the first round's start-up is spread; fewer, down to one round or one chunk,
+#: when a call has no more). One unmeasured frame first pays for first-touch costs; the loop is
+#: measured before and after the others and counts its cheaper run, so that neither warm-up nor a
+#: drift of the machine's load favours a way.
 TRIALS = (("warm-up", "loop", 1), ("loop", "loop", 2), ("overlapped", "overlapped", 2), ("pairs", "pairs", 4),
-          ("concurrent", "concurrent", 2), ("concurrent pairs", "concurrent pairs", 4), ("loop again", "loop", 2))
+          ("concurrent", "concurrent", 4), ("concurrent pairs", "concurrent pairs", 8), ("loop again", "loop", 2))
 _CONCURRENT = ("concurrent", "concurrent pairs")
+#: overlapped frames dearer than this times the loop: the second core is taken
+BUSY = 1.15
 
 
 @dataclass
@@ -161,9 +164,10 @@ class FrameSchedule:
 
     @property
     def trials(self):
-        """The trials still to run, (trial, way, frames). Overlapped frames no cheaper than the
-        loop mean the second core is busy: the concurrent ways, which need it too, are skipped."""
-        second_core = "overlapped" not in self.cost or self.cost["overlapped"] < self.cost["loop"]
+        """The trials still to run, (trial, way, frames). Overlapped frames clearly dearer than the
+        loop (BUSY) mean the second core is busy: the concurrent ways, which need it too, are
+        skipped."""
+        second_core = "overlapped" not in self.cost or self.cost["overlapped"] < BUSY * self.cost["loop"]
         skip = () if self.concurrent and second_core else _CONCURRENT
         return [trial for trial in TRIALS if trial[0] not in self.cost and trial[0] not in skip]
 
@@ -176,9 +180,13 @@ class FrameSchedule:
         """Fill out[i] = frame ts[i]: finish(b, chunk, out[chunk]) gets the chunk's right-hand
         sides rhs(t) side by side (rhs and finish as for looped_frames)."""
         start = 0
-        while self.choice is None and self.trials and len(ts) - start >= self.trials[0][2]:
+        while self.choice is None and self.trials:
             trial, way, k = self.trials[0]
             fn, width = WAYS[way]
+            quantum = width * (WORKERS if fn is concurrent_frames else 1)  # one round or one chunk
+            k = min(k, (len(ts) - start) // quantum * quantum)
+            if k < max(quantum, 2 if trial != "warm-up" else 1):
+                break  # the next call goes on
             t0 = time.perf_counter()
             fn(ts[start : start + k], rhs, finish, out[start : start + k], width)
             self.cost[trial] = (time.perf_counter() - t0) / k
