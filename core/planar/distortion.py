@@ -73,7 +73,13 @@ def _max_step(Q, dQ, T, frac=0.8):
     a = dux * dvy - dvx * duy
     b = ux * dvy + dux * vy - vx * duy - dvx * uy
     c = ux * vy - vx * uy
-    t = np.full(len(T), np.inf)
+    return step_before_root(a, b, c, frac)
+
+
+def step_before_root(a, b, c, frac):
+    """min(1, frac * the smallest positive root over all triangles of a t^2 + b t + c), the
+    quadratic area (or determinant) of each triangle along a linear move (inf: none)."""
+    t = np.full(len(c), np.inf)
     lin = np.abs(a) < 1e-300
     with np.errstate(divide="ignore", invalid="ignore"):
         tl = -c / b

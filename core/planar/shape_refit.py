@@ -18,7 +18,7 @@ from __future__ import annotations
 
 import numpy as np
 
-from .distortion import _laplacian
+from .distortion import _laplacian, step_before_root
 from .triangulate import triangle_angles
 
 __all__ = ["refit_shape", "soft_max_condition"]
@@ -71,19 +71,7 @@ def _safe_step(E, dE, frac=0.8):
     a = dv[:, 0] * dw[:, 1] - dv[:, 1] * dw[:, 0]
     b = v[:, 0] * dw[:, 1] + dv[:, 0] * w[:, 1] - v[:, 1] * dw[:, 0] - dv[:, 1] * w[:, 0]
     c = v[:, 0] * w[:, 1] - v[:, 1] * w[:, 0]
-    t = np.full(len(c), np.inf)
-    lin = np.abs(a) < 1e-300
-    with np.errstate(divide="ignore", invalid="ignore"):
-        tl = -c / b
-        t[lin & (b < 0)] = tl[lin & (b < 0)]
-        disc = b * b - 4 * a * c
-        sq = np.sqrt(np.maximum(disc, 0.0))
-        r1, r2 = (-b - sq) / (2 * a), (-b + sq) / (2 * a)
-    quad = ~lin & (disc >= 0)
-    for r in (r1, r2):
-        ok = quad & (r > 0)
-        t[ok] = np.minimum(t[ok], r[ok])
-    return min(1.0, frac * float(t.min()))
+    return step_before_root(a, b, c, frac)
 
 
 _MEMORY = 8      # L-BFGS pairs kept
