@@ -96,7 +96,8 @@ class SupernodalCholesky:
             bad = self._tiny_pivot(a.diagonal()[perm])
         if bad >= 0:
             raise NotPositiveDefinite(
-                f"the matrix is not positive definite (pivot of unknown {int(perm[bad])} is not positive)")
+                f"the matrix is not positive definite (the pivot of unknown {int(perm[bad])} is not positive, "
+                "or zero to working precision)")
         self.rp, self.rows = rp, rows.astype(np.int32)
         self._solves, self._passes = k.SOLVES, k.PASSES
         self._parts = None  # the solve's split over two threads, if it pays
