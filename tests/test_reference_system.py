@@ -225,6 +225,71 @@ def test_frame_schedule_measures_over_calls_then_keeps_its_choice(concurrent, mo
     assert fresh.choice is None and set(fresh.cost) == {"warm-up"}
 
 
+class _Clock:
+    """A stand-in for time.perf_counter that only a finish advances: frames of chunks of two
+    cost `pair` each, single frames `single` (deterministic costs for the schedule's decisions)."""
+
+    def __init__(self, single, pair):
+        self.now, self.single, self.pair = 0.0, single, pair
+
+    def perf_counter(self):
+        return self.now
+
+    def finish(self, record):
+        def finish(b, chunk, place):
+            self.now += len(chunk) * (self.pair if len(chunk) == 2 else self.single)
+            record(b, chunk, place)
+
+        return finish
+
+
+def _frames_by(schedule, clock, n):
+    """Run the schedule over n frames with the clock's costs: the chunk widths it used."""
+    record, seen = _chunk_finish(rows=1)
+    ts = np.linspace(0.0, 1.0, n)
+    out = np.full((n, 1, 1), np.nan)
+    schedule.run(ts, lambda t: np.array([[3.0 * t]]), clock.finish(record), out)
+    np.testing.assert_array_equal(out[:, 0, 0], 4.0 * ts)
+    return seen["widths"]
+
+
+def test_frame_schedule_stops_a_losing_trial_after_its_first_half(monkeypatch):
+    """Pairs three times dearer than single frames: their trial stops after one chunk of two
+    frames (not four), the loop is chosen, and every frame is still filled."""
+    from core.engine import frame_blocks
+
+    clock = _Clock(single=1.0, pair=3.0)
+    monkeypatch.setattr(frame_blocks, "time", clock)
+    schedule = FrameSchedule(False)
+    widths = _frames_by(schedule, clock, 20)
+    assert widths.count(2) == 1 and sum(widths) == 20
+    assert schedule.cost["pairs"] == 3.0 > frame_blocks.ABANDON * schedule.cost["loop"]
+    assert schedule.choice == "loop"
+
+
+def test_frame_schedule_keeps_a_choice_only_while_it_beats_the_loop(monkeypatch):
+    """A choice of pairs from trials whose pairs looked cheap: measured dearer than the loop in
+    its first check, the loop is measured again and becomes the choice; cheaper, it stays."""
+    from core.engine import frame_blocks
+
+    trials = {"warm-up": 1.0, "loop": 1.0, "overlapped": 1.0, "pairs": 0.5, "loop again": 1.0}
+    clock = _Clock(single=1.0, pair=1.5)
+    monkeypatch.setattr(frame_blocks, "time", clock)
+    misled = FrameSchedule(False, choice="pairs", cost=dict(trials))
+    widths = _frames_by(misled, clock, 20)
+    first = frame_blocks.CHECK_FIRST
+    assert widths == [2] * (first // 2) + [1] * (20 - first)
+    assert misled.choice == "loop" and misled.cost["loop check"] == 1.0
+    clock.pair = 0.5
+    kept = FrameSchedule(False, choice="pairs", cost=dict(trials))
+    assert _frames_by(kept, clock, 20) == [2] * 10 and kept.choice == "pairs" and "loop check" not in kept.cost
+    clock.pair = 1.5  # the loop measured again, no cheaper now: the choice stays
+    clock.single = 2.0
+    slower = FrameSchedule(False, choice="pairs", cost=dict(trials))
+    assert _frames_by(slower, clock, 20) == [2] * (first // 2) + [1] * frame_blocks.RECHECK + [2] * 5
+    assert slower.choice == "pairs" and slower.cost["loop check"] == 2.0
+
+
 def test_compiled_assembly_of_h_equals_scipys(monkeypatch):
     """H (eq. 9) assembled by the compiled pass: the same matrix, sorted CSC, on triangles and tets."""
     if not jit.available():

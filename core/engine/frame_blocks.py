@@ -142,25 +142,42 @@ TRIALS = (("warm-up", "loop", 1), ("loop", "loop", 2), ("overlapped", "overlappe
 _CONCURRENT = ("concurrent", "concurrent pairs")
 #: overlapped frames dearer than this times the loop: the second core is taken
 BUSY = 1.15
+#: a trial whose first half costs more than this times the loop per frame is not run further
+ABANDON = 1.25
+#: a way chosen over the loop is measured again in checks of this many frames, doubling up to
+#: CHECK_WIDEST; a check dearer per frame than the loop's latest measurement measures the loop
+#: once more (RECHECK frames), and if the loop is cheaper now, it becomes the choice
+CHECK_FIRST, CHECK_WIDEST, RECHECK = 8, 32, 2
 
 
 @dataclass
 class FrameSchedule:
     """How frames() computes its frames with the compiled right-hand side: the way of WAYS that
-    measured cheapest per frame on the first frames, kept for every later call.
+    measured cheapest per frame on the first frames, as long as it stays cheaper than the loop.
 
     The trials (TRIALS) run in order over the first frames of one call or of several (a call
     too short for the next trial loops its frames meanwhile): a loop, overlapped, pairs and -- if
     `concurrent` (the solve releases the GIL) and the second core proved free -- concurrent
-    frames and concurrent pairs, then the loop again. The cheapest is chosen if it is clearly
-    (>= 10%) cheaper per frame than the loop. Overlapping and concurrency pay when a core is
-    free; on a machine whose cores are all busy, handing the GIL between threads costs more than
-    it saves, and only pairs may still win.
+    frames and concurrent pairs, then the loop again. A trial is measured in two halves and
+    stops after the first when that is clearly dearer than the loop (ABANDON), so that the ways
+    that lose cost few frames. The cheapest is chosen if it is clearly (>= 10%) cheaper per frame
+    than the loop. Overlapping and concurrency pay when a core is free; on a machine whose cores
+    are all busy, handing the GIL between threads costs more than it saves, and only pairs may
+    still win.
+
+    A way chosen over the loop goes on being measured (checks of CHECK_FIRST .. CHECK_WIDEST
+    frames): when a check is dearer than the loop, the loop is measured again, and the choice
+    falls back to the loop if that is cheaper now (a trial misled by a burst of load, or a core
+    taken since). So frames() is never much slower than a loop of single frames.
     """
 
     concurrent: bool = False
     choice: str | None = None
     cost: dict = field(default_factory=dict)
+    #: per trial under way: (seconds, frames) measured so far
+    spent: dict = field(default_factory=dict)
+    #: frames in the next check of the choice
+    check: int = CHECK_FIRST
 
     @property
     def trials(self):
@@ -176,25 +193,74 @@ class FrameSchedule:
         """Frames per solver call of the choice (1 while undecided)."""
         return WAYS[self.choice][1] if self.choice else 1
 
-    def run(self, ts, rhs, finish, out):
-        """Fill out[i] = frame ts[i]: finish(b, chunk, out[chunk]) gets the chunk's right-hand
-        sides rhs(t) side by side (rhs and finish as for looped_frames)."""
+    @property
+    def loop_cost(self):
+        """The loop's cost per frame in the trials: its cheaper run."""
+        return min(self.cost["loop"], self.cost["loop again"])
+
+    def _measure(self, way, ts, rhs, finish, out):
+        """Seconds per frame of `way` over the frames ts (filling out)."""
+        fn, width = WAYS[way]
+        t0 = time.perf_counter()
+        fn(ts, rhs, finish, out, width)
+        return (time.perf_counter() - t0) / len(ts)
+
+    def _run_trials(self, ts, rhs, finish, out):
+        """Run the trials on the first frames of ts; returns how many frames they filled."""
         start = 0
         while self.choice is None and self.trials:
             trial, way, k = self.trials[0]
             fn, width = WAYS[way]
             quantum = width * (WORKERS if fn is concurrent_frames else 1)  # one round or one chunk
-            k = min(k, (len(ts) - start) // quantum * quantum)
-            if k < max(quantum, 2 if trial != "warm-up" else 1):
+            seconds, done = self.spent.get(trial, (0.0, 0))
+            half = k // 2 // quantum * quantum
+            part = k - done if done or half < max(quantum, 2) else half  # the first half, or the rest
+            part = min(part, (len(ts) - start) // quantum * quantum)
+            if part < max(quantum, 2 if trial != "warm-up" else 1):
                 break  # the next call goes on
-            t0 = time.perf_counter()
-            fn(ts[start : start + k], rhs, finish, out[start : start + k], width)
-            self.cost[trial] = (time.perf_counter() - t0) / k
-            start += k
+            seconds += part * self._measure(way, ts[start : start + part], rhs, finish, out[start : start + part])
+            done += part
+            start += part
+            per_frame = seconds / done
+            if done >= k or (way != "loop" and "loop" in self.cost and per_frame > ABANDON * self.cost["loop"]):
+                self.cost[trial] = per_frame
+                self.spent.pop(trial, None)
+            else:
+                self.spent[trial] = (seconds, done)
         if self.choice is None and not self.trials:
-            loop = min(self.cost["loop"], self.cost["loop again"])
+            loop = self.loop_cost
             ways = {w: c for w, c in self.cost.items() if w in WAYS and w != "loop"}
             best = min(ways, key=ways.get)
             self.choice = best if ways[best] < 0.9 * loop else "loop"
+        return start
+
+    def _run_checked(self, ts, rhs, finish, out):
+        """Fill out by the choice, measured in checks; returns how many frames it filled. Falls
+        back to the loop when that is cheaper now (its latest measurement is the yardstick)."""
+        start = 0
+        while start < len(ts) and self.choice != "loop":
+            fn, width = WAYS[self.choice]
+            quantum = width * (WORKERS if fn is concurrent_frames else 1)
+            part = min(self.check, len(ts) - start) // quantum * quantum
+            if part == 0:
+                break
+            cost = self._measure(self.choice, ts[start : start + part], rhs, finish, out[start : start + part])
+            start += part
+            self.check = min(2 * self.check, CHECK_WIDEST)
+            if cost <= self.cost.get("loop check", self.loop_cost) or len(ts) - start < RECHECK:
+                continue
+            end = start + RECHECK
+            self.cost["loop check"] = self._measure("loop", ts[start:end], rhs, finish, out[start:end])
+            start = end
+            if self.cost["loop check"] < cost:
+                self.choice = "loop"
+        return start
+
+    def run(self, ts, rhs, finish, out):
+        """Fill out[i] = frame ts[i]: finish(b, chunk, out[chunk]) gets the chunk's right-hand
+        sides rhs(t) side by side (rhs and finish as for looped_frames)."""
+        start = self._run_trials(ts, rhs, finish, out)
+        if self.choice is not None and "loop again" in self.cost:  # a choice given without trials is kept
+            start += self._run_checked(ts[start:], rhs, finish, out[start:])
         fn, width = WAYS[self.choice or "loop"]
         fn(ts[start:], rhs, finish, out[start:], width)
