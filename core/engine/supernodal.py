@@ -15,8 +15,10 @@ frame is one forward and one back substitution (paper §2.2). Three steps:
    blocks of L are kept dense (no row index per entry).
 
 Measured against cholespy (a simplicial factor with METIS ordering; bench/bench_factor.py): this
-factors 2-2.4x faster at 25k-90k unknowns; its nested-dissection fill is larger, so one solve
-alone takes 1.0-1.6x as long. Unlike the other backends, its solve releases the GIL, so two frames
+factors 2-2.4x faster at 25k-90k unknowns.  The ordering's fill matches METIS's (exact fill of L:
+3.02M against 3.03M entries on 90k triangles, 12.15M against 12.0M on 48k tets); the relaxed
+supernodes store about 15% explicit zeros on top.  One solve alone still takes 1.0-1.6x as long on
+triangle meshes, whose supernodes are small (most have 5-16 columns: short dense kernels). Unlike the other backends, its solve releases the GIL, so two frames
 can be solved at once on two cores (core.engine.frame_blocks).
 """
 import threading
