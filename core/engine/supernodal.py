@@ -18,8 +18,9 @@ Measured against cholespy (a simplicial factor with METIS ordering; bench/bench_
 factors 2-2.4x faster at 25k-90k unknowns.  The ordering's fill matches METIS's (exact fill of L:
 3.02M against 3.03M entries on 90k triangles, 12.15M against 12.0M on 48k tets); the relaxed
 supernodes store about 15% explicit zeros on top.  One solve alone still takes 1.0-1.6x as long on
-triangle meshes, whose supernodes are small (most have 5-16 columns: short dense kernels). Unlike the other backends, its solve releases the GIL, so two frames
-can be solved at once on two cores (core.engine.frame_blocks).
+triangle meshes, whose supernodes are small (most have 5-16 columns: short dense kernels).
+Unlike the other backends, its solve releases the GIL, so two frames can be solved at once on two
+cores (core.engine.frame_blocks).
 """
 import threading
 import time
