@@ -11,7 +11,9 @@ Pipeline of :func:`compatible_islands`:
    (:mod:`core.planar.hole_cuts`),
    giving simple pieces with identical vertex sequences in both shapes;
 5. compatible triangulation of every piece (:func:`core.planar.compatible.compatible_triangulation`);
-6. weld the pieces of all islands into ONE mesh (:mod:`core.planar.weld`) and check it: every
+6. where the default morph of the whole mesh would flip (few-crossing pieces), a second, plain
+   build of the islands that flip, kept where it flips fewer (:mod:`core.planar.island_flips`);
+7. weld the pieces of all islands into ONE mesh (:mod:`core.planar.weld`) and check it: every
    triangle positive in both shapes, boundary edges exactly the matched outline edges.
 """
 from __future__ import annotations
@@ -23,8 +25,8 @@ from dataclasses import dataclass, field
 import numpy as np
 
 from . import CompatibleOptions, compatible_triangulation, match_contours  # the single-polygon pipeline
-from .compatible import inbetween_flips
 from .hole_cuts import cut_island
+from .island_flips import keeps_rebuild, rebuild_order, variant_flips
 from .island_pairing import classify_outlines, pair_islands
 from .mesh_measures import boundary_edges, min_triangle_angle, polygon_area, triangle_areas
 from .weld import weld_pieces
@@ -44,7 +46,8 @@ class IslandInfo:
     ``vertices`` / ``triangles``: its ranges in the mesh arrays; ``loops``: mesh vertex ids of its
     boundary loops (outer outline counter-clockwise, then the holes clockwise, in the order of
     ``source_holes``); ``cuts``: (k, 2) mesh ids of the cut end vertices; ``n_pieces``;
-    ``stats``: timings (s) and the smallest angle (degrees)."""
+    ``stats``: timings (s), the smallest angle (degrees) and ``rebuilt`` (the mesh is the second,
+    plain build)."""
     source_outline: int
     target_outline: int
     source_holes: list
@@ -161,12 +164,74 @@ def _mesh_pieces(pcs, tris, bounds, options, names, what):
     return weld_pieces(tris)
 
 
-def _default_morph_flips(S, G, T):
-    """Flipped triangles summed over t = 0.1 ... 0.9 of the one-directional morph if it flips
-    none, else of the one-directional or the symmetric morph, whichever flips fewer (the choice
-    of :func:`.flip_free.flip_free_interpolator` before it tries the log stretch)."""
-    one_way, symmetric = inbetween_flips(S, G, T)
-    return min(one_way, symmetric)
+@dataclass
+class _IslandBuild:
+    """One island on its way into the mesh: its pair, its cut pieces (``pieces``), the inputs of
+    the piece triangulations (``outline`` = the cut island without triangles, ``bounds``,
+    ``options``), the welded ``mesh`` (S, G, T, maps), ``times`` (s) and whether the mesh is
+    the second, plain build (``rebuilt``)."""
+    what: str
+    pair: object
+    pieces: object
+    outline: list
+    bounds: object
+    options: object
+    mesh: tuple = None
+    times: dict = field(default_factory=dict)
+    rebuilt: bool = False
+
+
+def _build_island(i, pair, src, tgt, max_edge, options, names):
+    """Boundary correspondence, cuts and piece triangulations of the i-th island pair."""
+    what = f"island {i} ({names[0]} outline {pair.source.outer}, {names[1]} outline {pair.target.outer})"
+    t1 = time.perf_counter()
+    ls, lt, area_s, area_t = _matched_loops(src, tgt, pair, names)
+    h_s = float(max_edge)
+    bounds = h_s   # 0 or inf: no splitting
+    if 0 < h_s < np.inf:
+        h_t = h_s * np.sqrt(area_t / area_s)
+        for k in range(len(ls)):
+            ls[k], lt[k] = _subdivide(ls[k], lt[k], h_s, h_t)
+        bounds = (h_s, h_t)  # the island's bounds in every piece, so shared cut edges split alike
+    t2 = time.perf_counter()
+    pcs = cut_island(ls, lt, name=what)
+    t3 = time.perf_counter()
+    tris = [(pcs.source_points, pcs.target_points, np.zeros((0, 3), dtype=np.int64))]
+    # pieces sharing a cut edge must keep its split points: no boundary vertex may be added;
+    # and near misses get no extra work (CompatibleOptions.polish; restarts unless set): the
+    # island's smallest angle is that of its worst piece, which the work on another leaves
+    piece_opts = options
+    if len(pcs.cuts):
+        piece_opts = options or CompatibleOptions()
+        piece_opts = dataclasses.replace(piece_opts, repair_boundary=False, polish=False,
+                                         restarts=0 if piece_opts.restarts is None else piece_opts.restarts)
+    b = _IslandBuild(what=what, pair=pair, pieces=pcs, outline=tris, bounds=bounds, options=piece_opts)
+    b.mesh = _mesh_pieces(pcs, tris, bounds, piece_opts, names, what)
+    b.times = {"time_match": t2 - t1, "time_cuts": t3 - t2, "time_triangulate": time.perf_counter() - t3}
+    return b
+
+
+def _rebuild_flipping(builds, names):
+    """Few-crossing triangulations change a piece's mesh a lot; where the default morph of the
+    whole mesh flips (no variant of :mod:`.island_flips` flips no island), the islands that flip
+    are built the plain way too (Delaunay overlay, the old vertex cap) and each such build is
+    kept if the default morph then flips fewer triangles."""
+    t0 = time.perf_counter()
+    flips = np.array([variant_flips(*b.mesh[:3]) for b in builds])
+    spent = (time.perf_counter() - t0) / len(builds)
+    for b in builds:
+        b.times["time_triangulate"] += spent
+    for i in rebuild_order(flips):
+        b = builds[i]
+        t1 = time.perf_counter()
+        plain = dataclasses.replace(b.options or CompatibleOptions(), few_crossings=None,
+                                    max_vertices=max(30 * len(b.pieces.source_points), 3000))
+        alt = _mesh_pieces(b.pieces, b.outline, b.bounds, plain, names, b.what)
+        alt_flips = variant_flips(*alt[:3])
+        if keeps_rebuild(flips, i, alt_flips):
+            b.mesh, b.rebuilt = alt, True
+            flips[i] = alt_flips
+        b.times["time_triangulate"] += time.perf_counter() - t1
 
 
 def compatible_islands(source, target, *, pairing="auto", max_edge=None, detail=_DETAIL, options=None,
@@ -257,52 +322,23 @@ def compatible_islands(source, target, *, pairing="auto", max_edge=None, detail=
         largest = max(abs(polygon_area(src[p.source.outer]))
                       - sum(abs(polygon_area(src[h])) for h in p.source.holes) for p in pairs)
         max_edge = np.sqrt(largest) / detail
+    builds = [_build_island(i, pair, src, tgt, max_edge, options, names) for i, pair in enumerate(pairs)]
+    if (options or CompatibleOptions()).few_crossings is not None:
+        _rebuild_flipping(builds, names)
     parts, infos = [], []
     n_vert = n_tri = 0
-    for i, pair in enumerate(pairs):
-        what = f"island {i} ({names[0]} outline {pair.source.outer}, {names[1]} outline {pair.target.outer})"
-        t1 = time.perf_counter()
-        ls, lt, area_s, area_t = _matched_loops(src, tgt, pair, names)
-        h_s = float(max_edge)
-        bounds = h_s   # 0 or inf: no splitting
-        if 0 < h_s < np.inf:
-            h_t = h_s * np.sqrt(area_t / area_s)
-            for k in range(len(ls)):
-                ls[k], lt[k] = _subdivide(ls[k], lt[k], h_s, h_t)
-            bounds = (h_s, h_t)  # the island's bounds in every piece, so shared cut edges split alike
-        t2 = time.perf_counter()
-        pcs = cut_island(ls, lt, name=what)
-        t3 = time.perf_counter()
-        tris = [(pcs.source_points, pcs.target_points, np.zeros((0, 3), dtype=np.int64))]
-        # pieces sharing a cut edge must keep its split points: no boundary vertex may be added;
-        # and near misses get no extra work (CompatibleOptions.polish; restarts unless set): the
-        # island's smallest angle is that of its worst piece, which the work on another leaves
-        piece_opts = options
-        if len(pcs.cuts):
-            piece_opts = options or CompatibleOptions()
-            piece_opts = dataclasses.replace(piece_opts, repair_boundary=False, polish=False,
-                                             restarts=0 if piece_opts.restarts is None else piece_opts.restarts)
-        S, G, T, maps = _mesh_pieces(pcs, tris, bounds, piece_opts, names, what)
-        if (piece_opts or CompatibleOptions()).few_crossings is not None:
-            flips = _default_morph_flips(S, G, T)
-            if flips:
-                # few-crossing triangulations change a piece's mesh a lot; where the island's
-                # in-betweens flip, the plain Delaunay overlay (and the old vertex cap) is tried too
-                plain = dataclasses.replace(piece_opts or CompatibleOptions(), few_crossings=None,
-                                            max_vertices=max(30 * len(pcs.source_points), 3000))
-                alt = _mesh_pieces(pcs, tris, bounds, plain, names, what)
-                if _default_morph_flips(*alt[:3]) < flips:
-                    S, G, T, maps = alt
-        t4 = time.perf_counter()
-        loops = _check_mesh(S, G, T, [maps[0][lp] for lp in pcs.loops], what)
+    for b in builds:
+        S, G, T, maps = b.mesh
+        pcs, pair = b.pieces, b.pair
+        loops = _check_mesh(S, G, T, [maps[0][lp] for lp in pcs.loops], b.what)
         cuts = np.array([maps[0][list(c.ends)] for c in pcs.cuts], dtype=np.int64).reshape(-1, 2)
         info = IslandInfo(
             source_outline=pair.source.outer, target_outline=pair.target.outer,
             source_holes=list(pair.source.holes), target_holes=list(pair.target.holes),
             vertices=slice(n_vert, n_vert + len(S)), triangles=slice(n_tri, n_tri + len(T)),
             loops=[lp + n_vert for lp in loops], cuts=cuts + n_vert, n_pieces=len(pcs.pieces),
-            stats={"time_match": t2 - t1, "time_cuts": t3 - t2, "time_triangulate": t4 - t3,
-                   "min_angle": min(min_triangle_angle(S, T), min_triangle_angle(G, T))})
+            stats=dict(b.times, rebuilt=b.rebuilt,
+                       min_angle=min(min_triangle_angle(S, T), min_triangle_angle(G, T))))
         parts.append((S, G, T + n_vert))
         infos.append(info)
         n_vert += len(S)
