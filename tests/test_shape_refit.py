@@ -97,3 +97,28 @@ def test_pipeline_refit_keeps_the_result_compatible_on_an_anisotropic_pair(share
     for ct in (on, off):
         check_compatible(ct)
     assert on.stats["min_angle_final"] > off.stats["min_angle_final"]
+
+
+def test_compiled_refit_takes_the_numpy_steps():
+    pytest.importorskip("numba")
+    P, T, n = _grid(8, jitter=0.45, seed=2)
+    path_np, path_c = [], []
+    X_np, b_np, a_np = refit_shape(P, T, n, path=path_np, check=20)
+    X_c, b_c, a_c = refit_shape(P, T, n, path=path_c, check=20, compiled=True)
+    assert a_np > b_np
+    assert b_c == b_np and a_c == pytest.approx(a_np, abs=1e-9)
+    assert len(path_c) == len(path_np) > 1
+    for Yn, Yc in zip(path_np, path_c):
+        assert np.allclose(Yn, Yc, atol=1e-9, rtol=0)
+    # an inverted triangle: both measures say so
+    from core.engine import jit
+    kern = jit.kernels("planar.shape_refit_kernel")
+    Y = P.copy()
+    Y[n] = Y[T[np.nonzero((T == n).any(1))[0][0]]].sum(0) * 10
+    e0, e1, e2 = (Y[T[:, 1]] - Y[T[:, 2]], Y[T[:, 2]] - Y[T[:, 0]], Y[T[:, 0]] - Y[T[:, 1]])
+    assert kern.condition_of_edges(e0, e1, e2, T.astype(np.int64), 20.0, np.empty((len(Y), 2))) == np.inf
+    F, g = soft_max_condition(P, T, 20.0)
+    gc = np.empty((len(P), 2))
+    e0, e1, e2 = (P[T[:, 1]] - P[T[:, 2]], P[T[:, 2]] - P[T[:, 0]], P[T[:, 0]] - P[T[:, 1]])
+    assert kern.condition_of_edges(e0, e1, e2, T.astype(np.int64), 20.0, gc) == pytest.approx(F, rel=1e-13)
+    assert np.allclose(gc, g, rtol=1e-12, atol=1e-12)

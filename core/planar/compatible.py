@@ -386,7 +386,7 @@ def inbetween_flips(P, Q, T):
     return out
 
 
-def _refit_shapes(P, Q, T, n, angle):
+def _refit_shapes(P, Q, T, n, angle, compiled=False):
     """Joint refit (:mod:`.shape_refit`) of each shape's interior vertices near the triangles
     below ``angle`` + ``_REFIT_MARGIN`` degrees (either shape); never lowers a minimum angle.
     Each shape is refitted on its own, ignoring the map between them, so a refit is kept only if
@@ -396,12 +396,13 @@ def _refit_shapes(P, Q, T, n, angle):
     one-directional morph that flips nothing keeps flipping nothing), and only if the smallest
     angle of the mesh (both shapes) rises.  Tried
     in turn: both shapes at the end of their refit paths, both half-way and a quarter of the way
-    along them, the source alone, the target alone; else neither."""
+    along them, the source alone, the target alone; else neither.  ``compiled``: the refit's
+    measures by the compiled kernels."""
     bad = np.minimum(min_angles(P, T), min_angles(Q, T)) < np.radians(angle + _REFIT_MARGIN)
     near = near_vertices(T, np.unique(T[bad]), len(P), rings=_REFIT_RINGS)
     path_p, path_q = [P], [Q]
-    refit_shape(P, T, n, movable=near, path=path_p)
-    refit_shape(Q, T, n, movable=near, path=path_q)
+    refit_shape(P, T, n, movable=near, path=path_p, compiled=compiled)
+    refit_shape(Q, T, n, movable=near, path=path_q, compiled=compiled)
     if len(path_p) == len(path_q) == 1:
         return P, Q
     cands = []
@@ -445,7 +446,7 @@ def _repair(P, Q, T, n, opts, compiled, stats):
             break
         if r:
             if opts.shape_refit:
-                P, Q = _refit_shapes(P, Q, T, n, opts.repair_angle)
+                P, Q = _refit_shapes(P, Q, T, n, opts.repair_angle, compiled)
             P, Q, T = smooth_compatible(P, Q, T, n, seed=opts.seed + 5 + r, compiled=compiled)
         report = {}
         P, Q, T, n, added = repair_bad_triangles(
@@ -459,7 +460,7 @@ def _repair(P, Q, T, n, opts, compiled, stats):
             total[key] += value
     if opts.shape_refit and opts.polish and opts.repair_rounds > 1 and \
             opts.repair_angle - _NEAR_MISS <= _both_min_angle(P, Q, T) < opts.repair_angle:
-        P2, Q2 = _refit_shapes(P, Q, T, n, opts.repair_angle)
+        P2, Q2 = _refit_shapes(P, Q, T, n, opts.repair_angle, compiled)
         if P2 is not P or Q2 is not Q:
             P, Q, T = smooth_compatible(P2, Q2, T, n, seed=opts.seed + 9, compiled=compiled)
     stats["repair"] = total

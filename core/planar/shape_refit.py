@@ -18,6 +18,7 @@ from __future__ import annotations
 
 import numpy as np
 
+from ..engine import jit
 from .distortion import _laplacian, step_before_root
 from .triangulate import triangle_angles
 
@@ -98,13 +99,30 @@ def _lbfgs_direction(g, hist, lu):
     return r
 
 
+def _compiled_measures(T, k, p):
+    """F with its gradient and the safe step of :func:`refit_shape` by the compiled kernels
+    (:mod:`.shape_refit_kernel`), with the signatures of the numpy functions above."""
+    kern = jit.kernels("planar.shape_refit_kernel")
+    T = np.ascontiguousarray(T, dtype=np.int64)
+
+    def condition(E, _T, _k, _p):
+        g = np.empty((k, 2))
+        F = kern.condition_of_edges(E[0], E[1], E[2], T, p, g)
+        return (np.inf, None) if not np.isfinite(F) else (float(F), g)
+
+    def step(E, dE, frac=0.8):
+        return kern.safe_step(E[1], E[2], dE[1], dE[2], frac)
+    return condition, step
+
+
 def _place(X, verts, Y):
     out = X.copy()
     out[verts] = Y
     return out
 
 
-def refit_shape(X, T, n_boundary, *, movable=None, p=60.0, iterations=1000, tol=1e-7, check=100, path=None):
+def refit_shape(X, T, n_boundary, *, movable=None, p=60.0, iterations=1000, tol=1e-7, check=100, path=None,
+                compiled=False):
     """Lower F (see the module docstring) over the interior vertices of X (index >=
     ``n_boundary``; only those flagged in ``movable``, a bool mask, if given) on the triangles
     around them; every triangle stays positive.  Stops after ``iterations`` L-BFGS steps, when F
@@ -113,7 +131,8 @@ def refit_shape(X, T, n_boundary, *, movable=None, p=60.0, iterations=1000, tol=
     changed triangles before, after) in radians; X is returned unchanged unless that angle rose,
     so the smallest angle of the mesh never drops.  ``path`` (a list, optional) receives the
     positions (whole mesh) at every ``check`` steps where that angle was above its start, in
-    order, the returned positions last."""
+    order, the returned positions last.  ``compiled``: F, its gradient and the safe step by the
+    compiled kernels (:mod:`.shape_refit_kernel`; same steps to round-off)."""
     free = np.zeros(len(X), dtype=bool)
     free[n_boundary:] = True
     if movable is not None:
@@ -126,8 +145,9 @@ def refit_shape(X, T, n_boundary, *, movable=None, p=60.0, iterations=1000, tol=
     Y, mov = X[verts].copy(), free[verts]
     before = float(triangle_angles(Y, sub).min())
     k = len(Y)
+    condition, safe_step = _compiled_measures(sub, k, p) if compiled else (_condition_of_edges, _safe_step)
     E = _edges(Y, sub)
-    F, g = _condition_of_edges(E, sub, k, p)
+    F, g = condition(E, sub, k, p)
     if not np.isfinite(F):
         return X, before, before
     lu = _laplacian(Y, sub, mov)
@@ -146,10 +166,10 @@ def refit_shape(X, T, n_boundary, *, movable=None, p=60.0, iterations=1000, tol=
         D = np.zeros_like(Y)
         D[mov] = d.reshape(-1, 2)
         dE = _edges(D, sub)
-        s = _safe_step(E, dE)
+        s = safe_step(E, dE)
         while s > 1e-12:
             En = tuple(e + s * de for e, de in zip(E, dE))
-            Fn, gn = _condition_of_edges(En, sub, k, p)
+            Fn, gn = condition(En, sub, k, p)
             if Fn <= F + 1e-4 * s * slope:
                 break
             s *= 0.5
