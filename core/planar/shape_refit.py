@@ -17,6 +17,7 @@ so each is refitted on its own, boundary vertices fixed.
 from __future__ import annotations
 
 import numpy as np
+import scipy.sparse as sp
 
 from ..engine import jit
 from .distortion import _laplacian, step_before_root
@@ -99,60 +100,28 @@ def _lbfgs_direction(g, hist, lu):
     return r
 
 
-def _compiled_measures(T, k, p):
-    """F with its gradient and the safe step of :func:`refit_shape` by the compiled kernels
-    (:mod:`.shape_refit_kernel`), with the signatures of the numpy functions above."""
-    kern = jit.kernels("planar.shape_refit_kernel")
-    T = np.ascontiguousarray(T, dtype=np.int64)
-
-    def condition(E, _T, _k, _p):
-        g = np.empty((k, 2))
-        F = kern.condition_of_edges(E[0], E[1], E[2], T, p, g)
-        return (np.inf, None) if not np.isfinite(F) else (float(F), g)
-
-    def step(E, dE, frac=0.8):
-        return kern.safe_step(E[1], E[2], dE[1], dE[2], frac)
-    return condition, step
+def _lu_factors(lu):
+    """The factors of a SuperLU object as the compiled solve takes them (Pr A Pc = L U):
+    strictly lower L and strictly upper U (CSC arrays), their diagonals, perm_r, perm_c."""
+    L, U = lu.L.tocsc(), lu.U.tocsc()
+    out = []
+    for M, part in ((L, sp.tril(L, -1)), (U, sp.triu(U, 1))):
+        part = part.tocsc()
+        out += [part.indptr.astype(np.int64), part.indices.astype(np.int64), part.data, M.diagonal()]
+    return tuple(out) + (lu.perm_r.astype(np.int64), lu.perm_c.astype(np.int64))
 
 
-def _place(X, verts, Y):
-    out = X.copy()
-    out[verts] = Y
-    return out
-
-
-def refit_shape(X, T, n_boundary, *, movable=None, p=60.0, iterations=1000, tol=1e-7, check=100, path=None,
-                compiled=False):
-    """Lower F (see the module docstring) over the interior vertices of X (index >=
-    ``n_boundary``; only those flagged in ``movable``, a bool mask, if given) on the triangles
-    around them; every triangle stays positive.  Stops after ``iterations`` L-BFGS steps, when F
-    falls by less than ``tol`` in a step, or when the smallest angle of those triangles has not
-    risen by 0.01 degrees over the last ``check`` steps.  Returns (X, smallest angle of the
-    changed triangles before, after) in radians; X is returned unchanged unless that angle rose,
-    so the smallest angle of the mesh never drops.  ``path`` (a list, optional) receives the
-    positions (whole mesh) at every ``check`` steps where that angle was above its start, in
-    order, the returned positions last.  ``compiled``: F, its gradient and the safe step by the
-    compiled kernels (:mod:`.shape_refit_kernel`; same steps to round-off)."""
-    free = np.zeros(len(X), dtype=bool)
-    free[n_boundary:] = True
-    if movable is not None:
-        free &= movable
-    tri = np.nonzero(free[T].any(axis=1))[0]
-    if len(tri) == 0:
-        return X, np.inf, np.inf
-    verts, sub = np.unique(T[tri], return_inverse=True)
-    sub = sub.reshape(-1, 3)
-    Y, mov = X[verts].copy(), free[verts]
-    before = float(triangle_angles(Y, sub).min())
+def _descend(Y, sub, mov, lu, p, iterations, tol, check, best):
+    """The L-BFGS descent of :func:`refit_shape` from Y (k, 2) on the triangles ``sub``, the
+    vertices flagged in ``mov`` moving.  Returns (Y, the positions at the checks where the
+    smallest angle rose), or None if F is infinite at the start."""
     k = len(Y)
-    condition, safe_step = _compiled_measures(sub, k, p) if compiled else (_condition_of_edges, _safe_step)
     E = _edges(Y, sub)
-    F, g = condition(E, sub, k, p)
+    F, g = _condition_of_edges(E, sub, k, p)
     if not np.isfinite(F):
-        return X, before, before
-    lu = _laplacian(Y, sub, mov)
+        return None
     hist = []                                   # L-BFGS pairs of the free coordinates (flat)
-    best = before
+    path = []
     for it in range(1, iterations + 1):
         gm = g[mov].ravel()
         d = -_lbfgs_direction(gm, hist, lu)
@@ -166,10 +135,10 @@ def refit_shape(X, T, n_boundary, *, movable=None, p=60.0, iterations=1000, tol=
         D = np.zeros_like(Y)
         D[mov] = d.reshape(-1, 2)
         dE = _edges(D, sub)
-        s = safe_step(E, dE)
+        s = _safe_step(E, dE)
         while s > 1e-12:
             En = tuple(e + s * de for e, de in zip(E, dE))
-            Fn, gn = condition(En, sub, k, p)
+            Fn, gn = _condition_of_edges(En, sub, k, p)
             if Fn <= F + 1e-4 * s * slope:
                 break
             s *= 0.5
@@ -191,8 +160,59 @@ def refit_shape(X, T, n_boundary, *, movable=None, p=60.0, iterations=1000, tol=
             if now < best + _STALL:
                 break
             best = now
-            if path is not None:
-                path.append(_place(X, verts, Y))
+            path.append(Y)
+    return Y, path
+
+
+def _descend_compiled(Y, sub, mov, lu, p, iterations, tol, check, best):
+    """:func:`_descend` by the compiled kernel (:func:`.shape_refit_kernel.descend`; the same
+    steps to round-off)."""
+    kern = jit.kernels("planar.shape_refit_kernel")
+    Y = np.array(Y, dtype=float)
+    rows = np.empty((max(iterations // check, 0), len(Y), 2))
+    n = kern.descend(Y, np.ascontiguousarray(sub, dtype=np.int64), np.nonzero(mov)[0].astype(np.int64),
+                     float(p), int(iterations), float(tol), int(check), float(_STALL), _MEMORY, float(best),
+                     _lu_factors(lu), rows)
+    return None if n < 0 else (Y, list(rows[:n]))
+
+
+def _place(X, verts, Y):
+    out = X.copy()
+    out[verts] = Y
+    return out
+
+
+def refit_shape(X, T, n_boundary, *, movable=None, p=60.0, iterations=1000, tol=1e-7, check=100, path=None,
+                compiled=False):
+    """Lower F (see the module docstring) over the interior vertices of X (index >=
+    ``n_boundary``; only those flagged in ``movable``, a bool mask, if given) on the triangles
+    around them; every triangle stays positive.  Stops after ``iterations`` L-BFGS steps, when F
+    falls by less than ``tol`` in a step, or when the smallest angle of those triangles has not
+    risen by 0.01 degrees over the last ``check`` steps.  Returns (X, smallest angle of the
+    changed triangles before, after) in radians; X is returned unchanged unless that angle rose,
+    so the smallest angle of the mesh never drops.  ``path`` (a list, optional) receives the
+    positions (whole mesh) at every ``check`` steps where that angle was above its start, in
+    order, the returned positions last.  ``compiled``: the descent by the compiled kernel
+    (:mod:`.shape_refit_kernel`; the same steps to round-off)."""
+    free = np.zeros(len(X), dtype=bool)
+    free[n_boundary:] = True
+    if movable is not None:
+        free &= movable
+    tri = np.nonzero(free[T].any(axis=1))[0]
+    if len(tri) == 0:
+        return X, np.inf, np.inf
+    verts, sub = np.unique(T[tri], return_inverse=True)
+    sub = sub.reshape(-1, 3)
+    Y, mov = X[verts].copy(), free[verts]
+    before = float(triangle_angles(Y, sub).min())
+    lu = _laplacian(Y, sub, mov)
+    run = _descend_compiled if compiled else _descend
+    res = run(Y, sub, mov, lu, p, iterations, tol, check, before)
+    if res is None:
+        return X, before, before
+    Y, snapshots = res
+    if path is not None:
+        path += [_place(X, verts, S) for S in snapshots]
     after = float(triangle_angles(Y, sub).min())
     if after > before:
         out = _place(X, verts, Y)

@@ -74,3 +74,156 @@ def safe_step(v, w, dv, dw, frac):
         if r2 > 0.0:
             best = min(best, r2)
     return min(1.0, frac * best)
+
+
+@_jit
+def _edges(Y, T, e0, e1, e2):
+    """The edges opposite each corner (m, 2): x1 - x2, x2 - x0, x0 - x1, as ``shape_refit._edges``."""
+    for t in range(T.shape[0]):
+        i0, i1, i2 = T[t, 0], T[t, 1], T[t, 2]
+        for c in range(2):
+            e0[t, c] = Y[i1, c] - Y[i2, c]
+            e1[t, c] = Y[i2, c] - Y[i0, c]
+            e2[t, c] = Y[i0, c] - Y[i1, c]
+
+
+@_jit
+def min_angle(Y, T):
+    """Smallest interior angle (radians) of the triangles T of Y, as ``triangulate.triangle_angles``."""
+    best = np.inf
+    for t in range(T.shape[0]):
+        for j in range(3):
+            a, b, c = T[t, j], T[t, (j + 1) % 3], T[t, (j + 2) % 3]
+            ux, uy = Y[b, 0] - Y[a, 0], Y[b, 1] - Y[a, 1]
+            vx, vy = Y[c, 0] - Y[a, 0], Y[c, 1] - Y[a, 1]
+            best = min(best, np.arctan2(abs(ux * vy - uy * vx), ux * vx + uy * vy))
+    return best
+
+
+@_jit
+def _solve(q, out, lap, z):
+    """out = A^-1 q for the two columns of q (flat, (x, y) per free vertex) with the sparse LU
+    factors ``lap`` of A (Pr A Pc = L U, as SuperLU gives them: strictly lower L and strictly
+    upper U in CSC, their diagonals, perm_r, perm_c), by forward and back substitution."""
+    Lp, Li, Lx, Ld, Up, Ui, Ux, Ud, perm_r, perm_c = lap
+    nm = perm_r.shape[0]
+    for c in range(2):
+        for i in range(nm):
+            z[perm_r[i]] = q[2 * i + c]
+        for j in range(nm):
+            z[j] /= Ld[j]
+            zj = z[j]
+            for t in range(Lp[j], Lp[j + 1]):
+                z[Li[t]] -= Lx[t] * zj
+        for j in range(nm - 1, -1, -1):
+            z[j] /= Ud[j]
+            zj = z[j]
+            for t in range(Up[j], Up[j + 1]):
+                z[Ui[t]] -= Ux[t] * zj
+        for i in range(nm):
+            out[2 * i + c] = z[perm_c[i]]
+
+
+@_jit
+def _lbfgs_direction(g, Sh, Yh, rho, yHy, nh, lap, r, q, alpha, z):
+    """r = H g by the two-loop recursion of ``shape_refit._lbfgs_direction`` (the first nh
+    pairs of Sh, Yh, oldest first; initial inverse Hessian: the Laplacian solve, scaled)."""
+    q[:] = g
+    for i in range(nh - 1, -1, -1):
+        alpha[i] = rho[i] * np.dot(Sh[i], q)
+        q -= alpha[i] * Yh[i]
+    _solve(q, r, lap, z)
+    if nh:
+        r *= (1.0 / rho[nh - 1]) / max(yHy[nh - 1], 1e-300)
+    for i in range(nh):
+        b = rho[i] * np.dot(Yh[i], r)
+        r += (alpha[i] - b) * Sh[i]
+
+
+@_jit
+def descend(Y, T, mov, p, iterations, tol, check, stall, memory, best, lap, path):
+    """The L-BFGS descent of ``shape_refit.refit_shape`` (same steps: Laplacian-preconditioned
+    two-loop direction, safe step, Armijo halving, stops on tol / stall / a failed search) on
+    the positions Y (k, 2) in place, only the vertices ``mov`` moving; the positions at every
+    ``check`` steps where the smallest angle rose by ``stall`` over ``best`` go to ``path``
+    (rows in order).  Returns the number of rows written (-1: F infinite at the start)."""
+    k, m, nm = Y.shape[0], T.shape[0], mov.shape[0]
+    nf = 2 * nm
+    e0, e1, e2 = np.empty((m, 2)), np.empty((m, 2)), np.empty((m, 2))
+    d0, d1, d2 = np.empty((m, 2)), np.empty((m, 2)), np.empty((m, 2))
+    n0, n1, n2 = np.empty((m, 2)), np.empty((m, 2)), np.empty((m, 2))
+    g, gn, D = np.empty((k, 2)), np.empty((k, 2)), np.zeros((k, 2))
+    _edges(Y, T, e0, e1, e2)
+    F = condition_of_edges(e0, e1, e2, T, p, g)
+    if not np.isfinite(F):
+        return -1
+    Sh, Yh = np.zeros((memory, nf)), np.zeros((memory, nf))
+    rho, yHy, alpha = np.zeros(memory), np.zeros(memory), np.zeros(memory)
+    gm, d, r, q, yk, sk = np.empty(nf), np.empty(nf), np.empty(nf), np.empty(nf), np.empty(nf), np.empty(nf)
+    z = np.empty(nm)
+    nh, npath = 0, 0
+    for it in range(1, iterations + 1):
+        for j in range(nm):
+            gm[2 * j], gm[2 * j + 1] = g[mov[j], 0], g[mov[j], 1]
+        _lbfgs_direction(gm, Sh, Yh, rho, yHy, nh, lap, r, q, alpha, z)
+        d[:] = -r
+        slope = np.dot(gm, d)
+        if slope >= 0:
+            nh = 0
+            _solve(gm, r, lap, z)
+            d[:] = -r
+            slope = np.dot(gm, d)
+            if slope >= 0:
+                break
+        for j in range(nm):
+            D[mov[j], 0], D[mov[j], 1] = d[2 * j], d[2 * j + 1]
+        _edges(D, T, d0, d1, d2)
+        s = safe_step(e1, e2, d1, d2, 0.8)
+        found = False
+        Fn = np.inf
+        while s > 1e-12:
+            n0[:] = e0 + s * d0
+            n1[:] = e1 + s * d1
+            n2[:] = e2 + s * d2
+            Fn = condition_of_edges(n0, n1, n2, T, p, gn)
+            if Fn <= F + 1e-4 * s * slope:
+                found = True
+                break
+            s *= 0.5
+        if not found:
+            break
+        Y += s * D
+        done = F - Fn < tol
+        for j in range(nm):
+            yk[2 * j], yk[2 * j + 1] = gn[mov[j], 0] - gm[2 * j], gn[mov[j], 1] - gm[2 * j + 1]
+        sk[:] = s * d
+        ys = np.dot(yk, sk)
+        if ys > 1e-300:
+            if nh == memory:
+                for i in range(memory - 1):
+                    Sh[i] = Sh[i + 1]
+                    Yh[i] = Yh[i + 1]
+                    rho[i] = rho[i + 1]
+                    yHy[i] = yHy[i + 1]
+                nh -= 1
+            Sh[nh] = sk
+            Yh[nh] = yk
+            rho[nh] = 1.0 / ys
+            _solve(yk, r, lap, z)
+            yHy[nh] = np.dot(yk, r)
+            nh += 1
+        e0, n0 = n0, e0
+        e1, n1 = n1, e1
+        e2, n2 = n2, e2
+        g, gn = gn, g
+        F = Fn
+        if done:
+            break
+        if it % check == 0:
+            now = min_angle(Y, T)
+            if now < best + stall:
+                break
+            best = now
+            path[npath] = Y
+            npath += 1
+    return npath
