@@ -76,6 +76,7 @@ class CurveResult(BakeResult):
     n_islands: int = 1
     n_holes: int = 0
     symmetric: bool = False                   # the symmetric variant was used
+    stretch: str = "auto"                     # the stretch it used ("log": the flip-free default took it)
     flipped: dict = field(default_factory=dict)  # t -> flipped or degenerate triangles
 
 
@@ -182,7 +183,7 @@ of both shapes"""
         triangles = np.asarray(cm.triangles, dtype=np.int64)
         messages = [('WARNING', cm.mirror_note)] if cm.mirror_note else []
         progress(0.45, "factorising")
-        symmetric = work.method == 'ARAP_SYMMETRIC'
+        symmetric, stretch = work.method == 'ARAP_SYMMETRIC', work.stretch
         try:
             if work.method == 'LINEAR':
                 morph2d = core.LinearBlend(sp, tp)
@@ -191,7 +192,7 @@ of both shapes"""
                                                                        stretch=work.stretch))
             else:
                 choice = core.flip_free_interpolator(sp, tp, triangles, stretch=work.stretch)
-                morph2d, symmetric = choice.morph, choice.symmetric
+                morph2d, symmetric, stretch = choice.morph, choice.symmetric, choice.morph.stretch
                 if choice.message:
                     messages.append(('INFO', choice.message))
         except ValueError as exc:
@@ -214,7 +215,7 @@ of both shapes"""
                            measured=playback.measured, precompute=info, messages=messages,
                            triangles=triangles, source_points=sp, target_points=tp, base=base,
                            n_boundary=cm.n_boundary, n_islands=cm.n_islands, n_holes=cm.n_holes, symmetric=symmetric,
-                           flipped=dict(morph.flipped))
+                           stretch=stretch, flipped=dict(morph.flipped))
 
     def finish(self, context, job: Job) -> str:
         work: CurveWork = job.work
@@ -241,7 +242,7 @@ of both shapes"""
             "t_min": self.t_min, "t_max": self.t_max, "frame_start": plan.frame_start, "frame_end": plan.frame_end,
             "space": work.space, "boundary_vertices": result.n_boundary, "flipped_shapes": len(result.flipped),
             "islands": result.n_islands, "holes": result.n_holes, "symmetric": result.symmetric,
-            "mirror_target": work.mirror,
+            "stretch": result.stretch, "mirror_target": work.mirror,
         }
         what = self.bake_into(new_obj, job)
         if work.thickness > 0:  # after a point cache's Mesh Cache, which needs the flat mesh
