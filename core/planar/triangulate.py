@@ -41,16 +41,17 @@ def signed_areas(points, tris):
     return 0.5 * ((b[:, 0] - a[:, 0]) * (c[:, 1] - a[:, 1]) - (b[:, 1] - a[:, 1]) * (c[:, 0] - a[:, 0]))
 
 
+_NEXT, _PREV = [1, 2, 0], [2, 0, 1]     # the corners after and before each corner
+
+
 def triangle_angles(points, tris):
     """(m, 3) interior angles in radians; column k is the angle at vertex ``tris[:, k]``."""
     p = np.asarray(points, dtype=float)
     t = np.asarray(tris, dtype=int)
-    P = p[t]                                   # (m, 3, 2)
-    u = np.roll(P, -1, axis=1) - P             # to next
-    v = np.roll(P, 1, axis=1) - P              # to previous
-    cr = np.abs(u[..., 0] * v[..., 1] - u[..., 1] * v[..., 0])
-    dt = (u * v).sum(-1)
-    return np.arctan2(cr, dt)
+    x, y = p[:, 0][t], p[:, 1][t]              # (m, 3) corner coordinates
+    ux, uy = x[:, _NEXT] - x, y[:, _NEXT] - y  # to next
+    vx, vy = x[:, _PREV] - x, y[:, _PREV] - y  # to previous
+    return np.arctan2(np.abs(ux * vy - uy * vx), ux * vx + uy * vy)
 
 
 def min_angle(points, tris, degrees=True):
