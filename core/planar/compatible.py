@@ -376,14 +376,49 @@ _REFIT_RINGS = 4     # the joint refit moves the interior vertices this many rin
 _REFIT_MARGIN = 2.0  # degrees above the repair angle that still count as bad for the refit
 
 
-def inbetween_flips(P, Q, T):
-    """Flipped triangles summed over the in-betweens t = 0.1 ... 0.9 of the one-directional and
-    of the symmetric ARAP morph (paper §2.2, §2.3)."""
-    out = []
-    for symmetric in (False, True):
-        morph = ARAPInterpolator(P, Q, T, symmetric=symmetric, kernel="numpy")
-        out.append(sum(morph.flipped(v) for v in morph.frames(np.asarray(CHECK_TS))))
-    return out
+#: the in-betweens of the flip checks, middle first (where a morph flips most), for the early stop
+_MIDDLE_FIRST = sorted(CHECK_TS, key=lambda t: (abs(t - 0.5), t))
+
+
+def _flips(P, Q, T, symmetric, bound=None):
+    """Flipped triangles summed over the in-betweens t = 0.1 ... 0.9 of one ARAP morph, the
+    one-directional (paper §2.2) or the symmetric one (§2.3).  With
+    ``bound``, the symmetric morph (a factorization per in-between) stops at the first
+    in-between where the sum exceeds it (the partial sum is returned: still above the bound)."""
+    morph = ARAPInterpolator(P, Q, T, symmetric=symmetric, kernel="numpy")
+    if not symmetric or bound is None:
+        return sum(morph.flipped(v) for v in morph.frames(np.asarray(CHECK_TS)))
+    total = 0
+    for t in _MIDDLE_FIRST:
+        total += morph.flipped(morph(t))
+        if total > bound:
+            break
+    return total
+
+
+class _BaseFlips:
+    """The in-between flips (:func:`_flips`) of the unrefitted mesh, indexed by ``symmetric``,
+    each computed when first asked for."""
+
+    def __init__(self, P, Q, T):
+        self.mesh, self._count = (P, Q, T), {}
+
+    def __getitem__(self, symmetric):
+        if symmetric not in self._count:
+            self._count[symmetric] = _flips(*self.mesh, symmetric)
+        return self._count[symmetric]
+
+
+def _keeps_flips(before, cp, cq, T):
+    """The flip rule of :func:`_refit_shapes` for the candidate (cp, cq), given the flips
+    ``before`` (:class:`_BaseFlips`) of the unrefitted mesh: the symmetric morph first (stopped
+    once above its count before), the one-directional one only where that leaves the answer open."""
+    sym = _flips(cp, cq, T, True, bound=before[True])
+    if sym > before[True]:
+        return False
+    if not sym and before[False]:
+        return True
+    return _flips(cp, cq, T, False) <= before[False]
 
 
 def _refit_shapes(P, Q, T, n, angle, compiled=False):
@@ -397,7 +432,7 @@ def _refit_shapes(P, Q, T, n, angle, compiled=False):
     angle of the mesh (both shapes) rises.  Tried
     in turn: both shapes at the end of their refit paths, both half-way and a quarter of the way
     along them, the source alone, the target alone; else neither.  ``compiled``: the refit's
-    measures by the compiled kernels."""
+    descent by the compiled kernel."""
     bad = np.minimum(min_angles(P, T), min_angles(Q, T)) < np.radians(angle + _REFIT_MARGIN)
     near = near_vertices(T, np.unique(T[bad]), len(P), rings=_REFIT_RINGS)
     path_p, path_q = [P], [Q]
@@ -409,7 +444,7 @@ def _refit_shapes(P, Q, T, n, angle, compiled=False):
     for f in (1.0, 0.5, 0.25):
         cands.append((path_p[round(f * (len(path_p) - 1))], path_q[round(f * (len(path_q) - 1))]))
     cands += [(path_p[-1], Q), (P, path_q[-1])]
-    before = None
+    before = _BaseFlips(P, Q, T)
     seen = set()
     start = _both_min_angle(P, Q, T)
     for cp, cq in cands:
@@ -419,9 +454,7 @@ def _refit_shapes(P, Q, T, n, angle, compiled=False):
         seen.add(key)
         if _both_min_angle(cp, cq, T) <= start + 1e-9:
             continue                # the worst triangle lies outside the refit (a sharp corner)
-        before = inbetween_flips(P, Q, T) if before is None else before
-        after = inbetween_flips(cp, cq, T)
-        if after[1] <= before[1] and (after[0] <= before[0] or (before[0] and not after[1])):
+        if _keeps_flips(before, cp, cq, T):
             return cp, cq
     return P, Q
 

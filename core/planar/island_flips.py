@@ -10,7 +10,8 @@ triangles of a variant add up over the islands: a variant under which every isla
 a flip-free morph of the whole mesh, and the default finds one whenever it exists (it stops at
 the first of its variants that flips none).
 
-So every island is checked under the three variants (:func:`variant_flips`), and the second,
+So every island is checked under the variants in order (:func:`flip_table`; one under which no
+island flips ends the checks), and the second,
 plain build of an island (:func:`rebuild_order`) is only needed where the sums have no zero: the
 islands that flip under the variant with the fewest flips in all are rebuilt, and a rebuild is
 kept where it lowers that least sum (:func:`keeps_rebuild`).
@@ -22,7 +23,7 @@ import numpy as np
 from ..engine import ARAPInterpolator
 from .flip_free import CHECK_TS, most_flipped
 
-__all__ = ["VARIANTS", "keeps_rebuild", "rebuild_order", "variant_flips"]
+__all__ = ["VARIANTS", "flip_table", "keeps_rebuild", "rebuild_order", "variant_flips"]
 
 #: The morphs the flip-free default may play, in its order of preference (ARAPInterpolator keywords).
 VARIANTS = ({"symmetric": False}, {"symmetric": True}, {"symmetric": True, "stretch": "log"})
@@ -33,6 +34,18 @@ def variant_flips(S, G, T, ts=CHECK_TS):
     for the mesh (S, G, T) (all three: which one the whole mesh plays depends on the others)."""
     return np.array([most_flipped(ARAPInterpolator(S, G, T, kernel="numpy", **kw), ts) for kw in VARIANTS],
                     dtype=np.int64)
+
+
+def flip_table(meshes, ts=CHECK_TS):
+    """(k, 3) :func:`variant_flips` of the meshes (S, G, T), computed variant by variant for all
+    of them; None as soon as a variant flips no mesh (then the default morph of the whole mesh
+    flips none and nothing is rebuilt; the later variants are not run)."""
+    table = np.zeros((len(meshes), len(VARIANTS)), dtype=np.int64)
+    for v, kw in enumerate(VARIANTS):
+        table[:, v] = [most_flipped(ARAPInterpolator(S, G, T, kernel="numpy", **kw), ts) for S, G, T in meshes]
+        if not table[:, v].any():
+            return None
+    return table
 
 
 def _least(flips):

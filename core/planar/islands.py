@@ -26,7 +26,7 @@ import numpy as np
 
 from . import CompatibleOptions, compatible_triangulation, match_contours  # the single-polygon pipeline
 from .hole_cuts import cut_island
-from .island_flips import keeps_rebuild, rebuild_order, variant_flips
+from .island_flips import flip_table, keeps_rebuild, rebuild_order, variant_flips
 from .island_pairing import classify_outlines, pair_islands
 from .mesh_measures import boundary_edges, min_triangle_angle, polygon_area, triangle_areas
 from .weld import weld_pieces
@@ -217,10 +217,12 @@ def _rebuild_flipping(builds, names):
     are built the plain way too (Delaunay overlay, the old vertex cap) and each such build is
     kept if the default morph then flips fewer triangles."""
     t0 = time.perf_counter()
-    flips = np.array([variant_flips(*b.mesh[:3]) for b in builds])
+    flips = flip_table([b.mesh[:3] for b in builds])
     spent = (time.perf_counter() - t0) / len(builds)
     for b in builds:
         b.times["time_triangulate"] += spent
+    if flips is None:
+        return
     for i in rebuild_order(flips):
         b = builds[i]
         t1 = time.perf_counter()
