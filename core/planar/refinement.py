@@ -112,7 +112,7 @@ def split_long_edges(P, Q, T, n_boundary, max_edge_p, max_edge_q, *, smooth=True
             mov[:n_boundary] = False
             P = smooth_vertices(P, T, mov, rng, sweeps=4, other=Q, compiled=compiled)
             Q = smooth_vertices(Q, T, mov, rng, sweeps=4, other=P, compiled=compiled)
-            T, _ = flip_pass(P, Q, T, max_rounds=10, around=mov[T].any(axis=1))
+            T, _ = flip_pass(P, Q, T, max_rounds=10, around=mov[T].any(axis=1), compiled=compiled)
     if report is not None:
         report.update(rounds=rounds, stop=stop)
     return P, Q, T

@@ -47,7 +47,7 @@ def _smooth_locally(P, Q, T, mov, rng, compiled):
     m = mov[verts]
     p = smooth_vertices(P[verts], sub, m, rng, sweeps=4, other=Q[verts], compiled=compiled)
     q = smooth_vertices(Q[verts], sub, m, rng, sweeps=4, other=p, compiled=compiled)
-    sub, _ = flip_pass(p, q, sub, max_rounds=10)
+    sub, _ = flip_pass(p, q, sub, max_rounds=10, compiled=compiled)
     P, Q, T = P.copy(), Q.copy(), T.copy()
     P[verts], Q[verts], T[tri] = p, q, verts[sub]
     return P, Q, T
@@ -151,7 +151,7 @@ def _try_boundary_split(P, Q, T, n_boundary, q, edge, w, rng, compiled):
         if mov.any():
             P2, Q2, T2 = _smooth_locally(P2, Q2, T2, mov, rng, compiled)
         else:
-            T2, _ = flip_pass(P2, Q2, T2, max_rounds=10, around=(T2 == k).any(axis=1))
+            T2, _ = flip_pass(P2, Q2, T2, max_rounds=10, around=(T2 == k).any(axis=1), compiled=compiled)
         q2 = _both_quality(P2, Q2, T2)
         new = q2[near_vertices(T2, [k], len(P2), rings=3)[T2].any(axis=1)].min()
         if new > old + 1e-9 and q2.min() >= q.min() - 1e-12 and (best is None or new > best[0]):

@@ -229,18 +229,25 @@ def smooth_vertices(X, T, movable, rng, sweeps=6, tol=1e-4, other=None, laplace=
     return X
 
 
-def flip_pass(P, Q, T, max_rounds=50, tol=1e-6, around=None):
+def flip_pass(P, Q, T, max_rounds=50, tol=1e-6, around=None, compiled=False):
     """Flip interior edges simultaneously in both meshes when legal in both and raising the
     minimum angle of the two triangles (over both meshes).  After the first round only the edges
     of triangles that changed, or that were held back by a neighbouring flip, are re-judged (the
     test depends on the two triangles only).  ``around`` (bool mask of triangles, optional):
     judge only the edges of these in the first round (where vertices moved or triangles were
-    split since the last flip pass).  Returns (T, number of flips)."""
+    split since the last flip pass).  ``compiled``: the rounds by the compiled kernel
+    (:mod:`.flip_kernel`; the same flips to round-off).  Returns (T, number of flips)."""
     T = T.copy()
     total = 0
     eps_p = 1e-10 * float(np.max(np.ptp(P, axis=0))) ** 2
     eps_q = 1e-10 * float(np.max(np.ptp(Q, axis=0))) ** 2
     dirty = np.ones(len(T), dtype=bool) if around is None else around.copy()
+    if compiled:
+        T = np.ascontiguousarray(T, dtype=np.int64)
+        total = jit.kernels("planar.flip_kernel").flip_rounds(
+            np.ascontiguousarray(P, dtype=float), np.ascontiguousarray(Q, dtype=float), T, int(max_rounds),
+            float(tol), eps_p, eps_q, dirty)
+        return T, int(total)
     for _ in range(max_rounds):
         t0, t1, a, b, c, d = interior_edges(T)
         look = np.nonzero(dirty[t0] | dirty[t1])[0]
@@ -302,7 +309,7 @@ def smooth_compatible(P, Q, T, n_boundary, *, max_iter=6, seed=0, laplace=0, com
                                          return_active=True, compiled=compiled)
             mv_q = np.nonzero(np.any(Q != Q0, axis=1))[0]
         T0 = T
-        T, nf = flip_pass(P, Q, T)
+        T, nf = flip_pass(P, Q, T, compiled=compiled)
         if nf == 0:
             break
         if movable.any():
