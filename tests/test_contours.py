@@ -295,3 +295,24 @@ def test_mirror_check_reports_opposite_facing_shapes():
     assert not same["mirror_better"] and same["message"] == ""
     _, _, anch = match_contours(a, b, anchors=[(0, 0)], return_info=True)
     assert anch["mirror_ratio"] is None
+
+
+@pytest.mark.parametrize("shape", [(6, 7, 7), (3, 4, 9), (3, 9, 4), (2, 1, 5), (2, 5, 1), (2, 1, 1)])
+def test_batched_dtw_is_the_plain_dynamic_programme(shape):
+    from core.planar.alignment import STEP_PENALTY, dtw_batch
+    C = np.random.default_rng(sum(shape)).random(shape)
+    B, N1, M1 = shape
+    D = np.full((B, N1, M1), np.inf)
+    D[:, 0, 0] = C[:, 0, 0]
+    for i in range(N1):
+        for j in range(M1):
+            if i or j:
+                best = np.full(B, np.inf)
+                if i and j:
+                    best = D[:, i - 1, j - 1]
+                if i:
+                    best = np.minimum(best, D[:, i - 1, j] + STEP_PENALTY)
+                if j:
+                    best = np.minimum(best, D[:, i, j - 1] + STEP_PENALTY)
+                D[:, i, j] = best + C[:, i, j]
+    assert np.array_equal(dtw_batch(C), D[:, -1, -1])

@@ -41,3 +41,17 @@ def test_without_the_floor_the_refit_costs_minimum_angle(elephants):
     assert signed_areas(Q2, T).min() > 0 and e1 < e0 and e2 < e0
     assert _min_angle(Q2, T) < _min_angle(Q, T) - np.radians(1.0)
     assert _min_angle(Q3, T) >= _min_angle(Q, T) - 1e-12
+
+
+def test_stretch_is_the_singular_value_ratio_of_the_triangle_maps():
+    rng = np.random.default_rng(5)
+    u = np.linspace(0, 1, 8)
+    P = np.column_stack([np.repeat(u, 8), np.tile(u, 8)]) + 0.02 * rng.standard_normal((64, 2))
+    T = np.array([(i * 8 + j, i * 8 + j + 8, i * 8 + j + 9) for i in range(7) for j in range(7)] +
+                 [(i * 8 + j, i * 8 + j + 9, i * 8 + j + 1) for i in range(7) for j in range(7)])
+    Q = P @ np.array([[1.5, 0.3], [-0.2, 0.7]]) + 0.01 * rng.standard_normal(P.shape)
+    J = np.stack([Q[T[:, 1]] - Q[T[:, 0]], Q[T[:, 2]] - Q[T[:, 0]]], axis=2) @ np.linalg.inv(
+        np.stack([P[T[:, 1]] - P[T[:, 0]], P[T[:, 2]] - P[T[:, 0]]], axis=2))
+    s = np.linalg.svd(J, compute_uv=False)
+    assert np.allclose(stretch(P, Q, T), s[:, 0] / s[:, 1], rtol=1e-9)
+    assert np.allclose(stretch(P, P, T), 1.0)

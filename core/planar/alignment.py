@@ -56,27 +56,26 @@ def dtw_batch(C):
     """Dynamic time warping with fixed ends for a batch of cost grids ``C`` (B, N+1, M+1).
 
     Path from (0, 0) to (N, M) with steps (1,0), (0,1), (1,1); vectorised over the batch and along
-    anti-diagonals.  Returns the total costs (B,)."""
+    anti-diagonals (the cells (i, k - i) of anti-diagonal k are every (M)-th entry of a row-major
+    grid: slices, no index arrays).  Returns the total costs (B,)."""
     B, N1, M1 = C.shape
-    INF = np.inf
-    prev2 = np.full((B, N1), INF)
-    prev1 = np.full((B, N1), INF)
+    flat = np.ascontiguousarray(C).reshape(B, N1 * M1)
+    step = max(M1 - 1, 1)
+    prev2 = np.full((B, N1), np.inf)
+    prev1 = np.full((B, N1), np.inf)
     prev1[:, 0] = C[:, 0, 0]
     for k in range(1, N1 + M1 - 1):
         i0, i1 = max(0, k - M1 + 1), min(N1 - 1, k)
-        ii = np.arange(i0, i1 + 1)
-        jj = k - ii
-        cur = np.full((B, N1), INF)
-        best = np.full((B, len(ii)), INF)
-        m = ii >= 1
-        # from (i-1, j-1): anti-diagonal k-2, row i-1
-        best[:, m] = prev2[:, ii[m] - 1]
-        # from (i-1, j): anti-diagonal k-1, row i-1
-        best[:, m] = np.minimum(best[:, m], prev1[:, ii[m] - 1] + STEP_PENALTY)
-        # from (i, j-1): anti-diagonal k-1, row i
-        mj = jj >= 1
-        best[:, mj] = np.minimum(best[:, mj], prev1[:, ii[mj]] + STEP_PENALTY)
-        cur[:, ii] = best + C[:, ii, jj]
+        best = np.full((B, i1 - i0 + 1), np.inf)
+        lo = max(i0, 1)           # rows i >= 1: from (i-1, j-1) and from (i-1, j)
+        if lo <= i1:
+            best[:, lo - i0:] = np.minimum(prev2[:, lo - 1:i1], prev1[:, lo - 1:i1] + STEP_PENALTY)
+        hi = min(i1, k - 1)       # rows with j >= 1: from (i, j-1)
+        if hi >= i0:
+            best[:, :hi - i0 + 1] = np.minimum(best[:, :hi - i0 + 1], prev1[:, i0:hi + 1] + STEP_PENALTY)
+        cur = np.full((B, N1), np.inf)
+        first = i0 * (M1 - 1) + k
+        cur[:, i0:i1 + 1] = best + flat[:, first:first + (i1 - i0) * step + 1:step]
         prev2, prev1 = prev1, cur
     return prev1[:, N1 - 1]
 

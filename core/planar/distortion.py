@@ -37,10 +37,18 @@ def _jacobians(P, Q, T):
 
 
 def stretch(P, Q, T):
-    """Per-triangle anisotropy of the map P -> Q: ratio of the singular values of J_f (>= 1)."""
-    J, _ = _jacobians(P, Q, T)
-    s = np.linalg.svd(J, compute_uv=False)
-    return s[:, 0] / np.maximum(s[:, 1], 1e-300)
+    """Per-triangle anisotropy of the map P -> Q: ratio of the singular values of J_f (>= 1),
+    in closed form: the ratio is that of M = D_f(Q) adj(D_f(P)) (J_f times det D_f(P)), whose
+    larger singular value is |(a + d, c - b)| / 2 + |(a - d, c + b)| / 2 for M = [[a, b], [c, d]]
+    and whose smaller one is |det M| over the larger (no 2 x 2 inverse or SVD per triangle)."""
+    Dp, Dq = _frames(P, T), _frames(Q, T)
+    ux, uy, vx, vy = Dp[:, 0, 0], Dp[:, 1, 0], Dp[:, 0, 1], Dp[:, 1, 1]
+    a = Dq[:, 0, 0] * vy - Dq[:, 0, 1] * uy
+    b = Dq[:, 0, 1] * ux - Dq[:, 0, 0] * vx
+    c = Dq[:, 1, 0] * vy - Dq[:, 1, 1] * uy
+    d = Dq[:, 1, 1] * ux - Dq[:, 1, 0] * vx
+    s1 = 0.5 * (np.hypot(a + d, c - b) + np.hypot(a - d, c + b))
+    return s1 * s1 / np.maximum(np.abs(a * d - b * c), 1e-300)
 
 
 def symmetric_dirichlet(P, Q, T, *, area=None):
