@@ -143,3 +143,20 @@ def test_word_glyphs_keep_a_flip_free_default_morph():
     assert (signed_areas(P, T) > 0).all() and (signed_areas(Q, T) > 0).all()
     choice = flip_free_interpolator(P, Q, T)
     assert all(choice.morph.flipped(t) == 0 for t in CHECK_TS)
+
+
+def test_prefix_count_crossing_matrix_and_compiled_programme_match_the_direct_ones():
+    a, b = _band_pair()
+    n = len(a)
+    chords = interior_chords(constrained_delaunay(b), n)
+    W = _crossing_matrix(n, chords)
+    p, q = chords[:, 0], chords[:, 1]
+    for i, j in [(0, 2), (3, 40), (10, 79), (0, 79), (25, 31)]:
+        assert W[i, j] == (((i < p) & (p < j) & (j < q)) | ((p < i) & (i < q) & (q < j))).sum()
+    assert np.array_equal(np.tril(W), np.zeros((n, n)))
+    pytest.importorskip("numba")
+    for mu in (0.0, 0.1, 100.0):
+        assert np.array_equal(min_weight_triangulation(a, W, mu, compiled=True), min_weight_triangulation(a, W, mu))
+    ta, tb = constrained_delaunay(a), constrained_delaunay(b)
+    for x, y in zip(fewer_crossings(a, b, ta, tb, compiled=True), fewer_crossings(a, b, ta, tb)):
+        assert np.array_equal(x, y)

@@ -252,7 +252,7 @@ def _initial_overlay(a, b, stats, opts, t0):
         tb = constrained_delaunay(b) if method == "delaunay" else ear_clipping(b)
     stats["crossings_initial"] = crossing_count(ta, tb, n)
     if opts.few_crossings is not None and stats["crossings_initial"] > opts.few_crossings * n:
-        ta, tb = fewer_crossings(a, b, ta, tb)
+        ta, tb = fewer_crossings(a, b, ta, tb, compiled=_compiled(opts, n))
     t1 = time.perf_counter()
     ov = overlay_triangulations(a, b, ta, tb)
     P, Q, T = ov.points_a, ov.points_b, ov.triangles

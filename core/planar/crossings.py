@@ -20,6 +20,7 @@ from __future__ import annotations
 
 import numpy as np
 
+from ..engine import jit
 from .diagonals import valid_diagonals
 from .overlay import chord_crossings, interior_chords
 
@@ -41,14 +42,21 @@ def _valid_matrix(P):
 
 
 def _crossing_matrix(n, chords):
-    """W[i, j] (i < j): how many of ``chords`` (k, 2), i < j rows, cross chord (i, j)."""
+    """W[i, j] (i < j): how many of ``chords`` (k, 2), i < j rows, cross chord (i, j): those with
+    i < p < j < q or p < i < q < j, counted for all (i, j) at once from the 2D prefix sums of the
+    chords' (p, q) histogram (two rectangle counts per chord (i, j))."""
     W = np.zeros((n, n))
     if len(chords) == 0:
         return W
-    p, q = chords[:, 0][None, :], chords[:, 1][None, :]
-    for i in range(n - 2):
-        j = np.arange(i + 2, n)[:, None]
-        W[i, i + 2:] = (((i < p) & (p < j) & (j < q)) | ((p < i) & (i < q) & (q < j))).sum(axis=1)
+    H = np.zeros((n + 1, n + 1))
+    np.add.at(H, (chords[:, 0], chords[:, 1]), 1.0)
+    S = np.zeros((n + 2, n + 2))
+    S[1:, 1:] = H.cumsum(0).cumsum(1)           # S[a, b]: chords with p < a, q < b
+
+    def rect(p0, p1, q0, q1):
+        return S[p1, q1] - S[p0, q1] - S[p1, q0] + S[p0, q0]
+    i, j = np.triu_indices(n, 2)
+    W[i, j] = rect(i + 1, j, j + 1, n) + rect(0, i, i + 1, j)
     return W
 
 
@@ -65,7 +73,7 @@ def _shape_penalty(P, i, k, j):
     return 1.0 / np.maximum(np.sin(m), 1e-9) - 1.0
 
 
-def min_weight_triangulation(P, W, mu, valid=None):
+def min_weight_triangulation(P, W, mu, valid=None, compiled=False):
     """Triangulation (m, 3), counter-clockwise, of the CCW polygon P minimising the sum of the
     chord weights ``W[i, j]`` (i < j) plus ``mu`` times the shape penalty of its triangles (see
     the module docstring), over the triangulations whose chords are diagonals of P.
@@ -74,11 +82,35 @@ def min_weight_triangulation(P, W, mu, valid=None):
     C[i, j] = W[i, j] + min over k of (C[i, k] + C[k, j] + mu * penalty(i, k, j)), the
     triangle (i, k, j) allowed when its three sides are edges or diagonals of P.  None if the
     diagonal test admits no triangulation (a near-degenerate polygon).  ``valid``: the (n, n)
-    matrix of edges and diagonals of P, if already computed."""
+    matrix of edges and diagonals of P, if already computed.  ``compiled``: the programme by the
+    compiled kernel (:mod:`.crossings_kernel`, one sub-polygon at a time; the same choices)."""
     n = len(P)
     V = _valid_matrix(P) if valid is None else valid
     C = np.full((n, n), np.inf)
     K = np.full((n, n), -1, dtype=np.int64)
+    if compiled:
+        jit.kernels("planar.crossings_kernel").min_weight_table(
+            np.ascontiguousarray(P, dtype=float), np.ascontiguousarray(W, dtype=float), float(mu),
+            np.ascontiguousarray(V), C, K)
+    else:
+        _min_weight_table(P, W, mu, V, C, K)
+    if K[0, n - 1] < 0:
+        return None
+    tris, stack = [], [(0, n - 1)]
+    while stack:
+        i, j = stack.pop()
+        if j - i < 2:
+            continue
+        k = int(K[i, j])
+        tris.append((i, k, j))
+        stack += [(i, k), (k, j)]
+    return np.asarray(tris, dtype=np.int64)
+
+
+def _min_weight_table(P, W, mu, V, C, K):
+    """The tables C and K of :func:`min_weight_triangulation`, all sub-polygons of one index
+    span at once (numpy)."""
+    n = len(P)
     idx = np.arange(n)
     C[idx[:-1], idx[1:]] = 0.0
     for d in range(2, n):
@@ -99,17 +131,6 @@ def min_weight_triangulation(P, W, mu, valid=None):
         good = np.isfinite(best)
         C[i[good], j[good]] = best[good] + W[i[good], j[good]]
         K[i[good], j[good]] = k[np.arange(len(i)), b][good]
-    if K[0, n - 1] < 0:
-        return None
-    tris, stack = [], [(0, n - 1)]
-    while stack:
-        i, j = stack.pop()
-        if j - i < 2:
-            continue
-        k = int(K[i, j])
-        tris.append((i, k, j))
-        stack += [(i, k), (k, j)]
-    return np.asarray(tris, dtype=np.int64)
 
 
 def crossing_count(ta, tb, n):
@@ -120,18 +141,19 @@ def crossing_count(ta, tb, n):
     return len(chord_crossings(ca, cb)[0])
 
 
-def fewer_crossings(a, b, ta, tb, *, mu=0.1, rounds=2):
+def fewer_crossings(a, b, ta, tb, *, mu=0.1, rounds=2, compiled=False):
     """Re-triangulate the matched CCW polygons a and b in turn (b against ``ta``, then a against
     the new b, ``rounds`` times) by :func:`min_weight_triangulation`; returns the pair (ta, tb)
-    with the fewest crossings (:func:`crossing_count`) seen, the given one if none has fewer."""
+    with the fewest crossings (:func:`crossing_count`) seen, the given one if none has fewer.
+    ``compiled``: see :func:`min_weight_triangulation`."""
     n = len(a)
     va, vb = _valid_matrix(a), _valid_matrix(b)
     best = (crossing_count(ta, tb, n), ta, tb)
     for _ in range(rounds):
-        tb2 = min_weight_triangulation(b, _crossing_matrix(n, interior_chords(ta, n)), mu, vb)
+        tb2 = min_weight_triangulation(b, _crossing_matrix(n, interior_chords(ta, n)), mu, vb, compiled)
         if tb2 is None:
             break
-        ta2 = min_weight_triangulation(a, _crossing_matrix(n, interior_chords(tb2, n)), mu, va)
+        ta2 = min_weight_triangulation(a, _crossing_matrix(n, interior_chords(tb2, n)), mu, va, compiled)
         if ta2 is None:
             break
         ta, tb = ta2, tb2
