@@ -1,7 +1,7 @@
-"""Compiled pieces of the joint refit (numba): the soft maximum of the triangles' condition
-numbers with its gradient, and the safe step along a move, as :mod:`.shape_refit` computes them
-with numpy (same formulas, one pass over the triangles instead of a few dozen array operations;
-the sums run in another order, so the results agree to round-off).
+"""Compiled joint refit (numba): the soft maximum of the triangles' condition numbers with its
+gradient, the safe step along a move, and the whole L-BFGS descent of :mod:`.shape_refit` with
+its Laplacian solves (same formulas and steps as the numpy path; the sums run in another order,
+so the results agree to round-off).
 
 Import this module through ``core.engine.jit.kernels("planar.shape_refit_kernel")`` (disk cache).
 """
@@ -104,24 +104,28 @@ def min_angle(Y, T):
 def _solve(q, out, lap, z):
     """out = A^-1 q for the two columns of q (flat, (x, y) per free vertex) with the sparse LU
     factors ``lap`` of A (Pr A Pc = L U, as SuperLU gives them: strictly lower L and strictly
-    upper U in CSC, their diagonals, perm_r, perm_c), by forward and back substitution."""
+    upper U in CSC, their diagonals, perm_r, perm_c), by forward and back substitution, both
+    columns in one pass over the factors (z: (n, 2) scratch)."""
     Lp, Li, Lx, Ld, Up, Ui, Ux, Ud, perm_r, perm_c = lap
     nm = perm_r.shape[0]
-    for c in range(2):
-        for i in range(nm):
-            z[perm_r[i]] = q[2 * i + c]
-        for j in range(nm):
-            z[j] /= Ld[j]
-            zj = z[j]
-            for t in range(Lp[j], Lp[j + 1]):
-                z[Li[t]] -= Lx[t] * zj
-        for j in range(nm - 1, -1, -1):
-            z[j] /= Ud[j]
-            zj = z[j]
-            for t in range(Up[j], Up[j + 1]):
-                z[Ui[t]] -= Ux[t] * zj
-        for i in range(nm):
-            out[2 * i + c] = z[perm_c[i]]
+    for i in range(nm):
+        z[perm_r[i], 0], z[perm_r[i], 1] = q[2 * i], q[2 * i + 1]
+    for j in range(nm):
+        zx, zy = z[j, 0] / Ld[j], z[j, 1] / Ld[j]
+        z[j, 0], z[j, 1] = zx, zy
+        for t in range(Lp[j], Lp[j + 1]):
+            r = Li[t]
+            z[r, 0] -= Lx[t] * zx
+            z[r, 1] -= Lx[t] * zy
+    for j in range(nm - 1, -1, -1):
+        zx, zy = z[j, 0] / Ud[j], z[j, 1] / Ud[j]
+        z[j, 0], z[j, 1] = zx, zy
+        for t in range(Up[j], Up[j + 1]):
+            r = Ui[t]
+            z[r, 0] -= Ux[t] * zx
+            z[r, 1] -= Ux[t] * zy
+    for i in range(nm):
+        out[2 * i], out[2 * i + 1] = z[perm_c[i], 0], z[perm_c[i], 1]
 
 
 @_jit
@@ -160,7 +164,7 @@ def descend(Y, T, mov, p, iterations, tol, check, stall, memory, best, lap, path
     Sh, Yh = np.zeros((memory, nf)), np.zeros((memory, nf))
     rho, yHy, alpha = np.zeros(memory), np.zeros(memory), np.zeros(memory)
     gm, d, r, q, yk, sk = np.empty(nf), np.empty(nf), np.empty(nf), np.empty(nf), np.empty(nf), np.empty(nf)
-    z = np.empty(nm)
+    z = np.empty((nm, 2))
     nh, npath = 0, 0
     for it in range(1, iterations + 1):
         for j in range(nm):
