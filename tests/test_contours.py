@@ -316,3 +316,16 @@ def test_batched_dtw_is_the_plain_dynamic_programme(shape):
                     best = np.minimum(best, D[:, i, j - 1] + STEP_PENALTY)
                 D[:, i, j] = best + C[:, i, j]
     assert np.array_equal(dtw_batch(C), D[:, -1, -1])
+
+
+def test_compiled_coarse_alignment_has_the_batched_costs():
+    pytest.importorskip("numba")
+    from core.planar.contours import Outline, _coarse_offset
+    t = np.linspace(0, 2 * np.pi, 90, endpoint=False)
+    A = Outline.from_points(np.column_stack([np.cos(t), 0.5 * np.sin(t) + 0.1 * np.cos(3 * t)]), "a")
+    B = Outline.from_points(np.column_stack([1.2 * np.cos(t + 0.7), 0.6 * np.sin(t + 0.7)]), "b")
+    for frames in (None, (A.frame(), B.frame())):
+        u0, c0 = _coarse_offset(A, B, 5, frames=frames)
+        u1, c1 = _coarse_offset(A, B, 5, frames=frames, compiled=True)
+        assert np.array_equal(c0, c1) and u0 == u1
+        assert np.ptp(c0) > 0

@@ -195,6 +195,12 @@ def _compiled(opts, n):
     return opts.kernel == "compiled"
 
 
+def uses_compiled(options, n):
+    """Do the compiled kernels run for a polygon pair of n boundary vertices under ``options``
+    (a CompatibleOptions or None: the defaults)?"""
+    return _compiled(options or CompatibleOptions(), n)
+
+
 def _prepare_matched(a, b, names):
     """Validated float copies of two matched outlines, both counter-clockwise; also whether they
     were reversed."""

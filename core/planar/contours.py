@@ -23,7 +23,18 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from .alignment import ARC_WEIGHT, POS_WEIGHT, SCALES, WEIGHTS, dtw_batch, dtw_path, feature_cost, features
+from ..engine import jit
+from .alignment import (
+    ARC_WEIGHT,
+    POS_WEIGHT,
+    SCALES,
+    STEP_PENALTY,
+    WEIGHTS,
+    dtw_batch,
+    dtw_path,
+    feature_cost,
+    features,
+)
 
 __all__ = [
     "Outline",
@@ -314,11 +325,12 @@ def _align_interval(A, B, ia0, ia1, jb0, jb1, frames=None):
     return out
 
 
-def _coarse_offset(A, B, i0, K=128, frames=None):
+def _coarse_offset(A, B, i0, K=128, frames=None, compiled=False):
     """Best cyclic start on B for A's vertex ``i0``: the arc-length parameter on B matched to it,
     searched over all K offsets of uniform K-point resamplings (batched DTW), and the DTW costs
     of all offsets.  Only feature scales wider than the sample spacing are used (no aliasing of
-    sub-sample shifts)."""
+    sub-sample shifts).  ``compiled``: the DTW by the compiled kernel (:mod:`.alignment_kernel`,
+    the same costs)."""
     sc = [h for h in SCALES if h >= 2.0 / K]
     wt = [w for h, w in zip(SCALES, WEIGHTS) if h >= 2.0 / K]
     ua = A.arc[i0] + np.arange(K + 1) * (A.length / K)
@@ -332,10 +344,12 @@ def _coarse_offset(A, B, i0, K=128, frames=None):
         xa = _nrm(A.at(ua), frames[0])
         xb = _nrm(B.at(ub0), frames[1])
         F = F + POS_WEIGHT * np.hypot(xa[:, None, 0] - xb[None, :, 0], xa[:, None, 1] - xb[None, :, 1])
-    offs = np.arange(K)
-    jidx = (np.arange(K + 1)[None, :] + offs[:, None]) % K  # (K, K+1)
-    C = F[:, jidx].transpose(1, 0, 2) + arc[None]
-    cost = dtw_batch(C)
+    if compiled:
+        cost = jit.kernels("planar.alignment_kernel").offset_costs(np.ascontiguousarray(F), arc, STEP_PENALTY)
+    else:
+        offs = np.arange(K)
+        jidx = (np.arange(K + 1)[None, :] + offs[:, None]) % K  # (K, K+1)
+        cost = dtw_batch(F[:, jidx].transpose(1, 0, 2) + arc[None])
     o = int(np.argmin(cost))
     return o * (B.length / K), cost
 
@@ -365,11 +379,11 @@ def _anchor_starts(A, B, anchors):
     return [(int(ai[k]), int(bj[0] + rel[k])) for k in range(len(ai))]
 
 
-def _automatic_start(A, B, frames):
+def _automatic_start(A, B, frames, compiled=False):
     """One start pair: A's salient vertex and the most similar B vertex near its coarse match.
     Also returns the best coarse DTW cost (the quality of the whole alignment)."""
     i0 = _salient_vertex(A)
-    u_b, costs = _coarse_offset(A, B, i0, frames=frames)
+    u_b, costs = _coarse_offset(A, B, i0, frames=frames, compiled=compiled)
     # refine: among b vertices within +-1.5/128 perimeter of u_b, the most similar feature
     Lb = B.length
     fa0 = features(A, A.arc[i0:i0 + 1])
@@ -589,7 +603,7 @@ def mirror_outline(points):
 
 
 def match_contours(a, b, *, anchors=None, count=None, names=("source", "target"),
-                   use_position=True, mirror=False, return_info=False):
+                   use_position=True, mirror=False, return_info=False, compiled=False):
     """Boundary correspondence of two closed outlines (paper §3: "a bijective map between boundary
     vertices"; automatic, with optional manual anchors).
 
@@ -628,6 +642,8 @@ def match_contours(a, b, *, anchors=None, count=None, names=("source", "target")
     match's :func:`correspondence_spread` over this one's (below 1: the other orientation keeps
     parts in place better), ``mirror_better`` is ``mirror_ratio < MIRROR_RATIO`` and ``message``
     says what to do.
+    compiled : bool
+        The coarse alignment by the compiled kernel (:mod:`.alignment_kernel`; the same costs).
 
     Method: coarse-to-fine dynamic programming (:mod:`.alignment`).  Coarse: both outlines
     resampled to 128 points, all 128 cyclic offsets evaluated at once by a batched DTW over
@@ -642,7 +658,7 @@ def match_contours(a, b, *, anchors=None, count=None, names=("source", "target")
     if anchors is not None and len(anchors) > 0:
         starts = _anchor_starts(A, B, anchors)
     else:
-        starts, _ = _automatic_start(A, B, frames)
+        starts, _ = _automatic_start(A, B, frames, compiled)
     mi, mj = _vertex_matches(A, B, starts, frames)
     pairs = _enforce_spacing(A, B, _merge_close(A, B, _union_pairs(A, B, mi, mj)))
     if count is not None:

@@ -25,6 +25,7 @@ from dataclasses import dataclass, field
 import numpy as np
 
 from . import CompatibleOptions, compatible_triangulation, match_contours  # the single-polygon pipeline
+from .compatible import uses_compiled
 from .hole_cuts import cut_island
 from .island_flips import flip_table, keeps_rebuild, rebuild_order, variant_flips
 from .island_pairing import classify_outlines, pair_islands
@@ -82,13 +83,15 @@ class CompatibleIslands:
         return boundary_edges(self.triangles)
 
 
-def _matched_loops(src, tgt, pair, names):
+def _matched_loops(src, tgt, pair, names, options=None):
     """Matched outer outline (counter-clockwise) and holes (clockwise) of an island pair, and
-    the island's area in each shape."""
+    the island's area in each shape (the coarse alignment compiled where ``options`` compile
+    the pieces' kernels)."""
     ls, lt = [], []
     for k, (i, j) in enumerate([(pair.source.outer, pair.target.outer)]
                                + list(zip(pair.source.holes, pair.target.holes))):
-        a, b = match_contours(src[i], tgt[j], names=(f"{names[0]} outline {i}", f"{names[1]} outline {j}"))
+        a, b = match_contours(src[i], tgt[j], names=(f"{names[0]} outline {i}", f"{names[1]} outline {j}"),
+                              compiled=uses_compiled(options, max(len(src[i]), len(tgt[j]))))
         if k > 0:
             a, b = a[::-1].copy(), b[::-1].copy()
         ls.append(a)
@@ -185,7 +188,7 @@ def _build_island(i, pair, src, tgt, max_edge, options, names):
     """Boundary correspondence, cuts and piece triangulations of the i-th island pair."""
     what = f"island {i} ({names[0]} outline {pair.source.outer}, {names[1]} outline {pair.target.outer})"
     t1 = time.perf_counter()
-    ls, lt, area_s, area_t = _matched_loops(src, tgt, pair, names)
+    ls, lt, area_s, area_t = _matched_loops(src, tgt, pair, names, options)
     h_s = float(max_edge)
     bounds = h_s   # 0 or inf: no splitting
     if 0 < h_s < np.inf:
