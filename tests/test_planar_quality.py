@@ -187,3 +187,22 @@ def test_a_near_miss_runs_again_and_keeps_the_better_mesh():
     far = compatible_triangulation(a, b, kernel="numpy", repair_angle=30.0, restarts=1,
                                    repair_rounds=1, shape_refit=False)
     assert far.stats["min_angle_final"] < 29.0 and far.stats["restarts"] == 0
+
+
+def test_quality_after_a_split_is_recomputed_only_where_it_changed():
+    from core.planar.compatible_mesh import interior_edges, near_vertices
+    from core.planar.refinement import split_edges
+    from core.planar.repair import _both_quality, _quality_after, _smooth_locally
+    a, b = _bundled("horse-1", "horse-17")
+    ct = compatible_triangulation(a, b, repair_angle=None, kernel="numpy")
+    P, Q, T, n = ct.source_points, ct.target_points, ct.triangles, ct.n_boundary
+    q = _both_quality(P, Q, T)
+    rows = interior_edges(T)
+    inner = np.nonzero((rows[2] >= n) | (rows[3] >= n))[0]
+    for e in inner[:: max(1, len(inner) // 5)]:
+        sel = np.array([e])
+        P2, Q2, T2, mid = split_edges(P, Q, T, tuple(r[sel] for r in rows))
+        mov = near_vertices(T2, mid, len(P2), rings=2)
+        mov[:n] = False
+        P2, Q2, T2 = _smooth_locally(P2, Q2, T2, mov, np.random.default_rng(1), False)
+        assert np.array_equal(_quality_after(P, Q, T, q, P2, Q2, T2), _both_quality(P2, Q2, T2))

@@ -26,6 +26,22 @@ def _both_quality(P, Q, T):
     return np.minimum(min_angles(P, T), min_angles(Q, T))
 
 
+def _quality_after(P, Q, T, q, P2, Q2, T2):
+    """:func:`_both_quality` of (P2, Q2, T2) from ``q``, that of (P, Q, T), where T2 keeps the
+    rows of T in place (some rewritten) and may append rows and vertices: recomputed only on the
+    new or rewritten rows and on those with a vertex that moved in either shape (the others keep
+    their corners and positions, so their quality is q's)."""
+    m, nv = len(T), len(P)
+    moved = np.ones(len(P2), dtype=bool)
+    moved[:nv] = np.any(P2[:nv] != P, axis=1) | np.any(Q2[:nv] != Q, axis=1)
+    redo = np.ones(len(T2), dtype=bool)
+    redo[:m] = np.any(T2[:m] != T, axis=1) | moved[T2[:m]].any(axis=1)
+    q2 = np.empty(len(T2))
+    q2[:m] = q
+    q2[redo] = _both_quality(P2, Q2, T2[redo])
+    return q2
+
+
 def _edges_at_worst_corner(P, Q, tri):
     """The two edges (u, v) of triangle ``tri`` at its smallest angle (in the shape where that
     angle is smallest), longer one first (its length in that shape)."""
@@ -64,7 +80,7 @@ def _try_split(P, Q, T, n_boundary, q, edge_rows, e, rng, compiled):
     P2, Q2, T2 = _smooth_locally(P2, Q2, T2, mov, rng, compiled)
     # moved vertices lie within 2 rings of the midpoint, flips stay on their triangles
     region = near_vertices(T2, mid, len(P2), rings=3)
-    q2 = _both_quality(P2, Q2, T2)
+    q2 = _quality_after(P, Q, T, q, P2, Q2, T2)
     old = q[region[:len(P)][T].any(axis=1)].min()
     new = q2[region[T2].any(axis=1)].min()
     if new > old + 1e-9 and q2.min() >= q.min() - 1e-12:
@@ -200,8 +216,10 @@ def repair_bad_triangles(P, Q, T, n_boundary, angle=10.0, *, max_trials=60, seed
                     yield "boundary_splits", lambda be=be: _try_boundary_split(P, Q, T, n_boundary, q, be, w,
                                                                                rng, compiled)
 
+    q = None                      # the quality of the current mesh, kept while no move is taken
     while count["trials"] < max_trials:
-        q = _both_quality(P, Q, T)
+        if q is None:
+            q = _both_quality(P, Q, T)
         bad = np.nonzero(q < lim)[0]
         bad = bad[np.argsort(q[bad])]
         pick = next((t for t in bad.tolist() if tuple(sorted(T[t].tolist())) not in stuck), None)
@@ -217,6 +235,7 @@ def repair_bad_triangles(P, Q, T, n_boundary, angle=10.0, *, max_trials=60, seed
                 continue
             count[kind] += 1
             done = True
+            q = None
             if kind == "boundary_splits":
                 P, Q, T, k = out
                 new_b = np.insert(new_b, k, True)
