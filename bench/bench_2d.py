@@ -3,6 +3,7 @@ the ARAP morph of the result, on the shared pairs, simple hand-made outlines, fu
 pixel contours and synthetic contours.
 
     .venv/bin/python bench/bench_2d.py [--set shared,more,simple,dense,synthetic] [--no-morph]
+                                       [--case "deer-4 -> deer-8"] [--option kernel="compiled"]
 
 Prints one markdown row per case, then a table of the targets with the measured figures:
 
@@ -219,6 +220,9 @@ def main(argv=None):
                     help="comma-separated: shared, more, simple, dense, synthetic")
     ap.add_argument("--no-morph", action="store_true", help="skip the ARAP flip check")
     ap.add_argument("--limit", type=int, default=0, help="at most this many pairs per set")
+    ap.add_argument("--case", action="append", default=[], metavar="SUBSTRING",
+                    help="only the cases whose label (e.g. 'deer-4 -> deer-8') contains this "
+                         "(repeatable)")
     ap.add_argument("--option", action="append", default=[], metavar="NAME=VALUE",
                     help="a compatible_triangulation option, e.g. collapse=True (repeatable)")
     args = ap.parse_args(argv)
@@ -237,6 +241,8 @@ def main(argv=None):
     rows = []
 
     def run(*a):
+        if args.case and not any(c in a[1] for c in args.case):
+            return
         rows.append(run_case(*a, morph=morph, **options))
         print_row(rows[-1])
 
