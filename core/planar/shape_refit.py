@@ -18,6 +18,7 @@ from __future__ import annotations
 
 import numpy as np
 
+from .angle_objective import cotangents_of_edges
 from .distortion import _laplacian, step_before_root
 from .triangulate import triangle_angles
 
@@ -104,8 +105,14 @@ def _place(X, verts, Y):
     return out
 
 
-def refit_shape(X, T, n_boundary, *, movable=None, p=60.0, iterations=1000, tol=1e-7, check=100, path=None):
-    """Lower F (see the module docstring) over the interior vertices of X (index >=
+_OBJECTIVES = {"condition": _condition_of_edges, "angle": cotangents_of_edges}
+
+
+def refit_shape(X, T, n_boundary, *, movable=None, p=60.0, iterations=1000, tol=1e-7, check=100, path=None,
+                objective="condition"):
+    """Lower F (see the module docstring; with ``objective="angle"`` the smooth maximum of the
+    corner cotangents of :mod:`.angle_objective` instead, which follows the smallest angle) over
+    the interior vertices of X (index >=
     ``n_boundary``; only those flagged in ``movable``, a bool mask, if given) on the triangles
     around them; every triangle stays positive.  Stops after ``iterations`` L-BFGS steps, when F
     falls by less than ``tol`` in a step, or when the smallest angle of those triangles has not
@@ -126,8 +133,9 @@ def refit_shape(X, T, n_boundary, *, movable=None, p=60.0, iterations=1000, tol=
     Y, mov = X[verts].copy(), free[verts]
     before = float(triangle_angles(Y, sub).min())
     k = len(Y)
+    measure = _OBJECTIVES[objective]
     E = _edges(Y, sub)
-    F, g = _condition_of_edges(E, sub, k, p)
+    F, g = measure(E, sub, k, p)
     if not np.isfinite(F):
         return X, before, before
     lu = _laplacian(Y, sub, mov)
@@ -149,7 +157,7 @@ def refit_shape(X, T, n_boundary, *, movable=None, p=60.0, iterations=1000, tol=
         s = _safe_step(E, dE)
         while s > 1e-12:
             En = tuple(e + s * de for e, de in zip(E, dE))
-            Fn, gn = _condition_of_edges(En, sub, k, p)
+            Fn, gn = measure(En, sub, k, p)
             if Fn <= F + 1e-4 * s * slope:
                 break
             s *= 0.5
