@@ -187,3 +187,22 @@ def test_a_near_miss_runs_again_and_keeps_the_better_mesh():
     far = compatible_triangulation(a, b, kernel="numpy", repair_angle=30.0, restarts=1,
                                    repair_rounds=1, shape_refit=False)
     assert far.stats["min_angle_final"] < 29.0 and far.stats["restarts"] == 0
+
+
+@needs_numba
+def test_a_strongly_anisotropic_pair_gets_the_last_refit_from_further_below(shared_data):
+    """deer-4 -> deer-8 (median stretch of the map about 18) ends its repair rounds more than
+    1 deg below the 10 deg target: with the compiled smoothing the last refit (towards the
+    smallest angle) still runs and lifts it, the mesh stays valid and the morph flip-free; the
+    numpy path keeps the near-miss band (time) and leaves it as repaired."""
+    d = shared_data / "2d" / "shape_structure_more" / "polygons"
+    a, b = match_contours(np.load(d / "deer-4_points.npy"), np.load(d / "deer-8_points.npy"))
+    plain = compatible_triangulation(a, b, kernel="numpy")
+    assert plain.stats["min_angle_final"] == pytest.approx(plain.stats["min_angle_repaired"])
+    assert plain.stats["min_angle_repaired"] < 9.0
+    ct = compatible_triangulation(a, b, kernel="compiled")
+    repaired, final = ct.stats["min_angle_repaired"], ct.stats["min_angle_final"]
+    assert repaired < 9.0 and final > repaired + 0.5
+    assert check_compatible(ct) == pytest.approx(final)
+    choice = flip_free_interpolator(ct.source_points, ct.target_points, ct.triangles)
+    assert (choice.symmetric_flips if choice.symmetric else choice.one_way_flips) == 0

@@ -117,7 +117,8 @@ class CompatibleOptions:
         repair has not reached its target.
     polish : bool
         Default True: where the repair rounds leave the mesh a near miss (less than
-        ``_NEAR_MISS`` degrees below ``repair_angle``), a last joint refit and smoothing
+        ``_NEAR_MISS`` degrees below ``repair_angle``; with the compiled smoothing less than
+        ``_POLISH_BAND``), a last joint refit towards the smallest angle and smoothing
         (:func:`_repair`; with ``shape_refit``).
     repair_boundary : bool
         Default True: the repair may also insert boundary vertices (collinear, at the same
@@ -131,9 +132,9 @@ class CompatibleOptions:
         pipeline is run again with other seeds, up to this many times, and the mesh with the
         larger smallest angle is kept (the smoothing and the repair are randomised; a near miss
         often clears the target with another draw).  Pairs further below (sharp outline
-        corners, strongly distorted maps) are not retried.  Default None: 1 with the compiled
-        smoothing, 0 with the numpy one (whose pipeline takes 2-4 s on the pairs that miss, so a
-        second run would break the 5 s per pair).
+        corners, strongly distorted maps), also before the last refit, are not retried.
+        Default None: 1 with the compiled smoothing, 0 with the numpy one (whose pipeline takes
+        2-4 s on the pairs that miss, so a second run would break the 5 s per pair).
     few_crossings : float or None
         Default 1.5: when the two initial triangulations cross more than this many times per
         boundary vertex (each crossing is an overlay Steiner point), both are re-chosen to cross
@@ -376,6 +377,22 @@ _REFIT_RINGS = 4     # the joint refit moves the interior vertices this many rin
 _REFIT_MARGIN = 2.0  # degrees above the repair angle that still count as bad for the refit
 
 
+@dataclass(frozen=True)
+class RefitSettings:
+    """What a joint refit (:func:`.shape_refit.refit_shape`) lowers and how long: ``objective``
+    ("condition" or "angle"), the sharpness ``p`` of its smooth maximum, at most ``iterations``
+    L-BFGS steps per shape, stopped when the smallest angle rose by less than 0.01 deg over
+    ``check`` of them."""
+    objective: str = "condition"
+    p: float = 60.0
+    iterations: int = 1000
+    check: int = 100
+
+
+_ROUND_REFIT = RefitSettings()      # between the repair rounds
+_POLISH_REFIT = RefitSettings("angle", 20.0, 600, 50)   # the last refit
+
+
 def inbetween_flips(P, Q, T):
     """Flipped triangles summed over the in-betweens t = 0.1 ... 0.9 of the one-directional and
     of the symmetric ARAP morph (paper §2.2, §2.3)."""
@@ -386,7 +403,7 @@ def inbetween_flips(P, Q, T):
     return out
 
 
-def _refit_shapes(P, Q, T, n, angle):
+def _refit_shapes(P, Q, T, n, angle, settings):
     """Joint refit (:mod:`.shape_refit`) of each shape's interior vertices near the triangles
     below ``angle`` + ``_REFIT_MARGIN`` degrees (either shape); never lowers a minimum angle.
     Each shape is refitted on its own, ignoring the map between them, so a refit is kept only if
@@ -400,8 +417,9 @@ def _refit_shapes(P, Q, T, n, angle):
     bad = np.minimum(min_angles(P, T), min_angles(Q, T)) < np.radians(angle + _REFIT_MARGIN)
     near = near_vertices(T, np.unique(T[bad]), len(P), rings=_REFIT_RINGS)
     path_p, path_q = [P], [Q]
-    refit_shape(P, T, n, movable=near, path=path_p)
-    refit_shape(Q, T, n, movable=near, path=path_q)
+    kw = dataclasses.asdict(settings)
+    refit_shape(P, T, n, movable=near, path=path_p, **kw)
+    refit_shape(Q, T, n, movable=near, path=path_q, **kw)
     if len(path_p) == len(path_q) == 1:
         return P, Q
     cands = []
@@ -425,7 +443,8 @@ def _refit_shapes(P, Q, T, n, angle):
     return P, Q
 
 
-_NEAR_MISS = 1.0   # degrees below repair_angle that count as a near miss (a last refit, a restart)
+_NEAR_MISS = 1.0   # degrees below repair_angle that count as a near miss (a restart)
+_POLISH_BAND = 3.0  # degrees below repair_angle from which the last refit runs (compiled smoothing)
 
 
 def _repair(P, Q, T, n, opts, compiled, stats):
@@ -433,9 +452,14 @@ def _repair(P, Q, T, n, opts, compiled, stats):
     refitted (:mod:`.shape_refit`, with ``shape_refit``) and smoothed between rounds (both use
     the room the moves made); none once every angle is at least ``repair_angle``.  Where the last
     round leaves the mesh a near miss (less than ``_NEAR_MISS`` degrees below it), a last refit
-    and smoothing use the room its moves made (numpy smoothing, 57 real pairs: beetle-8 ->
-    beetle-11 9.3 -> 10.2 deg; not further below, where it rarely reaches the target and costs
-    most: large glyph pieces).
+    towards the smallest angle (:mod:`.angle_objective`) and smoothing use the room its moves
+    made (numpy smoothing, 57 real pairs: beetle-8 -> beetle-11 reaches 10.6 deg, the condition
+    number refit 10.2).  With the compiled smoothing it runs from ``_POLISH_BAND`` degrees
+    below: deer-4 -> deer-8 and lizzard-8 -> lizzard-9 (median stretch of the map 17-22) end
+    their rounds near 8 deg, the last refit lifts them to 9.6 and 10.4 deg (8.1 and 8.6
+    without it) for about 1 s more each; the numpy path keeps the near-miss band, its pipeline
+    takes ~4 s on them and the refit ~1.5 s more.
+    ``stats['min_angle_repaired']`` is the smallest angle before the last refit.
     Returns (P, Q, T, n, new):
     ``new`` marks the inserted boundary vertices among the n."""
     new_b = np.zeros(n, dtype=bool)
@@ -445,7 +469,7 @@ def _repair(P, Q, T, n, opts, compiled, stats):
             break
         if r:
             if opts.shape_refit:
-                P, Q = _refit_shapes(P, Q, T, n, opts.repair_angle)
+                P, Q = _refit_shapes(P, Q, T, n, opts.repair_angle, _ROUND_REFIT)
             P, Q, T = smooth_compatible(P, Q, T, n, seed=opts.seed + 5 + r, compiled=compiled)
         report = {}
         P, Q, T, n, added = repair_bad_triangles(
@@ -457,9 +481,11 @@ def _repair(P, Q, T, n, opts, compiled, stats):
         new_b = merged
         for key, value in report.items():
             total[key] += value
+    stats["min_angle_repaired"] = _both_min_angle(P, Q, T)
+    band = _POLISH_BAND if compiled else _NEAR_MISS
     if opts.shape_refit and opts.polish and opts.repair_rounds > 1 and \
-            opts.repair_angle - _NEAR_MISS <= _both_min_angle(P, Q, T) < opts.repair_angle:
-        P2, Q2 = _refit_shapes(P, Q, T, n, opts.repair_angle)
+            opts.repair_angle - band <= stats["min_angle_repaired"] < opts.repair_angle:
+        P2, Q2 = _refit_shapes(P, Q, T, n, opts.repair_angle, _POLISH_REFIT)
         if P2 is not P or Q2 is not Q:
             P, Q, T = smooth_compatible(P2, Q2, T, n, seed=opts.seed + 9, compiled=compiled)
     stats["repair"] = total
@@ -562,8 +588,8 @@ def compatible_triangulation(a, b, *, max_edge=None, names=("source", "target"),
         return ct
     for k in range(1, _restarts(opts, ct.n_boundary) + 1):
         best = ct.stats["min_angle_final"]
-        if not target - _NEAR_MISS <= best < target:
-            break
+        if not (target - _NEAR_MISS <= ct.stats.get("min_angle_repaired", best) and best < target):
+            break       # not a near miss before the last refit: another draw rarely clears the target
         alt = _compatible_once(a, b, max_edge, names,
                                dataclasses.replace(opts, seed=opts.seed + _RESTART_SEED * k))
         spent = ct.stats["time_total"] + alt.stats["time_total"]
