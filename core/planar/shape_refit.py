@@ -20,6 +20,7 @@ import numpy as np
 import scipy.sparse as sp
 
 from ..engine import jit
+from .angle_objective import cotangents_of_edges
 from .distortion import _laplacian, step_before_root
 from .triangulate import triangle_angles
 
@@ -111,13 +112,18 @@ def _lu_factors(lu):
     return tuple(out) + (lu.perm_r.astype(np.int64), lu.perm_c.astype(np.int64))
 
 
-def _descend(Y, sub, mov, lu, p, iterations, tol, check, best):
+#: what a refit may lower: name -> (F and its gradient from the edges, as _condition_of_edges)
+_OBJECTIVES = {"condition": _condition_of_edges, "angle": cotangents_of_edges}
+
+
+def _descend(Y, sub, mov, lu, p, iterations, tol, check, best, measure=_condition_of_edges):
     """The L-BFGS descent of :func:`refit_shape` from Y (k, 2) on the triangles ``sub``, the
-    vertices flagged in ``mov`` moving.  Returns (Y, the positions at the checks where the
-    smallest angle rose), or None if F is infinite at the start."""
+    vertices flagged in ``mov`` moving, lowering ``measure`` (one of _OBJECTIVES).  Returns (Y,
+    the positions at the checks where the smallest angle rose), or None if F is infinite at the
+    start."""
     k = len(Y)
     E = _edges(Y, sub)
-    F, g = _condition_of_edges(E, sub, k, p)
+    F, g = measure(E, sub, k, p)
     if not np.isfinite(F):
         return None
     hist = []                                   # L-BFGS pairs of the free coordinates (flat)
@@ -138,7 +144,7 @@ def _descend(Y, sub, mov, lu, p, iterations, tol, check, best):
         s = _safe_step(E, dE)
         while s > 1e-12:
             En = tuple(e + s * de for e, de in zip(E, dE))
-            Fn, gn = _condition_of_edges(En, sub, k, p)
+            Fn, gn = measure(En, sub, k, p)
             if Fn <= F + 1e-4 * s * slope:
                 break
             s *= 0.5
@@ -183,8 +189,10 @@ def _place(X, verts, Y):
 
 
 def refit_shape(X, T, n_boundary, *, movable=None, p=60.0, iterations=1000, tol=1e-7, check=100, path=None,
-                compiled=False):
-    """Lower F (see the module docstring) over the interior vertices of X (index >=
+                objective="condition", compiled=False):
+    """Lower F (see the module docstring; with ``objective="angle"`` the smooth maximum of the
+    corner cotangents of :mod:`.angle_objective` instead, which follows the smallest angle) over
+    the interior vertices of X (index >=
     ``n_boundary``; only those flagged in ``movable``, a bool mask, if given) on the triangles
     around them; every triangle stays positive.  Stops after ``iterations`` L-BFGS steps, when F
     falls by less than ``tol`` in a step, or when the smallest angle of those triangles has not
@@ -192,8 +200,9 @@ def refit_shape(X, T, n_boundary, *, movable=None, p=60.0, iterations=1000, tol=
     changed triangles before, after) in radians; X is returned unchanged unless that angle rose,
     so the smallest angle of the mesh never drops.  ``path`` (a list, optional) receives the
     positions (whole mesh) at every ``check`` steps where that angle was above its start, in
-    order, the returned positions last.  ``compiled``: the descent by the compiled kernel
-    (:mod:`.shape_refit_kernel`; the same steps to round-off)."""
+    order, the returned positions last.  ``compiled``: the descent of the "condition" objective
+    by the compiled kernel (:mod:`.shape_refit_kernel`; the same steps to round-off; the "angle"
+    objective always descends with numpy)."""
     free = np.zeros(len(X), dtype=bool)
     free[n_boundary:] = True
     if movable is not None:
@@ -206,8 +215,10 @@ def refit_shape(X, T, n_boundary, *, movable=None, p=60.0, iterations=1000, tol=
     Y, mov = X[verts].copy(), free[verts]
     before = float(triangle_angles(Y, sub).min())
     lu = _laplacian(Y, sub, mov)
-    run = _descend_compiled if compiled else _descend
-    res = run(Y, sub, mov, lu, p, iterations, tol, check, before)
+    if compiled and objective == "condition":
+        res = _descend_compiled(Y, sub, mov, lu, p, iterations, tol, check, before)
+    else:
+        res = _descend(Y, sub, mov, lu, p, iterations, tol, check, before, _OBJECTIVES[objective])
     if res is None:
         return X, before, before
     Y, snapshots = res
