@@ -148,8 +148,9 @@ of both shapes"""
         size = float(np.linalg.norm(np.ptp(np.vstack(work.source_xy), axis=0)))
         max_edge = work.max_edge * size if work.max_edge > 0 else None
         if len(work.source_xy) == 1 and len(work.target_xy) == 1:   # one outline each: the §3.1 pipeline
+            compiled = core.planar.compatible.uses_compiled(None, len(work.source_xy[0]))
             a3, b3, info = core.match_contours(work.source_xy[0], work.target_xy[0], anchors=work.anchors,
-                                               names=names, return_info=True)
+                                               names=names, return_info=True, compiled=compiled)
             ct = core.compatible_triangulation(a3, b3, max_edge=max_edge, names=names, smooth=work.smooth,
                                                detail=work.detail)
             return CurveMesh(ct.source_points, ct.target_points, ct.triangles, int(ct.n_boundary),
@@ -161,7 +162,8 @@ of both shapes"""
         loops = [isl.loops[0] for isl in res.islands]
         outer = _largest([res.source_points[lp] for lp in loops], loops)
         _, _, info = core.match_contours(res.source_points[outer], res.target_points[outer], names=names,
-                                         return_info=True)
+                                         return_info=True,
+                                         compiled=core.planar.compatible.uses_compiled(None, len(outer)))
         n_boundary = sum(len(lp) for isl in res.islands for lp in isl.loops)
         holes = sum(len(isl.source_holes) for isl in res.islands)
         return CurveMesh(res.source_points, res.target_points, res.triangles, n_boundary, len(res.islands), holes,
