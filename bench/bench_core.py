@@ -177,8 +177,10 @@ def run_case(kind, size, frames):
             for i, x in enumerate(ts):
                 kept[i] = m(x)
             t1 = time.perf_counter()
-            m.frames(ts)
+            del kept  # each way writes into memory freed by the other (no first-touch cost for one only)
+            kept = m.frames(ts)
             t2 = time.perf_counter()
+            del kept
             res[c]["loop"].append((t1 - t0) / frames)
             res[c]["frames"].append((t2 - t1) / frames)
         t0 = time.perf_counter()
@@ -186,6 +188,7 @@ def run_case(kind, size, frames):
         for i, x in enumerate(ts):
             kept[i] = plain(x)
         res[PLAIN]["loop"].append((time.perf_counter() - t0) / frames)
+        del kept
     res[PLAIN]["frames"] = res[PLAIN]["loop"]  # it has no frames(): a loop
     # a whole bake in fresh morphs: frames(100), its trials included, against a loop of 100 frames
     # kept in one array (as a bake keeps them); best of two of each, alternated
@@ -200,7 +203,7 @@ def run_case(kind, size, frames):
                     condensation.MIN_SHARE = share
                     t0 = time.perf_counter()
                     if way == "frames100":
-                        fresh.frames(t100)
+                        kept = fresh.frames(t100)
                         choice = fresh._schedule.choice if fresh._schedule else "blocks"
                         cost = fresh._schedule.cost if fresh._schedule else {}
                         trials = {k: round(1e3 * v, 2) for k, v in cost.items()}
@@ -209,6 +212,7 @@ def run_case(kind, size, frames):
                         for i, x in enumerate(t100):
                             kept[i] = fresh(x)
                     runs[way].append(10.0 * (time.perf_counter() - t0))
+                    del kept  # freed before the other way allocates its frames: both reuse the same memory
             bake = {"config": c, "choice": choice, "trials": trials, "runs": runs,
                     **{way: min(v) for way, v in runs.items()}}
     out = {}
