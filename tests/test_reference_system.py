@@ -269,7 +269,8 @@ def test_frame_schedule_stops_a_losing_trial_after_its_first_half(monkeypatch):
 
 def test_frame_schedule_keeps_a_choice_only_while_it_beats_the_loop(monkeypatch):
     """A choice of pairs from trials whose pairs looked cheap: measured dearer than the loop in
-    its first check, the loop is measured again and becomes the choice; cheaper, it stays."""
+    its first check, the loop is measured again and becomes the choice if clearly cheaper;
+    cheaper, or the loop not clearly cheaper when measured again, it stays."""
     from core.engine import frame_blocks
 
     trials = {"warm-up": 1.0, "loop": 1.0, "overlapped": 1.0, "pairs": 0.5, "loop again": 1.0}
@@ -288,6 +289,10 @@ def test_frame_schedule_keeps_a_choice_only_while_it_beats_the_loop(monkeypatch)
     slower = FrameSchedule(False, choice="pairs", cost=dict(trials))
     assert _frames_by(slower, clock, 20) == [2] * (first // 2) + [1] * frame_blocks.RECHECK + [2] * 5
     assert slower.choice == "pairs" and slower.cost["loop check"] == 2.0
+    clock.single, clock.pair = 1.0, 1.05  # the loop measured again only 5% cheaper: not clearly, the choice stays
+    close = FrameSchedule(False, choice="pairs", cost=dict(trials))
+    assert _frames_by(close, clock, 20) == [2] * (first // 2) + [1] * frame_blocks.RECHECK + [2] * 5
+    assert close.choice == "pairs" and close.cost["loop check"] == 1.0 > frame_blocks.CLEARLY * 1.05
 
 
 def test_compiled_assembly_of_h_equals_scipys(monkeypatch):

@@ -144,9 +144,12 @@ _CONCURRENT = ("concurrent", "concurrent pairs")
 BUSY = 1.15
 #: a trial whose first half costs more than this times the loop per frame is not run further
 ABANDON = 1.25
+#: a way replaces another (a trial's best the loop, or the loop a checked choice) only if it
+#: costs less than this times the other per frame: noise must not decide
+CLEARLY = 0.9
 #: a way chosen over the loop is measured again in checks of this many frames, doubling up to
 #: CHECK_WIDEST; a check dearer per frame than the loop's latest measurement measures the loop
-#: once more (RECHECK frames), and if the loop is cheaper now, it becomes the choice
+#: once more (RECHECK frames), and if the loop is clearly cheaper now, it becomes the choice
 CHECK_FIRST, CHECK_WIDEST, RECHECK = 8, 32, 2
 
 
@@ -167,8 +170,8 @@ class FrameSchedule:
 
     A way chosen over the loop goes on being measured (checks of CHECK_FIRST .. CHECK_WIDEST
     frames): when a check is dearer than the loop, the loop is measured again, and the choice
-    falls back to the loop if that is cheaper now (a trial misled by a burst of load, or a core
-    taken since). So frames() is never much slower than a loop of single frames.
+    falls back to the loop if that is clearly (CLEARLY) cheaper now (a trial misled by a burst of
+    load, or a core taken since). So frames() is never much slower than a loop of single frames.
     """
 
     concurrent: bool = False
@@ -231,7 +234,7 @@ class FrameSchedule:
             loop = self.loop_cost
             ways = {w: c for w, c in self.cost.items() if w in WAYS and w != "loop"}
             best = min(ways, key=ways.get)
-            self.choice = best if ways[best] < 0.9 * loop else "loop"
+            self.choice = best if ways[best] < CLEARLY * loop else "loop"
         return start
 
     def _run_checked(self, ts, rhs, finish, out):
@@ -252,7 +255,7 @@ class FrameSchedule:
             end = start + RECHECK
             self.cost["loop check"] = self._measure("loop", ts[start:end], rhs, finish, out[start:end])
             start = end
-            if self.cost["loop check"] < cost:
+            if self.cost["loop check"] < CLEARLY * cost:
                 self.choice = "loop"
         return start
 
