@@ -40,8 +40,13 @@ def cylinder():
 
 @pytest.fixture(scope="module")
 def cylinder_tets(cylinder):
+    """fTetWild's tets of the rest cylinder (edge length EL), stored: its runs differ from one
+    another (even on one thread), and a rare one inverts a tet of the bent pose at t = 0.75."""
     S, F, _ = cylinder
-    return tetrahedralize(S, F, edge_length=EL)
+    tm = TetMesh.load(CYL / "tets_edge_0.08.npz")
+    assert np.abs(tm.points.min(0) - S.min(0)).max() < 0.05 * diag(S)  # the tets fill this (open) tube
+    assert np.abs(tm.points.max(0) - S.max(0)).max() < 0.05 * diag(S)
+    return tm
 
 
 @pytest.fixture(scope="module")
