@@ -5,11 +5,12 @@
 
 Per pair: outlines and holes, boundary vertices of the matched outlines, mesh vertices and
 triangles, CPU time of ``compatible_islands`` (classification, matching, cuts, triangulation,
-welding) and the part of it spent in the single-polygon triangulation of the pieces, the
-smallest angle in both shapes and the most flipped triangles of the ARAP morph at
-t = 0.1 ... 0.9, one-directional and as Morph Curves morphs by default (flip-free: the symmetric
-variant when the one-directional morph flips).  Target: <= 2 s per pair and 0 flips (misses
-flagged with '!').
+welding; the pieces of all islands run side by side on up to one thread per core, so the wall
+time is what a user waits for) and the CPU time spent in the single-polygon triangulation of
+the pieces, the smallest angle in both shapes and the most flipped triangles of the ARAP morph
+at t = 0.1 ... 0.9, one-directional and as Morph Curves morphs by default (flip-free: the symmetric
+variant when the one-directional morph flips).  Target: <= 2 s (wall) per pair and 0 flips
+(misses flagged with '!'); ``--threads 1`` runs the pieces in turn.
 ``--baseline`` adds rows without the splitting of long outline edges (outlines passed to the
 piece triangulation as matched), measured in the same run.  ``--kernel`` picks the vertex
 smoothing (``CompatibleOptions.kernel``; default "auto"); ``--kernel-cache DIR`` keeps compiled
@@ -38,12 +39,12 @@ PAIRS = [("i", "j"), ("O", "Q"), ("A", "R"), ("B", "8"), ("mix", "nit"), ("Tea",
 TARGET_S = 2.0
 
 
-def run(a, b, res, options=None):
+def run(a, b, res, options=None, threads=None):
     src, tgt = glyph_outlines(a, res), glyph_outlines(b, res)
     t0, c0 = time.perf_counter(), time.process_time()
     with warnings.catch_warnings():
         warnings.simplefilter("ignore", RuntimeWarning)
-        r = islands_module.compatible_islands(src, tgt, options=options)
+        r = islands_module.compatible_islands(src, tgt, options=options, threads=threads)
     dt, wall = time.process_time() - c0, time.perf_counter() - t0
     choice = flip_free_interpolator(r.source_points, r.target_points, r.triangles)
     flips = choice.one_way_flips
@@ -63,6 +64,7 @@ def main(argv=None):
     ap.add_argument("--baseline", action="store_true")
     ap.add_argument("--kernel", default="auto", choices=jit.KERNELS)
     ap.add_argument("--kernel-cache", default=None, metavar="DIR")
+    ap.add_argument("--threads", type=int, default=None, help="pieces at once (default: one per core, up to 4)")
     args = ap.parse_args(argv)
     if args.kernel_cache:
         jit.configure(args.kernel_cache)
@@ -76,24 +78,24 @@ def main(argv=None):
     if args.baseline:
         variants.append(("as matched", lambda a, b, ha, hb: (a, b)))
     print("| pair | res | outlines | islands | holes | outline split | boundary | vertices | triangles | "
-          "CPU time (s) | wall (s) | of it pieces (wall, s) | min angle | flips | flips (flip-free default) |")
+          "CPU time (s) | wall (s) | of it pieces (CPU, s) | min angle | flips | flips (flip-free default) |")
     print("|---|---|---|---|---|---|---|---|---|---|---|---|---|---|---|")
     for res in (int(r) for r in args.resolutions.split(",")):
         for a, b in pairs:
             for label, fn in variants:
                 islands_module._subdivide = fn
                 try:
-                    s = run(a, b, res, options)
+                    s = run(a, b, res, options, args.threads)
                 except (ValueError, RuntimeError) as exc:
                     print(f"| {a} -> {b} | {res} | | | | {label} | error: {exc} |")
                     continue
                 finally:
                     islands_module._subdivide = variants[0][1]
-                t_flag = "!" if s["time"] > TARGET_S else ""
+                t_flag = "!" if s["wall"] > TARGET_S else ""
                 f_flag = "!" if s["flips_default"] else ""
                 print(f"| {a} -> {b} | {res} | {s['outlines']} | {s['islands']} | {s['holes']} | {label} | "
-                      f"{s['boundary']} | {s['vertices']} | {s['triangles']} | {s['time']:.2f}{t_flag} | "
-                      f"{s['wall']:.2f} | {s['pieces']:.2f} | {s['angle']:.1f} | {s['flips']} | "
+                      f"{s['boundary']} | {s['vertices']} | {s['triangles']} | {s['time']:.2f} | "
+                      f"{s['wall']:.2f}{t_flag} | {s['pieces']:.2f} | {s['angle']:.1f} | {s['flips']} | "
                       f"{s['flips_default']}{f_flag} |", flush=True)
 
 

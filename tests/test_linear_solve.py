@@ -71,3 +71,28 @@ def test_no_binding_leak_warnings_when_factors_outlive_the_script():
     res = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True, cwd=ROOT)
     assert res.returncode == 0, res.stderr
     assert "leaked" not in res.stderr
+
+
+def test_a_planar_factor_for_one_solve_takes_the_cheapest_factorisation():
+    """The symmetric variant factors a planar matrix per frame: "auto" takes SuperLU there, and
+    the frame is the same as with the factor the one-directional morph keeps."""
+    P, T = triangle_grid(14, 5, 4.0, 1.2)
+    Q = bend(P, 2.0)
+    A = sp_laplacian_like(P, T)
+    assert SPDFactor(A, once_planar=True).backend == "superlu"
+    assert SPDFactor(A, backend="cholesky", once_planar=True).backend == "cholesky"
+    m = ARAPInterpolator(P, Q, T, symmetric=True)
+    ref = ARAPInterpolator(P, Q, T, symmetric=True, solver="superlu" if "cholesky" not in available_backends()
+                           else "cholesky")
+    assert np.allclose(m(0.4), ref(0.4), atol=1e-9)
+
+
+def sp_laplacian_like(P, T):
+    """An SPD matrix on the grid's vertices: graph Laplacian plus identity."""
+    import scipy.sparse as sp
+
+    e = np.vstack([T[:, [0, 1]], T[:, [1, 2]], T[:, [2, 0]]])
+    n = len(P)
+    W = sp.coo_matrix((np.ones(len(e)), (e[:, 0], e[:, 1])), shape=(n, n)).tocsr()
+    W = ((W + W.T) > 0).astype(float)
+    return (sp.diags(np.asarray(W.sum(axis=1)).ravel() + 1.0) - W).tocsc()

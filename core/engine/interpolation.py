@@ -350,7 +350,8 @@ class ARAPInterpolator:
         self._rhs_into(self._bwd, self._bwd_energy, 1.0 - t, b_bwd)
         b = (1.0 - lam) * self._rhs_forward(t) + lam * b_bwd
         system = self._system
-        factor = SPDFactor(system.free_block(h), backend=self.solver, coords=self.source[system.free])
+        factor = SPDFactor(system.free_block(h), backend=self.solver, coords=self.source[system.free],
+                           once_planar=self.dim == 2)
         x = system.expand(factor.solve(b[system.free]))
         masses = (1.0 - lam) * self._fwd_energy.masses + lam * self._bwd_energy.masses
         return system.place(x, self._placement(t, masses), masses)

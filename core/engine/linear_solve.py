@@ -57,7 +57,15 @@ def available_backends():
         "superlu"]
 
 
-def _auto_backend(n, surface):
+#: factor and one solve of planar ARAP matrices (the symmetric variant factors once per frame),
+#: best of 5-15, ms: 1k unknowns cholespy 3.2, SuperLU 1.9, supernodal 2.8; 3k 11.8 / 6.4 / 9.2;
+#: 10k 49 / 27 / 33; 30k 188 / 126 / 154. "auto" takes SuperLU for such one-solve factors.
+ONE_SOLVE_PLANAR = "superlu"
+
+
+def _auto_backend(n, surface, once_planar=False):
+    if once_planar:
+        return ONE_SOLVE_PLANAR
     compiled = n >= SUPERNODAL_MIN and jit.worth_compiling(n, SUPERNODAL_UNCACHED_MIN)
     if compiled and (not surface or CholeskySolverD is None):
         return "supernodal"
@@ -74,11 +82,13 @@ class SPDFactor:
     if available, else superlu), "supernodal", "cholesky" or "superlu".
     coords: (n, d) positions of the unknowns, which guide the supernodal ordering.
     surface: the matrix is a Surface-mode surface's (condensed), for which "auto" keeps cholespy.
+    once_planar: a planar matrix factored for a single solve (a frame of the symmetric variant),
+    for which "auto" takes the backend of the cheapest factor (ONE_SOLVE_PLANAR).
     """
 
-    def __init__(self, matrix, backend="auto", coords=None, surface=False):
+    def __init__(self, matrix, backend="auto", coords=None, surface=False, once_planar=False):
         if backend == "auto":
-            backend = _auto_backend(matrix.shape[0], surface)
+            backend = _auto_backend(matrix.shape[0], surface, once_planar)
         if backend not in available_backends():
             raise ValueError(f"factorisation backend {backend!r} is not available here: {available_backends()}")
         self.backend = backend

@@ -10,7 +10,8 @@ Pipeline of :func:`compatible_islands`:
 4. per island, compatible cuts (straight, or bent once) from every hole to the outline
    (:mod:`core.planar.hole_cuts`),
    giving simple pieces with identical vertex sequences in both shapes;
-5. compatible triangulation of every piece (:func:`core.planar.compatible.compatible_triangulation`);
+5. compatible triangulation of every piece (:func:`core.planar.compatible.compatible_triangulation`),
+   the pieces of all islands side by side in threads (:mod:`core.planar.piece_threads`);
 6. where the default morph of the whole mesh would flip (few-crossing pieces), a second, plain
    build of the islands that flip, kept where it flips fewer (:mod:`core.planar.island_flips`);
 7. weld the pieces of all islands into ONE mesh (:mod:`core.planar.weld`) and check it: every
@@ -30,6 +31,7 @@ from .hole_cuts import cut_island
 from .island_flips import flip_table, keeps_rebuild, rebuild_order, variant_flips
 from .island_pairing import classify_outlines, pair_islands
 from .mesh_measures import boundary_edges, min_triangle_angle, polygon_area, triangle_areas
+from .piece_threads import run_jobs
 from .weld import weld_pieces
 
 __all__ = ["CompatibleIslands", "IslandInfo", "compatible_islands"]
@@ -156,23 +158,38 @@ def _check_mesh(S, G, T, loops, what):
     return out
 
 
-def _mesh_pieces(pcs, tris, bounds, options, names, what):
-    """Compatible triangulation of every piece of a cut island, welded: (S, G, T, maps)."""
-    tris = list(tris)
-    for k, f in enumerate(pcs.pieces):
-        ct = compatible_triangulation(pcs.source_points[f], pcs.target_points[f], max_edge=bounds,
-                                      options=options,
-                                      names=(f"{names[0]} {what} piece {k}", f"{names[1]} {what} piece {k}"))
-        tris.append((ct.source_points, ct.target_points, ct.triangles))
-    return weld_pieces(tris)
+def _mesh_islands(builds, options_of, names, threads):
+    """Compatible triangulation of every piece of the given island builds, with
+    ``options_of(build)``, all pieces at once (:func:`.piece_threads.run_jobs`), welded per
+    island: a list of (S, G, T, maps), and the CPU seconds of each build's pieces (their threads')."""
+    jobs = [(b, k) for b in builds for k in range(len(b.pieces.pieces))]
+
+    def triangulate(job):
+        b, k = job
+        f = b.pieces.pieces[k]
+        t0 = time.thread_time()
+        ct = compatible_triangulation(b.pieces.source_points[f], b.pieces.target_points[f], max_edge=b.bounds,
+                                      options=options_of(b),
+                                      names=(f"{names[0]} {b.what} piece {k}", f"{names[1]} {b.what} piece {k}"))
+        return (ct.source_points, ct.target_points, ct.triangles), time.thread_time() - t0
+
+    done = run_jobs(triangulate, jobs, [len(b.pieces.pieces[k]) for b, k in jobs], threads)
+    meshes, seconds, at = [], [], 0
+    for b in builds:
+        k = len(b.pieces.pieces)
+        meshes.append(weld_pieces(list(b.outline) + [m for m, _ in done[at:at + k]]))
+        seconds.append(sum(dt for _, dt in done[at:at + k]))
+        at += k
+    return meshes, seconds
 
 
 @dataclass
 class _IslandBuild:
     """One island on its way into the mesh: its pair, its cut pieces (``pieces``), the inputs of
     the piece triangulations (``outline`` = the cut island without triangles, ``bounds``,
-    ``options``), the welded ``mesh`` (S, G, T, maps), ``times`` (s) and whether the mesh is
-    the second, plain build (``rebuilt``)."""
+    ``options``), the welded ``mesh`` (S, G, T, maps), ``times`` (s; ``time_triangulate`` is the
+    CPU time of its pieces, which may have run side by side) and whether the mesh is the second,
+    plain build (``rebuilt``)."""
     what: str
     pair: object
     pieces: object
@@ -184,8 +201,8 @@ class _IslandBuild:
     rebuilt: bool = False
 
 
-def _build_island(i, pair, src, tgt, max_edge, options, names):
-    """Boundary correspondence, cuts and piece triangulations of the i-th island pair."""
+def _prepare_island(i, pair, src, tgt, max_edge, options, names):
+    """Boundary correspondence and cuts of the i-th island pair, and the options of its pieces."""
     what = f"island {i} ({names[0]} outline {pair.source.outer}, {names[1]} outline {pair.target.outer})"
     t1 = time.perf_counter()
     ls, lt, area_s, area_t = _matched_loops(src, tgt, pair, names, options)
@@ -208,13 +225,19 @@ def _build_island(i, pair, src, tgt, max_edge, options, names):
         piece_opts = options or CompatibleOptions()
         piece_opts = dataclasses.replace(piece_opts, repair_boundary=False, polish=False,
                                          restarts=0 if piece_opts.restarts is None else piece_opts.restarts)
-    b = _IslandBuild(what=what, pair=pair, pieces=pcs, outline=tris, bounds=bounds, options=piece_opts)
-    b.mesh = _mesh_pieces(pcs, tris, bounds, piece_opts, names, what)
-    b.times = {"time_match": t2 - t1, "time_cuts": t3 - t2, "time_triangulate": time.perf_counter() - t3}
-    return b
+    return _IslandBuild(what=what, pair=pair, pieces=pcs, outline=tris, bounds=bounds, options=piece_opts,
+                        times={"time_match": t2 - t1, "time_cuts": t3 - t2})
 
 
-def _rebuild_flipping(builds, names):
+def _plain(b):
+    """The options of an island's second, plain build: Delaunay overlay, the old vertex cap, and
+    no joint refit (this build is for the flips: a refit is kept only where it adds none, and
+    on "bad" -> "pod" at resolution 12 none was; it gave the same mesh in 1.38 s against 2.58)."""
+    return dataclasses.replace(b.options or CompatibleOptions(), few_crossings=None, shape_refit=False,
+                               max_vertices=max(30 * len(b.pieces.source_points), 3000))
+
+
+def _rebuild_flipping(builds, names, threads):
     """Few-crossing triangulations change a piece's mesh a lot; where the default morph of the
     whole mesh flips (no variant of :mod:`.island_flips` flips no island), the islands that flip
     are built the plain way too (Delaunay overlay, the old vertex cap) and each such build is
@@ -226,21 +249,20 @@ def _rebuild_flipping(builds, names):
         b.times["time_triangulate"] += spent
     if flips is None:
         return
-    for i in rebuild_order(flips):
+    order = rebuild_order(flips)
+    alts, seconds = _mesh_islands([builds[i] for i in order], _plain, names, threads)
+    for i, alt, dt in zip(order, alts, seconds):
         b = builds[i]
         t1 = time.perf_counter()
-        plain = dataclasses.replace(b.options or CompatibleOptions(), few_crossings=None,
-                                    max_vertices=max(30 * len(b.pieces.source_points), 3000))
-        alt = _mesh_pieces(b.pieces, b.outline, b.bounds, plain, names, b.what)
         alt_flips = variant_flips(*alt[:3])
         if keeps_rebuild(flips, i, alt_flips):
             b.mesh, b.rebuilt = alt, True
             flips[i] = alt_flips
-        b.times["time_triangulate"] += time.perf_counter() - t1
+        b.times["time_triangulate"] += dt + time.perf_counter() - t1
 
 
 def compatible_islands(source, target, *, pairing="auto", max_edge=None, detail=_DETAIL, options=None,
-                       names=("source", "target")):
+                       names=("source", "target"), threads=None):
     """Compatible triangulation of two shapes given as lists of closed outlines - the entry point
     for curve and text objects with several splines (islands and holes).
 
@@ -271,6 +293,9 @@ def compatible_islands(source, target, *, pairing="auto", max_edge=None, detail=
         bound comes from ``max_edge`` / ``detail`` above, one density for all islands).
     names : (str, str)
         Shape names for error messages, e.g. ``("source curve 'Text'", "target curve 'Text.001'")``.
+    threads : int, optional
+        How many pieces are triangulated at once (:mod:`.piece_threads`; default up to four, one
+        per core); the mesh is the same for any number.
 
     Returns
     -------
@@ -327,9 +352,12 @@ def compatible_islands(source, target, *, pairing="auto", max_edge=None, detail=
         largest = max(abs(polygon_area(src[p.source.outer]))
                       - sum(abs(polygon_area(src[h])) for h in p.source.holes) for p in pairs)
         max_edge = np.sqrt(largest) / detail
-    builds = [_build_island(i, pair, src, tgt, max_edge, options, names) for i, pair in enumerate(pairs)]
+    builds = [_prepare_island(i, pair, src, tgt, max_edge, options, names) for i, pair in enumerate(pairs)]
+    meshes, seconds = _mesh_islands(builds, lambda b: b.options, names, threads)
+    for b, mesh, dt in zip(builds, meshes, seconds):
+        b.mesh, b.times["time_triangulate"] = mesh, dt
     if (options or CompatibleOptions()).few_crossings is not None:
-        _rebuild_flipping(builds, names)
+        _rebuild_flipping(builds, names, threads)
     parts, infos = [], []
     n_vert = n_tri = 0
     for b in builds:
