@@ -141,9 +141,10 @@ of both shapes"""
             names=pair.names)
 
     @staticmethod
-    def triangulate(work: CurveWork, core) -> CurveMesh:
+    def triangulate(work: CurveWork, core, progress=None) -> CurveMesh:
         """The compatible triangulation: one outline each by the single-polygon pipeline (anchors),
-        else by ``compatible_islands``; with the mirror check."""
+        else by ``compatible_islands`` (which reports to ``progress(fraction, text)`` as its pieces
+        get done; a MorphCancelled raised there stops it); with the mirror check."""
         names = work.names
         size = float(np.linalg.norm(np.ptp(np.vstack(work.source_xy), axis=0)))
         max_edge = work.max_edge * size if work.max_edge > 0 else None
@@ -157,7 +158,7 @@ of both shapes"""
                              mirror_note=mirror_message(info, names, work.mirror))
         res = core.compatible_islands(work.source_xy, work.target_xy, pairing=work.pairing, max_edge=max_edge,
                                       detail=work.detail, options=core.planar.CompatibleOptions(smooth=work.smooth),
-                                      names=names)
+                                      names=names, progress=progress)
         # the mirror check on the outer outline of the largest island, as cleaned and matched
         loops = [isl.loops[0] for isl in res.islands]
         outer = _largest([res.source_points[lp] for lp in loops], loops)
@@ -175,8 +176,14 @@ of both shapes"""
         core = import_core()
         t0 = time.perf_counter()
         progress(0.02, "compatible triangulation")
+
+        def pieces(fraction, text):
+            progress(0.02 + 0.4 * fraction, f"compatible triangulation: {text}")
+            if is_cancelled():
+                raise MorphCancelled()
+
         try:
-            cm = ARAP_MORPH_OT_morph_curves.triangulate(work, core)
+            cm = ARAP_MORPH_OT_morph_curves.triangulate(work, core, pieces)
         except (ValueError, RuntimeError) as exc:
             raise MorphError(str(exc)) from exc
         if is_cancelled():

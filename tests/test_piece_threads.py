@@ -91,3 +91,49 @@ def test_islands_that_flip_get_a_plain_build_side_by_side(monkeypatch):
     assert r.islands[0].stats["rebuilt"]
     assert (triangle_areas(r.source_points, r.triangles) > 0).all()
     assert (triangle_areas(r.target_points, r.triangles) > 0).all()
+
+
+@pytest.mark.parametrize("threads", [1, 2])
+def test_on_done_counts_finished_jobs_and_its_exception_drops_the_jobs_not_started(threads):
+    ran, counts = [], []
+
+    def job(x):
+        time.sleep(0.01)
+        ran.append(x)
+        return x
+
+    assert run_jobs(job, list(range(5)), sizes=[1] * 5, threads=threads, on_done=counts.append) == list(range(5))
+    assert sorted(counts) == counts and counts[-1] == 5 and len(counts) <= 5
+
+    class Stop(Exception):
+        pass
+
+    def stop(k):
+        raise Stop()
+
+    ran.clear()
+    with pytest.raises(Stop):
+        run_jobs(job, list(range(8)), sizes=[1] * 8, threads=threads, on_done=stop)
+    assert 1 <= len(ran) <= threads + 1 < 8
+
+
+class Cancelled(Exception):
+    pass
+
+
+@pytest.mark.parametrize("threads", [1, 2])
+def test_progress_reports_the_pieces_and_a_cancel_stops_the_triangulation(threads):
+    seen = []
+    r = compatible_islands(glyph_outlines("B", 4), glyph_outlines("8", 4), threads=threads,
+                           progress=lambda f, text: seen.append((f, text)))
+    fractions = [f for f, _ in seen]
+    assert fractions == sorted(fractions) and fractions[0] == 0.0 and fractions[-1] == 1.0
+    assert seen[0][1] == "triangulating 3 pieces" and "triangulated piece 3 of 3" in [t for _, t in seen]
+    assert seen[-1][1] == f"{len(r.source_points)} vertices"
+
+    def cancel(f, text):
+        if text.startswith("triangulated piece 1"):
+            raise Cancelled(text)
+
+    with pytest.raises(Cancelled, match="piece 1 of 3"):
+        compatible_islands(glyph_outlines("B", 4), glyph_outlines("8", 4), threads=threads, progress=cancel)

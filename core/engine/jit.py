@@ -12,6 +12,7 @@ extension user folder) or by numba's own ``NUMBA_CACHE_DIR`` environment variabl
 a later process loads the machine code instead of compiling it. Call :func:`configure` before
 the first morph of the process: the kernels module is set up once.
 """
+import functools
 import importlib
 import importlib.util
 import os
@@ -31,8 +32,9 @@ _modules = {}
 _cache_dir = None
 
 
+@functools.cache
 def available():
-    """Is numba importable here?"""
+    """Is numba importable here? (asked once: the engines ask it for every morph)"""
     return importlib.util.find_spec("numba") is not None
 
 

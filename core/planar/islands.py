@@ -38,6 +38,8 @@ __all__ = ["CompatibleIslands", "IslandInfo", "compatible_islands"]
 
 #: Default detail: edges per sqrt(area) of the largest island (the edge bound is sqrt(area) / detail).
 _DETAIL = 10.0
+#: progress fractions reached once every piece is built, and once the flips are checked
+_BUILT, _CHECKED = 0.8, 0.85
 
 
 @dataclass
@@ -158,10 +160,11 @@ def _check_mesh(S, G, T, loops, what):
     return out
 
 
-def _mesh_islands(builds, options_of, names, threads):
+def _mesh_islands(builds, options_of, names, threads, on_done=None):
     """Compatible triangulation of every piece of the given island builds, with
-    ``options_of(build)``, all pieces at once (:func:`.piece_threads.run_jobs`), welded per
-    island: a list of (S, G, T, maps), and the CPU seconds of each build's pieces (their threads')."""
+    ``options_of(build)``, all pieces at once (:func:`.piece_threads.run_jobs`, which calls
+    ``on_done(pieces finished, pieces)``), welded per island: a list of (S, G, T, maps), and the
+    CPU seconds of each build's pieces (their threads')."""
     jobs = [(b, k) for b in builds for k in range(len(b.pieces.pieces))]
 
     def triangulate(job):
@@ -173,7 +176,8 @@ def _mesh_islands(builds, options_of, names, threads):
                                       names=(f"{names[0]} {b.what} piece {k}", f"{names[1]} {b.what} piece {k}"))
         return (ct.source_points, ct.target_points, ct.triangles), time.thread_time() - t0
 
-    done = run_jobs(triangulate, jobs, [len(b.pieces.pieces[k]) for b, k in jobs], threads)
+    done = run_jobs(triangulate, jobs, [len(b.pieces.pieces[k]) for b, k in jobs], threads,
+                    None if on_done is None else lambda k: on_done(k, len(jobs)))
     meshes, seconds, at = [], [], 0
     for b in builds:
         k = len(b.pieces.pieces)
@@ -237,12 +241,13 @@ def _plain(b):
                                max_vertices=max(30 * len(b.pieces.source_points), 3000))
 
 
-def _rebuild_flipping(builds, names, threads):
+def _rebuild_flipping(builds, names, threads, report):
     """Few-crossing triangulations change a piece's mesh a lot; where the default morph of the
     whole mesh flips (no variant of :mod:`.island_flips` flips no island), the islands that flip
     are built the plain way too (Delaunay overlay, the old vertex cap) and each such build is
     kept if the default morph then flips fewer triangles."""
     t0 = time.perf_counter()
+    report(_BUILT, "checking the morph for flipped triangles")
     flips = flip_table([b.mesh[:3] for b in builds])
     spent = (time.perf_counter() - t0) / len(builds)
     for b in builds:
@@ -250,7 +255,10 @@ def _rebuild_flipping(builds, names, threads):
     if flips is None:
         return
     order = rebuild_order(flips)
-    alts, seconds = _mesh_islands([builds[i] for i in order], _plain, names, threads)
+    report(_CHECKED, f"second build of the {len(order)} part{'s' * (len(order) != 1)} that flip")
+    alts, seconds = _mesh_islands([builds[i] for i in order], _plain, names, threads,
+                                  lambda k, n: report(_CHECKED + (1 - _CHECKED) * (k / n),
+                                                      f"second build of the parts that flip: piece {k} of {n}"))
     for i, alt, dt in zip(order, alts, seconds):
         b = builds[i]
         t1 = time.perf_counter()
@@ -262,7 +270,7 @@ def _rebuild_flipping(builds, names, threads):
 
 
 def compatible_islands(source, target, *, pairing="auto", max_edge=None, detail=_DETAIL, options=None,
-                       names=("source", "target"), threads=None):
+                       names=("source", "target"), threads=None, progress=None):
     """Compatible triangulation of two shapes given as lists of closed outlines - the entry point
     for curve and text objects with several splines (islands and holes).
 
@@ -296,6 +304,10 @@ def compatible_islands(source, target, *, pairing="auto", max_edge=None, detail=
     threads : int, optional
         How many pieces are triangulated at once (:mod:`.piece_threads`; default up to four, one
         per core); the mesh is the same for any number.
+    progress : callable(fraction, text), optional
+        Called as the pieces get done (fraction in [0, 1] of the work, text for a status bar:
+        "piece 3 of 5"); an exception it raises (a cancel) stops the triangulation once the
+        pieces running end, and is raised here.
 
     Returns
     -------
@@ -353,11 +365,18 @@ def compatible_islands(source, target, *, pairing="auto", max_edge=None, detail=
                       - sum(abs(polygon_area(src[h])) for h in p.source.holes) for p in pairs)
         max_edge = np.sqrt(largest) / detail
     builds = [_prepare_island(i, pair, src, tgt, max_edge, options, names) for i, pair in enumerate(pairs)]
-    meshes, seconds = _mesh_islands(builds, lambda b: b.options, names, threads)
+    def report(fraction, text):
+        if progress is not None:
+            progress(fraction, text)
+
+    n_pieces = sum(len(b.pieces.pieces) for b in builds)
+    report(0.0, f"triangulating {n_pieces} piece{'s' * (n_pieces != 1)}")
+    meshes, seconds = _mesh_islands(builds, lambda b: b.options, names, threads,
+                                    lambda k, n: report(_BUILT * (k / n), f"triangulated piece {k} of {n}"))
     for b, mesh, dt in zip(builds, meshes, seconds):
         b.mesh, b.times["time_triangulate"] = mesh, dt
     if (options or CompatibleOptions()).few_crossings is not None:
-        _rebuild_flipping(builds, names, threads)
+        _rebuild_flipping(builds, names, threads, report)
     parts, infos = [], []
     n_vert = n_tri = 0
     for b in builds:
@@ -383,5 +402,6 @@ def compatible_islands(source, target, *, pairing="auto", max_edge=None, detail=
     T = np.vstack([p[2] for p in parts])
     stats["time_total"] = time.perf_counter() - t0
     stats["n_vertices"] = len(S)
+    report(1.0, f"{len(S)} vertices")
     stats["min_angle"] = min(info.stats["min_angle"] for info in infos)
     return CompatibleIslands(source_points=S, target_points=G, triangles=T, islands=infos, stats=stats)

@@ -9,7 +9,7 @@ of its slowest pieces.
 from __future__ import annotations
 
 import os
-from concurrent.futures import ThreadPoolExecutor
+from concurrent.futures import FIRST_COMPLETED, ThreadPoolExecutor, wait
 
 __all__ = ["MAX_THREADS", "run_jobs", "thread_count"]
 
@@ -26,14 +26,31 @@ def thread_count(threads=None):
     return int(threads)
 
 
-def run_jobs(fn, jobs, sizes, threads=None):
+def run_jobs(fn, jobs, sizes, threads=None, on_done=None):
     """[fn(job) for job in jobs], the largest ``sizes`` first on up to :func:`thread_count`
     threads.  An exception of fn is raised for the first job in input order that raised one
-    (as running them in turn would), after the running jobs have finished."""
+    (as running them in turn would), after all jobs have run.  ``on_done(k)``, if given, is
+    called in the calling thread each time k jobs have finished; an exception it raises (a
+    cancellation) drops the jobs not started yet and is raised once the running ones end."""
     n = thread_count(threads)
     if n == 1 or len(jobs) < 2:
-        return [fn(job) for job in jobs]
+        out = []
+        for job in jobs:
+            out.append(fn(job))
+            if on_done is not None:
+                on_done(len(out))
+        return out
     order = sorted(range(len(jobs)), key=lambda i: -sizes[i])
     with ThreadPoolExecutor(min(n, len(jobs)), thread_name_prefix="arap-pieces") as pool:
         futures = {i: pool.submit(fn, jobs[i]) for i in order}
+        pending = set(futures.values())
+        try:
+            while pending:
+                done, pending = wait(pending, return_when=FIRST_COMPLETED)
+                if on_done is not None:
+                    on_done(len(jobs) - len(pending))
+        except BaseException:
+            for f in pending:
+                f.cancel()
+            raise
     return [futures[i].result() for i in range(len(jobs))]

@@ -314,3 +314,47 @@ def test_anchors_need_one_outline_each(bpy):
     with pytest.raises(RuntimeError, match=r"Anchors from Selection needs one outline on each side \(source 'Src' "
                                            r"has 2, target 'Tgt' has 2\)"):
         bpy.ops.arap_morph.morph_curves(source="Src", target="Tgt", use_anchors=True, **KW)
+
+
+def test_text_triangulation_reports_its_pieces_and_can_be_cancelled(bpy, blender):
+    """Morph Curves' worker reports the pieces of a text morph as they get done ("B" -> "8":
+    three pieces each), and Esc during the triangulation stops it with nothing added to the scene."""
+    import sys
+
+    runner = sys.modules[blender.module.__name__ + ".operators.runner"]
+    mc = sys.modules[blender.module.__name__ + ".operators.morph_curves"]
+    text_object(bpy, "B", "B")
+    text_object(bpy, "Eight", "8", location=(2, 0, 0))
+    src = bpy.data.objects["B"]
+    before = snapshot(bpy)
+    captured = []
+    real = mc.ARAP_MORPH_OT_morph_curves.compute
+
+    def capture(job, progress, is_cancelled):     # the work prepare() made, then a cancel
+        captured.append(job)
+        raise mc.MorphCancelled()
+    mc.ARAP_MORPH_OT_morph_curves.compute = staticmethod(capture)
+    try:
+        with bpy.context.temp_override(active_object=src, selected_objects=[src, bpy.data.objects["Eight"]]):
+            assert bpy.ops.arap_morph.morph_curves(**KW) == {'CANCELLED'}
+    finally:
+        mc.ARAP_MORPH_OT_morph_curves.compute = staticmethod(real)
+    job = captured[0]
+    seen = []
+    res = real(job, lambda f=None, text=None: seen.append((f, text)), lambda: False)
+    texts = [t for _, t in seen]
+    assert "compatible triangulation: triangulated piece 3 of 3" in texts
+    fractions = [f for f, _ in seen if f is not None]
+    assert fractions == sorted(fractions) and res.n_holes == 2
+    stop = runner.Job(work=job.work)
+    cancel_after = []
+
+    def progress(f=None, text=None):
+        cancel_after.append(text)
+        if text and "triangulated piece 1 of 3" in text:
+            stop.cancelled = True
+    runner.start_worker(stop, lambda j, p, c: real(j, lambda f=None, text=None: (progress(f, text), p(f, text)),
+                                                   c)).join(120)
+    assert type(stop.error).__name__ == "MorphCancelled"
+    assert not any("piece 3 of 3" in (t or "") for t in cancel_after)
+    assert snapshot(bpy) == before
