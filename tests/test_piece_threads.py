@@ -67,10 +67,10 @@ def test_same_mesh_on_one_thread_and_on_two(a, b):
     assert [i.vertices for i in one.islands] == [i.vertices for i in two.islands]
 
 
-def test_islands_that_flip_get_a_plain_build_side_by_side(monkeypatch):
+def test_islands_that_flip_get_a_plain_build_then_other_seeds(monkeypatch):
     """Where every variant of the default morph flips, the flipping islands are built again the
-    plain way (Delaunay overlay, no joint refit), their pieces side by side, and the rebuild is
-    kept where the whole mesh then flips fewer."""
+    plain way (Delaunay overlay, no joint refit), then from other seeds, their pieces side by
+    side, until the whole mesh flips none; a rebuild is kept where the mesh then flips fewer."""
     import core.planar.islands as islands
 
     seen = []
@@ -80,15 +80,17 @@ def test_islands_that_flip_get_a_plain_build_side_by_side(monkeypatch):
         seen.append(kw["options"])
         return real(a, b, **kw)
 
+    rebuilt_flips = iter([[4, 2, 2], [4, 1, 0]])        # the plain build does not help, seed 1 does
     monkeypatch.setattr(islands, "compatible_triangulation", spy)
     monkeypatch.setattr(islands, "flip_table", lambda meshes: np.array([[5, 3, 2]] * len(meshes)))
-    monkeypatch.setattr(islands, "variant_flips", lambda S, G, T: np.array([4, 1, 0]))
+    monkeypatch.setattr(islands, "variant_flips", lambda S, G, T: np.array(next(rebuilt_flips)))
     r = compatible_islands(glyph_outlines("B", 4), glyph_outlines("8", 4), threads=2)
-    first, plain = seen[:3], seen[3:]
-    assert len(first) == len(plain) == 3                     # "B" -> "8": one island, three pieces
-    assert all(o.few_crossings is not None for o in first)
+    first, plain, seeded = seen[:3], seen[3:6], seen[6:]
+    assert len(first) == len(plain) == len(seeded) == 3       # "B" -> "8": one island, three pieces
+    assert all(o.few_crossings is not None and o.seed == 0 for o in first)
     assert all(o.few_crossings is None and not o.shape_refit for o in plain)
-    assert r.islands[0].stats["rebuilt"]
+    assert all(o.few_crossings is not None and o.shape_refit and o.seed == 1 for o in seeded)
+    assert r.islands[0].stats["rebuilt"] == "other seed 1"
     assert (triangle_areas(r.source_points, r.triangles) > 0).all()
     assert (triangle_areas(r.target_points, r.triangles) > 0).all()
 

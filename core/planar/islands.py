@@ -36,8 +36,6 @@ from .weld import weld_pieces
 
 __all__ = ["CompatibleIslands", "IslandInfo", "compatible_islands"]
 
-#: Default detail: edges per sqrt(area) of the largest island (the edge bound is sqrt(area) / detail).
-_DETAIL = 10.0
 #: progress fractions reached once every piece is built, and once the flips are checked
 _BUILT, _CHECKED = 0.8, 0.85
 
@@ -51,8 +49,8 @@ class IslandInfo:
     ``vertices`` / ``triangles``: its ranges in the mesh arrays; ``loops``: mesh vertex ids of its
     boundary loops (outer outline counter-clockwise, then the holes clockwise, in the order of
     ``source_holes``); ``cuts``: (k, 2) mesh ids of the cut end vertices; ``n_pieces``;
-    ``stats``: timings (s), the smallest angle (degrees) and ``rebuilt`` (the mesh is the second,
-    plain build)."""
+    ``stats``: timings (s), the smallest angle (degrees) and ``rebuilt`` (None, or which second
+    build the mesh is: "plain" or "other seed k")."""
     source_outline: int
     target_outline: int
     source_holes: list
@@ -192,8 +190,8 @@ class _IslandBuild:
     """One island on its way into the mesh: its pair, its cut pieces (``pieces``), the inputs of
     the piece triangulations (``outline`` = the cut island without triangles, ``bounds``,
     ``options``), the welded ``mesh`` (S, G, T, maps), ``times`` (s; ``time_triangulate`` is the
-    CPU time of its pieces, which may have run side by side) and whether the mesh is the second,
-    plain build (``rebuilt``)."""
+    CPU time of its pieces, which may have run side by side) and which rebuild the mesh is
+    (``rebuilt``: "plain" or "other seed k", see :data:`_REBUILDS`; None: the first build)."""
     what: str
     pair: object
     pieces: object
@@ -202,7 +200,7 @@ class _IslandBuild:
     options: object
     mesh: tuple = None
     times: dict = field(default_factory=dict)
-    rebuilt: bool = False
+    rebuilt: str | None = None
 
 
 def _prepare_island(i, pair, src, tgt, max_edge, options, names):
@@ -234,18 +232,36 @@ def _prepare_island(i, pair, src, tgt, max_edge, options, names):
 
 
 def _plain(b):
-    """The options of an island's second, plain build: Delaunay overlay, the old vertex cap, and
-    no joint refit (this build is for the flips: a refit is kept only where it adds none, and
-    on "bad" -> "pod" at resolution 12 none was; it gave the same mesh in 1.38 s against 2.58)."""
+    """The options of an island's plain build: Delaunay overlay, the old vertex cap, and no joint
+    refit (this build is for the flips: a refit is kept only where it adds none, and on "bad" ->
+    "pod" at resolution 12 none was; it gave the same mesh in 1.38 s against 2.58)."""
     return dataclasses.replace(b.options or CompatibleOptions(), few_crossings=None, shape_refit=False,
                                max_vertices=max(30 * len(b.pieces.source_points), 3000))
+
+
+def _reseeded(k):
+    """The options of the few-crossing build from the k-th other seed."""
+    def options_of(b):
+        opts = b.options or CompatibleOptions()
+        return dataclasses.replace(opts, seed=opts.seed + k)
+    options_of.label = f"other seed {k}"
+    return options_of
+
+
+_plain.label = "plain"
+#: the builds tried in turn for the islands that keep every variant of the default morph
+#: flipping, until one variant flips no island ("bad" -> "pod" at resolution 12 as Morph Curves
+#: reads it: the plain build of "a" -> "o" flips 1 triangle in the best variant, the other seeds
+#: 1 and 0)
+_REBUILDS = (_plain, _reseeded(1), _reseeded(2))
 
 
 def _rebuild_flipping(builds, names, threads, report):
     """Few-crossing triangulations change a piece's mesh a lot; where the default morph of the
     whole mesh flips (no variant of :mod:`.island_flips` flips no island), the islands that flip
-    are built the plain way too (Delaunay overlay, the old vertex cap) and each such build is
-    kept if the default morph then flips fewer triangles."""
+    are built again (:data:`_REBUILDS`: the plain way, then from other seeds), all of them at
+    once, and each such build is kept if the default morph then flips fewer triangles; the
+    rebuilds stop once it flips none."""
     t0 = time.perf_counter()
     report(_BUILT, "checking the morph for flipped triangles")
     flips = flip_table([b.mesh[:3] for b in builds])
@@ -254,22 +270,27 @@ def _rebuild_flipping(builds, names, threads, report):
         b.times["time_triangulate"] += spent
     if flips is None:
         return
-    order = rebuild_order(flips)
-    report(_CHECKED, f"second build of the {len(order)} part{'s' * (len(order) != 1)} that flip")
-    alts, seconds = _mesh_islands([builds[i] for i in order], _plain, names, threads,
-                                  lambda k, n: report(_CHECKED + (1 - _CHECKED) * (k / n),
-                                                      f"second build of the parts that flip: piece {k} of {n}"))
-    for i, alt, dt in zip(order, alts, seconds):
-        b = builds[i]
-        t1 = time.perf_counter()
-        alt_flips = variant_flips(*alt[:3])
-        if keeps_rebuild(flips, i, alt_flips):
-            b.mesh, b.rebuilt = alt, True
-            flips[i] = alt_flips
-        b.times["time_triangulate"] += dt + time.perf_counter() - t1
+    share = (1 - _CHECKED) / len(_REBUILDS)
+    for attempt, options_of in enumerate(_REBUILDS):
+        order = rebuild_order(flips)
+        if not order:
+            return
+        at = _CHECKED + attempt * share
+        what = f"{len(order)} part{'s' * (len(order) != 1)} that flip"
+        report(at, f"building the {what} again ({options_of.label})")
+        alts, seconds = _mesh_islands([builds[i] for i in order], options_of, names, threads,
+                                      lambda k, n: report(at + share * (k / n), f"{what}: piece {k} of {n}"))
+        for i, alt, dt in zip(order, alts, seconds):
+            b = builds[i]
+            t1 = time.perf_counter()
+            alt_flips = variant_flips(*alt[:3])
+            if keeps_rebuild(flips, i, alt_flips):
+                b.mesh, b.rebuilt = alt, options_of.label
+                flips[i] = alt_flips
+            b.times["time_triangulate"] += dt + time.perf_counter() - t1
 
 
-def compatible_islands(source, target, *, pairing="auto", max_edge=None, detail=_DETAIL, options=None,
+def compatible_islands(source, target, *, pairing="auto", max_edge=None, detail=None, options=None,
                        names=("source", "target"), threads=None, progress=None):
     """Compatible triangulation of two shapes given as lists of closed outlines - the entry point
     for curve and text objects with several splines (islands and holes).
@@ -288,17 +309,17 @@ def compatible_islands(source, target, *, pairing="auto", max_edge=None, detail=
         likewise) - the override when the automatic pairing picks the wrong partners.
     max_edge : float, optional
         Edge length bound in source units (in the target scaled by sqrt(area ratio)), for the
-        outlines, the cuts and the interior of every piece; default 0.1 sqrt(area of the largest
-        source island), one density for all islands.  Outline edges longer than the bound are
+        outlines, the cuts and the interior of every piece; default sqrt(area of the largest
+        source island) / ``detail``, one density for all islands.  Outline edges longer than the bound are
         split into equal collinear parts, at the same fractions in both shapes, so the outlines
         do not change.  0 or ``inf``: no splitting at all (outlines as matched, interior not
         refined).
-    detail : float
+    detail : float, optional
         Default edge bound ``sqrt(area of the largest source island) / detail`` when ``max_edge``
-        is None (default 10).
+        is None; default ``options.detail`` (CompatibleOptions: 8, Morph Curves' Detail).
     options : CompatibleOptions, optional
-        Tuning of the piece triangulations (e.g. ``smooth``); its ``detail`` is not used (the
-        bound comes from ``max_edge`` / ``detail`` above, one density for all islands).
+        Tuning of the piece triangulations (e.g. ``smooth``); its ``detail`` is the default of
+        ``detail`` above (one density for all islands, from the largest).
     names : (str, str)
         Shape names for error messages, e.g. ``("source curve 'Text'", "target curve 'Text.001'")``.
     threads : int, optional
@@ -359,6 +380,7 @@ def compatible_islands(source, target, *, pairing="auto", max_edge=None, detail=
     stats = {"time_classify": time.perf_counter() - t0, "time_match": 0.0, "time_cuts": 0.0,
              "time_triangulate": 0.0}
     if max_edge is None:   # one density for the whole shape, from its largest island
+        detail = (options or CompatibleOptions()).detail if detail is None else detail
         if not detail > 0:
             raise ValueError(f"detail must be positive, got {detail}")
         largest = max(abs(polygon_area(src[p.source.outer]))

@@ -358,3 +358,10 @@ def test_text_triangulation_reports_its_pieces_and_can_be_cancelled(bpy, blender
     assert type(stop.error).__name__ == "MorphCancelled"
     assert not any("piece 3 of 3" in (t or "") for t in cancel_after)
     assert snapshot(bpy) == before
+
+
+def test_the_detail_setting_defaults_to_the_cores_detail(bpy):
+    """Morph Curves' Detail and the core's default are one density (the core's benchmarks measure
+    what the button gives)."""
+    rna = bpy.ops.arap_morph.morph_curves.get_rna_type().properties
+    assert rna["detail"].default == core.planar.CompatibleOptions().detail == 8.0
