@@ -8,6 +8,9 @@ compatible triangulation, morph, bake of 11 shape keys), the default method's ch
 the one-directional ARAP morph was flip-free; symmetric = it flipped, the symmetric variant was
 used) and how many baked shapes have flipped triangles.  The baseline rows run the same pair
 with Method = ARAP Symmetric (always symmetric), in the same process, for the cost ratio.
+A warm-up morph ("B" -> "8" at each resolution) runs first and is timed apart: the first Morph
+Curves with an empty kernel cache compiles the 2D kernels (the cache is the extension's user
+folder, new for every run of this benchmark).
 """
 from __future__ import annotations
 
@@ -22,7 +25,7 @@ sys.path.insert(0, str(ROOT / "scripts"))
 
 import extension_env  # noqa: E402
 
-PAIRS = [("i", "j"), ("O", "Q"), ("A", "R"), ("B", "8"), ("mix", "nit"), ("e", "o")]
+PAIRS = [("i", "j"), ("O", "Q"), ("A", "R"), ("B", "8"), ("mix", "nit"), ("Tea", "Top"), ("bad", "pod"), ("e", "o")]
 
 
 def text_object(bpy, name, body, resolution, location=(0, 0, 0)):
@@ -57,6 +60,10 @@ def main(argv=None):
     ap.add_argument("--pairs", default=",".join(f"{a}:{b}" for a, b in PAIRS))
     args = ap.parse_args(argv)
     bpy = extension_env.start_blender(pathlib.Path(tempfile.mkdtemp(prefix="arap_bench_curves_")))
+    t0 = time.perf_counter()
+    for res in (int(r) for r in args.resolutions.split(",")):
+        run(bpy, "B", "8", res, 'ARAP')
+    print(f"warm-up (compiles the kernels into an empty cache): {time.perf_counter() - t0:.1f} s\n")
     print("| pair | res | method | parts | holes | vertices | time (s) | variant | shapes with flips |")
     print("|---|---|---|---|---|---|---|---|---|")
     for res in (int(r) for r in args.resolutions.split(",")):

@@ -34,7 +34,6 @@ from .crossings import crossing_count, fewer_crossings
 from .dense import dense_triangulation, resample_matched
 from .diagonals import common_diagonals, triangulate_with_chords
 from .distortion import refit_interior, stretch
-from .flip_free import CHECK_TS
 from .overlay import overlay_triangulations
 from .refinement import collapse_bad_vertices, split_long_edges
 from .repair import repair_bad_triangles
@@ -399,8 +398,11 @@ _ROUND_REFIT = RefitSettings()      # between the repair rounds
 _POLISH_REFIT = RefitSettings("angle", 20.0, 600, 50)   # the last refit
 
 
-#: the in-betweens of the flip checks, middle first (where a morph flips most), for the early stop
-_MIDDLE_FIRST = sorted(CHECK_TS, key=lambda t: (abs(t - 0.5), t))
+#: the in-betweens of the refit's flip rule (which compares a mesh with its refit: the tenths
+#: suffice there; the flip-free default checks the half steps, flip_free.CHECK_TS)
+_REFIT_TS = tuple(np.arange(1, 10) / 10)
+#: the same, middle first (where a morph flips most), for the early stop
+_MIDDLE_FIRST = sorted(_REFIT_TS, key=lambda t: (abs(t - 0.5), t))
 
 
 def _flips(P, Q, T, symmetric, bound=None):
@@ -410,7 +412,7 @@ def _flips(P, Q, T, symmetric, bound=None):
     in-between where the sum exceeds it (the partial sum is returned: still above the bound)."""
     morph = ARAPInterpolator(P, Q, T, symmetric=symmetric, kernel="numpy")
     if not symmetric or bound is None:
-        return sum(morph.flipped(v) for v in morph.frames(np.asarray(CHECK_TS)))
+        return sum(morph.flipped(v) for v in morph.frames(np.asarray(_REFIT_TS)))
     total = 0
     for t in _MIDDLE_FIRST:
         total += morph.flipped(morph(t))

@@ -18,8 +18,10 @@ import numpy as np
 from ..engine import ARAPInterpolator
 from .extrapolation import ExtrapolatedMorph
 
-#: The in-betweens checked for flipped triangles.
-CHECK_TS = tuple(np.arange(1, 10) / 10)
+#: The in-betweens checked for flipped triangles: t = 0.05, 0.1, ..., 0.95.  Half steps, since a
+#: morph can fold between the tenths only ("e" -> "o" at text resolution 12: 0 flipped triangles
+#: at t = 0.1 ... 0.9, one at t = 0.45, which a point cache bakes).
+CHECK_TS = tuple(np.arange(1, 20) / 20)
 
 
 @dataclass
@@ -44,8 +46,8 @@ class FlipFreeChoice:
         if not self.symmetric:
             return ""
         log = " with the log stretch inside [0, 1] too" if self.log_stretch else ""
-        return (f"The one-directional ARAP morph flips up to {self.one_way_flips} triangles between t = 0.1 and "
-                f"0.9; the symmetric variant was used{log} ({self.symmetric_flips} flipped)")
+        return (f"The one-directional ARAP morph flips up to {self.one_way_flips} triangles between t = 0.05 and "
+                f"0.95; the symmetric variant was used{log} ({self.symmetric_flips} flipped)")
 
 
 def most_flipped(interpolator, ts=CHECK_TS) -> int:

@@ -2,7 +2,7 @@
 triangle in between.
 
 The flip-free default (:func:`.flip_free.flip_free_interpolator`) plays ONE variant of the ARAP
-morph for the whole mesh: the one-directional morph (paper §2.2) when none of t = 0.1 ... 0.9
+morph for the whole mesh: the one-directional morph (paper §2.2) when none of t = 0.05 ... 0.95
 flips a triangle, else the symmetric variant (§2.3), else the symmetric variant with the log
 stretch when that flips fewer.  The islands of a :func:`.islands.compatible_islands` mesh are
 separate connected components, whose in-betweens do not depend on each other, so the flipped

@@ -121,6 +121,17 @@ def test_text_objects(bpy, a, b, islands, holes):
     assert len(new.data.shape_keys.key_blocks) == 1 + 11
 
 
+def test_dissimilar_glyphs_at_the_default_resolution_bake_no_flipped_shape(bpy):
+    """"e" -> "o" at text resolution 12 (different designs, one hole each): the default morph
+    flips no triangle in any of the shapes Morph Curves bakes and checks, the half steps
+    between the in-betweens included (t = 0.45 folded once, when only the tenths were checked)."""
+    src = text_object(bpy, "Src", "e", resolution=12)
+    tgt = text_object(bpy, "Tgt", "o", location=(2.5, 0.3, 0), resolution=12)
+    new, _, _ = check_morph(bpy, src, tgt)
+    rec = new["arap_morph"]
+    assert rec["flipped_shapes"] == 0 and rec["symmetric"]
+
+
 def test_text_in_a_tilted_plane_default_resolution(bpy):
     rot = (0.7, -0.4, 0.3)
     src = text_object(bpy, "Src", "O", rotation=rot, resolution=12)
