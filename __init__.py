@@ -17,6 +17,7 @@ def register():
     _cache_compiled_kernels()
     operators.register()
     arap_morph_addon.register()
+    _prepare_2d_kernels()
 
 
 def _cache_compiled_kernels():
@@ -30,6 +31,28 @@ def _cache_compiled_kernels():
         jit.configure(bpy.utils.extension_path_user(__package__, path="compiled_kernels", create=True))
     except (OSError, ValueError) as exc:  # a read-only user folder: compile per session instead
         print(f"ARAP Morph: compiled kernels are not cached on disk ({exc})")
+
+
+def _prepare_2d_kernels():
+    """In a session with a window, right after installing (the kernel cache lacks the 2D kernels):
+    compile them in a background thread (about 20 s of CPU, once), so that the first Morph Curves
+    does not wait for them (core.planar.warm_up).  Batch runs (``blender -b``) compile what they
+    use when they use it."""
+    import threading
+
+    import bpy
+
+    from .core.planar import warm_up
+
+    if bpy.app.background or not warm_up.needed():
+        return
+
+    def compile_quietly():
+        try:
+            warm_up.compile_kernels()
+        except Exception as exc:  # the first morph compiles them instead
+            print(f"ARAP Morph: the 2D kernels were not compiled ahead ({exc})")
+    threading.Thread(target=compile_quietly, name="arap-morph-warm-up", daemon=True).start()
 
 
 def unregister():

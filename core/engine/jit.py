@@ -16,6 +16,7 @@ import functools
 import importlib
 import importlib.util
 import os
+import pathlib
 import threading
 
 __all__ = ["available", "configure", "cache_enabled", "worth_compiling", "kernels", "COMPILE_THRESHOLD", "KERNELS"]
@@ -51,6 +52,16 @@ def configure(cache_dir=None):
 
 def _effective_cache_dir():
     return _cache_dir or os.environ.get("NUMBA_CACHE_DIR") or None
+
+
+def cached(module, function):
+    """Is the compiled ``function`` of the kernel ``module`` (e.g. "planar.shape_refit_kernel",
+    "descend") in the disk cache (numba's index file for it, from any earlier version)?"""
+    folder = _effective_cache_dir()
+    if folder is None:
+        return False
+    stem = module.rsplit(".", 1)[-1]
+    return any(pathlib.Path(folder).glob(f"*/{stem}.{function}-*.nbi"))
 
 
 def cache_enabled():
