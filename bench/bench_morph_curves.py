@@ -8,9 +8,9 @@ compatible triangulation, morph, bake of 11 shape keys), the default method's ch
 the one-directional ARAP morph was flip-free; symmetric = it flipped, the symmetric variant was
 used) and how many baked shapes have flipped triangles.  The baseline rows run the same pair
 with Method = ARAP Symmetric (always symmetric), in the same process, for the cost ratio.
-A warm-up morph ("B" -> "8" at each resolution) runs first and is timed apart: the first Morph
-Curves with an empty kernel cache compiles the 2D kernels (the cache is the extension's user
-folder, new for every run of this benchmark).
+The 2D kernels are compiled first, timed apart (``core.planar.warm_up``, what the add-on runs in
+the background in a session with a window; the cache is the extension's user folder, new for
+every run of this benchmark), then a warm-up morph ("B" -> "8" at each resolution).
 """
 from __future__ import annotations
 
@@ -60,10 +60,12 @@ def main(argv=None):
     ap.add_argument("--pairs", default=",".join(f"{a}:{b}" for a, b in PAIRS))
     args = ap.parse_args(argv)
     bpy = extension_env.start_blender(pathlib.Path(tempfile.mkdtemp(prefix="arap_bench_curves_")))
+    warm_up = sys.modules[f"{extension_env.MODULE}.core.planar.warm_up"]
+    print(f"compiling the 2D kernels into an empty cache: {warm_up.compile_kernels():.1f} s")
     t0 = time.perf_counter()
     for res in (int(r) for r in args.resolutions.split(",")):
         run(bpy, "B", "8", res, 'ARAP')
-    print(f"warm-up (compiles the kernels into an empty cache): {time.perf_counter() - t0:.1f} s\n")
+    print(f"warm-up morphs: {time.perf_counter() - t0:.1f} s\n")
     print("| pair | res | method | parts | holes | vertices | time (s) | variant | shapes with flips |")
     print("|---|---|---|---|---|---|---|---|---|")
     for res in (int(r) for r in args.resolutions.split(",")):

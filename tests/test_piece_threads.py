@@ -100,7 +100,7 @@ def test_on_done_counts_finished_jobs_and_its_exception_drops_the_jobs_not_start
     ran, counts = [], []
 
     def job(x):
-        time.sleep(0.01)
+        time.sleep(0.3)                 # long against the caller's reaction to a finished job
         ran.append(x)
         return x
 
@@ -116,7 +116,7 @@ def test_on_done_counts_finished_jobs_and_its_exception_drops_the_jobs_not_start
     ran.clear()
     with pytest.raises(Stop):
         run_jobs(job, list(range(8)), sizes=[1] * 8, threads=threads, on_done=stop)
-    assert 1 <= len(ran) <= threads + 1 < 8
+    assert 1 <= len(ran) <= 2 * threads < 8       # the first jobs, and those started meanwhile
 
 
 class Cancelled(Exception):
