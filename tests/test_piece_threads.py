@@ -67,10 +67,14 @@ def test_same_mesh_on_one_thread_and_on_two(a, b):
     assert [i.vertices for i in one.islands] == [i.vertices for i in two.islands]
 
 
-def test_islands_that_flip_get_a_plain_build_then_other_seeds(monkeypatch):
-    """Where every variant of the default morph flips, the flipping islands are built again the
-    plain way (Delaunay overlay, no joint refit), then from other seeds, their pieces side by
-    side, until the whole mesh flips none; a rebuild is kept where the mesh then flips fewer."""
+@pytest.mark.parametrize("flips, rebuilt, rounds", [
+    ([[4, 2, 2], [4, 1, 0]], "other seed 2", 1),              # the second seed helps: no plain build
+    ([[4, 2, 2], [4, 2, 2], [4, 1, 0]], "plain", 2),           # neither seed helps, the plain build does
+])
+def test_islands_that_flip_are_built_from_other_seeds_then_plainly(monkeypatch, flips, rebuilt, rounds):
+    """Where every variant of the default morph flips, the flipping islands are built again from
+    two other seeds side by side, then the plain way (Delaunay overlay, no joint refit), until the
+    whole mesh flips none; a rebuild is kept where the mesh then flips fewer."""
     import core.planar.islands as islands
 
     seen = []
@@ -80,17 +84,18 @@ def test_islands_that_flip_get_a_plain_build_then_other_seeds(monkeypatch):
         seen.append(kw["options"])
         return real(a, b, **kw)
 
-    rebuilt_flips = iter([[4, 2, 2], [4, 1, 0]])        # the plain build does not help, seed 1 does
+    rebuilt_flips = iter(flips)
     monkeypatch.setattr(islands, "compatible_triangulation", spy)
     monkeypatch.setattr(islands, "flip_table", lambda meshes: np.array([[5, 3, 2]] * len(meshes)))
     monkeypatch.setattr(islands, "variant_flips", lambda S, G, T: np.array(next(rebuilt_flips)))
     r = compatible_islands(glyph_outlines("B", 4), glyph_outlines("8", 4), threads=2)
-    first, plain, seeded = seen[:3], seen[3:6], seen[6:]
-    assert len(first) == len(plain) == len(seeded) == 3       # "B" -> "8": one island, three pieces
+    first, seeded, plain = seen[:3], seen[3:9], seen[9:]      # "B" -> "8": one island, three pieces
     assert all(o.few_crossings is not None and o.seed == 0 for o in first)
+    assert sorted(o.seed for o in seeded) == [1, 1, 1, 2, 2, 2]
+    assert all(o.few_crossings is not None and o.shape_refit for o in seeded)
+    assert len(plain) == 3 * (rounds - 1)
     assert all(o.few_crossings is None and not o.shape_refit for o in plain)
-    assert all(o.few_crossings is not None and o.shape_refit and o.seed == 1 for o in seeded)
-    assert r.islands[0].stats["rebuilt"] == "other seed 1"
+    assert r.islands[0].stats["rebuilt"] == rebuilt
     assert (triangle_areas(r.source_points, r.triangles) > 0).all()
     assert (triangle_areas(r.target_points, r.triangles) > 0).all()
 

@@ -12,8 +12,9 @@ Pipeline of :func:`compatible_islands`:
    giving simple pieces with identical vertex sequences in both shapes;
 5. compatible triangulation of every piece (:func:`core.planar.compatible.compatible_triangulation`),
    the pieces of all islands side by side in threads (:mod:`core.planar.piece_threads`);
-6. where the default morph of the whole mesh would flip (few-crossing pieces), a second, plain
-   build of the islands that flip, kept where it flips fewer (:mod:`core.planar.island_flips`);
+6. where the default morph of the whole mesh would flip (few-crossing pieces), more builds of the
+   islands that flip (other seeds, then plain), kept where it flips fewer
+   (:mod:`core.planar.island_flips`);
 7. weld the pieces of all islands into ONE mesh (:mod:`core.planar.weld`) and check it: every
    triangle positive in both shapes, boundary edges exactly the matched outline edges.
 """
@@ -50,7 +51,7 @@ class IslandInfo:
     boundary loops (outer outline counter-clockwise, then the holes clockwise, in the order of
     ``source_holes``); ``cuts``: (k, 2) mesh ids of the cut end vertices; ``n_pieces``;
     ``stats``: timings (s), the smallest angle (degrees) and ``rebuilt`` (None, or which second
-    build the mesh is: "plain" or "other seed k")."""
+    build the mesh is: "other seed k" or "plain")."""
     source_outline: int
     target_outline: int
     source_holes: list
@@ -191,7 +192,7 @@ class _IslandBuild:
     the piece triangulations (``outline`` = the cut island without triangles, ``bounds``,
     ``options``), the welded ``mesh`` (S, G, T, maps), ``times`` (s; ``time_triangulate`` is the
     CPU time of its pieces, which may have run side by side) and which rebuild the mesh is
-    (``rebuilt``: "plain" or "other seed k", see :data:`_REBUILDS`; None: the first build)."""
+    (``rebuilt``: "other seed k" or "plain", see :data:`_REBUILDS`; None: the first build)."""
     what: str
     pair: object
     pieces: object
@@ -249,19 +250,22 @@ def _reseeded(k):
 
 
 _plain.label = "plain"
-#: the builds tried in turn for the islands that keep every variant of the default morph
-#: flipping, until one variant flips no island ("bad" -> "pod" at resolution 12 as Morph Curves
-#: reads it: the plain build of "a" -> "o" flips 1 triangle in the best variant, the other seeds
-#: 1 and 0)
-_REBUILDS = (_plain, _reseeded(1), _reseeded(2))
+#: the builds tried for the islands that keep every variant of the default morph flipping, in
+#: rounds until one variant flips no island: first the few-crossing build from two other seeds,
+#: made side by side, then the plain build.  Measured on "a" -> "o" of "bad" -> "pod" at res. 12
+#: (as the benchmark and as Morph Curves read it) and on "e" -> "o" at res. 12, flips of the best
+#: variant and smallest angle: other seed 1: 1 / 1 / 0 (8.2 / 8.2 / 7.3 deg), other seed 2:
+#: 0 / 0 / 0 (7.5 / 7.5 / 9.5 deg), plain: 0 / 1 / 1 (6.2 / 5.0 / 4.6 deg)
+_REBUILDS = ((_reseeded(1), _reseeded(2)), (_plain,))
 
 
 def _rebuild_flipping(builds, names, threads, report):
     """Few-crossing triangulations change a piece's mesh a lot; where the default morph of the
     whole mesh flips (no variant of :mod:`.island_flips` flips no island), the islands that flip
-    are built again (:data:`_REBUILDS`: the plain way, then from other seeds), all of them at
-    once, and each such build is kept if the default morph then flips fewer triangles; the
-    rebuilds stop once it flips none."""
+    are built again (:data:`_REBUILDS`), all builds of a round side by side; in each round an
+    island takes, in the round's order, each build that lowers the flipped triangles of the
+    default morph of the whole mesh, and the rounds stop once it flips none.  The same for any
+    number of threads."""
     t0 = time.perf_counter()
     report(_BUILT, "checking the morph for flipped triangles")
     flips = flip_table([b.mesh[:3] for b in builds])
@@ -271,22 +275,25 @@ def _rebuild_flipping(builds, names, threads, report):
     if flips is None:
         return
     share = (1 - _CHECKED) / len(_REBUILDS)
-    for attempt, options_of in enumerate(_REBUILDS):
+    for attempt, batch in enumerate(_REBUILDS):
         order = rebuild_order(flips)
         if not order:
             return
         at = _CHECKED + attempt * share
         what = f"{len(order)} part{'s' * (len(order) != 1)} that flip"
-        report(at, f"building the {what} again ({options_of.label})")
-        alts, seconds = _mesh_islands([builds[i] for i in order], options_of, names, threads,
+        report(at, f"building the {what} again ({', '.join(o.label for o in batch)})")
+        tries = [(i, o) for o in batch for i in order]
+        alts, seconds = _mesh_islands([dataclasses.replace(builds[i], options=o(builds[i])) for i, o in tries],
+                                      lambda b: b.options, names, threads,
                                       lambda k, n: report(at + share * (k / n), f"{what}: piece {k} of {n}"))
-        for i, alt, dt in zip(order, alts, seconds):
+        for (i, o), alt, dt in zip(tries, alts, seconds):
             b = builds[i]
             t1 = time.perf_counter()
-            alt_flips = variant_flips(*alt[:3])
-            if keeps_rebuild(flips, i, alt_flips):
-                b.mesh, b.rebuilt = alt, options_of.label
-                flips[i] = alt_flips
+            if flips.sum(axis=0).min() > 0:       # the whole mesh still flips: is this one better?
+                alt_flips = variant_flips(*alt[:3])
+                if keeps_rebuild(flips, i, alt_flips):
+                    b.mesh, b.rebuilt = alt, o.label
+                    flips[i] = alt_flips
             b.times["time_triangulate"] += dt + time.perf_counter() - t1
 
 
