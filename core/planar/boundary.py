@@ -25,13 +25,13 @@ def boundary_split_counts(a, b, max_edge_p, max_edge_q):
     return np.maximum(1, np.ceil(np.maximum(la, lb) * (1.0 - 1e-12))).astype(np.int64)
 
 
-def split_boundary(a, b, max_edge_p, max_edge_q):
+def split_boundary(a, b, max_edge_p, max_edge_q, counts=None):
     """Matched polygons ``a``, ``b`` (n, 2) with every edge split into
-    :func:`boundary_split_counts` equal parts.  Returns (a2, b2, corners): the refined polygons,
-    still matched vertex by vertex, and the index in them of each input vertex (increasing,
-    ``corners[0] = 0``)."""
+    :func:`boundary_split_counts` equal parts (or ``counts``, one per edge, if given).  Returns
+    (a2, b2, corners): the refined polygons, still matched vertex by vertex, and the index in them
+    of each input vertex (increasing, ``corners[0] = 0``)."""
     n = len(a)
-    k = boundary_split_counts(a, b, max_edge_p, max_edge_q)
+    k = boundary_split_counts(a, b, max_edge_p, max_edge_q) if counts is None else np.asarray(counts)
     corners = np.concatenate([[0], np.cumsum(k)[:-1]])
     if np.all(k == 1):
         return a, b, corners

@@ -28,6 +28,7 @@ import numpy as np
 
 from ..engine import ARAPInterpolator, jit
 from .boundary import fan_split_boundary, split_boundary
+from .boundary_grading import graded_split_boundary
 from .compatible_mesh import CompatibleTriangulation, check_compatible, min_angles, near_vertices
 from .contours import find_self_intersection, match_contours, signed_area
 from .crossings import crossing_count, fewer_crossings
@@ -97,6 +98,16 @@ class CompatibleOptions:
     split_boundary : bool
         Default True: boundary edges longer than the size bound are cut (:mod:`.boundary`);
         False keeps exactly the input vertices on the boundary.
+    grade_boundary : bool or None
+        True: the boundary splitting follows in each shape the graded size bound of the
+        interior (``graded``) from its short boundary edges (:mod:`.boundary_grading`; the
+        pieces of an edge then sit at different fractions in the two shapes, so the length
+        ratio between the shapes is graded across a vertex too).  Only with ``repair_boundary``
+        (the split of an edge then depends on its neighbours: pieces sharing a cut edge must
+        not) and not for dense outlines.  False: equal parts at the same fractions
+        (:mod:`.boundary`).  Default None: True with the compiled smoothing, False with the
+        numpy one (measured on the 57 real pairs, numpy path: >= 10 deg on 53 -> 55 pairs, but
+        deer-4 -> deer-8 then takes 5.7 s instead of 3.5 s, over the 5 s per pair).
     repair_angle : float or None
         Default 10: after the length splits, triangles below this angle (degrees, either shape)
         get compatible splits (or collapses) of an edge at their smallest corner, each kept only
@@ -159,6 +170,7 @@ class CompatibleOptions:
     graded: bool = True
     detail: float = 8.0
     split_boundary: bool = True
+    grade_boundary: bool | None = None
     refit: bool = False
     repair_angle: float | None = 10.0
     repair_trials: int = 30
@@ -596,11 +608,12 @@ def compatible_triangulation(a, b, *, max_edge=None, names=("source", "target"),
         Size bound: edges longer than ``max_edge`` (source units; the target bound is scaled by
         sqrt(area_target / area_source), or given as the second value of a pair) are split.
         Default ``sqrt(area_source) / detail``; ``float('inf')`` or 0 disables splitting.
-        Boundary edges longer than the bound are first cut into equal parts at the same
-        fractions in both shapes (:mod:`.boundary`; the outlines do not change, the output
-        boundary gets the extra collinear vertices, see ``input_vertices``).  Pass a pair to make
-        the split of a boundary edge independent of the rest of the polygon (pieces of one
-        shape sharing a cut edge).
+        Boundary edges longer than the bound, or than the graded bound near short boundary
+        edges, are first cut (:mod:`.boundary`, :mod:`.boundary_grading`; the outlines do not
+        change, the output boundary gets the extra collinear vertices, see
+        ``input_vertices``).  Pass a pair and ``repair_boundary=False`` (no grading, no
+        boundary insertions) to make the split of a boundary edge independent of the rest of
+        the polygon (pieces of one shape sharing a cut edge).
     names : (str, str)
         How error messages call the two outlines.
     options : CompatibleOptions, optional
@@ -647,12 +660,16 @@ def _compatible_once(a, b, max_edge, names, opts):
     bound_p, bound_q = _bounds(a, b, max_edge, opts.detail)
     split = np.isfinite(bound_p) and bound_p > 0
     a2, b2, corners = a, b, np.arange(n_input)
+    coarsen = n_input > _DENSE_N if opts.coarsen is None else opts.coarsen
     if split and opts.split_boundary:
-        a2, b2, corners = split_boundary(a, b, bound_p, bound_q)
+        grade = _compiled(opts, n_input) if opts.grade_boundary is None else opts.grade_boundary
+        if grade and opts.repair_boundary and not coarsen:
+            a2, b2, corners = graded_split_boundary(a, b, bound_p, bound_q)
+        else:
+            a2, b2, corners = split_boundary(a, b, bound_p, bound_q)
     n = len(a2)
     stats = {"reversed": rev, "n_boundary": n, "n_input": n_input}
     t0 = time.perf_counter()
-    coarsen = n_input > _DENSE_N if opts.coarsen is None else opts.coarsen
     dense = None
     if coarsen:
         # the coarse build keeps its Delaunay chords (few_crossings=None): the fine chains are
