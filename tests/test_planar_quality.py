@@ -189,6 +189,20 @@ def test_a_near_miss_runs_again_and_keeps_the_better_mesh():
     assert far.stats["min_angle_final"] < 29.0 and far.stats["restarts"] == 0
 
 
+def test_which_results_count_as_near_misses():
+    """With the compiled smoothing a result up to 3 deg below the target is run again, whatever
+    its angle before the last refit (deer-4 -> deer-8 and lizzard-8 -> lizzard-9 end their repair
+    rounds near 8 deg); the numpy path asks for less than 1 deg below, before the last refit too;
+    a result at the target or far below it is never rerun."""
+    from core.planar.compatible import _near_miss
+    for repaired, final, compiled, rerun in [(8.0, 9.5, True, True), (7.2, 7.2, True, True),
+                                             (6.9, 6.9, True, False), (9.0, 10.0, True, False),
+                                             (8.0, 9.5, False, False), (9.2, 9.5, False, True),
+                                             (9.5, 10.2, False, False)]:
+        stats = {"min_angle_repaired": repaired, "min_angle_final": final}
+        assert _near_miss(stats, 10.0, compiled) is rerun, (repaired, final, compiled)
+
+
 def test_quality_after_a_split_is_recomputed_only_where_it_changed():
     from core.planar.compatible_mesh import interior_edges, near_vertices
     from core.planar.refinement import split_edges

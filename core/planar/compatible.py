@@ -139,11 +139,10 @@ class CompatibleOptions:
     seed : int
         Seed of the random independent sets used by the smoothing.
     restarts : int or None
-        Where the result ends less than ``_NEAR_MISS`` degrees below ``repair_angle``, the
-        pipeline is run again with other seeds, up to this many times, and the mesh with the
-        larger smallest angle is kept (the smoothing and the repair are randomised; a near miss
-        often clears the target with another draw).  Pairs further below (sharp outline
-        corners, strongly distorted maps), also before the last refit, are not retried.
+        Where the result is a near miss (:func:`_near_miss`), the pipeline is run again with
+        other seeds, up to this many times, and the mesh with the larger smallest angle is kept
+        (the smoothing and the repair are randomised; a near miss often clears the target with
+        another draw).  Pairs further below (sharp outline corners) are not retried.
         Default None: 1 with the compiled smoothing, 0 with the numpy one (whose pipeline takes
         2-4 s on the pairs that miss, so a second run would break the 5 s per pair).
     few_crossings : float or None
@@ -585,6 +584,21 @@ def _refine(P, Q, T, n, bounds, max_vertices, opts, stats):
 _RESTART_SEED = 101     # seed offset of each restart
 
 
+def _near_miss(stats, target, compiled):
+    """Is a result worth another draw (``CompatibleOptions.restarts``)?  With the compiled
+    smoothing, a smallest angle less than ``_POLISH_BAND`` degrees below the target (the pairs
+    the last refit works on: with the graded boundary, seeds 0-4 of the 57 real pairs, >= 10 deg
+    on 55/57 each, against 54-55 when only near misses before the last refit are retried;
+    deer-4 -> deer-8 and lizzard-8 -> lizzard-9 take about twice their 1.5-2 s then); with the
+    numpy one, less than ``_NEAR_MISS`` below both before and after the last refit."""
+    final = stats["min_angle_final"]
+    if not final < target:
+        return False
+    if compiled:
+        return final >= target - _POLISH_BAND
+    return stats.get("min_angle_repaired", final) >= target - _NEAR_MISS
+
+
 def _restarts(opts, n):
     """How many times a near miss is run again (see ``CompatibleOptions.restarts``)."""
     if opts.restarts is not None:
@@ -639,10 +653,11 @@ def compatible_triangulation(a, b, *, max_edge=None, names=("source", "target"),
     dense = opts.coarsen if opts.coarsen is not None else len(a) > _DENSE_N
     if not (target and opts.smooth) or dense:
         return ct
+    compiled = _compiled(opts, ct.n_boundary)
     for k in range(1, _restarts(opts, ct.n_boundary) + 1):
         best = ct.stats["min_angle_final"]
-        if not (target - _NEAR_MISS <= ct.stats.get("min_angle_repaired", best) and best < target):
-            break       # not a near miss before the last refit: another draw rarely clears the target
+        if not _near_miss(ct.stats, target, compiled):
+            break
         alt = _compatible_once(a, b, max_edge, names,
                                dataclasses.replace(opts, seed=opts.seed + _RESTART_SEED * k))
         spent = ct.stats["time_total"] + alt.stats["time_total"]
