@@ -494,8 +494,8 @@ def _refit_shapes(P, Q, T, n, angle, settings, compiled=False):
     return P, Q
 
 
-_NEAR_MISS = 1.0   # degrees below repair_angle that count as a near miss (a restart)
-_POLISH_BAND = 3.0  # degrees below repair_angle from which the last refit runs (compiled smoothing)
+_NEAR_MISS = 1.0   # degrees below repair_angle that count as a near miss (numpy path: restart, last refit)
+_POLISH_BAND = 3.0  # degrees below repair_angle from which the last refit and a restart run (compiled smoothing)
 
 
 def _repair(P, Q, T, n, opts, compiled, stats):
