@@ -78,3 +78,16 @@ def test_graded_boundary_in_the_pipeline():
         assert np.array_equal(ct.source_points[ct.input_vertices], SOURCE)
         assert np.array_equal(ct.target_points[ct.input_vertices], TARGET)
     assert graded.n_boundary > plain.n_boundary == default.n_boundary
+
+
+def test_pieces_sharing_a_cut_keep_the_equal_split():
+    """``repair_boundary=False`` (what the pieces of an island with holes get) turns the grading
+    off: the boundary is the equal split, whose points on a shared cut edge depend only on it."""
+    bounds = (0.6, 0.6)
+    ct = compatible_triangulation(SOURCE, TARGET, max_edge=bounds, grade_boundary=True,
+                                  repair_boundary=False, kernel="numpy")
+    a2, b2, corners = split_boundary(SOURCE, TARGET, *bounds)
+    assert np.array_equal(ct.source_points[:ct.n_boundary], a2)
+    assert np.array_equal(ct.target_points[:ct.n_boundary], b2)
+    graded = compatible_triangulation(SOURCE, TARGET, max_edge=bounds, grade_boundary=True, kernel="numpy")
+    assert graded.n_boundary > ct.n_boundary
