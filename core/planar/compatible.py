@@ -28,6 +28,7 @@ import numpy as np
 
 from ..engine import ARAPInterpolator, jit
 from .boundary import fan_split_boundary, split_boundary
+from .boundary_grading import graded_split_boundary
 from .compatible_mesh import CompatibleTriangulation, check_compatible, min_angles, near_vertices
 from .contours import find_self_intersection, match_contours, signed_area
 from .crossings import crossing_count, fewer_crossings
@@ -96,6 +97,16 @@ class CompatibleOptions:
     split_boundary : bool
         Default True: boundary edges longer than the size bound are cut (:mod:`.boundary`);
         False keeps exactly the input vertices on the boundary.
+    grade_boundary : bool or None
+        True: the boundary splitting follows in each shape the graded size bound of the
+        interior (``graded``) from its short boundary edges (:mod:`.boundary_grading`; the
+        pieces of an edge then sit at different fractions in the two shapes, so the length
+        ratio between the shapes is graded across a vertex too).  Only with ``repair_boundary``
+        (the split of an edge then depends on its neighbours: pieces sharing a cut edge must
+        not) and not for dense outlines.  False: equal parts at the same fractions
+        (:mod:`.boundary`).  Default None: True with the compiled smoothing, False with the
+        numpy one (measured on the 57 real pairs, numpy path: >= 10 deg on 53 -> 55 pairs, but
+        deer-4 -> deer-8 then takes 5.7 s instead of 3.5 s, over the 5 s per pair).
     repair_angle : float or None
         Default 10: after the length splits, triangles below this angle (degrees, either shape)
         get compatible splits (or collapses) of an edge at their smallest corner, each kept only
@@ -127,11 +138,10 @@ class CompatibleOptions:
     seed : int
         Seed of the random independent sets used by the smoothing.
     restarts : int or None
-        Where the result ends less than ``_NEAR_MISS`` degrees below ``repair_angle``, the
-        pipeline is run again with other seeds, up to this many times, and the mesh with the
-        larger smallest angle is kept (the smoothing and the repair are randomised; a near miss
-        often clears the target with another draw).  Pairs further below (sharp outline
-        corners, strongly distorted maps), also before the last refit, are not retried.
+        Where the result is a near miss (:func:`_near_miss`), the pipeline is run again with
+        other seeds, up to this many times, and the mesh with the larger smallest angle is kept
+        (the smoothing and the repair are randomised; a near miss often clears the target with
+        another draw).  Pairs further below (sharp outline corners) are not retried.
         Default None: 1 with the compiled smoothing, 0 with the numpy one (whose pipeline takes
         2-4 s on the pairs that miss, so a second run would break the 5 s per pair).
     few_crossings : float or None
@@ -158,6 +168,7 @@ class CompatibleOptions:
     graded: bool = True
     detail: float = 8.0
     split_boundary: bool = True
+    grade_boundary: bool | None = None
     refit: bool = False
     repair_angle: float | None = 10.0
     repair_trials: int = 30
@@ -485,8 +496,8 @@ def _refit_shapes(P, Q, T, n, angle, settings, compiled=False):
     return P, Q
 
 
-_NEAR_MISS = 1.0   # degrees below repair_angle that count as a near miss (a restart)
-_POLISH_BAND = 3.0  # degrees below repair_angle from which the last refit runs (compiled smoothing)
+_NEAR_MISS = 1.0   # degrees below repair_angle that count as a near miss (numpy path: restart, last refit)
+_POLISH_BAND = 3.0  # degrees below repair_angle from which the last refit and a restart run (compiled smoothing)
 
 
 def _repair(P, Q, T, n, opts, compiled, stats):
@@ -575,6 +586,21 @@ def _refine(P, Q, T, n, bounds, max_vertices, opts, stats):
 _RESTART_SEED = 101     # seed offset of each restart
 
 
+def _near_miss(stats, target, compiled):
+    """Is a result worth another draw (``CompatibleOptions.restarts``)?  With the compiled
+    smoothing, a smallest angle less than ``_POLISH_BAND`` degrees below the target (the pairs
+    the last refit works on: with the graded boundary, seeds 0-4 of the 57 real pairs, >= 10 deg
+    on 55/57 each, against 54-55 when only near misses before the last refit are retried;
+    deer-4 -> deer-8 and lizzard-8 -> lizzard-9 take about twice their 1.5-2 s then); with the
+    numpy one, less than ``_NEAR_MISS`` below both before and after the last refit."""
+    final = stats["min_angle_final"]
+    if not final < target:
+        return False
+    if compiled:
+        return final >= target - _POLISH_BAND
+    return stats.get("min_angle_repaired", final) >= target - _NEAR_MISS
+
+
 def _restarts(opts, n):
     """How many times a near miss is run again (see ``CompatibleOptions.restarts``)."""
     if opts.restarts is not None:
@@ -598,11 +624,12 @@ def compatible_triangulation(a, b, *, max_edge=None, names=("source", "target"),
         Size bound: edges longer than ``max_edge`` (source units; the target bound is scaled by
         sqrt(area_target / area_source), or given as the second value of a pair) are split.
         Default ``sqrt(area_source) / detail``; ``float('inf')`` or 0 disables splitting.
-        Boundary edges longer than the bound are first cut into equal parts at the same
-        fractions in both shapes (:mod:`.boundary`; the outlines do not change, the output
-        boundary gets the extra collinear vertices, see ``input_vertices``).  Pass a pair to make
-        the split of a boundary edge independent of the rest of the polygon (pieces of one
-        shape sharing a cut edge).
+        Boundary edges longer than the bound, or than the graded bound near short boundary
+        edges, are first cut (:mod:`.boundary`, :mod:`.boundary_grading`; the outlines do not
+        change, the output boundary gets the extra collinear vertices, see
+        ``input_vertices``).  Pass a pair and ``repair_boundary=False`` (no grading, no
+        boundary insertions) to make the split of a boundary edge independent of the rest of
+        the polygon (pieces of one shape sharing a cut edge).
     names : (str, str)
         How error messages call the two outlines.
     options : CompatibleOptions, optional
@@ -628,10 +655,11 @@ def compatible_triangulation(a, b, *, max_edge=None, names=("source", "target"),
     dense = opts.coarsen if opts.coarsen is not None else len(a) > _DENSE_N
     if not (target and opts.smooth) or dense:
         return ct
+    compiled = _compiled(opts, ct.n_boundary)
     for k in range(1, _restarts(opts, ct.n_boundary) + 1):
         best = ct.stats["min_angle_final"]
-        if not (target - _NEAR_MISS <= ct.stats.get("min_angle_repaired", best) and best < target):
-            break       # not a near miss before the last refit: another draw rarely clears the target
+        if not _near_miss(ct.stats, target, compiled):
+            break
         alt = _compatible_once(a, b, max_edge, names,
                                dataclasses.replace(opts, seed=opts.seed + _RESTART_SEED * k))
         spent = ct.stats["time_total"] + alt.stats["time_total"]
@@ -649,12 +677,16 @@ def _compatible_once(a, b, max_edge, names, opts):
     bound_p, bound_q = _bounds(a, b, max_edge, opts.detail)
     split = np.isfinite(bound_p) and bound_p > 0
     a2, b2, corners = a, b, np.arange(n_input)
+    coarsen = n_input > _DENSE_N if opts.coarsen is None else opts.coarsen
     if split and opts.split_boundary:
-        a2, b2, corners = split_boundary(a, b, bound_p, bound_q)
+        grade = _compiled(opts, n_input) if opts.grade_boundary is None else opts.grade_boundary
+        if grade and opts.repair_boundary and not coarsen:
+            a2, b2, corners = graded_split_boundary(a, b, bound_p, bound_q)
+        else:
+            a2, b2, corners = split_boundary(a, b, bound_p, bound_q)
     n = len(a2)
     stats = {"reversed": rev, "n_boundary": n, "n_input": n_input}
     t0 = time.perf_counter()
-    coarsen = n_input > _DENSE_N if opts.coarsen is None else opts.coarsen
     dense = None
     if coarsen:
         # the coarse build keeps its Delaunay chords (few_crossings=None): the fine chains are
