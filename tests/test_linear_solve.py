@@ -84,7 +84,22 @@ def test_a_planar_factor_for_one_solve_takes_the_cheapest_factorisation():
     m = ARAPInterpolator(P, Q, T, symmetric=True)
     ref = ARAPInterpolator(P, Q, T, symmetric=True, solver="superlu" if "cholesky" not in available_backends()
                            else "cholesky")
-    assert np.allclose(m(0.4), ref(0.4), atol=1e-9)
+    for t in (0.4, 0.0, 0.7, 1.0, 1.3):       # after the first frame, SuperLU reuses its ordering
+        assert np.allclose(m(t), ref(t), atol=1e-9), t
+
+
+def test_superlu_reuses_an_elimination_order_for_the_same_pattern():
+    P, T = triangle_grid(14, 5, 4.0, 1.2)
+    A = sp_laplacian_like(P, T)
+    first = SPDFactor(A, backend="superlu")
+    B = (A * 1.7).tocsc()
+    B.setdiag(B.diagonal() + np.linspace(0.1, 2.0, A.shape[0]))
+    again = SPDFactor(B, backend="superlu", ordering=first.ordering)
+    assert sorted(again.ordering) == list(range(A.shape[0]))
+    b = np.cos(np.arange(2 * A.shape[0])).reshape(-1, 2)
+    assert np.allclose(B @ again.solve(b), b, atol=1e-10)
+    assert again._lu.L.nnz + again._lu.U.nnz == SPDFactor(B, backend="superlu")._lu.L.nnz + \
+        SPDFactor(B, backend="superlu")._lu.U.nnz                       # the same fill as ordering afresh
 
 
 def sp_laplacian_like(P, T):

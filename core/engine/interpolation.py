@@ -255,6 +255,7 @@ class ARAPInterpolator:
         self.kernel = "compiled" if compiled and rotation == "polar" else "numpy"
         self._block_frames = None  # frames per solve() call, measured by frames()
         self._schedule = None  # compiled: how frames() computes its frames, measured there (FrameSchedule)
+        self._sym_ordering = None  # symmetric variant, SuperLU: the elimination order of its first frame
 
         diag = float(np.linalg.norm(np.ptp(np.vstack([p, q]), axis=0)))
         scale = max(diag, np.finfo(float).tiny)
@@ -351,7 +352,9 @@ class ARAPInterpolator:
         b = (1.0 - lam) * self._rhs_forward(t) + lam * b_bwd
         system = self._system
         factor = SPDFactor(system.free_block(h), backend=self.solver, coords=self.source[system.free],
-                           once_planar=self.dim == 2)
+                           once_planar=self.dim == 2, ordering=self._sym_ordering)
+        if factor.backend == "superlu":
+            self._sym_ordering = factor.ordering  # every frame's matrix has the same pattern
         x = system.expand(factor.solve(b[system.free]))
         masses = (1.0 - lam) * self._fwd_energy.masses + lam * self._bwd_energy.masses
         return system.place(x, self._placement(t, masses), masses)

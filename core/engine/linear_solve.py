@@ -84,9 +84,13 @@ class SPDFactor:
     surface: the matrix is a Surface-mode surface's (condensed), for which "auto" keeps cholespy.
     once_planar: a planar matrix factored for a single solve (a frame of the symmetric variant),
     for which "auto" takes the backend of the cheapest factor (ONE_SOLVE_PLANAR).
+    ordering: SuperLU only: the elimination order of an earlier factor of a matrix with the same
+    pattern (its ``ordering``), which then skips the minimum-degree ordering (the symmetric
+    variant's frames: a 2.3k-unknown planar matrix factors in 1.56 ms instead of 2.33, the same
+    fill).
     """
 
-    def __init__(self, matrix, backend="auto", coords=None, surface=False, once_planar=False):
+    def __init__(self, matrix, backend="auto", coords=None, surface=False, once_planar=False, ordering=None):
         if backend == "auto":
             backend = _auto_backend(matrix.shape[0], surface, once_planar)
         if backend not in available_backends():
@@ -111,12 +115,17 @@ class SPDFactor:
             )
             _LIVE_CHOLESKY.add(self)
         else:
+            self._order = ordering
+            if ordering is not None:
+                matrix = sp.csc_matrix(matrix[ordering][:, ordering])
             self._lu = spla.splu(
                 sp.csc_matrix(matrix),
-                permc_spec="MMD_AT_PLUS_A",
+                permc_spec="MMD_AT_PLUS_A" if ordering is None else "NATURAL",
                 diag_pivot_thresh=0.0,
                 options={"SymmetricMode": True},
             )
+            #: the elimination order (unknowns in the order eliminated), for `ordering` of the next
+            self.ordering = np.argsort(self._lu.perm_c) if ordering is None else ordering
 
     @property
     def preferred_columns(self):
@@ -135,7 +144,11 @@ class SPDFactor:
             return self._snode.solve(b, out)
         b = np.asarray(b, dtype=np.float64)
         if self.backend == "superlu":
-            x = self._lu.solve(b)
+            if self._order is None:
+                x = self._lu.solve(b)
+            else:
+                x = np.empty_like(b)
+                x[self._order] = self._lu.solve(b[self._order])
             if out is None:
                 return x
             out[...] = x.reshape(out.shape)
