@@ -23,6 +23,7 @@ from __future__ import annotations
 import dataclasses
 import time
 from dataclasses import dataclass, field
+from typing import Callable
 
 import numpy as np
 
@@ -245,18 +246,25 @@ def _reseeded(k):
     def options_of(b):
         opts = b.options or CompatibleOptions()
         return dataclasses.replace(opts, seed=opts.seed + k)
-    options_of.label = f"other seed {k}"
     return options_of
 
 
-_plain.label = "plain"
+@dataclass(frozen=True)
+class _Rebuild:
+    """One more way to build an island: ``label`` (``IslandInfo.stats['rebuilt']``) and
+    ``options(build)``, the options of its pieces."""
+    label: str
+    options: Callable
+
+
 #: the builds tried for the islands that keep every variant of the default morph flipping, in
 #: rounds until one variant flips no island: first the few-crossing build from two other seeds,
 #: made side by side, then the plain build.  Measured on "a" -> "o" of "bad" -> "pod" at res. 12
 #: (as the benchmark and as Morph Curves read it) and on "e" -> "o" at res. 12, flips of the best
 #: variant and smallest angle: other seed 1: 1 / 1 / 0 (8.2 / 8.2 / 7.3 deg), other seed 2:
 #: 0 / 0 / 0 (7.5 / 7.5 / 9.5 deg), plain: 0 / 1 / 1 (6.2 / 5.0 / 4.6 deg)
-_REBUILDS = ((_reseeded(1), _reseeded(2)), (_plain,))
+_REBUILDS = ((_Rebuild("other seed 1", _reseeded(1)), _Rebuild("other seed 2", _reseeded(2))),
+             (_Rebuild("plain", _plain),))
 
 
 def _rebuild_flipping(builds, names, threads, report):
@@ -283,7 +291,7 @@ def _rebuild_flipping(builds, names, threads, report):
         what = f"{len(order)} part{'s' * (len(order) != 1)} that flip"
         report(at, f"building the {what} again ({', '.join(o.label for o in batch)})")
         tries = [(i, o) for o in batch for i in order]
-        alts, seconds = _mesh_islands([dataclasses.replace(builds[i], options=o(builds[i])) for i, o in tries],
+        alts, seconds = _mesh_islands([dataclasses.replace(builds[i], options=o.options(builds[i])) for i, o in tries],
                                       lambda b: b.options, names, threads,
                                       lambda k, n: report(at + share * (k / n), f"{what}: piece {k} of {n}"))
         for (i, o), alt, dt in zip(tries, alts, seconds):
