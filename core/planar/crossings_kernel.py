@@ -10,21 +10,14 @@ import numba
 import numpy as np
 
 from ..engine.jit import cache_enabled
+from .flip_kernel import _corner  # the angle at the first vertex of a triangle
 
 _jit = numba.njit(cache=cache_enabled(), nogil=True)
 
 
 @_jit
-def _angle(P, u, v, w):
-    """The angle at u of the triangle (u, v, w) of P."""
-    e1x, e1y = P[v, 0] - P[u, 0], P[v, 1] - P[u, 1]
-    e2x, e2y = P[w, 0] - P[u, 0], P[w, 1] - P[u, 1]
-    return np.arctan2(abs(e1x * e2y - e1y * e2x), e1x * e2x + e1y * e2y)
-
-
-@_jit
 def _penalty(P, i, k, j):
-    m = min(min(_angle(P, i, k, j), _angle(P, k, j, i)), _angle(P, j, i, k))
+    m = min(min(_corner(P, i, k, j), _corner(P, k, j, i)), _corner(P, j, i, k))
     return 1.0 / max(np.sin(m), 1e-9) - 1.0
 
 

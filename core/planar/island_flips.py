@@ -23,7 +23,7 @@ import numpy as np
 from ..engine import ARAPInterpolator
 from .flip_free import CHECK_TS, most_flipped
 
-__all__ = ["VARIANTS", "flip_table", "keeps_rebuild", "rebuild_order", "variant_flips"]
+__all__ = ["VARIANTS", "flip_table", "keeps_rebuild", "least_flips", "rebuild_order", "variant_flips"]
 
 #: The morphs the flip-free default may play, in its order of preference (ARAPInterpolator keywords).
 VARIANTS = ({"symmetric": False}, {"symmetric": True}, {"symmetric": True, "stretch": "log"})
@@ -48,7 +48,7 @@ def flip_table(meshes, ts=CHECK_TS):
     return table
 
 
-def _least(flips):
+def least_flips(flips):
     """Flipped triangles of the default morph of the whole mesh, bounded by the variant sums."""
     return int(np.min(np.sum(flips, axis=0)))
 
@@ -72,4 +72,4 @@ def keeps_rebuild(flips, island, rebuilt):
     flips = np.asarray(flips)
     alt = flips.copy()
     alt[island] = rebuilt
-    return _least(alt) < _least(flips)
+    return least_flips(alt) < least_flips(flips)

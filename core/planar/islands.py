@@ -30,7 +30,7 @@ import numpy as np
 from . import CompatibleOptions, compatible_triangulation, match_contours  # the single-polygon pipeline
 from .compatible import uses_compiled
 from .hole_cuts import cut_island
-from .island_flips import flip_table, keeps_rebuild, rebuild_order, variant_flips
+from .island_flips import flip_table, keeps_rebuild, least_flips, rebuild_order, variant_flips
 from .island_pairing import classify_outlines, pair_islands
 from .mesh_measures import boundary_edges, min_triangle_angle, polygon_area, triangle_areas
 from .piece_threads import run_jobs
@@ -297,7 +297,7 @@ def _rebuild_flipping(builds, names, threads, report):
         for (i, o), alt, dt in zip(tries, alts, seconds):
             b = builds[i]
             t1 = time.perf_counter()
-            if flips.sum(axis=0).min() > 0:       # the whole mesh still flips: is this one better?
+            if least_flips(flips):          # the whole mesh still flips: is this one better?
                 alt_flips = variant_flips(*alt[:3])
                 if keeps_rebuild(flips, i, alt_flips):
                     b.mesh, b.rebuilt = alt, o.label
