@@ -35,7 +35,7 @@ def _cache_compiled_kernels():
 
 def _prepare_2d_kernels():
     """In a session with a window, right after installing (the kernel cache lacks the 2D kernels):
-    compile them in a background thread (about 20 s of CPU, once), so that the first Morph Curves
+    compile them in a background thread (about 35 s of CPU, once), so that the first Morph Curves
     does not wait for them (core.planar.warm_up).  Batch runs (``blender -b``) compile what they
     use when they use it."""
     import threading

@@ -14,8 +14,8 @@ variant when the one-directional morph flips).  Target: <= 2 s (wall) per pair a
 ``--baseline`` adds rows without the splitting of long outline edges (outlines passed to the
 piece triangulation as matched), measured in the same run.  ``--kernel`` picks the vertex
 smoothing (``CompatibleOptions.kernel``; default "auto"); ``--kernel-cache DIR`` keeps compiled
-kernels in DIR as the add-on does in its user folder (loading or compiling them is timed apart,
-before the first pair).
+kernels in DIR as the add-on does in its user folder (loading or compiling them, all of them with
+``core.planar.warm_up``, is timed apart, before the first pair: a Blender session loads them once).
 """
 from __future__ import annotations
 
@@ -33,7 +33,7 @@ from glyph_data import glyph_outlines  # noqa: E402
 
 import core.planar.islands as islands_module  # noqa: E402
 from core.engine import jit  # noqa: E402
-from core.planar import CompatibleOptions, compatible_triangulation, flip_free_interpolator  # noqa: E402
+from core.planar import CompatibleOptions, compatible_triangulation, flip_free_interpolator, warm_up  # noqa: E402
 
 PAIRS = [("i", "j"), ("O", "Q"), ("A", "R"), ("B", "8"), ("mix", "nit"), ("Tea", "Top"), ("bad", "pod")]
 TARGET_S = 2.0
@@ -70,9 +70,13 @@ def main(argv=None):
         jit.configure(args.kernel_cache)
     options = CompatibleOptions(kernel=args.kernel)
     t0 = time.perf_counter()
-    compatible_triangulation([[0, 0], [1, 0], [1, 1], [0, 1]], [[0, 0], [2, 0], [2, 1], [0, 1]], options=options)
-    print(f"warm-up (a square; compiles or loads the kernels of kernel={args.kernel!r}): "
-          f"{time.perf_counter() - t0:.2f} s\n")
+    if args.kernel_cache and args.kernel != "numpy":   # what a Blender session has loaded after its first morph
+        warm_up.compile_kernels()
+        what = "core.planar.warm_up: compiles or loads every 2D kernel"
+    else:
+        compatible_triangulation([[0, 0], [1, 0], [1, 1], [0, 1]], [[0, 0], [2, 0], [2, 1], [0, 1]], options=options)
+        what = f"a square; compiles or loads the kernels of kernel={args.kernel!r}"
+    print(f"warm-up ({what}): {time.perf_counter() - t0:.2f} s\n")
     pairs = [tuple(p.split(":")) for p in args.pairs.split(",")]
     variants = [("split", islands_module._subdivide)]
     if args.baseline:

@@ -164,8 +164,9 @@ def test_frames_of_a_morph_equal_a_loop_every_way_also_with_cut_rows():
 
 
 def test_solves_loaded_from_a_disk_cache_keep_their_column_counts(tmp_path):
-    """The 1-, 2- and 3-column solves are one closure compiled three times: a second process that
-    loads them from the disk cache must get each one back, not another's machine code."""
+    """The 1-, 2- and 3-column substitutions are one closure compiled three times: a second
+    process that loads them from the disk cache must get each one back, not another's machine
+    code, and compile nothing (the cache gains no file)."""
     import subprocess
     import sys
 
@@ -183,10 +184,13 @@ def test_solves_loaded_from_a_disk_cache_keep_their_column_counts(tmp_path):
         "    b = rng.normal(size=(60, k))\n"
         "    print(np.abs(a @ f.solve(b) - b).max())\n"
     )
+    files = []
     for _ in range(2):  # compiled into the cache, then loaded from it
         res = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True, cwd=ROOT, check=True)
         assert [float(v) < 1e-12 for v in res.stdout.split()] == [True] * 3, res.stdout
-    assert any(tmp_path.rglob("*solve*.nbi"))
+        files.append(sorted(p.name for p in tmp_path.rglob("*.nb[ci]")))
+    assert any("forward" in name for name in files[0]) and any("back" in name for name in files[0])
+    assert files[1] == files[0]
 
 
 def test_the_factor_on_two_threads_equals_the_factor_on_one(monkeypatch):

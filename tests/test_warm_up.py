@@ -43,4 +43,5 @@ def test_after_the_warm_up_a_glyph_morph_compiles_nothing():
     assert out.returncode == 0, out.stderr[-3000:]
     before, new = out.stdout.strip().splitlines()[-2:]
     assert "descend" in before and "min_weight_table" in before and "smooth_sweeps" in before
+    assert "multifrontal_part" in before  # the symmetric variant's refactorisations
     assert new == "[]", f"compiled after the warm-up: {new}"

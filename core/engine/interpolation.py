@@ -38,8 +38,8 @@ from .affine import (
     proper_svd,
     rotation_2d,
 )
+from .blended_factor import BlendedFactor, blended_backend
 from .frame_blocks import FrameSchedule, frames_in_blocks
-from .linear_solve import SPDFactor
 from .quality import count_flipped, rigidity_error
 from .reference_system import WEIGHTINGS, Placement, ReferenceEnergy, ReferenceSystem
 from .rotations import consistent_branches, rotation_angle_2d, rotation_from_vector, rotation_vector
@@ -255,7 +255,6 @@ class ARAPInterpolator:
         self.kernel = "compiled" if compiled and rotation == "polar" else "numpy"
         self._block_frames = None  # frames per solve() call, measured by frames()
         self._schedule = None  # compiled: how frames() computes its frames, measured there (FrameSchedule)
-        self._sym_ordering = None  # symmetric variant, SuperLU: the elimination order of its first frame
 
         diag = float(np.linalg.norm(np.ptp(np.vstack([p, q]), axis=0)))
         scale = max(diag, np.finfo(float).tiny)
@@ -299,6 +298,9 @@ class ARAPInterpolator:
             inv_q = batched_inv(e_q)
             self._bwd_energy = ReferenceEnergy(inv_q, np.abs(vol_q), s, weighting)
             self._bwd = _MapInterpolation(e_p @ inv_q, adjacency, rotation, stretch)
+            free = self._system.free
+            self._blended = BlendedFactor(self._fwd_energy.h, self._bwd_energy.h, self._system.free_block,
+                                          p[free], blended_backend(len(p[free]), d, solver))
         if self.kernel == "compiled":
             self._warm_up()
 
@@ -346,16 +348,11 @@ class ARAPInterpolator:
 
     def _solve_symmetric(self, t):
         lam = float(np.clip(t, 0.0, 1.0))
-        h = (1.0 - lam) * self._fwd_energy.h + lam * self._bwd_energy.h
         b_bwd = np.empty_like(self.source)
         self._rhs_into(self._bwd, self._bwd_energy, 1.0 - t, b_bwd)
         b = (1.0 - lam) * self._rhs_forward(t) + lam * b_bwd
         system = self._system
-        factor = SPDFactor(system.free_block(h), backend=self.solver, coords=self.source[system.free],
-                           once_planar=self.dim == 2, ordering=self._sym_ordering)
-        if factor.backend == "superlu":
-            self._sym_ordering = factor.ordering  # every frame's matrix has the same pattern
-        x = system.expand(factor.solve(b[system.free]))
+        x = system.expand(self._blended(lam).solve(b[system.free]))
         masses = (1.0 - lam) * self._fwd_energy.masses + lam * self._bwd_energy.masses
         return system.place(x, self._placement(t, masses), masses)
 

@@ -22,6 +22,7 @@ triangle meshes, whose supernodes are small (most have 5-16 columns: short dense
 Unlike the other backends, its solve releases the GIL, so two frames can be solved at once on two
 cores (core.engine.frame_blocks).
 """
+import copy
 import threading
 import time
 from concurrent.futures import ThreadPoolExecutor
@@ -81,6 +82,8 @@ class SupernodalCholesky:
         n = self.n = a.shape[0]
         coords = np.empty((n, 0)) if coords is None else np.ascontiguousarray(coords, dtype=np.float64)
         csc = a.indptr.astype(np.int64), a.indices.astype(np.int64), a.data
+        #: the stored pattern (indptr, indices) of the matrix factored, for :meth:`refactored`
+        self.pattern = csc[:2]
         perm = k.nested_dissection(*csc[:2], coords, k.LEAF)
         pattern = k.permute_symmetric(*csc, perm)[:2]
         parent, _ = k.elimination_tree(n, *pattern, False)
@@ -92,17 +95,12 @@ class SupernodalCholesky:
         rp, rows, head, nxt = k.supernode_structure(n, self.first, sizes, parent, ptr, idx)
         cols = np.diff(self.first)
         self.lp = np.concatenate([[0], np.cumsum(cols * (cols + 1) // 2 + (sizes - cols) * cols)])
-        self.lx = np.empty(self.lp[-1])
-        bad = self._factor(k, (n, self.first, rp, rows, head, nxt, ptr, idx, val, self.lp, self.lx),
-                           k.supernode_parents(head, nxt), cols * sizes.astype(np.float64) ** 2)
-        if bad < 0:
-            bad = self._tiny_pivot(a.diagonal()[perm])
-        if bad >= 0:
-            raise NotPositiveDefinite(
-                f"the matrix is not positive definite (the pivot of unknown {int(perm[bad])} is not positive, "
-                "or zero to working precision)")
+        self._structure = (rp, rows, head, nxt, k.supernode_parents(head, nxt), cols * sizes.astype(np.float64) ** 2)
+        self._numeric(k, ptr, idx, val, a.diagonal())
         self.rp, self.rows = rp, rows.astype(np.int32)
-        self._solves, self._passes = k.SOLVES, k.PASSES
+        self._passes = k.PASSES
+        self._up = np.arange(len(self.first) - 1)      # every supernode, leaves first
+        self._down = np.ascontiguousarray(self._up[::-1])
         self._parts = None  # the solve's split over two threads, if it pays
         self._two_threads, self._trials, self._trial_lock = None, [], threading.Lock()
         if self.entries >= TWO_THREADS_SOLVE:
@@ -113,6 +111,38 @@ class SupernodalCholesky:
                 owner = np.repeat(owner, cols)  # per column (unknown): 1, 2 or 0 (above both parts)
                 self._parts = (part_a, part_b, top, owner, np.flatnonzero(owner == 0),
                                *(np.ascontiguousarray(part[::-1]) for part in (part_a, part_b, top)))
+
+    def _numeric(self, k, ptr, idx, val, diagonal):
+        """Step 3 into a new ``lx``: the blocks of L of the permuted matrix (ptr, idx, val)."""
+        rp, rows, head, nxt, sparent, work = self._structure
+        self.lx = np.empty(self.lp[-1])
+        bad = self._factor(k, (self.n, self.first, rp, rows, head, nxt, ptr, idx, val, self.lp, self.lx), sparent, work)
+        if bad < 0:
+            bad = self._tiny_pivot(diagonal[self.perm])
+        if bad >= 0:
+            raise NotPositiveDefinite(
+                f"the matrix is not positive definite (the pivot of unknown {int(self.perm[bad])} is not positive, "
+                "or zero to working precision)")
+
+    def has_pattern(self, matrix):
+        """Is ``matrix`` (CSC) stored with exactly the pattern of the matrix factored here?"""
+        return (matrix.shape == (self.n, self.n) and np.array_equal(matrix.indptr, self.pattern[0])
+                and np.array_equal(matrix.indices, self.pattern[1]))
+
+    def refactored(self, matrix):
+        """The factor of another symmetric matrix stored with this one's :attr:`pattern`
+        (:meth:`has_pattern`; e.g. the next frame of the symmetric variant, whose matrix blends two
+        fixed ones): the ordering and the symbolic analysis are this factor's, only the numeric
+        factorisation runs (a 1.5k-unknown planar matrix: about 0.8 ms against 3.1 for a new
+        factor).  This factor is left as it is."""
+        if not self.has_pattern(matrix):
+            raise ValueError("refactored() needs a matrix with the pattern of the factored one")
+        k = jit.kernels("engine.supernodal_kernels")
+        new = copy.copy(self)
+        new._two_threads, new._trials, new._trial_lock = None, [], threading.Lock()
+        data = np.asarray(matrix.data, dtype=np.float64)
+        new._numeric(k, *k.permute_symmetric(*self.pattern, data, self.perm), matrix.diagonal())
+        return new
 
     def _tiny_pivot(self, diagonal):
         """The first column whose pivot L[j, j]^2 is below PIVOT_TOLERANCE times diagonal[j]
@@ -172,7 +202,16 @@ class SupernodalCholesky:
                     self._two_threads = best[True] < 0.9 * best[False]
 
     def _solve_on_one_thread(self, b, out):
-        self._solves[_group_width(b.shape[1])](self.first, self.rp, self.rows, self.lp, self.lx, self.perm, b, out)
+        """out = A^-1 b (n, G K): forward L y = P b, back L^T z = y, out = P^T z, the G groups of
+        K columns in one pass over L."""
+        k = _group_width(b.shape[1])
+        forward, back = self._passes[k]
+        blocks = self.first, self.rp, self.rows, self.lp, self.lx
+        x = _grouped(b[self.perm], k)
+        forward(self._up, *blocks, x, x, self.perm, -1)
+        back(self._down, *blocks, x)
+        out[self.perm] = x.transpose(1, 0, 2).reshape(self.n, -1)
+        return out
 
     def _solve_on_two_threads(self, b, out):
         """out = A^-1 b (n, G K): the two parts' forward substitutions at once (each keeps its

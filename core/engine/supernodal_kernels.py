@@ -768,32 +768,11 @@ def _make_passes(K):
                             t2[k] -= li * y2
                 _columns_in(xg, f, c, t0, t1, t2)
 
-    @_jit_fast
-    def solve(first, rp, rows, lp, lx, perm, b, out):
-        """out = A^-1 b for b, out (n, G K): forward L y = P b, back L^T z = y, out = P^T z, the
-        G groups of K columns in one pass over L."""
-        ns = len(first) - 1
-        n = b.shape[0]
-        groups = b.shape[1] // K
-        x = np.empty((groups, n, K))
-        for g in range(groups):
-            for i in range(n):
-                for q in range(K):
-                    x[g, i, q] = b[perm[i], g * K + q]
-        everything = np.arange(ns)
-        forward(everything, first, rp, rows, lp, lx, x, x, perm, -1)
-        back(everything[::-1], first, rp, rows, lp, lx, x)
-        for g in range(groups):
-            for i in range(n):
-                for q in range(K):
-                    out[perm[i], g * K + q] = x[g, i, q]
-        return out
-
-    return forward, back, solve
+    return forward, back
 
 
-_PASSES = {k: _make_passes(k) for k in (1, 2, 3)}
-#: solves of G groups of 1, 2 or 3 columns in one pass (G frames of a 1D, 2D or 3D problem)
-SOLVES = {k: passes[2] for k, passes in _PASSES.items()}
-#: (forward, back) substitutions over a list of supernodes, for groups of 1, 2 and 3 columns
-PASSES = {k: passes[:2] for k, passes in _PASSES.items()}
+#: (forward, back) substitutions over a list of supernodes, for groups of 1, 2 and 3 columns (G
+#: frames of a 1D, 2D or 3D problem).  No compiled solve calls them: numba hashes the closure
+#: variables of a cached function into its cache key, and those of such a solve would be these
+#: dispatchers, which hash differently in every process (it was compiled again each time, 1.1 s)
+PASSES = {k: _make_passes(k) for k in (1, 2, 3)}

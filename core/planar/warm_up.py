@@ -1,9 +1,10 @@
 """Compiling the 2D kernels before the first Morph Curves needs them.
 
 The compiled kernels of the 2D pipeline (vertex smoothing, compatible flips, the joint refit's
-descent, the few-crossing triangulation, the contour alignment) and of the morph itself go to the
-disk cache the first time they run: with an empty cache (a first use after installing or
-updating) that is about 24 s of CPU here, all inside the first Morph Curves.  The add-on runs
+descent, the few-crossing triangulation, the contour alignment), of the morph itself and of the
+symmetric variant's per-frame factor (core.engine.blended_factor) go to the disk cache the first
+time they run: with an empty cache (a first use after installing or updating) that is about 35 s
+of CPU here, all inside the first Morph Curves.  The add-on runs
 :func:`compile_kernels` in a background thread when it is enabled in a Blender session with a
 window and :func:`needed` says the cache lacks them, so the first morph starts at once; later
 sessions load the kernels from the cache (about 1.5 s) when a morph first needs them.
@@ -13,6 +14,7 @@ from __future__ import annotations
 import time
 
 from ..engine import ARAPInterpolator, jit
+from ..engine.blended_factor import SUPERNODAL_KERNEL
 from .compatible import CompatibleOptions, compatible_triangulation
 from .contours import match_contours
 from .crossings import fewer_crossings
@@ -30,7 +32,8 @@ _TARGET = [[1, 0], [2, 0], [2, 3], [3.5, 3], [3.5, 4], [-0.5, 4], [-0.5, 3], [1,
 
 def needed():
     """Does the disk cache lack the 2D kernels (no cache: nothing to prepare)?"""
-    return jit.available() and jit.cache_enabled() and not jit.cached("planar.shape_refit_kernel", "descend")
+    return jit.available() and jit.cache_enabled() and not (jit.cached("planar.shape_refit_kernel", "descend")
+                                                             and jit.cached(*SUPERNODAL_KERNEL))
 
 
 def compile_kernels():
@@ -44,5 +47,5 @@ def compile_kernels():
     fewer_crossings(a, b, constrained_delaunay(a), constrained_delaunay(b), compiled=True)
     flip_free_interpolator(ct.source_points, ct.target_points, ct.triangles, kernel="compiled")
     ARAPInterpolator(ct.source_points, ct.target_points, ct.triangles, symmetric=True, stretch="log",
-                     kernel="compiled")(0.5)
+                     kernel="compiled", solver="supernodal").frames([0.25, 0.75])   # the frames' factor
     return time.perf_counter() - t0

@@ -1,0 +1,101 @@
+"""The per-frame factor of the symmetric variant (paper §2.3).
+
+Blending the optimisation problems of both directions makes the matrix of eq. 10 depend on t:
+H(λ) = (1 − λ) H_P + λ H_Q with λ = t clipped to [0, 1], so every frame factors anew.  Only the
+numbers change, never the pattern: :class:`BlendedFactor` puts both matrices' free blocks on the
+union of their patterns once, so a frame's matrix is one blend of two data arrays, and with the
+compiled supernodal factor (core.engine.supernodal) the fill-reducing ordering and the symbolic
+analysis of the first frame serve every later one (numeric factorisation only).  Without compiled
+kernels (or when they would have to be compiled first) SuperLU factors each frame, reusing the
+first frame's elimination order.
+"""
+from __future__ import annotations
+
+import numpy as np
+import scipy.sparse as sp
+
+from . import jit
+from .linear_solve import ONE_SOLVE_PLANAR, SUPERNODAL_UNCACHED_MIN, SPDFactor
+from .supernodal import SupernodalCholesky
+
+__all__ = ["BlendedFactor", "blended_backend", "SUPERNODAL_KERNEL"]
+
+#: the compiled function whose presence in the disk cache tells that the supernodal kernels load
+#: without compiling (jit.cached)
+SUPERNODAL_KERNEL = ("engine.supernodal_kernels", "multifrontal_part")
+
+
+def blended_backend(n_unknowns, dim, solver="auto"):
+    """The factorisation of the frames: ``solver`` unless "auto".  "auto" in 2D is "supernodal"
+    when its compiled kernels are in the disk cache (compiling them costs ~14 s once; the add-on
+    compiles them ahead with the other 2D kernels, core.planar.warm_up) or from
+    SUPERNODAL_UNCACHED_MIN unknowns, else ONE_SOLVE_PLANAR, the cheapest fresh factor of a planar
+    matrix; in 3D it stays SPDFactor's "auto".  Measured on a 1.5k-unknown planar matrix (an
+    island of a glyph), a frame's factor and solve: a supernodal refactorisation 0.9 ms, SuperLU
+    with the reused order 2.5 ms."""
+    if solver != "auto":
+        return solver
+    if dim != 2 or not jit.available():
+        return "auto" if dim != 2 else ONE_SOLVE_PLANAR
+    if n_unknowns >= SUPERNODAL_UNCACHED_MIN or jit.cached(*SUPERNODAL_KERNEL):
+        return "supernodal"
+    return ONE_SOLVE_PLANAR
+
+
+class BlendedFactor:
+    """Factors of the free block of (1 − λ) H_P + λ H_Q for any λ in [0, 1].
+
+    h_p, h_q: the (n, n) matrices of both directions (same simplices, so nested patterns);
+    free_block: ReferenceSystem.free_block; coords: positions of the free unknowns (the
+    supernodal ordering); backend: "supernodal" (refactorisations of the first frame's factor),
+    "superlu" (its elimination order reused) or any other SPDFactor backend (a new factor per
+    frame; see :func:`blended_backend`).  Calling it with λ returns an object with ``solve(b)``.  Thread-safe:
+    frames may be factored from several threads; every call returns a new factor.
+    """
+
+    def __init__(self, h_p, h_q, free_block, coords, backend="superlu"):
+        a, b = sp.csc_matrix(free_block(h_p)), sp.csc_matrix(free_block(h_q))
+        union = sp.csc_matrix(abs(a) + abs(b))
+        union.sum_duplicates()
+        union.sort_indices()
+        self.shape = union.shape
+        self._indptr, self._indices = union.indptr, union.indices
+        self._data_p, self._data_q = self._on_union(a), self._on_union(b)
+        self.backend = backend
+        self._coords = coords
+        self._first = None     # supernodal: the first frame's factor, whose analysis the next reuse
+        self._ordering = None  # superlu: the first frame's elimination order
+
+    def _on_union(self, m):
+        """The entries of m (CSC) at the positions of the union pattern (0 where m has none)."""
+        m = sp.csc_matrix(m)
+        m.sum_duplicates()
+        n = self.shape[0]
+        cols = np.repeat(np.arange(m.shape[1], dtype=np.int64), np.diff(m.indptr))
+        union_cols = np.repeat(np.arange(len(self._indptr) - 1, dtype=np.int64), np.diff(self._indptr))
+        keys = union_cols * n + self._indices
+        at = np.searchsorted(keys, cols * n + m.indices)
+        out = np.zeros(len(keys))
+        out[at] = m.data
+        return out
+
+    def matrix(self, lam):
+        """The free block of (1 − λ) H_P + λ H_Q (CSC, the union pattern)."""
+        data = (1.0 - lam) * self._data_p + lam * self._data_q
+        return sp.csc_matrix((data, self._indices, self._indptr), shape=self.shape)
+
+    def __call__(self, lam):
+        m = self.matrix(lam)
+        if self.backend == "supernodal":
+            first = self._first
+            if first is not None and first.has_pattern(m):
+                return first.refactored(m)
+            factor = SupernodalCholesky(m, self._coords)
+            if first is None:
+                self._first = factor
+            return factor
+        factor = SPDFactor(m, backend=self.backend, coords=self._coords,
+                           ordering=self._ordering if self.backend == "superlu" else None)
+        if self.backend == "superlu" and self._ordering is None:
+            self._ordering = factor.ordering  # every frame's matrix has the same pattern
+        return factor
