@@ -62,6 +62,7 @@ class CurveMesh:
     n_islands: int = 1
     n_holes: int = 0
     mirror_note: str = ""       # the mirror check's report line, if any
+    flip_free_variant: int | None = None   # the default morph's variant that no island flips, if checked
 
 
 @dataclass
@@ -168,7 +169,7 @@ of both shapes"""
         n_boundary = sum(len(lp) for isl in res.islands for lp in isl.loops)
         holes = sum(len(isl.source_holes) for isl in res.islands)
         return CurveMesh(res.source_points, res.target_points, res.triangles, n_boundary, len(res.islands), holes,
-                         mirror_message(info, names, work.mirror))
+                         mirror_message(info, names, work.mirror), res.stats["flip_free_variant"])
 
     @staticmethod
     def compute(job: Job, progress, is_cancelled) -> CurveResult:
@@ -200,7 +201,9 @@ of both shapes"""
                 morph2d = core.ExtrapolatedMorph(core.ARAPInterpolator(sp, tp, triangles, symmetric=True,
                                                                        stretch=work.stretch))
             else:
-                choice = core.flip_free_interpolator(sp, tp, triangles, stretch=work.stretch)
+                # the islands were checked one by one: the variant found is the whole mesh's
+                known = cm.flip_free_variant if work.stretch == "auto" else None
+                choice = core.flip_free_interpolator(sp, tp, triangles, stretch=work.stretch, variant=known)
                 morph2d, symmetric, stretch = choice.morph, choice.symmetric, choice.morph.stretch
                 if choice.message:
                     messages.append(('INFO', choice.message))

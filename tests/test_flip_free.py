@@ -60,3 +60,23 @@ def test_takes_the_log_stretch_when_the_symmetric_morph_still_flips():
     # an explicit stretch mode is the user's choice: no log fallback
     linear = flip_free_interpolator(P, Q, T, stretch="linear")
     assert not linear.log_stretch and linear.interpolator.stretch == "linear"
+
+
+def test_a_variant_known_from_the_island_check_is_the_one_the_check_would_choose():
+    """compatible_islands checks every island (separate components) under each variant; the one
+    it reports is the morph flip_free_interpolator picks on the whole mesh, built unchecked."""
+    for a, b in (("i", "j"), ("e", "o"), ("Tea", "Top")):
+        with warnings.catch_warnings():
+            warnings.simplefilter("ignore", RuntimeWarning)
+            r = compatible_islands(glyph_outlines(a, 4), glyph_outlines(b, 4))
+        P, Q, T = r.source_points, r.target_points, r.triangles
+        variant = r.stats["flip_free_variant"]
+        assert variant is not None, (a, b)
+        checked, known = flip_free_interpolator(P, Q, T), flip_free_interpolator(P, Q, T, variant=variant)
+        assert (known.symmetric, known.log_stretch) == (checked.symmetric, checked.log_stretch), (a, b)
+        assert known.symmetric_flips in (None, 0) and all(known.morph.flipped(t) == 0 for t in CHECK_TS)
+        np.testing.assert_allclose(known.morph(0.5), checked.morph(0.5), atol=1e-9)
+        if known.symmetric:
+            assert known.one_way_flips is None and "flips triangles between" in known.message
+    with pytest.raises(ValueError, match="default stretch"):
+        flip_free_interpolator(P, Q, T, variant=1, stretch="log")

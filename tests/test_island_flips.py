@@ -44,3 +44,35 @@ def test_a_rebuild_is_kept_only_if_the_whole_mesh_flips_fewer():
     assert keeps_rebuild(flips, 1, [235, 18, 0])        # the log variant no longer flips
     assert not keeps_rebuild(flips, 1, [100, 30, 4])    # the least sum stays at 4
     assert not keeps_rebuild(flips, 1, [300, 40, 9])
+
+
+def test_the_flip_table_checks_a_variant_only_until_a_mesh_flips(monkeypatch):
+    """Each variant stops at the first mesh that flips under it (most flipped under the variant
+    before first, then the unchecked, then the larger); the whole table is computed only when every
+    variant flips some mesh, and then it is the full table."""
+    from core.planar import island_flips
+
+    def fake(truth):
+        calls = []
+
+        def most_flipped(interpolator, ts):
+            v = 0 if not interpolator.symmetric else 2 if interpolator.stretch == "log" else 1
+            i = int(interpolator.source[0, 0])   # the meshes below are told apart by their first x
+            calls.append((i, v))
+            return truth[i][v]
+        monkeypatch.setattr(island_flips, "most_flipped", most_flipped)
+        return calls
+
+    meshes = [(np.array([[i, 0.0], [i + 1, 0], [i, 1]]),) * 2 + (np.array([[0, 1, 2]] * (1 + i)),) for i in range(4)]
+    calls = fake([[0, 0, 0], [32, 3, 0], [82, 2, 0], [0, 0, 0]])
+    table = island_flips.flip_table(meshes)
+    # the largest first; then the most flipped before; the unchecked before the one that did not flip
+    assert calls == [(3, 0), (2, 0), (2, 1), (2, 2), (1, 2), (0, 2), (3, 2)]
+    np.testing.assert_array_equal(table, [[-1, -1, 0], [-1, -1, 0], [82, 2, 0], [0, -1, 0]])
+    assert island_flips.clean_variant(table) == 2     # the log stretch: no island flips
+    truth = [[0, 0, 1], [32, 3, 0], [82, 2, 0], [0, 0, 0]]
+    calls = fake(truth)
+    table = island_flips.flip_table(meshes)
+    np.testing.assert_array_equal(table, truth)
+    assert island_flips.clean_variant(table) is None
+    assert sorted(calls) == [(i, v) for i in range(4) for v in range(3)]   # each entry once

@@ -21,12 +21,10 @@ from __future__ import annotations
 import numpy as np
 
 from ..engine import ARAPInterpolator
-from .flip_free import CHECK_TS, most_flipped
+from .flip_free import CHECK_TS, VARIANTS, most_flipped
 
-__all__ = ["VARIANTS", "flip_table", "keeps_rebuild", "least_flips", "rebuild_order", "variant_flips"]
+__all__ = ["VARIANTS", "clean_variant", "flip_table", "keeps_rebuild", "least_flips", "rebuild_order", "variant_flips"]
 
-#: The morphs the flip-free default may play, in its order of preference (ARAPInterpolator keywords).
-VARIANTS = ({"symmetric": False}, {"symmetric": True}, {"symmetric": True, "stretch": "log"})
 
 
 def variant_flips(S, G, T, ts=CHECK_TS):
@@ -37,15 +35,42 @@ def variant_flips(S, G, T, ts=CHECK_TS):
 
 
 def flip_table(meshes, ts=CHECK_TS):
-    """(k, 3) :func:`variant_flips` of the meshes (S, G, T), computed variant by variant for all
-    of them; None as soon as a variant flips no mesh (then the default morph of the whole mesh
-    flips none and nothing is rebuilt; the later variants are not run)."""
-    table = np.zeros((len(meshes), len(VARIANTS)), dtype=np.int64)
-    for v, kw in enumerate(VARIANTS):
-        table[:, v] = [most_flipped(ARAPInterpolator(S, G, T, kernel="numpy", **kw), ts) for S, G, T in meshes]
-        if not table[:, v].any():
-            return None
+    """(k, 3) :func:`variant_flips` of the meshes (S, G, T), as far as needed: when a variant
+    flips no mesh (:func:`clean_variant`; the default morph of the whole mesh then flips none and
+    nothing is rebuilt) the entries not checked are -1.
+
+    Checked lazily, variant by variant: a variant is rejected by the first mesh that flips under
+    it, so each variant checks first the meshes that flipped most where they were last checked,
+    then those never checked, then those that did not flip (the larger ones first), and the
+    meshes after the first that flips wait.  Only when every variant
+    flips some mesh (the islands are rebuilt, which needs the whole table) are the waiting
+    entries computed.  ("Tea" -> "Top": one island rejects the one-directional and the symmetric
+    morph, so the other two are checked only under the log stretch.)"""
+    table = np.full((len(meshes), len(VARIANTS)), -1, dtype=np.int64)
+
+    def check(i, v):
+        S, G, T = meshes[i]
+        table[i, v] = most_flipped(ARAPInterpolator(S, G, T, kernel="numpy", **VARIANTS[v]), ts)
+        return table[i, v]
+
+    size = np.array([len(T) for _, _, T in meshes])
+    likely = np.full(len(meshes), 0.5)   # flips under the last variant checked; 0.5: never checked
+    for v in range(len(VARIANTS)):
+        if not any(check(i, v) for i in np.lexsort((-size, -likely))):
+            return table
+        checked = table[:, v] >= 0
+        likely[checked] = table[checked, v]
+    for i, v in zip(*np.nonzero(table < 0)):
+        check(i, v)
     return table
+
+
+def clean_variant(flips):
+    """The first variant (index into :data:`VARIANTS`) under which no island flips, given (k, 3)
+    flips per island and variant (-1: not checked), or None: the variant the default morph of the
+    whole mesh plays when one exists."""
+    clean = np.flatnonzero(np.all(np.asarray(flips) == 0, axis=0))
+    return int(clean[0]) if len(clean) else None
 
 
 def least_flips(flips):

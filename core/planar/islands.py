@@ -30,7 +30,7 @@ import numpy as np
 from . import CompatibleOptions, compatible_triangulation, match_contours  # the single-polygon pipeline
 from .compatible import uses_compiled
 from .hole_cuts import cut_island
-from .island_flips import flip_table, keeps_rebuild, least_flips, rebuild_order, variant_flips
+from .island_flips import clean_variant, flip_table, keeps_rebuild, least_flips, rebuild_order, variant_flips
 from .island_pairing import classify_outlines, pair_islands
 from .mesh_measures import boundary_edges, min_triangle_angle, polygon_area, triangle_areas
 from .piece_threads import run_jobs
@@ -70,7 +70,11 @@ class CompatibleIslands:
     """One mesh compatible between two multi-outline shapes: ``source_points`` (k, 2),
     ``target_points`` (k, 2), ``triangles`` (m, 3) counter-clockwise in both shapes; islands are
     separate connected components.  ``islands``: per-island :class:`IslandInfo`; ``stats``:
-    ``time_total`` and per-stage timings (s), ``min_angle`` (degrees), ``n_vertices``."""
+    ``time_total`` and per-stage timings (s), ``min_angle`` (degrees), ``n_vertices`` and
+    ``flip_free_variant``: the variant of the default morph (index into
+    :data:`.flip_free.VARIANTS`) under which no island flips at t = 0.05 ... 0.95, as the
+    islands were checked (None: none, or not checked), for
+    ``flip_free_interpolator(..., variant=)``."""
     source_points: np.ndarray
     target_points: np.ndarray
     triangles: np.ndarray
@@ -273,20 +277,20 @@ def _rebuild_flipping(builds, names, threads, report):
     are built again (:data:`_REBUILDS`), all builds of a round side by side; in each round an
     island takes, in the round's order, each build that lowers the flipped triangles of the
     default morph of the whole mesh, and the rounds stop once it flips none.  The same for any
-    number of threads."""
+    number of threads.  Returns the final flip table (:func:`.island_flips.flip_table`)."""
     t0 = time.perf_counter()
     report(_BUILT, "checking the morph for flipped triangles")
     flips = flip_table([b.mesh[:3] for b in builds])
     spent = (time.perf_counter() - t0) / len(builds)
     for b in builds:
         b.times["time_triangulate"] += spent
-    if flips is None:
-        return
+    if clean_variant(flips) is not None:
+        return flips
     share = (1 - _CHECKED) / len(_REBUILDS)
     for attempt, batch in enumerate(_REBUILDS):
         order = rebuild_order(flips)
         if not order:
-            return
+            break
         at = _CHECKED + attempt * share
         what = f"{len(order)} part{'s' * (len(order) != 1)} that flip"
         report(at, f"building the {what} again ({', '.join(o.label for o in batch)})")
@@ -303,6 +307,7 @@ def _rebuild_flipping(builds, names, threads, report):
                     b.mesh, b.rebuilt = alt, o.label
                     flips[i] = alt_flips
             b.times["time_triangulate"] += dt + time.perf_counter() - t1
+    return flips
 
 
 def compatible_islands(source, target, *, pairing="auto", max_edge=None, detail=None, options=None,
@@ -401,7 +406,8 @@ def compatible_islands(source, target, *, pairing="auto", max_edge=None, detail=
         largest = max(abs(polygon_area(src[p.source.outer]))
                       - sum(abs(polygon_area(src[h])) for h in p.source.holes) for p in pairs)
         max_edge = np.sqrt(largest) / detail
-    builds = [_prepare_island(i, pair, src, tgt, max_edge, options, names) for i, pair in enumerate(pairs)]
+    builds = run_jobs(lambda job: _prepare_island(*job, src, tgt, max_edge, options, names), list(enumerate(pairs)),
+                      [len(src[p.source.outer]) + sum(len(src[h]) for h in p.source.holes) for p in pairs], threads)
     def report(fraction, text):
         if progress is not None:
             progress(fraction, text)
@@ -412,8 +418,9 @@ def compatible_islands(source, target, *, pairing="auto", max_edge=None, detail=
                                     lambda k, n: report(_BUILT * (k / n), f"triangulated piece {k} of {n}"))
     for b, mesh, dt in zip(builds, meshes, seconds):
         b.mesh, b.times["time_triangulate"] = mesh, dt
+    flip_free = None
     if (options or CompatibleOptions()).few_crossings is not None:
-        _rebuild_flipping(builds, names, threads, report)
+        flip_free = clean_variant(_rebuild_flipping(builds, names, threads, report))
     parts, infos = [], []
     n_vert = n_tri = 0
     for b in builds:
@@ -441,4 +448,5 @@ def compatible_islands(source, target, *, pairing="auto", max_edge=None, detail=
     stats["n_vertices"] = len(S)
     report(1.0, f"{len(S)} vertices")
     stats["min_angle"] = min(info.stats["min_angle"] for info in infos)
+    stats["flip_free_variant"] = flip_free
     return CompatibleIslands(source_points=S, target_points=G, triangles=T, islands=infos, stats=stats)
