@@ -73,8 +73,8 @@ def test_same_mesh_on_one_thread_and_on_two(a, b):
 ])
 def test_islands_that_flip_are_built_from_other_seeds_then_plainly(monkeypatch, flips, rebuilt, rounds):
     """Where every variant of the default morph flips, the flipping islands are built again from
-    two other seeds side by side, then the plain way (Delaunay overlay, no joint refit), until the
-    whole mesh flips none; a rebuild is kept where the mesh then flips fewer."""
+    two other seeds side by side, then the plain way (Delaunay overlay), both without the joint
+    refit, until the whole mesh flips none; a rebuild is kept where the mesh then flips fewer."""
     import core.planar.islands as islands
 
     seen = []
@@ -92,7 +92,7 @@ def test_islands_that_flip_are_built_from_other_seeds_then_plainly(monkeypatch, 
     first, seeded, plain = seen[:3], seen[3:9], seen[9:]      # "B" -> "8": one island, three pieces
     assert all(o.few_crossings is not None and o.seed == 0 for o in first)
     assert sorted(o.seed for o in seeded) == [1, 1, 1, 2, 2, 2]
-    assert all(o.few_crossings is not None and o.shape_refit for o in seeded)
+    assert all(o.few_crossings is not None and not o.shape_refit for o in seeded)
     assert len(plain) == 3 * (rounds - 1)
     assert all(o.few_crossings is None and not o.shape_refit for o in plain)
     assert r.islands[0].stats["rebuilt"] == rebuilt

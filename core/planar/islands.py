@@ -239,17 +239,19 @@ def _prepare_island(i, pair, src, tgt, max_edge, options, names):
 
 def _plain(b):
     """The options of an island's plain build: Delaunay overlay, the old vertex cap, and no joint
-    refit (this build is for the flips: a refit is kept only where it adds none, and on "bad" ->
-    "pod" at resolution 12 none was; it gave the same mesh in 1.38 s against 2.58)."""
+    refit (see :func:`_reseeded`)."""
     return dataclasses.replace(b.options or CompatibleOptions(), few_crossings=None, shape_refit=False,
                                max_vertices=max(30 * len(b.pieces.source_points), 3000))
 
 
 def _reseeded(k):
-    """The options of the few-crossing build from the k-th other seed."""
+    """The options of the few-crossing build from the k-th other seed, without the joint refit:
+    a rebuild is for the flips, and a refit is kept only where it adds none (on "bad" -> "pod" at
+    res. 12 none was: the same meshes, seed 2's build of "a" -> "o" in 2.75 s instead of 3.33 for
+    the whole pair; the plain build 1.38 s instead of 2.58)."""
     def options_of(b):
         opts = b.options or CompatibleOptions()
-        return dataclasses.replace(opts, seed=opts.seed + k)
+        return dataclasses.replace(opts, seed=opts.seed + k, shape_refit=False)
     return options_of
 
 
