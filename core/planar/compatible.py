@@ -22,6 +22,7 @@ from __future__ import annotations
 
 import dataclasses
 import time
+from concurrent.futures import ThreadPoolExecutor
 from dataclasses import dataclass
 
 import numpy as np
@@ -473,8 +474,14 @@ def _refit_shapes(P, Q, T, n, angle, settings, compiled=False):
     near = near_vertices(T, np.unique(T[bad]), len(P), rings=_REFIT_RINGS)
     path_p, path_q = [P], [Q]
     kw = dict(dataclasses.asdict(settings), compiled=compiled)
-    refit_shape(P, T, n, movable=near, path=path_p, **kw)
-    refit_shape(Q, T, n, movable=near, path=path_q, **kw)
+    if compiled:   # the two descents side by side: the compiled kernel releases the GIL
+        with ThreadPoolExecutor(1, thread_name_prefix="arap-refit") as pool:
+            target = pool.submit(refit_shape, Q, T, n, movable=near, path=path_q, **kw)
+            refit_shape(P, T, n, movable=near, path=path_p, **kw)
+            target.result()
+    else:
+        refit_shape(P, T, n, movable=near, path=path_p, **kw)
+        refit_shape(Q, T, n, movable=near, path=path_q, **kw)
     if len(path_p) == len(path_q) == 1:
         return P, Q
     cands = []

@@ -30,7 +30,7 @@ __all__ = ["VARIANTS", "clean_variant", "flip_table", "keeps_rebuild", "least_fl
 def variant_flips(S, G, T, ts=CHECK_TS):
     """(3,) most flipped triangles over the in-betweens at ``ts`` of each of :data:`VARIANTS`
     for the mesh (S, G, T) (all three: which one the whole mesh plays depends on the others)."""
-    return np.array([most_flipped(ARAPInterpolator(S, G, T, kernel="numpy", **kw), ts) for kw in VARIANTS],
+    return np.array([most_flipped(ARAPInterpolator(S, G, T, **kw), ts) for kw in VARIANTS],
                     dtype=np.int64)
 
 
@@ -50,7 +50,7 @@ def flip_table(meshes, ts=CHECK_TS):
 
     def check(i, v):
         S, G, T = meshes[i]
-        table[i, v] = most_flipped(ARAPInterpolator(S, G, T, kernel="numpy", **VARIANTS[v]), ts)
+        table[i, v] = most_flipped(ARAPInterpolator(S, G, T, **VARIANTS[v]), ts)
         return table[i, v]
 
     size = np.array([len(T) for _, _, T in meshes])
