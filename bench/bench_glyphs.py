@@ -48,7 +48,7 @@ def run(a, b, res, options=None, threads=None):
     dt, wall = time.process_time() - c0, time.perf_counter() - t0
     choice = flip_free_interpolator(r.source_points, r.target_points, r.triangles)
     flips = choice.one_way_flips
-    flips_default = choice.symmetric_flips if choice.symmetric else flips
+    flips_default = choice.chosen_flips
     nb = sum(len(lp) for isl in r.islands for lp in isl.loops)
     holes = sum(len(isl.source_holes) for isl in r.islands)
     return dict(outlines=f"{len(src)}/{len(tgt)}", islands=len(r.islands), holes=holes, boundary=nb,

@@ -78,6 +78,7 @@ class CurveResult(BakeResult):
     n_holes: int = 0
     symmetric: bool = False                   # the symmetric variant was used
     stretch: str = "auto"                     # the stretch it used ("log": the flip-free default took it)
+    weighting: str = "area"                   # the simplex weights ("uniform": the flip-free default took them)
     flipped: dict = field(default_factory=dict)  # t -> flipped or degenerate triangles
 
 
@@ -193,7 +194,7 @@ of both shapes"""
         triangles = np.asarray(cm.triangles, dtype=np.int64)
         messages = [('WARNING', cm.mirror_note)] if cm.mirror_note else []
         progress(0.45, "factorising")
-        symmetric, stretch = work.method == 'ARAP_SYMMETRIC', work.stretch
+        symmetric, stretch, weighting = work.method == 'ARAP_SYMMETRIC', work.stretch, "area"
         try:
             if work.method == 'LINEAR':
                 morph2d = core.LinearBlend(sp, tp)
@@ -205,6 +206,7 @@ of both shapes"""
                 known = cm.flip_free_variant if work.stretch == "auto" else None
                 choice = core.flip_free_interpolator(sp, tp, triangles, stretch=work.stretch, variant=known)
                 morph2d, symmetric, stretch = choice.morph, choice.symmetric, choice.morph.stretch
+                weighting = choice.weighting
                 if choice.message:
                     messages.append(('INFO', choice.message))
         except ValueError as exc:
@@ -227,7 +229,7 @@ of both shapes"""
                            measured=playback.measured, precompute=info, messages=messages,
                            triangles=triangles, source_points=sp, target_points=tp, base=base,
                            n_boundary=cm.n_boundary, n_islands=cm.n_islands, n_holes=cm.n_holes, symmetric=symmetric,
-                           stretch=stretch, flipped=dict(morph.flipped))
+                           stretch=stretch, weighting=weighting, flipped=dict(morph.flipped))
 
     def finish(self, context, job: Job) -> str:
         work: CurveWork = job.work
@@ -254,7 +256,7 @@ of both shapes"""
             "t_min": self.t_min, "t_max": self.t_max, "frame_start": plan.frame_start, "frame_end": plan.frame_end,
             "space": work.space, "boundary_vertices": result.n_boundary, "flipped_shapes": len(result.flipped),
             "islands": result.n_islands, "holes": result.n_holes, "symmetric": result.symmetric,
-            "stretch": result.stretch, "mirror_target": work.mirror,
+            "stretch": result.stretch, "weighting": result.weighting, "mirror_target": work.mirror,
         }
         what = self.bake_into(new_obj, job)
         if work.thickness > 0:  # after a point cache's Mesh Cache, which needs the flat mesh

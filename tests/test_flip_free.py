@@ -32,7 +32,7 @@ def test_switches_to_the_symmetric_variant_when_the_one_directional_morph_flips(
     assert most_flipped(ARAPInterpolator(P, Q, T)) > 0
     choice = flip_free_interpolator(P, Q, T, stretch="log")
     assert choice.symmetric and choice.interpolator.symmetric and choice.interpolator.stretch == "log"
-    assert choice.one_way_flips > 0 and choice.symmetric_flips == 0
+    assert choice.one_way_flips > 0 and choice.chosen_flips == 0
     assert all(choice.interpolator.flipped(t) == 0 for t in CHECK_TS)
     assert "symmetric variant was used (0 flipped)" in choice.message
     np.testing.assert_allclose(choice.interpolator(0.0), P, atol=1e-9)
@@ -52,7 +52,7 @@ def test_takes_the_log_stretch_when_the_symmetric_morph_still_flips():
     assert most_flipped(ARAPInterpolator(P, Q, T, symmetric=True)) > 0
     choice = flip_free_interpolator(P, Q, T)
     assert choice.symmetric and choice.log_stretch and choice.interpolator.stretch == "log"
-    assert choice.one_way_flips > 0 and choice.symmetric_flips == 0
+    assert choice.one_way_flips > 0 and choice.flips[1] > 0 and choice.chosen_flips == 0
     assert all(choice.morph.flipped(t) == 0 for t in CHECK_TS)
     assert "with the log stretch inside [0, 1] too (0 flipped)" in choice.message
     np.testing.assert_allclose(choice.morph(0.0), P, atol=1e-9)
@@ -73,10 +73,44 @@ def test_a_variant_known_from_the_island_check_is_the_one_the_check_would_choose
         variant = r.stats["flip_free_variant"]
         assert variant is not None, (a, b)
         checked, known = flip_free_interpolator(P, Q, T), flip_free_interpolator(P, Q, T, variant=variant)
-        assert (known.symmetric, known.log_stretch) == (checked.symmetric, checked.log_stretch), (a, b)
-        assert known.symmetric_flips in (None, 0) and all(known.morph.flipped(t) == 0 for t in CHECK_TS)
+        assert known.variant == checked.variant and known.chosen_flips == 0, (a, b)
+        assert all(known.morph.flipped(t) == 0 for t in CHECK_TS)
         np.testing.assert_allclose(known.morph(0.5), checked.morph(0.5), atol=1e-9)
         if known.symmetric:
             assert known.one_way_flips is None and "flips triangles between" in known.message
-    with pytest.raises(ValueError, match="default stretch"):
-        flip_free_interpolator(P, Q, T, variant=1, stretch="log")
+    for settings in ({"stretch": "log"}, {"weighting": "uniform"}):
+        with pytest.raises(ValueError, match="default stretch and weighting"):
+            flip_free_interpolator(P, Q, T, variant=1, **settings)
+
+
+def test_the_paper_s_uniform_weights_spare_a_rebuild():
+    """"bad" -> "pod" at text resolution 12: the "a" -> "o" island flips under all three
+    area-weighted morphs; with the paper's plain sum over the triangles (eq. 8, uniform weights)
+    it flips none (the one-directional morph with the compiled smoothing's mesh, the symmetric one
+    with the log stretch with numpy's), so the island keeps its first build and the whole mesh
+    plays that morph."""
+    with warnings.catch_warnings():
+        warnings.simplefilter("ignore", RuntimeWarning)
+        r = compatible_islands(glyph_outlines("bad", 12), glyph_outlines("pod", 12))
+    assert [isl.stats["rebuilt"] for isl in r.islands] == [None, None, None]
+    assert r.stats["flip_free_variant"] in (3, 4, 5)
+    P, Q, T = r.source_points, r.target_points, r.triangles
+    choice = flip_free_interpolator(P, Q, T)
+    assert choice.variant == r.stats["flip_free_variant"] and choice.chosen_flips == 0
+    assert all(f > 0 for f in choice.flips[:choice.variant])
+    assert choice.weighting == "uniform" and choice.interpolator.weighting == "uniform"
+    assert "was used with the paper's uniform weights" in choice.message and "(0 flipped)" in choice.message
+    assert all(choice.morph.flipped(t) == 0 for t in CHECK_TS)
+    # an explicit weighting is the user's: then only the area-weighted morphs are open
+    assert flip_free_interpolator(P, Q, T, weighting="area").variant in (0, 1, 2)
+
+
+def test_variants_open_to_explicit_settings():
+    from core.planar.flip_free import VARIANTS, allowed_variants
+
+    assert allowed_variants() == list(range(len(VARIANTS)))
+    assert [VARIANTS[v] for v in allowed_variants(stretch="linear")] == [
+        {"symmetric": False}, {"symmetric": True}, {"symmetric": False, "weighting": "uniform"},
+        {"symmetric": True, "weighting": "uniform"}]
+    assert all("weighting" not in VARIANTS[v] for v in allowed_variants(weighting="area"))
+    assert all(VARIANTS[v].get("weighting") == "uniform" for v in allowed_variants(weighting="uniform")[3:])

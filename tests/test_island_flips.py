@@ -55,24 +55,26 @@ def test_the_flip_table_checks_a_variant_only_until_a_mesh_flips(monkeypatch):
     def fake(truth):
         calls = []
 
-        def most_flipped(interpolator, ts):
-            v = 0 if not interpolator.symmetric else 2 if interpolator.stretch == "log" else 1
-            i = int(interpolator.source[0, 0])   # the meshes below are told apart by their first x
+        def most_flipped(m, ts):
+            kw = {"symmetric": m.symmetric, "weighting": m.weighting, "stretch": m.stretch}
+            v = VARIANTS.index({k: kw[k] for k in kw if k == "symmetric" or kw[k] not in ("area", "auto")})
+            i = int(m.source[0, 0])   # the meshes below are told apart by their first x
             calls.append((i, v))
             return truth[i][v]
         monkeypatch.setattr(island_flips, "most_flipped", most_flipped)
         return calls
 
     meshes = [(np.array([[i, 0.0], [i + 1, 0], [i, 1]]),) * 2 + (np.array([[0, 1, 2]] * (1 + i)),) for i in range(4)]
-    calls = fake([[0, 0, 0], [32, 3, 0], [82, 2, 0], [0, 0, 0]])
+    calls = fake([[0, 0, 0, 0, 0, 0], [32, 3, 0, 5, 5, 5], [82, 2, 0, 0, 0, 0], [0, 0, 0, 0, 0, 0]])
     table = island_flips.flip_table(meshes)
     # the largest first; then the most flipped before; the unchecked before the one that did not flip
     assert calls == [(3, 0), (2, 0), (2, 1), (2, 2), (1, 2), (0, 2), (3, 2)]
-    np.testing.assert_array_equal(table, [[-1, -1, 0], [-1, -1, 0], [82, 2, 0], [0, -1, 0]])
+    np.testing.assert_array_equal(table[:, :3], [[-1, -1, 0], [-1, -1, 0], [82, 2, 0], [0, -1, 0]])
+    assert (table[:, 3:] == -1).all()
     assert island_flips.clean_variant(table) == 2     # the log stretch: no island flips
-    truth = [[0, 0, 1], [32, 3, 0], [82, 2, 0], [0, 0, 0]]
+    truth = [[0, 0, 1, 0, 0, 0], [32, 3, 0, 0, 1, 1], [82, 2, 0, 4, 0, 0], [0, 0, 0, 0, 0, 0]]
     calls = fake(truth)
     table = island_flips.flip_table(meshes)
     np.testing.assert_array_equal(table, truth)
     assert island_flips.clean_variant(table) is None
-    assert sorted(calls) == [(i, v) for i in range(4) for v in range(3)]   # each entry once
+    assert sorted(calls) == [(i, v) for i in range(4) for v in range(len(VARIANTS))]   # each entry once

@@ -167,7 +167,7 @@ def test_compiled_glyph_pairs_weld_and_morph_without_flips(a, b):
     r = compatible_islands(src, tgt, options=CompatibleOptions(kernel="compiled"))
     assert_valid(r, src, tgt, spacing=0.1)
     choice = flip_free_interpolator(r.source_points, r.target_points, r.triangles)
-    assert (choice.symmetric_flips if choice.symmetric else choice.one_way_flips) == 0
+    assert choice.chosen_flips == 0
 
 
 def test_a_near_miss_runs_again_and_keeps_the_better_mesh():
@@ -182,7 +182,7 @@ def test_a_near_miss_runs_again_and_keeps_the_better_mesh():
     assert ct.stats["restarts"] == 1
     assert check_compatible(ct) >= first.stats["min_angle_final"] - 1e-9
     choice = flip_free_interpolator(ct.source_points, ct.target_points, ct.triangles)
-    assert (choice.symmetric_flips if choice.symmetric else choice.one_way_flips) == 0
+    assert choice.chosen_flips == 0
     # far below the target (a 30 deg target on these outlines): no restart
     far = compatible_triangulation(a, b, kernel="numpy", repair_angle=30.0, restarts=1,
                                    repair_rounds=1, shape_refit=False)
@@ -238,4 +238,4 @@ def test_a_strongly_anisotropic_pair_gets_the_last_refit_from_further_below(shar
     assert repaired < 9.0 and final > repaired + 0.5
     assert check_compatible(ct) == pytest.approx(final)
     choice = flip_free_interpolator(ct.source_points, ct.target_points, ct.triangles)
-    assert (choice.symmetric_flips if choice.symmetric else choice.one_way_flips) == 0
+    assert choice.chosen_flips == 0

@@ -105,7 +105,8 @@ def check_morph(bpy, src, tgt, *, mirror=False, **kw):
     if record["method"] != 'LINEAR':
         xy = {f: plane.to_plane(frames[f]) for f in (1, 6, 11)}
         assert record["stretch"] in ("auto", "linear", "log"), record
-        ref = core.ARAPInterpolator(xy[1], xy[11], tris, symmetric=bool(record["symmetric"]), stretch=record["stretch"])
+        ref = core.ARAPInterpolator(xy[1], xy[11], tris, symmetric=bool(record["symmetric"]), stretch=record["stretch"],
+                                    weighting=record["weighting"])
         np.testing.assert_allclose(xy[6], ref(0.5), atol=2e-5 * size)
     return new, frames, tris
 
