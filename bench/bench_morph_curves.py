@@ -6,8 +6,10 @@ Per pair and text resolution (points per Bézier segment; 12 is Blender's defaul
 holes, mesh vertices, the operator's wall time (reading the text through the depsgraph,
 compatible triangulation, morph, bake of 11 shape keys), the default method's choice (one-way =
 the one-directional ARAP morph was flip-free; symmetric = it flipped, the symmetric variant was
-used) and how many baked shapes have flipped triangles.  The baseline rows run the same pair
-with Method = ARAP Symmetric (always symmetric), in the same process, for the cost ratio.
+used; ", log": with the log stretch; ", uniform": with the paper's uniform weights, see
+``core.planar.flip_free.VARIANTS``) and how many baked shapes have flipped triangles.  The
+baseline rows run the same pair with Method = ARAP Symmetric (always symmetric), in the same
+process, for the cost ratio.
 The 2D kernels are compiled first, timed apart (``core.planar.warm_up``, what the add-on runs in
 the background in a session with a window; the cache is the extension's user folder, new for
 every run of this benchmark), then a warm-up morph ("B" -> "8" at each resolution).
@@ -51,7 +53,8 @@ def run(bpy, a, b, res, method):
     new = bpy.context.view_layer.objects.active
     rec = new["arap_morph"]
     return dict(parts=rec["islands"], holes=rec["holes"], vertices=len(new.data.vertices), time=dt,
-                variant="symmetric" if rec["symmetric"] else "one-way", flipped=rec["flipped_shapes"])
+                variant=("symmetric" if rec["symmetric"] else "one-way") + ", log" * (rec["stretch"] == "log")
+                + ", uniform" * (rec["weighting"] == "uniform"), flipped=rec["flipped_shapes"])
 
 
 def main(argv=None):
