@@ -133,6 +133,20 @@ def test_dissimilar_glyphs_at_the_default_resolution_bake_no_flipped_shape(bpy):
     assert rec["flipped_shapes"] == 0 and rec["symmetric"]
 
 
+@pytest.mark.parametrize("a, b", [("Tea", "Top"), ("bad", "pod")])
+def test_word_pairs_at_the_default_resolution_bake_no_flipped_shape(bpy, a, b):
+    """Words with holes at text resolution 12: the default morph (whichever variant the flip-free
+    check took: symmetric, log stretch, the paper's uniform weights) bakes no flipped shape, and
+    the baked in-between is that variant's morph of the baked ends (check_morph rebuilds it from
+    the recorded symmetric / stretch / weighting)."""
+    src = text_object(bpy, "Src", a, resolution=12)
+    tgt = text_object(bpy, "Tgt", b, location=(2.5, 0.3, 0), resolution=12)
+    new, _, _ = check_morph(bpy, src, tgt)
+    rec = new["arap_morph"]
+    assert rec["flipped_shapes"] == 0 and (rec["islands"], rec["holes"]) == (3, 2 if a == "Tea" else 3)
+    assert rec["weighting"] in ("area", "uniform") and rec["stretch"] in ("auto", "log")
+
+
 def test_text_in_a_tilted_plane_default_resolution(bpy):
     rot = (0.7, -0.4, 0.3)
     src = text_object(bpy, "Src", "O", rotation=rot, resolution=12)
