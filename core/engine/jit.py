@@ -13,10 +13,12 @@ a later process loads the machine code instead of compiling it. Call :func:`conf
 the first morph of the process: the kernels module is set up once.
 """
 import functools
+import hashlib
 import importlib
 import importlib.util
 import os
 import pathlib
+import pickle
 import threading
 
 __all__ = ["available", "configure", "cache_enabled", "worth_compiling", "kernels", "COMPILE_THRESHOLD", "KERNELS"]
@@ -55,13 +57,33 @@ def _effective_cache_dir():
 
 
 def cached(module, function):
-    """Is the compiled ``function`` of the kernel ``module`` (e.g. "planar.shape_refit_kernel",
-    "descend") in the disk cache (numba's index file for it, from any earlier version)?"""
+    """Does the disk cache hold the compiled ``function`` of the kernel ``module`` (e.g.
+    "planar.shape_refit_kernel", "descend") for the module's current source, so that it loads
+    without compiling?  numba's own test: an index file of this numba version whose source stamp
+    (the SHA-256 of the module file) matches and which lists a compiled signature.  An index left
+    by an earlier version of the add-on whose kernel file changed does not count: numba would
+    compile that kernel again."""
     folder = _effective_cache_dir()
-    if folder is None:
+    if folder is None or not available():
         return False
     stem = module.rsplit(".", 1)[-1]
-    return any(pathlib.Path(folder).glob(f"*/{stem}.{function}-*.nbi"))
+    indexes = list(pathlib.Path(folder).glob(f"*/{stem}.{function}-*.nbi"))
+    if not indexes:
+        return False
+    import numba
+
+    stamp = hashlib.sha256(pathlib.Path(importlib.util.find_spec(f"{_CORE}.{module}").origin).read_bytes()).digest()
+    for index in indexes:
+        try:
+            with open(index, "rb") as f:
+                if pickle.load(f) != numba.__version__:
+                    continue
+                source_stamp, overloads = pickle.loads(f.read())
+        except (OSError, EOFError, pickle.UnpicklingError, ValueError, TypeError, AttributeError, ImportError):
+            continue   # unreadable or written by another numba: numba would not use it either
+        if source_stamp == stamp and overloads:
+            return True
+    return False
 
 
 def cache_enabled():
