@@ -8,7 +8,7 @@ import scipy.sparse as sp
 from core import ARAPInterpolator
 from core.engine import jit
 from core.engine.blended_factor import SUPERNODAL_KERNEL, BlendedFactor, blended_backend
-from core.engine.primitives import bend, triangle_grid
+from core.engine.primitives import bend, tetra_box, triangle_grid, twist
 from core.engine.reference_system import ReferenceEnergy, ReferenceSystem
 
 needs_numba = pytest.mark.skipif(not jit.available(), reason="numba is not installed")
@@ -52,19 +52,25 @@ def test_refactorisation_matches_a_new_factor_and_leaves_the_first():
         first.refactored(sp.identity(len(coords), format="csc"))
 
 
-def test_auto_backend(tmp_path, monkeypatch):
-    assert blended_backend(1000, 2, "superlu") == "superlu"
-    assert blended_backend(1000, 3) == "auto"
+def test_auto_backend(monkeypatch):
+    assert blended_backend(1000, 2, "superlu") == blended_backend(1000, 3, "superlu") == "superlu"
     monkeypatch.setattr(jit, "cached", lambda module, function: (module, function) == SUPERNODAL_KERNEL)
     assert blended_backend(1000, 2) == ("supernodal" if jit.available() else "superlu")
+    assert blended_backend(1000, 3) == ("supernodal" if jit.available() else "auto")
     monkeypatch.setattr(jit, "cached", lambda module, function: False)
     assert blended_backend(1000, 2) == "superlu"   # compiling would cost more than it saves
+    assert blended_backend(1000, 3) == "auto"
 
 
 @needs_numba
-def test_symmetric_frames_agree_across_backends():
-    p, t = triangle_grid(20, 8, 3.0, 1.2)
-    q = bend(p, 1.5)
+@pytest.mark.parametrize("dim", [2, 3])
+def test_symmetric_frames_agree_across_backends(dim):
+    if dim == 2:
+        p, t = triangle_grid(20, 8, 3.0, 1.2)
+        q = bend(p, 1.5)
+    else:
+        p, t = tetra_box(8, 3, 3, (3.0, 1.0, 1.0))
+        q = twist(p, 1.5)
     ts = np.linspace(0, 1, 7)
     a = ARAPInterpolator(p, q, t, symmetric=True, solver="superlu").frames(ts)
     b = ARAPInterpolator(p, q, t, symmetric=True, solver="supernodal").frames(ts)

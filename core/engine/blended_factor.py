@@ -26,20 +26,22 @@ SUPERNODAL_KERNEL = ("engine.supernodal_kernels", "multifrontal_part")
 
 
 def blended_backend(n_unknowns, dim, solver="auto"):
-    """The factorisation of the frames: ``solver`` unless "auto".  "auto" in 2D is "supernodal"
-    when its compiled kernels are in the disk cache (compiling them costs ~14 s once; the add-on
+    """The factorisation of the frames: ``solver`` unless "auto".  "auto" is "supernodal" when
+    its compiled kernels are in the disk cache (compiling them costs ~14 s once; the add-on
     compiles them ahead with the other 2D kernels, core.planar.warm_up) or from
-    SUPERNODAL_UNCACHED_MIN unknowns, else ONE_SOLVE_PLANAR, the cheapest fresh factor of a planar
-    matrix; in 3D it stays SPDFactor's "auto".  Measured on a 1.5k-unknown planar matrix (an
-    island of a glyph), a frame's factor and solve: a supernodal refactorisation 0.9 ms, SuperLU
-    with the reused order 2.5 ms."""
+    SUPERNODAL_UNCACHED_MIN unknowns; else in 2D ONE_SOLVE_PLANAR, the cheapest fresh factor of a
+    planar matrix, and in 3D SPDFactor's "auto".  Measured per frame (factor, solve, right-hand
+    side; bench/bench_symmetric_frames.py): planar 1k / 30k unknowns 1.8 / 52 ms refactorised
+    against 2.3 / 106 ms by SuperLU with a reused order; a twisted 5.3k-vertex tet box 18 ms
+    against 79 ms by cholespy."""
     if solver != "auto":
         return solver
-    if dim != 2 or not jit.available():
-        return "auto" if dim != 2 else ONE_SOLVE_PLANAR
+    fallback = ONE_SOLVE_PLANAR if dim == 2 else "auto"
+    if not jit.available():
+        return fallback
     if n_unknowns >= SUPERNODAL_UNCACHED_MIN or jit.cached(*SUPERNODAL_KERNEL):
         return "supernodal"
-    return ONE_SOLVE_PLANAR
+    return fallback
 
 
 class BlendedFactor:
