@@ -307,7 +307,8 @@ def text_exhibit(bpy, step, location, frame_end, out, width, samples):
     plane = np.linalg.inv(m[:3, :3])  # the words lie in the result's local xy plane
     src2, tgt2 = (((x - m[:3, 3]) @ plane.T)[:, :2] for x in shown)
     record = result["arap_morph"]  # the variant the bake played
-    morph = ARAPInterpolator(src2, tgt2, f, symmetric=bool(record["symmetric"]), stretch=record["stretch"])
+    morph = ARAPInterpolator(src2, tgt2, f, symmetric=bool(record["symmetric"]), stretch=record["stretch"],
+                             weighting=record["weighting"])
     lin = ARAPInterpolator(src2, tgt2, f, rotation="linear", allow_flipped=True)
     row = stats(f"text '{WORDS[0]}'->'{WORDS[1]}'", morph, lin, f, morph)
     row["precompute_s"] = pre

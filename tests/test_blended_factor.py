@@ -29,7 +29,9 @@ def test_frames_solve_the_blended_matrix(backend):
     b = np.random.default_rng(0).standard_normal((len(coords), 2))
     for lam in (0.0, 0.3, 0.7, 1.0):
         expected = system.free_block((1 - lam) * h_p + lam * h_q).toarray()
-        np.testing.assert_array_equal(blended.matrix(lam).toarray(), expected)
+        got = blended.matrix(lam).toarray()
+        np.testing.assert_array_equal(got, got.T)                           # symmetrised
+        np.testing.assert_allclose(got, expected, rtol=0, atol=1e-15 * np.abs(expected).max())
         x = blended(lam).solve(b)
         np.testing.assert_allclose(expected @ x, b, atol=1e-9)
 
@@ -40,16 +42,27 @@ def test_refactorisation_matches_a_new_factor_and_leaves_the_first():
 
     h_p, h_q, system, coords = _two_directions()
     blended = BlendedFactor(h_p, h_q, system.free_block, coords, "supernodal")
+    assert (blended.matrix(0.0).data == 0).any()   # the grid's right angles: zeros at t = 0, kept
     first = blended(0.2)
     lx = first.lx.copy()
-    again = blended(0.8)
-    assert again is not first and again.lx is not first.lx
+    again, ends = blended(0.8), [blended(0.0), blended(1.0)]
+    for other in [again] + ends:   # the first frame's analysis, whatever entries vanish at the ends
+        assert other is not first and other.perm is first.perm and other.lx is not first.lx
     np.testing.assert_array_equal(first.lx, lx)           # the first factor is unchanged
     fresh = SupernodalCholesky(blended.matrix(0.8), coords)
     b = np.random.default_rng(1).standard_normal((len(coords), 2))
     np.testing.assert_allclose(again.solve(b), fresh.solve(b), rtol=1e-10, atol=1e-12)
     with pytest.raises(ValueError, match="pattern"):
         first.refactored(sp.identity(len(coords), format="csc"))
+
+
+def test_unavailable_backend_is_a_clear_error(monkeypatch):
+    from core.engine import blended_factor
+
+    monkeypatch.setattr(blended_factor, "available_backends", lambda: ["superlu"])
+    h_p, h_q, system, coords = _two_directions()
+    with pytest.raises(ValueError, match="not available here"):
+        BlendedFactor(h_p, h_q, system.free_block, coords, "supernodal")
 
 
 def test_auto_backend(monkeypatch):

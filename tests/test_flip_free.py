@@ -108,9 +108,37 @@ def test_the_paper_s_uniform_weights_spare_a_rebuild():
 def test_variants_open_to_explicit_settings():
     from core.planar.flip_free import VARIANTS, allowed_variants
 
-    assert allowed_variants() == list(range(len(VARIANTS)))
-    assert [VARIANTS[v] for v in allowed_variants(stretch="linear")] == [
-        {"symmetric": False}, {"symmetric": True}, {"symmetric": False, "weighting": "uniform"},
-        {"symmetric": True, "weighting": "uniform"}]
-    assert all("weighting" not in VARIANTS[v] for v in allowed_variants(weighting="area"))
-    assert all(VARIANTS[v].get("weighting") == "uniform" for v in allowed_variants(weighting="uniform")[3:])
+    def named(**kwargs):
+        return [VARIANTS[v] for v in allowed_variants(**kwargs)]
+
+    assert allowed_variants() == allowed_variants(stretch="auto") == list(range(len(VARIANTS)))
+    one, sym = {"symmetric": False}, {"symmetric": True}
+    uniform = {"weighting": "uniform"}
+    # an explicit stretch: no log variants; the same stretch given: no duplicate morphs
+    assert named(stretch="linear") == [one, sym, {**one, **uniform}, {**sym, **uniform}]
+    assert named(stretch="log") == [one, sym, {**one, **uniform}, {**sym, **uniform}]
+    # an explicit weighting: only the morphs with it, once each
+    assert named(weighting="area") == list(VARIANTS[:3])
+    assert named(weighting="uniform") == list(VARIANTS[:3])
+
+
+def test_the_message_names_what_changed():
+    from core.planar.flip_free import VARIANTS, FlipFreeChoice
+
+    P = np.array([[0.0, 0], [1, 0], [0, 1]])
+    T = np.array([[0, 1, 2]])
+
+    def message(v, flips):
+        return FlipFreeChoice(ARAPInterpolator(P, P, T, **VARIANTS[v]), v, flips).message
+
+    assert message(0, (0,) + (None,) * 5) == ""
+    assert message(1, (5, 0, None, None, None, None)).endswith(
+        "flips up to 5 triangles between t = 0.05 and 0.95; the symmetric variant was used (0 flipped)")
+    assert message(2, (None, None, 0, None, None, None)).startswith("The one-directional ARAP morph flips triangles")
+    assert message(3, (9, 4, 1, 0, None, None)) == (
+        "The ARAP morphs with area weights flip triangles between t = 0.05 and 0.95; the one-directional "
+        "morph was used with the paper's uniform weights (0 flipped)")
+    assert "the symmetric variant was used with the paper's uniform weights and the log stretch inside [0, 1] " \
+        "too (2 flipped)" in message(5, (9, 4, 3, 3, 3, 2))
+    choice = FlipFreeChoice(ARAPInterpolator(P, P, T, weighting="uniform"), 0, (0,) + (None,) * 5)
+    assert choice.weighting == "uniform"     # what the morph uses, a caller's explicit setting too

@@ -6,8 +6,9 @@ numbers change, never the pattern: :class:`BlendedFactor` puts both matrices' fr
 union of their patterns once, so a frame's matrix is one blend of two data arrays, and with the
 compiled supernodal factor (core.engine.supernodal) the fill-reducing ordering and the symbolic
 analysis of the first frame serve every later one (numeric factorisation only).  Without compiled
-kernels (or when they would have to be compiled first) SuperLU factors each frame, reusing the
-first frame's elimination order.
+kernels (or when they would have to be compiled first) each frame is factored anew: by SuperLU in
+2D, reusing the first frame's elimination order, by SPDFactor's "auto" choice in 3D (SuperLU
+there too reuses the order).
 """
 from __future__ import annotations
 
@@ -15,7 +16,7 @@ import numpy as np
 import scipy.sparse as sp
 
 from . import jit
-from .linear_solve import ONE_SOLVE_PLANAR, SUPERNODAL_UNCACHED_MIN, SPDFactor
+from .linear_solve import ONE_SOLVE_PLANAR, SUPERNODAL_UNCACHED_MIN, SPDFactor, available_backends
 from .supernodal import SupernodalCholesky
 
 __all__ = ["BlendedFactor", "blended_backend", "SUPERNODAL_KERNEL"]
@@ -47,21 +48,28 @@ def blended_backend(n_unknowns, dim, solver="auto"):
 class BlendedFactor:
     """Factors of the free block of (1 − λ) H_P + λ H_Q for any λ in [0, 1].
 
-    h_p, h_q: the (n, n) matrices of both directions (same simplices, so nested patterns);
-    free_block: ReferenceSystem.free_block; coords: positions of the free unknowns (the
-    supernodal ordering); backend: "supernodal" (refactorisations of the first frame's factor),
-    "superlu" (its elimination order reused) or any other SPDFactor backend (a new factor per
-    frame; see :func:`blended_backend`).  Calling it with λ returns an object with ``solve(b)``.  Thread-safe:
-    frames may be factored from several threads; every call returns a new factor.
+    h_p, h_q: the (n, n) matrices of both directions; free_block: ReferenceSystem.free_block;
+    coords: positions of the free unknowns (the supernodal ordering); backend: "supernodal"
+    (refactorisations of the first frame's factor), "superlu" (its elimination order reused) or
+    any other SPDFactor backend (a new factor per frame; see :func:`blended_backend`).  Both
+    blocks are put on one symmetric pattern, the union of both and their transposes with stored
+    zeros kept, and their values symmetrised, so every frame's matrix is stored alike (the
+    refactorisation needs exactly the first frame's pattern, whatever entries vanish).  Calling
+    it with λ returns an object with ``solve(b)``.  Thread-safe: every call returns a new factor.
     """
 
     def __init__(self, h_p, h_q, free_block, coords, backend="superlu"):
-        a, b = sp.csc_matrix(free_block(h_p)), sp.csc_matrix(free_block(h_q))
-        union = sp.csc_matrix(abs(a) + abs(b))
-        union.sum_duplicates()
+        if backend not in ("auto", *available_backends()):
+            raise ValueError(f"factorisation backend {backend!r} is not available here: {available_backends()}")
+        a, b = sp.coo_matrix(free_block(h_p)), sp.coo_matrix(free_block(h_q))
+        rows = np.concatenate([a.row, a.col, b.row, b.col])
+        cols = np.concatenate([a.col, a.row, b.col, b.row])
+        union = sp.csc_matrix((np.ones(len(rows)), (rows, cols)), shape=a.shape)  # duplicates summed
         union.sort_indices()
         self.shape = union.shape
         self._indptr, self._indices = union.indptr, union.indices
+        self._keys = np.repeat(np.arange(self.shape[1], dtype=np.int64), np.diff(self._indptr)) * self.shape[0] \
+            + self._indices
         self._data_p, self._data_q = self._on_union(a), self._on_union(b)
         self.backend = backend
         self._coords = coords
@@ -69,16 +77,12 @@ class BlendedFactor:
         self._ordering = None  # superlu: the first frame's elimination order
 
     def _on_union(self, m):
-        """The entries of m (CSC) at the positions of the union pattern (0 where m has none)."""
-        m = sp.csc_matrix(m)
-        m.sum_duplicates()
-        n = self.shape[0]
-        cols = np.repeat(np.arange(m.shape[1], dtype=np.int64), np.diff(m.indptr))
-        union_cols = np.repeat(np.arange(len(self._indptr) - 1, dtype=np.int64), np.diff(self._indptr))
-        keys = union_cols * n + self._indices
-        at = np.searchsorted(keys, cols * n + m.indices)
-        out = np.zeros(len(keys))
-        out[at] = m.data
+        """The symmetrised entries (m + m^T) / 2 of m at the positions of the union pattern (0 where
+        it stores none)."""
+        m = sp.coo_matrix(m)
+        out = np.zeros(len(self._keys))
+        for r, c in ((m.row, m.col), (m.col, m.row)):
+            np.add.at(out, np.searchsorted(self._keys, c.astype(np.int64) * self.shape[0] + r), 0.5 * m.data)
         return out
 
     def matrix(self, lam):
@@ -90,14 +94,11 @@ class BlendedFactor:
         m = self.matrix(lam)
         if self.backend == "supernodal":
             first = self._first
-            if first is not None and first.has_pattern(m):
+            if first is not None:
                 return first.refactored(m)
-            factor = SupernodalCholesky(m, self._coords)
-            if first is None:
-                self._first = factor
-            return factor
-        factor = SPDFactor(m, backend=self.backend, coords=self._coords,
-                           ordering=self._ordering if self.backend == "superlu" else None)
-        if self.backend == "superlu" and self._ordering is None:
+            self._first = SupernodalCholesky(m, self._coords, as_stored=True)
+            return self._first
+        factor = SPDFactor(m, backend=self.backend, coords=self._coords, ordering=self._ordering)
+        if factor.backend == "superlu" and self._ordering is None:
             self._ordering = factor.ordering  # every frame's matrix has the same pattern
         return factor

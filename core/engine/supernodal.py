@@ -70,15 +70,19 @@ class SupernodalCholesky:
     factored as (A + A^T) / 2, so that an entry present on one side only still counts).
 
     coords: (n, d) positions of the unknowns (guides the ordering), or None.
+    as_stored: the matrix (CSC, sorted indices, no duplicates) is symmetric, values and pattern,
+    and its pattern is kept as it is stored, explicit zeros included (so that :meth:`refactored`
+    takes any matrix stored the same way, e.g. every frame of a blend whose entries may vanish).
     Raises NotPositiveDefinite for a matrix that is not positive definite.
     """
 
-    def __init__(self, matrix, coords=None):
+    def __init__(self, matrix, coords=None, as_stored=False):
         k = jit.kernels("engine.supernodal_kernels")
         a = sp.csc_matrix(matrix, dtype=np.float64)
-        a = ((a + a.T) * 0.5).tocsc()  # a symmetric pattern (a Schur complement may have one-sided entries)
-        a.sum_duplicates()
-        a.eliminate_zeros()
+        if not as_stored:
+            a = ((a + a.T) * 0.5).tocsc()  # a symmetric pattern (a Schur complement may have one-sided entries)
+            a.sum_duplicates()
+            a.eliminate_zeros()
         n = self.n = a.shape[0]
         coords = np.empty((n, 0)) if coords is None else np.ascontiguousarray(coords, dtype=np.float64)
         csc = a.indptr.astype(np.int64), a.indices.astype(np.int64), a.data

@@ -1,11 +1,11 @@
 """The flip-free default of the 2D morph: the one-directional ARAP morph (paper §2.2) unless it
 flips triangles, then the symmetric variant (§2.3, "blending the optimization problems from both
-directions").
+directions"), with the log stretch, then the same with the paper's uniform weights (:data:`VARIANTS`).
 
 The one-directional morph keeps the paper's method wherever it is already valid; when some
 in-between flips a triangle (pairs facing opposite ways, strongly distorted compatible maps) the
-symmetric energy usually flips none.  2D meshes are small, so the check (9 in-betweens) and the
-second factorisation cost a fraction of the compatible triangulation.  Frames outside [0, 1]
+symmetric energy usually flips none.  2D meshes are small, so the checks (19 in-betweens) and the
+further factorisations cost a fraction of the compatible triangulation.  Frames outside [0, 1]
 come from :class:`.extrapolation.ExtrapolatedMorph` (the nearer end, rotations refitted), whichever
 variant was chosen.  Pure numpy; no Blender.
 """
@@ -39,11 +39,18 @@ _FREE = {"stretch": "auto"}
 
 def allowed_variants(**kwargs):
     """Indices of the :data:`VARIANTS` open to a caller's ARAPInterpolator keywords: a variant
-    sets the stretch only where the caller left it at "auto", the weighting only where the caller
-    gave none (an explicit stretch mode or weighting is the user's choice)."""
-    def free(key, value):
-        return kwargs.get(key, _FREE.get(key)) in (_FREE.get(key), value)
-    return [v for v, kw in enumerate(VARIANTS) if all(free(k, val) for k, val in kw.items() if k != "symmetric")]
+    may set the stretch only where the caller left it at "auto", the weighting only where the
+    caller gave none (an explicit stretch mode or weighting is the user's choice), and a variant
+    that would build the same morph as an earlier one is left out."""
+    out, seen = [], []
+    for v, kw in enumerate(VARIANTS):
+        if any(k in kwargs and kwargs[k] not in (_FREE.get(k), value) for k, value in kw.items() if k != "symmetric"):
+            continue
+        merged = {**kwargs, **kw}
+        if merged not in seen:
+            seen.append(merged)
+            out.append(v)
+    return out
 
 
 def _describe(kw):
@@ -82,7 +89,7 @@ class FlipFreeChoice:
 
     @property
     def weighting(self) -> str:
-        return VARIANTS[self.variant].get("weighting", "area")
+        return self.interpolator.weighting
 
     @property
     def one_way_flips(self) -> int | None:
@@ -99,6 +106,9 @@ class FlipFreeChoice:
         """One sentence for the user, empty when the one-directional morph was kept."""
         if self.variant == 0:
             return ""
+        if VARIANTS[self.variant].get("weighting") == "uniform":   # tried after every area-weighted one
+            return (f"The ARAP morphs with area weights flip triangles between t = 0.05 and 0.95; "
+                    f"{_describe(VARIANTS[self.variant])} ({self.chosen_flips} flipped)")
         many = "" if self.one_way_flips is None else f" up to {self.one_way_flips}"
         return (f"The one-directional ARAP morph flips{many} triangles between t = 0.05 and "
                 f"0.95; {_describe(VARIANTS[self.variant])} ({self.chosen_flips} flipped)")

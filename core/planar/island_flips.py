@@ -2,9 +2,10 @@
 triangle in between.
 
 The flip-free default (:func:`.flip_free.flip_free_interpolator`) plays ONE variant of the ARAP
-morph for the whole mesh: the one-directional morph (paper §2.2) when none of t = 0.05 ... 0.95
-flips a triangle, else the symmetric variant (§2.3), else the symmetric variant with the log
-stretch when that flips fewer.  The islands of a :func:`.islands.compatible_islands` mesh are
+morph for the whole mesh: the first of :data:`.flip_free.VARIANTS` (the one-directional morph of
+paper §2.2, the symmetric variant of §2.3, the symmetric one with the log stretch, then the same
+three with the paper's uniform weights) under which none of t = 0.05 ... 0.95 flips a triangle,
+else the one that flips fewest.  The islands of a :func:`.islands.compatible_islands` mesh are
 separate connected components, whose in-betweens do not depend on each other, so the flipped
 triangles of a variant add up over the islands: a variant under which every island flips none is
 a flip-free morph of the whole mesh, and the default finds one whenever it exists (it stops at
@@ -28,14 +29,14 @@ __all__ = ["VARIANTS", "clean_variant", "flip_table", "keeps_rebuild", "least_fl
 
 
 def variant_flips(S, G, T, ts=CHECK_TS):
-    """(3,) most flipped triangles over the in-betweens at ``ts`` of each of :data:`VARIANTS`
+    """(V,) most flipped triangles over the in-betweens at ``ts`` of each of the V :data:`VARIANTS`
     for the mesh (S, G, T) (all three: which one the whole mesh plays depends on the others)."""
     return np.array([most_flipped(ARAPInterpolator(S, G, T, **kw), ts) for kw in VARIANTS],
                     dtype=np.int64)
 
 
 def flip_table(meshes, ts=CHECK_TS):
-    """(k, 3) :func:`variant_flips` of the meshes (S, G, T), as far as needed: when a variant
+    """(k, V) :func:`variant_flips` of the meshes (S, G, T), as far as needed: when a variant
     flips no mesh (:func:`clean_variant`; the default morph of the whole mesh then flips none and
     nothing is rebuilt) the entries not checked are -1.
 
@@ -66,23 +67,31 @@ def flip_table(meshes, ts=CHECK_TS):
 
 
 def clean_variant(flips):
-    """The first variant (index into :data:`VARIANTS`) under which no island flips, given (k, 3)
+    """The first variant (index into :data:`VARIANTS`) under which no island flips, given (k, V)
     flips per island and variant (-1: not checked), or None: the variant the default morph of the
     whole mesh plays when one exists."""
     clean = np.flatnonzero(np.all(np.asarray(flips) == 0, axis=0))
     return int(clean[0]) if len(clean) else None
 
 
+def _whole(flips):
+    """The table as an array; a table with unchecked entries (-1) has no sums to compare."""
+    flips = np.asarray(flips)
+    if (flips < 0).any():
+        raise ValueError("the rebuild rules need the whole flip table (it has unchecked entries)")
+    return flips
+
+
 def least_flips(flips):
     """Flipped triangles of the default morph of the whole mesh, bounded by the variant sums."""
-    return int(np.min(np.sum(flips, axis=0)))
+    return int(np.min(np.sum(_whole(flips), axis=0)))
 
 
 def rebuild_order(flips):
-    """Islands to build again, given (k, 3) flips per island and variant: none when some
+    """Islands to build again, given (k, V) flips per island and variant: none when some
     variant flips no island, else the islands that flip under the variant of the least sum,
     most flipped first."""
-    flips = np.asarray(flips)
+    flips = _whole(flips)
     total = flips.sum(axis=0)
     if total.min() == 0:
         return []
@@ -92,7 +101,7 @@ def rebuild_order(flips):
 
 
 def keeps_rebuild(flips, island, rebuilt):
-    """Does replacing the flips of ``island`` by ``rebuilt`` (3,) lower the default morph's
+    """Does replacing the flips of ``island`` by ``rebuilt`` (V,) lower the default morph's
     flipped triangles (the least variant sum) of the whole mesh?"""
     flips = np.asarray(flips)
     alt = flips.copy()

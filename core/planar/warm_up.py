@@ -30,10 +30,14 @@ _SOURCE = [[0, 0], [3, 0], [3, 4], [2, 4], [2, 1], [1, 1], [1, 4], [0, 4]]
 _TARGET = [[1, 0], [2, 0], [2, 3], [3.5, 3], [3.5, 4], [-0.5, 4], [-0.5, 3], [1, 3]]
 
 
+#: kernels that compile_kernels() compiles last of their modules: all in the cache, all there
+_LAST = (("planar.shape_refit_kernel", "descend"), SUPERNODAL_KERNEL,
+         ("engine.supernodal_kernels", "_make_passes.locals.back"))
+
+
 def needed():
     """Does the disk cache lack the 2D kernels (no cache: nothing to prepare)?"""
-    return jit.available() and jit.cache_enabled() and not (jit.cached("planar.shape_refit_kernel", "descend")
-                                                             and jit.cached(*SUPERNODAL_KERNEL))
+    return jit.available() and jit.cache_enabled() and not all(jit.cached(*kernel) for kernel in _LAST)
 
 
 def compile_kernels():
