@@ -32,9 +32,9 @@ def blended_backend(n_unknowns, dim, solver="auto"):
     compiles them ahead with the other 2D kernels, core.planar.warm_up) or from
     SUPERNODAL_UNCACHED_MIN unknowns; else in 2D ONE_SOLVE_PLANAR, the cheapest fresh factor of a
     planar matrix, and in 3D SPDFactor's "auto".  Measured per frame (factor, solve, right-hand
-    side; bench/bench_symmetric_frames.py): planar 1k / 30k unknowns 1.8 / 52 ms refactorised
-    against 2.3 / 106 ms by SuperLU with a reused order; a twisted 5.3k-vertex tet box 18 ms
-    against 79 ms by cholespy."""
+    side; bench/bench_symmetric_frames.py): planar 1k / 30k unknowns 0.9 / 31 ms refactorised
+    against 2.2 / 119 ms by SuperLU with a reused order; a twisted 5.3k-vertex tet box 21 ms
+    against 77 ms by cholespy."""
     if solver != "auto":
         return solver
     fallback = ONE_SOLVE_PLANAR if dim == 2 else "auto"
