@@ -147,6 +147,17 @@ def test_word_pairs_at_the_default_resolution_bake_no_flipped_shape(bpy, a, b):
     assert rec["weighting"] in ("area", "uniform") and rec["stretch"] in ("auto", "log")
 
 
+def test_an_explicit_stretch_is_kept_and_the_uniform_weights_still_spare_the_flips(bpy):
+    """Stretch Linear chosen by the user on "bad" -> "pod" at resolution 12: the default keeps it
+    (no log stretch), takes the paper's uniform weights where the area-weighted morphs flip, bakes
+    no flipped shape, and records what it played (check_morph rebuilds the in-between from it)."""
+    src = text_object(bpy, "Src", "bad", resolution=12)
+    tgt = text_object(bpy, "Tgt", "pod", location=(2.5, 0.3, 0), resolution=12)
+    new, _, _ = check_morph(bpy, src, tgt, stretch='LINEAR')
+    rec = new["arap_morph"]
+    assert rec["stretch"] == "linear" and rec["weighting"] == "uniform" and rec["flipped_shapes"] == 0
+
+
 def test_text_in_a_tilted_plane_default_resolution(bpy):
     rot = (0.7, -0.4, 0.3)
     src = text_object(bpy, "Src", "O", rotation=rot, resolution=12)
