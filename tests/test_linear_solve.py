@@ -73,14 +73,17 @@ def test_no_binding_leak_warnings_when_factors_outlive_the_script():
     assert "leaked" not in res.stderr
 
 
-def test_a_planar_factor_for_one_solve_takes_the_cheapest_factorisation():
-    """The symmetric variant factors a planar matrix per frame: "auto" takes SuperLU there, and
-    the frame is the same as with the factor the one-directional morph keeps."""
+def test_a_planar_factor_for_one_solve_takes_the_cheapest_factorisation(monkeypatch):
+    """The symmetric variant factors a planar matrix per frame: without cached supernodal kernels
+    "auto" takes SuperLU there, and the frame is the same as with the factor the one-directional
+    morph keeps."""
+    from core.engine import jit
+
     P, T = triangle_grid(14, 5, 4.0, 1.2)
     Q = bend(P, 2.0)
-    A = sp_laplacian_like(P, T)
-    assert SPDFactor(A, once_planar=True).backend == "superlu"
-    assert SPDFactor(A, backend="cholesky", once_planar=True).backend == "cholesky"
+    monkeypatch.setattr(jit, "cached", lambda module, function: False)
+    assert ARAPInterpolator(P, Q, T, symmetric=True)._blended.backend == "superlu"
+    assert ARAPInterpolator(P, Q, T, symmetric=True, solver="cholesky")._blended.backend == "cholesky"
     m = ARAPInterpolator(P, Q, T, symmetric=True)
     ref = ARAPInterpolator(P, Q, T, symmetric=True, solver="superlu" if "cholesky" not in available_backends()
                            else "cholesky")

@@ -57,15 +57,14 @@ def available_backends():
         "superlu"]
 
 
-#: factor and one solve of planar ARAP matrices (the symmetric variant factors once per frame),
-#: best of 5-15, ms: 1k unknowns cholespy 3.2, SuperLU 1.9, supernodal 2.8; 3k 11.8 / 6.4 / 9.2;
-#: 10k 49 / 27 / 33; 30k 188 / 126 / 154. "auto" takes SuperLU for such one-solve factors.
+#: a fresh factor and one solve of planar ARAP matrices (the symmetric variant factors once per
+#: frame), best of 5-15, ms: 1k unknowns cholespy 3.2, SuperLU 1.9, supernodal 2.8; 3k 11.8 / 6.4 /
+#: 9.2; 10k 49 / 27 / 33; 30k 188 / 126 / 154: the frames' backend without a cached supernodal
+#: refactorisation (core.engine.blended_factor)
 ONE_SOLVE_PLANAR = "superlu"
 
 
-def _auto_backend(n, surface, once_planar=False):
-    if once_planar:
-        return ONE_SOLVE_PLANAR
+def _auto_backend(n, surface):
     compiled = n >= SUPERNODAL_MIN and jit.worth_compiling(n, SUPERNODAL_UNCACHED_MIN)
     if compiled and (not surface or CholeskySolverD is None):
         return "supernodal"
@@ -82,17 +81,15 @@ class SPDFactor:
     if available, else superlu), "supernodal", "cholesky" or "superlu".
     coords: (n, d) positions of the unknowns, which guide the supernodal ordering.
     surface: the matrix is a Surface-mode surface's (condensed), for which "auto" keeps cholespy.
-    once_planar: a planar matrix factored for a single solve (a frame of the symmetric variant),
-    for which "auto" takes the backend of the cheapest factor (ONE_SOLVE_PLANAR).
     ordering: SuperLU only: the elimination order of an earlier factor of a matrix with the same
     pattern (its ``ordering``), which then skips the minimum-degree ordering (the symmetric
     variant's frames: a 2.3k-unknown planar matrix factors in 1.56 ms instead of 2.33, the same
     fill).
     """
 
-    def __init__(self, matrix, backend="auto", coords=None, surface=False, once_planar=False, ordering=None):
+    def __init__(self, matrix, backend="auto", coords=None, surface=False, ordering=None):
         if backend == "auto":
-            backend = _auto_backend(matrix.shape[0], surface, once_planar)
+            backend = _auto_backend(matrix.shape[0], surface)
         if backend not in available_backends():
             raise ValueError(f"factorisation backend {backend!r} is not available here: {available_backends()}")
         self.backend = backend
